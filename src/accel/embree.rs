@@ -1,0 +1,356 @@
+//! Safe wrapper over Embree 3 or 4 (whichever `build.rs` found). The only `unsafe` in the crate.
+//!
+//! Typestate: a [`SceneBuilder`] takes meshes, [`SceneBuilder::commit`] turns it into a
+//! read-only [`CommittedScene`], the only type that can be queried and the only one shared
+//! between threads. Embree errors reach Rust through the device's error callback.
+
+#![allow(unsafe_code)]
+
+use super::{Accel, Hit, Ray};
+use glam::Vec3;
+use std::ffi::{c_char, c_void, CStr, CString};
+use std::sync::{Arc, Mutex};
+
+#[allow(
+    non_upper_case_globals,
+    non_camel_case_types,
+    non_snake_case,
+    dead_code,
+    clippy::all
+)]
+mod ffi {
+    include!(concat!(env!("OUT_DIR"), "/embree_bindings.rs"));
+}
+
+/// An error reported by Embree.
+#[derive(Debug, thiserror::Error)]
+pub enum EmbreeError {
+    #[error("Embree error: {0}")]
+    Device(String),
+    #[error("Embree could not {0}")]
+    Call(&'static str),
+}
+
+/// Messages collected by the error callback, shared with every scene of the device.
+type ErrorLog = Mutex<Vec<String>>;
+
+struct DeviceInner {
+    raw: ffi::RTCDevice,
+    // Boxed so the pointer handed to Embree stays valid while the device lives.
+    errors: Box<ErrorLog>,
+}
+
+impl DeviceInner {
+    /// Turns the errors the callback collected since the last call into one Rust error.
+    fn take_error(&self) -> Result<(), EmbreeError> {
+        let mut log = self.errors.lock().unwrap_or_else(|e| e.into_inner());
+        if log.is_empty() {
+            Ok(())
+        } else {
+            let message = log.join("; ");
+            log.clear();
+            Err(EmbreeError::Device(message))
+        }
+    }
+}
+
+impl Drop for DeviceInner {
+    fn drop(&mut self) {
+        // SAFETY: `raw` came from rtcNewDevice and is released exactly once, after every scene
+        // (each holds an Arc to this) has been released.
+        unsafe { ffi::rtcReleaseDevice(self.raw) }
+    }
+}
+
+// SAFETY: an RTCDevice is thread-safe per Embree's API; the error log is behind a Mutex.
+unsafe impl Send for DeviceInner {}
+// SAFETY: as above.
+unsafe impl Sync for DeviceInner {}
+
+unsafe extern "C" fn error_callback(user: *mut c_void, code: ffi::RTCError, message: *const c_char) {
+    let text = if message.is_null() {
+        String::from("(no message)")
+    } else {
+        // SAFETY: Embree passes a NUL-terminated string valid for the duration of the call.
+        unsafe { CStr::from_ptr(message) }
+            .to_string_lossy()
+            .into_owned()
+    };
+    // SAFETY: `user` is the Box<ErrorLog> registered in Device::new, alive as long as the device.
+    let log = unsafe { &*(user as *const ErrorLog) };
+    log.lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .push(format!("{text} (code {code})"));
+}
+
+/// An Embree device.
+#[derive(Clone)]
+pub struct Device {
+    inner: Arc<DeviceInner>,
+}
+
+impl Device {
+    /// Creates a device with an Embree configuration string such as `"threads=2"`.
+    pub fn new(config: &str) -> Result<Device, EmbreeError> {
+        let config = CString::new(config).map_err(|_| EmbreeError::Call("parse the config"))?;
+        // SAFETY: `config` is a valid NUL-terminated string for the duration of the call.
+        let raw = unsafe { ffi::rtcNewDevice(config.as_ptr()) };
+        if raw.is_null() {
+            // SAFETY: rtcGetDeviceError accepts a null device and reports the creation error.
+            let code = unsafe { ffi::rtcGetDeviceError(std::ptr::null_mut()) };
+            return Err(EmbreeError::Device(format!(
+                "rtcNewDevice failed (code {code})"
+            )));
+        }
+        let errors: Box<ErrorLog> = Box::new(Mutex::new(Vec::new()));
+        let user = &*errors as *const ErrorLog as *mut c_void;
+        // SAFETY: `raw` is a live device; `user` points into `errors`, which DeviceInner keeps
+        // alive until after rtcReleaseDevice.
+        unsafe { ffi::rtcSetDeviceErrorFunction(raw, Some(error_callback), user) };
+        Ok(Device {
+            inner: Arc::new(DeviceInner { raw, errors }),
+        })
+    }
+
+    /// The major version of the Embree library linked in (3 or 4).
+    pub fn embree_major_version() -> i32 {
+        // SAFETY: a pure function of the shim.
+        unsafe { ffi::wisp_embree_major_version() }
+    }
+
+    /// Starts a new scene.
+    pub fn new_scene(&self) -> Result<SceneBuilder, EmbreeError> {
+        // SAFETY: the device is alive (we hold an Arc to it).
+        let raw = unsafe { ffi::rtcNewScene(self.inner.raw) };
+        self.inner.take_error()?;
+        if raw.is_null() {
+            return Err(EmbreeError::Call("create a scene"));
+        }
+        Ok(SceneBuilder {
+            device: self.inner.clone(),
+            raw,
+            prim_offsets: Vec::new(),
+            last_count: 0,
+        })
+    }
+}
+
+/// A scene being assembled: meshes can be added, nothing can be queried yet.
+pub struct SceneBuilder {
+    device: Arc<DeviceInner>,
+    raw: ffi::RTCScene,
+    /// First global triangle index of each geometry, indexed by geometry id.
+    prim_offsets: Vec<u32>,
+    last_count: u32,
+}
+
+impl SceneBuilder {
+    /// Adds a triangle mesh and returns its geometry id. Hits report triangle indices counted
+    /// across all meshes in the order they were added.
+    pub fn add_triangle_mesh(
+        &mut self,
+        positions: &[Vec3],
+        indices: &[[u32; 3]],
+    ) -> Result<u32, EmbreeError> {
+        if let Some(bad) = indices.iter().flatten().find(|&&i| i as usize >= positions.len()) {
+            return Err(EmbreeError::Device(format!(
+                "triangle index {bad} out of range for {} vertices",
+                positions.len()
+            )));
+        }
+        // SAFETY: the device is alive; the geometry is released below after attaching.
+        let geom =
+            unsafe { ffi::rtcNewGeometry(self.device.raw, ffi::RTC_GEOMETRY_TYPE_TRIANGLE) };
+        self.device.take_error()?;
+        if geom.is_null() {
+            return Err(EmbreeError::Call("create a triangle geometry"));
+        }
+        // SAFETY: `geom` is live. Embree allocates the buffers (with the padding its SIMD loads
+        // need) and returns pointers to at least count * stride bytes, which we fill exactly.
+        let id = unsafe {
+            let vertex_ptr = ffi::rtcSetNewGeometryBuffer(
+                geom,
+                ffi::RTC_BUFFER_TYPE_VERTEX,
+                0,
+                ffi::RTC_FORMAT_FLOAT3,
+                12,
+                positions.len(),
+            ) as *mut [f32; 3];
+            let index_ptr = ffi::rtcSetNewGeometryBuffer(
+                geom,
+                ffi::RTC_BUFFER_TYPE_INDEX,
+                0,
+                ffi::RTC_FORMAT_UINT3,
+                12,
+                indices.len(),
+            ) as *mut [u32; 3];
+            if vertex_ptr.is_null() || index_ptr.is_null() {
+                ffi::rtcReleaseGeometry(geom);
+                self.device.take_error()?;
+                return Err(EmbreeError::Call("allocate geometry buffers"));
+            }
+            for (i, p) in positions.iter().enumerate() {
+                vertex_ptr.add(i).write(p.to_array());
+            }
+            std::ptr::copy_nonoverlapping(indices.as_ptr(), index_ptr, indices.len());
+            ffi::rtcCommitGeometry(geom);
+            let id = ffi::rtcAttachGeometry(self.raw, geom);
+            ffi::rtcReleaseGeometry(geom);
+            id
+        };
+        self.device.take_error()?;
+        debug_assert_eq!(id as usize, self.prim_offsets.len());
+        let first = self.prim_offsets.last().copied().unwrap_or(0) + self.last_count;
+        self.prim_offsets.push(first);
+        self.last_count = indices.len() as u32;
+        Ok(id)
+    }
+
+    /// Builds the BVH and returns the queryable scene.
+    pub fn commit(mut self) -> Result<CommittedScene, EmbreeError> {
+        // SAFETY: the scene is live and not yet shared with any other thread.
+        unsafe {
+            ffi::rtcSetSceneBuildQuality(self.raw, ffi::RTC_BUILD_QUALITY_MEDIUM);
+            ffi::rtcCommitScene(self.raw);
+        }
+        self.device.take_error()?;
+        let scene = CommittedScene {
+            device: self.device.clone(),
+            raw: self.raw,
+            prim_offsets: std::mem::take(&mut self.prim_offsets),
+        };
+        std::mem::forget(self);
+        Ok(scene)
+    }
+}
+
+impl Drop for SceneBuilder {
+    fn drop(&mut self) {
+        // SAFETY: `raw` came from rtcNewScene and is released once (commit forgets `self`).
+        unsafe { ffi::rtcReleaseScene(self.raw) }
+    }
+}
+
+/// A committed, read-only scene: closest hit and occlusion queries from any thread.
+pub struct CommittedScene {
+    device: Arc<DeviceInner>,
+    raw: ffi::RTCScene,
+    prim_offsets: Vec<u32>,
+}
+
+// SAFETY: Embree allows concurrent queries on a committed scene, and CommittedScene exposes no
+// mutation.
+unsafe impl Send for CommittedScene {}
+// SAFETY: as above.
+unsafe impl Sync for CommittedScene {}
+
+impl Drop for CommittedScene {
+    fn drop(&mut self) {
+        // SAFETY: `raw` is released exactly once; the device outlives it through the Arc.
+        unsafe { ffi::rtcReleaseScene(self.raw) }
+    }
+}
+
+// Our Ray must be bit-compatible with RTCRay for the zero-copy stream call.
+const _: () = {
+    assert!(std::mem::size_of::<Ray>() == std::mem::size_of::<ffi::RTCRay>());
+    assert!(std::mem::align_of::<Ray>() == std::mem::align_of::<ffi::RTCRay>());
+    assert!(std::mem::offset_of!(Ray, tfar) == std::mem::offset_of!(ffi::RTCRay, tfar));
+    assert!(std::mem::offset_of!(Ray, flags) == std::mem::offset_of!(ffi::RTCRay, flags));
+};
+
+/// The 64-byte aligned `valid` mask of a 16-wide query.
+#[repr(C, align(64))]
+struct Valid16([i32; 16]);
+
+impl CommittedScene {
+    /// Any Embree error recorded since the last check, e.g. after a batch of queries.
+    pub fn check(&self) -> Result<(), EmbreeError> {
+        self.device.take_error()
+    }
+
+    /// Occlusion of up to 16 rays through `rtcOccluded16`; blocked rays get `tfar = -inf`.
+    pub fn occluded16(&self, rays: &mut [Ray]) {
+        assert!(rays.len() <= 16, "occluded16 takes at most 16 rays");
+        let mut valid = Valid16([0; 16]);
+        // SAFETY: RTCRay16 is plain old data; all-zero is a valid (inactive) packet.
+        let mut packet: ffi::RTCRay16 = unsafe { std::mem::zeroed() };
+        for (i, r) in rays.iter().enumerate() {
+            valid.0[i] = -1;
+            packet.org_x[i] = r.org[0];
+            packet.org_y[i] = r.org[1];
+            packet.org_z[i] = r.org[2];
+            packet.tnear[i] = r.tnear;
+            packet.dir_x[i] = r.dir[0];
+            packet.dir_y[i] = r.dir[1];
+            packet.dir_z[i] = r.dir[2];
+            packet.time[i] = r.time;
+            packet.tfar[i] = r.tfar;
+            packet.mask[i] = r.mask;
+            packet.id[i] = r.id;
+            packet.flags[i] = r.flags;
+        }
+        // SAFETY: `valid` is 64-byte aligned, `packet` is a properly aligned RTCRay16 (bindgen
+        // emits its 64-byte alignment) and the scene is committed.
+        unsafe { ffi::wisp_occluded16(valid.0.as_ptr(), self.raw, &mut packet) };
+        for (i, r) in rays.iter_mut().enumerate() {
+            r.tfar = packet.tfar[i];
+        }
+    }
+
+    /// Occlusion of many rays through Embree's stream call (a loop in Embree 4).
+    pub fn occluded_stream(&self, rays: &mut [Ray]) {
+        for chunk in rays.chunks_mut(u32::MAX as usize) {
+            // SAFETY: Ray is layout-identical to RTCRay (checked at compile time above), the
+            // slice is valid for `len` rays, and the scene is committed.
+            unsafe {
+                ffi::wisp_occluded1m(
+                    self.raw,
+                    chunk.as_mut_ptr() as *mut ffi::RTCRay,
+                    chunk.len() as u32,
+                )
+            };
+        }
+    }
+}
+
+impl Accel for CommittedScene {
+    fn name(&self) -> &'static str {
+        "embree"
+    }
+
+    fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        // SAFETY: RTCRayHit is plain old data; all-zero is valid before we fill it.
+        let mut rayhit: ffi::RTCRayHit = unsafe { std::mem::zeroed() };
+        let r = &mut rayhit.ray;
+        (r.org_x, r.org_y, r.org_z) = (ray.org[0], ray.org[1], ray.org[2]);
+        (r.dir_x, r.dir_y, r.dir_z) = (ray.dir[0], ray.dir[1], ray.dir[2]);
+        r.tnear = ray.tnear;
+        r.tfar = ray.tfar;
+        r.mask = ray.mask;
+        r.time = ray.time;
+        // SAFETY: a pure function of the shim.
+        let invalid = unsafe { ffi::wisp_invalid_geometry_id() };
+        rayhit.hit.geomID = invalid;
+        rayhit.hit.instID[0] = invalid;
+        // SAFETY: `rayhit` is a valid, aligned RTCRayHit and the scene is committed.
+        unsafe { ffi::wisp_intersect1(self.raw, &mut rayhit) };
+        (rayhit.hit.geomID != invalid).then(|| Hit {
+            t: rayhit.ray.tfar,
+            prim: self.prim_offsets[rayhit.hit.geomID as usize] + rayhit.hit.primID,
+            u: rayhit.hit.u,
+            v: rayhit.hit.v,
+        })
+    }
+
+    fn occluded(&self, ray: &Ray) -> bool {
+        let mut r = *ray;
+        // SAFETY: Ray is layout-identical to RTCRay and the scene is committed.
+        unsafe { ffi::wisp_occluded1(self.raw, &mut r as *mut Ray as *mut ffi::RTCRay) };
+        r.is_occluded()
+    }
+
+    fn occluded_batch(&self, rays: &mut [Ray]) {
+        self.occluded_stream(rays);
+    }
+}

@@ -1,0 +1,146 @@
+//! The ray-tracing core: one small trait that light transport sees, and its backends.
+//!
+//! A backend answers two questions about a committed triangle soup: where does a ray first hit
+//! it (distance, triangle index, barycentrics), and is a segment blocked. Shading data (normals,
+//! materials) is computed afterwards in common code, so two backends can be compared hit for hit.
+
+pub mod embree;
+#[cfg(feature = "obvhs")]
+pub mod obvhs;
+
+use glam::Vec3;
+
+/// A ray with its valid interval `[tnear, tfar]`.
+///
+/// The layout is exactly Embree's `RTCRay`, so a batch of shadow rays goes to Embree's stream
+/// call without a copy. After [`Accel::occluded_batch`] a blocked ray has `tfar = -inf`.
+#[repr(C, align(16))]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub org: [f32; 3],
+    pub tnear: f32,
+    pub dir: [f32; 3],
+    pub time: f32,
+    pub tfar: f32,
+    pub mask: u32,
+    pub id: u32,
+    pub flags: u32,
+}
+
+impl Ray {
+    /// A ray from `origin` along `dir` (not necessarily unit) over `t` in `[0, tfar]`.
+    #[inline]
+    pub fn new(origin: Vec3, dir: Vec3, tfar: f32) -> Ray {
+        Ray {
+            org: origin.to_array(),
+            tnear: 0.0,
+            dir: dir.to_array(),
+            time: 0.0,
+            tfar,
+            // Debian's Embree is built with ray masks: a zero mask hits nothing.
+            mask: u32::MAX,
+            id: 0,
+            flags: 0,
+        }
+    }
+
+    /// The origin.
+    #[inline]
+    pub fn origin(&self) -> Vec3 {
+        Vec3::from_array(self.org)
+    }
+
+    /// The direction, as given (not normalised).
+    #[inline]
+    pub fn direction(&self) -> Vec3 {
+        Vec3::from_array(self.dir)
+    }
+
+    /// Whether a batch occlusion query found this ray blocked.
+    #[inline]
+    pub fn is_occluded(&self) -> bool {
+        self.tfar == f32::NEG_INFINITY
+    }
+
+    /// Marks the ray as blocked, as Embree does.
+    #[inline]
+    pub fn set_occluded(&mut self) {
+        self.tfar = f32::NEG_INFINITY;
+    }
+}
+
+/// The minimal closest hit: distance along the ray, triangle index into the soup the backend was
+/// built from, and barycentrics `(u, v)` of the point `(1-u-v) v0 + u v1 + v v2`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Hit {
+    pub t: f32,
+    pub prim: u32,
+    pub u: f32,
+    pub v: f32,
+}
+
+/// What light transport needs of a ray tracer. Implementations are immutable once built and
+/// safe to query from many threads.
+pub trait Accel: Send + Sync {
+    /// A short name for statistics ("embree", "obvhs").
+    fn name(&self) -> &'static str;
+
+    /// The closest hit of `ray` in `[tnear, tfar]`, if any.
+    fn intersect(&self, ray: &Ray) -> Option<Hit>;
+
+    /// Whether anything blocks `ray` in `[tnear, tfar]`.
+    fn occluded(&self, ray: &Ray) -> bool;
+
+    /// Occlusion of many rays at once (typically shadow rays sharing an origin). On return the
+    /// blocked rays have `tfar = -inf` ([`Ray::is_occluded`]); the others are unchanged.
+    fn occluded_batch(&self, rays: &mut [Ray]);
+}
+
+/// The triangle soup a backend is built from.
+#[derive(Clone, Debug, Default)]
+pub struct TriangleSoup {
+    pub positions: Vec<Vec3>,
+    pub indices: Vec<[u32; 3]>,
+}
+
+/// Which ray-tracing backend to use.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BackendKind {
+    #[default]
+    Embree,
+    Obvhs,
+}
+
+impl std::str::FromStr for BackendKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "embree" => Ok(BackendKind::Embree),
+            "obvhs" => Ok(BackendKind::Obvhs),
+            _ => Err(format!("unknown backend '{s}' (expected embree or obvhs)")),
+        }
+    }
+}
+
+/// Builds the chosen backend over `soup`. `threads` bounds the threads Embree's build uses.
+pub fn build(
+    kind: BackendKind,
+    soup: &TriangleSoup,
+    threads: usize,
+) -> anyhow::Result<Box<dyn Accel>> {
+    match kind {
+        BackendKind::Embree => {
+            let device = embree::Device::new(&format!("threads={threads}"))?;
+            let mut builder = device.new_scene()?;
+            builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
+            Ok(Box::new(builder.commit()?))
+        }
+        #[cfg(feature = "obvhs")]
+        BackendKind::Obvhs => Ok(Box::new(obvhs::ObvhsAccel::new(soup))),
+        #[cfg(not(feature = "obvhs"))]
+        BackendKind::Obvhs => anyhow::bail!(
+            "the obvhs backend is not compiled in: rebuild with `cargo build --release --features obvhs`"
+        ),
+    }
+}

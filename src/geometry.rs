@@ -1,0 +1,79 @@
+//! Small geometric helpers shared by the whole renderer.
+
+use glam::Vec3;
+
+/// Offsets a ray origin off the surface at `p` along the geometric normal `n`, on the side of
+/// `dir`, by an amount that scales with the magnitude of `p` (Wächter and Binder, "A Fast and
+/// Robust Method for Avoiding Self-Intersection", Ray Tracing Gems ch. 6). Works the same for
+/// scenes from 1e-3 to 1e5 units, unlike a fixed epsilon.
+#[inline]
+pub fn offset_ray_origin(p: Vec3, n: Vec3, dir: Vec3) -> Vec3 {
+    const ORIGIN: f32 = 1.0 / 32.0;
+    const FLOAT_SCALE: f32 = 1.0 / 65536.0;
+    const INT_SCALE: f32 = 256.0;
+    let n = if n.dot(dir) < 0.0 { -n } else { n };
+    let of_i = [
+        (INT_SCALE * n.x) as i32,
+        (INT_SCALE * n.y) as i32,
+        (INT_SCALE * n.z) as i32,
+    ];
+    let offset_int = |x: f32, o: i32| -> f32 {
+        let bits = x.to_bits() as i32;
+        f32::from_bits(if x < 0.0 { bits - o } else { bits + o } as u32)
+    };
+    let p_i = [
+        offset_int(p.x, of_i[0]),
+        offset_int(p.y, of_i[1]),
+        offset_int(p.z, of_i[2]),
+    ];
+    let pick = |x: f32, xi: f32, nx: f32| {
+        if x.abs() < ORIGIN {
+            x + FLOAT_SCALE * nx
+        } else {
+            xi
+        }
+    };
+    Vec3::new(
+        pick(p.x, p_i[0], n.x),
+        pick(p.y, p_i[1], n.y),
+        pick(p.z, p_i[2], n.z),
+    )
+}
+
+/// Reflection of `w` (pointing away from the surface) about the unit normal `n`.
+#[inline]
+pub fn reflect(w: Vec3, n: Vec3) -> Vec3 {
+    2.0 * w.dot(n) * n - w
+}
+
+/// Luminance of linear Rec.709 RGB.
+#[inline]
+pub fn luminance(c: Vec3) -> f32 {
+    0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offset_moves_to_the_side_of_dir_at_every_scale() {
+        let n = Vec3::new(0.0, 1.0, 0.0);
+        for scale in [1e-3f32, 1.0, 1e4, 1e5] {
+            let p = Vec3::new(0.3, 0.7, -0.2) * scale;
+            let up = offset_ray_origin(p, n, n);
+            let down = offset_ray_origin(p, n, -n);
+            assert!(up.y > p.y && down.y < p.y, "scale {scale}");
+            // The offset is tiny relative to the coordinates.
+            assert!((up - p).length() < 1e-3 * scale.max(1.0));
+        }
+    }
+
+    #[test]
+    fn reflect_about_normal() {
+        let n = Vec3::Z;
+        let w = Vec3::new(1.0, 0.0, 1.0).normalize();
+        let r = reflect(w, n);
+        assert!((r - Vec3::new(-1.0, 0.0, 1.0).normalize()).length() < 1e-6);
+    }
+}

@@ -1,0 +1,254 @@
+//! The `wisp` command line: parses arguments, builds the configuration, calls the library.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, Parser, Subcommand};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+use wisp::accel::BackendKind;
+use wisp::film::{preview_path, write_atomically, Image};
+use wisp::render::{render, Method, RenderConfig};
+use wisp::scene::{builtin_cornell_box, load_scene, Scene};
+
+#[derive(Parser)]
+#[command(name = "wisp", version, about = "Indirect photon mapping with weighted importance sampling, on Embree")]
+struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render a scene (the built-in Cornell box when no scene is given).
+    Render(RenderArgs),
+    /// Render a converged path-traced reference into the scene's directory.
+    Reference(ReferenceArgs),
+}
+
+#[derive(Args, Clone)]
+struct CommonArgs {
+    /// Random seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Ray-tracing backend.
+    #[arg(long, default_value = "embree")]
+    backend: BackendKind,
+    /// Do not show a progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args, Clone)]
+struct RenderArgs {
+    /// A scene directory or its scene.toml (default: the built-in Cornell box).
+    scene: Option<PathBuf>,
+    /// Rendering method.
+    #[arg(long, value_enum)]
+    method: Option<Method>,
+    /// Passes (one sample per pixel each).
+    #[arg(long)]
+    passes: Option<u32>,
+    /// Time budget in seconds (stops after the pass that exceeds it).
+    #[arg(long)]
+    time: Option<f64>,
+    /// Light paths per pass (VPL methods).
+    #[arg(long)]
+    light_paths: Option<u32>,
+    /// Reference image to measure the error against.
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// Write statistics as JSON.
+    #[arg(long)]
+    stats: Option<PathBuf>,
+    /// Output EXR (a PNG preview is written beside it).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Exposure of the PNG preview in stops.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    exposure: f32,
+    #[command(flatten)]
+    common: CommonArgs,
+}
+
+#[derive(Args, Clone)]
+struct ReferenceArgs {
+    /// A scene directory or its scene.toml.
+    scene: PathBuf,
+    /// Passes (samples per pixel).
+    #[arg(long, default_value_t = 1024)]
+    passes: u32,
+    /// Time budget in seconds.
+    #[arg(long)]
+    time: Option<f64>,
+    #[command(flatten)]
+    common: CommonArgs,
+}
+
+/// The arguments of `wisp` alone: `render` with every default.
+#[derive(Parser)]
+struct DefaultRender {
+    #[command(flatten)]
+    args: RenderArgs,
+}
+
+fn load(scene: Option<&Path>) -> Result<Scene> {
+    match scene {
+        Some(path) => load_scene(path),
+        None => builtin_cornell_box(),
+    }
+}
+
+/// Fails early, before any rendering, when an output cannot be written.
+fn check_writable(path: &Path, what: &str) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!("{what} {}: the directory {} does not exist", path.display(), dir.display());
+    }
+    if path.is_dir() {
+        bail!("{what} {} is a directory", path.display());
+    }
+    Ok(())
+}
+
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
+fn run_render(args: RenderArgs) -> Result<()> {
+    let t_load = Instant::now();
+    let scene = load(args.scene.as_deref())?;
+    let load_seconds = t_load.elapsed().as_secs_f64();
+    let output = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("{}.exr", scene.name)));
+    check_writable(&output, "output")?;
+    let preview = preview_path(&output);
+    if let Some(stats) = &args.stats {
+        check_writable(stats, "statistics file")?;
+    }
+    let reference = match &args.reference {
+        Some(r) => {
+            if same_file(r, &output) || same_file(r, &preview) {
+                bail!("the output {} would overwrite the reference {}", output.display(), r.display());
+            }
+            let image = Image::read_exr(r)?;
+            if (image.width, image.height) != (scene.camera.width, scene.camera.height) {
+                bail!(
+                    "{}: the reference is {} x {} but the scene renders {} x {}",
+                    r.display(),
+                    image.width,
+                    image.height,
+                    scene.camera.width,
+                    scene.camera.height
+                );
+            }
+            Some(image)
+        }
+        None => None,
+    };
+
+    let method = match (args.method, &scene.defaults.method) {
+        (Some(m), _) => m,
+        (None, Some(name)) => <Method as clap::ValueEnum>::from_str(name, false)
+            .map_err(|_| anyhow::anyhow!("{}: render.method '{name}' is not a method", scene.source))?,
+        (None, None) => Method::Pt,
+    };
+    let config = RenderConfig {
+        method,
+        passes: args.passes.or(scene.defaults.passes).unwrap_or(16),
+        time: args.time.or(scene.defaults.time),
+        light_paths: args.light_paths.or(scene.defaults.light_paths).unwrap_or(1024),
+        seed: args.common.seed,
+        threads: args.common.threads,
+        backend: args.common.backend,
+        progress: !args.common.quiet,
+    };
+    if let Some(t) = config.time {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("--time must be a positive number of seconds, got {t}");
+        }
+    }
+    let mut out = render(&scene, &config)?;
+    out.stats.phases.insert("load".into(), load_seconds);
+    for w in &out.stats.warnings {
+        eprintln!("warning: {w}");
+    }
+
+    let t_out = Instant::now();
+    out.image.write_exr(&output)?;
+    out.image.write_png(&preview, args.exposure)?;
+    out.stats.phases.insert("output".into(), t_out.elapsed().as_secs_f64());
+    let mean = out.stats.image_mean;
+    println!(
+        "{}: {} x {}, {}, {} passes in {:.2} s ({:.1} M rays/s); mean RGB ({:.5}, {:.5}, {:.5})",
+        scene.name,
+        scene.camera.width,
+        scene.camera.height,
+        method.name(),
+        out.stats.passes,
+        out.stats.phases["render"],
+        out.stats.rays_per_second * 1e-6,
+        mean[0],
+        mean[1],
+        mean[2]
+    );
+    if let Some(reference) = &reference {
+        let e = wisp::metrics::errors(&out.image, reference);
+        println!(
+            "against the reference: relMSE {:.3e}, RMSE {:.3e}, MAPE {:.3e}, spikes {:.2e}",
+            e.relmse, e.rmse, e.mape, e.spikes
+        );
+    }
+    println!("wrote {} and {}", output.display(), preview.display());
+    if let Some(path) = &args.stats {
+        let json = serde_json::to_string_pretty(&out.stats)?;
+        write_atomically(path, |tmp| Ok(std::fs::write(tmp, json)?))?;
+        println!("wrote {}", path.display());
+    }
+    Ok(())
+}
+
+fn run_reference(args: ReferenceArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let dir = if args.scene.is_dir() {
+        args.scene.clone()
+    } else {
+        args.scene.parent().map(Path::to_path_buf).unwrap_or_default()
+    };
+    let config = RenderConfig {
+        method: Method::Pt,
+        passes: args.passes,
+        time: args.time,
+        light_paths: 0,
+        seed: args.common.seed,
+        threads: args.common.threads,
+        backend: args.common.backend,
+        progress: !args.common.quiet,
+    };
+    let summary = wisp::reference::render_reference(&scene, &config, &dir)
+        .with_context(|| format!("reference for {}", scene.source))?;
+    println!("{summary}");
+    Ok(())
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Some(Command::Render(args)) => run_render(args),
+        Some(Command::Reference(args)) => run_reference(args),
+        None => run_render(DefaultRender::parse_from(["wisp"]).args),
+    };
+    if let Err(e) = result {
+        eprintln!("error: {e:#}");
+        std::process::exit(1);
+    }
+}

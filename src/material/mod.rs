@@ -1,0 +1,132 @@
+//! Materials of DESIGN.md section 3, one file each, behind one enum.
+//!
+//! Conventions: directions point away from the surface; `wi` is towards the light side, `wo`
+//! towards the eye side; `n` is the unit geometric normal. Every material is two-sided: the
+//! side of `wo` is the front. Non-Dirac materials reflect only (`wi` on the side of `wo`) and
+//! provide `eval`, `pdf` (solid angle, normalised over the whole sphere: samples that fall below
+//! the surface are rejected, not renormalised), `sample` and `albedo`. Dirac materials only
+//! `sample`.
+
+pub mod dielectric;
+pub mod lambert;
+pub mod mirror;
+pub mod phong;
+
+pub use dielectric::Dielectric;
+pub use lambert::Lambert;
+pub use mirror::Mirror;
+pub use phong::Phong;
+
+use glam::{Vec2, Vec3};
+
+/// A direction sampled from a material.
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfSample {
+    /// The sampled direction (unit).
+    pub wi: Vec3,
+    /// `f cos_x(wi) / pdf`: the factor the throughput is multiplied by.
+    pub weight: Vec3,
+    /// Solid-angle pdf of `wi` (for Dirac samples: the discrete selection probability).
+    pub pdf: f32,
+    /// Whether `wi` was chosen from a Dirac distribution (mirror, glass).
+    pub dirac: bool,
+}
+
+/// The interface of a non-Dirac (or Dirac, for `sample`) scattering function.
+pub trait Bsdf {
+    /// `f(x; wi, wo)`.
+    fn eval(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3;
+    /// Solid-angle density with which `sample` produces `wi` given `wo`.
+    fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32;
+    /// Importance-samples `f cos` given `wo`; `u` drives the direction, `u_lobe` the lobe choice.
+    fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample>;
+    /// Directional albedo `integral f(wi, wo) cos(wi) dwi` per channel.
+    fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3;
+}
+
+/// The scattering part of a material.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Material {
+    Lambert(Lambert),
+    Phong(Phong),
+    Mirror(Mirror),
+    Dielectric(Dielectric),
+}
+
+impl Material {
+    /// Whether scattering is a Dirac distribution (mirror, glass): such vertices store no VPL
+    /// and cannot be reached by light sampling.
+    #[inline]
+    pub fn is_dirac(&self) -> bool {
+        matches!(self, Material::Mirror(_) | Material::Dielectric(_))
+    }
+
+    /// Whether the material has a glossy lobe (its VPLs need `w_in`).
+    #[inline]
+    pub fn is_glossy(&self) -> bool {
+        matches!(self, Material::Phong(_))
+    }
+
+    /// Russian-roulette continuation probability `q`: the largest albedo over channels at normal
+    /// incidence, clamped to `[0, 1]`. A function of the material only (not of directions), so
+    /// shooting and gathering use the same `q` at a vertex, as DESIGN.md section 5 requires.
+    pub fn continuation(&self) -> f32 {
+        let max = |c: Vec3| c.max_element().clamp(0.0, 1.0);
+        match self {
+            Material::Lambert(m) => max(m.kd),
+            Material::Phong(m) => max(m.kd + m.ks),
+            Material::Mirror(m) => max(m.ks),
+            Material::Dielectric(_) => 1.0,
+        }
+    }
+
+    fn as_bsdf(&self) -> &dyn Bsdf {
+        match self {
+            Material::Lambert(m) => m,
+            Material::Phong(m) => m,
+            Material::Mirror(m) => m,
+            Material::Dielectric(m) => m,
+        }
+    }
+
+    /// `f(x; wi, wo)`; zero for Dirac materials.
+    #[inline]
+    pub fn eval(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+        match self {
+            Material::Lambert(m) => m.eval(n, wi, wo),
+            Material::Phong(m) => m.eval(n, wi, wo),
+            _ => Vec3::ZERO,
+        }
+    }
+
+    /// Solid-angle pdf of sampling `wi` from `wo`; zero for Dirac materials.
+    #[inline]
+    pub fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
+        match self {
+            Material::Lambert(m) => m.pdf(n, wi, wo),
+            Material::Phong(m) => m.pdf(n, wi, wo),
+            _ => 0.0,
+        }
+    }
+
+    /// Samples `f cos` given `wo`.
+    #[inline]
+    pub fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
+        self.as_bsdf().sample(n, wo, u, u_lobe)
+    }
+
+    /// Directional albedo given `wo`.
+    pub fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3 {
+        self.as_bsdf().albedo(n, wo)
+    }
+}
+
+/// The normal flipped to the side of `w` (materials are two-sided).
+#[inline]
+pub(crate) fn facing(n: Vec3, w: Vec3) -> Vec3 {
+    if n.dot(w) < 0.0 {
+        -n
+    } else {
+        n
+    }
+}

@@ -1,0 +1,101 @@
+//! Converged path-traced references, stored beside each scene with their measured noise.
+//!
+//! `scenes/<name>/reference.exr` holds the image and `reference.json` the settings and a noise
+//! estimate from two independent halves (even and odd passes): for an unbiased estimator the
+//! squared difference of the halves over four estimates the variance of the full image.
+
+use crate::film::{write_atomically, Image};
+use crate::render::{render, RenderConfig};
+use crate::scene::Scene;
+use anyhow::Result;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// What `reference.json` records.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ReferenceInfo {
+    pub scene: String,
+    pub method: String,
+    pub width: u32,
+    pub height: u32,
+    pub camera_position: [f32; 3],
+    pub camera_forward: [f32; 3],
+    pub fov_degrees: f32,
+    pub passes: u32,
+    pub seed: u64,
+    pub seconds: f64,
+    /// Image mean per channel.
+    pub mean: [f64; 3],
+    /// Standard error of the image mean per channel.
+    pub mean_standard_error: [f64; 3],
+    /// Estimated relMSE of the reference against the converged image.
+    pub relmse_estimate: f64,
+    /// Root mean squared per-pixel standard error.
+    pub pixel_rms_standard_error: f64,
+}
+
+/// Noise of the full image estimated from its two halves: `(mean standard error per channel,
+/// relMSE estimate, RMS per-pixel standard error)`.
+pub fn noise_from_halves(full: &Image, a: &Image, b: &Image) -> ([f64; 3], f64, f64) {
+    let n = full.pixels.len() as f64;
+    let mut var_mean = [0.0f64; 3];
+    let mut relmse = 0.0;
+    let mut sq = 0.0;
+    for ((f, a), b) in full.pixels.iter().zip(&a.pixels).zip(&b.pixels) {
+        for c in 0..3 {
+            // Var of the full mean of two equal halves: (a - b)^2 / 4.
+            let v = ((a[c] - b[c]) as f64).powi(2) / 4.0;
+            var_mean[c] += v;
+            relmse += v / ((f[c] as f64).powi(2) + 0.01);
+            sq += v;
+        }
+    }
+    (
+        var_mean.map(|v| v.sqrt() / n),
+        relmse / (3.0 * n),
+        (sq / (3.0 * n)).sqrt(),
+    )
+}
+
+/// Renders a `pt` reference of `scene` into `dir` and returns a one-line summary.
+pub fn render_reference(scene: &Scene, config: &RenderConfig, dir: &Path) -> Result<String> {
+    let exr = dir.join("reference.exr");
+    let json = dir.join("reference.json");
+    let out = render(scene, config)?;
+    let (a, b) = out.accumulator.halves();
+    let (mean_se, relmse, pixel_se) = noise_from_halves(&out.image, &a, &b);
+    let info = ReferenceInfo {
+        scene: scene.name.clone(),
+        method: config.method.name().into(),
+        width: scene.camera.width,
+        height: scene.camera.height,
+        camera_position: scene.camera.position.to_array(),
+        camera_forward: scene.camera.forward.to_array(),
+        fov_degrees: scene.camera.fov_degrees,
+        passes: out.stats.passes,
+        seed: config.seed,
+        seconds: out.stats.phases.get("render").copied().unwrap_or(0.0),
+        mean: out.image.mean(),
+        mean_standard_error: mean_se,
+        relmse_estimate: relmse,
+        pixel_rms_standard_error: pixel_se,
+    };
+    out.image.write_exr(&exr)?;
+    let text = serde_json::to_string_pretty(&info)?;
+    write_atomically(&json, |tmp| Ok(std::fs::write(tmp, text)?))?;
+    Ok(format!(
+        "{}: {} passes in {:.1} s, mean ({:.5}, {:.5}, {:.5}) +- ({:.1e}, {:.1e}, {:.1e}), relMSE ~ {:.2e}; wrote {} and {}",
+        scene.name,
+        info.passes,
+        info.seconds,
+        info.mean[0],
+        info.mean[1],
+        info.mean[2],
+        mean_se[0],
+        mean_se[1],
+        mean_se[2],
+        relmse,
+        exr.display(),
+        json.display()
+    ))
+}

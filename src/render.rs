@@ -1,0 +1,320 @@
+//! The render loop: passes over tiles in parallel, accumulation, budgets, progress, statistics.
+//!
+//! Determinism (DESIGN.md section 2): a pixel's random stream is seeded from
+//! `(seed, pass, pixel)`, tiles are rendered in any order on any thread, and their samples are
+//! accumulated in pixel order, so a render is bit-identical for any thread count.
+
+use crate::accel::{self, Accel, BackendKind};
+use crate::film::Image;
+use crate::sampling::{Purpose, Rng};
+use crate::scene::{Lights, Scene};
+use crate::stats::{Counters, Stats};
+use crate::transport::ao::{AmbientOcclusion, Normals};
+use crate::transport::pt::PathTracer;
+use crate::transport::{Context, PixelEstimator, PixelSample};
+use anyhow::{bail, Result};
+use glam::Vec3;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// A rendering method (`--method`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Reference path tracer (NEE + BSDF sampling with MIS).
+    Pt,
+    /// Ambient occlusion (debug view).
+    Ao,
+    /// Geometric normals (debug view).
+    Normals,
+}
+
+impl Method {
+    /// The name used on the command line.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Pt => "pt",
+            Method::Ao => "ao",
+            Method::Normals => "normals",
+        }
+    }
+}
+
+/// Everything a render needs besides the scene; the CLI builds it.
+#[derive(Clone, Debug)]
+pub struct RenderConfig {
+    pub method: Method,
+    /// Number of passes (one sample per pixel each).
+    pub passes: u32,
+    /// Wall-clock budget in seconds; the render stops after the pass that exceeds it.
+    pub time: Option<f64>,
+    /// Light paths per pass (VPL methods).
+    pub light_paths: u32,
+    pub seed: u64,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    pub backend: BackendKind,
+    /// Show a progress bar on renders that take longer than a second.
+    pub progress: bool,
+}
+
+impl Default for RenderConfig {
+    fn default() -> Self {
+        RenderConfig {
+            method: Method::Pt,
+            passes: 16,
+            time: None,
+            light_paths: 1024,
+            seed: 0,
+            threads: 0,
+            backend: BackendKind::Embree,
+            progress: false,
+        }
+    }
+}
+
+/// Per-pixel sums over passes: the plain part, the weighted part's numerator and denominator,
+/// for all passes and for the even and odd passes separately (for noise estimates).
+#[derive(Clone, Debug)]
+pub struct Accumulator {
+    pub width: u32,
+    pub height: u32,
+    pub passes: u32,
+    direct: [Vec<[f64; 3]>; 2],
+    numerator: [Vec<[f64; 3]>; 2],
+    denominator: [Vec<f64>; 2],
+    pass_count: [u32; 2],
+}
+
+impl Accumulator {
+    /// An empty accumulator for `width x height` pixels.
+    pub fn new(width: u32, height: u32) -> Accumulator {
+        let n = width as usize * height as usize;
+        Accumulator {
+            width,
+            height,
+            passes: 0,
+            direct: [vec![[0.0; 3]; n], vec![[0.0; 3]; n]],
+            numerator: [vec![[0.0; 3]; n], vec![[0.0; 3]; n]],
+            denominator: [vec![0.0; n], vec![0.0; n]],
+            pass_count: [0; 2],
+        }
+    }
+
+    /// Adds pass number `pass`; `samples` in pixel order.
+    pub fn add_pass(&mut self, pass: u32, samples: &[PixelSample]) {
+        let h = (pass % 2) as usize;
+        for (i, s) in samples.iter().enumerate() {
+            for c in 0..3 {
+                self.direct[h][i][c] += s.direct[c] as f64;
+                self.numerator[h][i][c] += s.indirect[c] as f64;
+            }
+            self.denominator[h][i] += s.weight;
+        }
+        self.pass_count[h] += 1;
+        self.passes += 1;
+    }
+
+    fn resolve(&self, halves: &[usize]) -> Image {
+        let mut img = Image::new(self.width, self.height);
+        let passes: u32 = halves.iter().map(|&h| self.pass_count[h]).sum();
+        if passes == 0 {
+            return img;
+        }
+        for (i, p) in img.pixels.iter_mut().enumerate() {
+            let mut direct = [0.0; 3];
+            let mut num = [0.0; 3];
+            let mut den = 0.0;
+            for &h in halves {
+                for c in 0..3 {
+                    direct[c] += self.direct[h][i][c];
+                    num[c] += self.numerator[h][i][c];
+                }
+                den += self.denominator[h][i];
+            }
+            // sum N / sum D (section 6.4); D = 0 means no visible sample: no indirect light.
+            let ind = |c: usize| if den > 0.0 { num[c] / den } else { 0.0 };
+            *p = Vec3::new(
+                (direct[0] / passes as f64 + ind(0)) as f32,
+                (direct[1] / passes as f64 + ind(1)) as f32,
+                (direct[2] / passes as f64 + ind(2)) as f32,
+            );
+        }
+        img
+    }
+
+    /// The image of all passes so far.
+    pub fn image(&self) -> Image {
+        self.resolve(&[0, 1])
+    }
+
+    /// The images of the even and of the odd passes (independent for an unbiased method).
+    pub fn halves(&self) -> (Image, Image) {
+        (self.resolve(&[0]), self.resolve(&[1]))
+    }
+}
+
+/// Supplies the pixel estimator of each pass (VPL methods shoot a new VPL set per pass).
+pub trait Estimator: Sync {
+    /// Prepares pass `pass` and returns its pixel estimator.
+    fn begin_pass<'a>(
+        &'a self,
+        ctx: &Context,
+        seed: u64,
+        pass: u32,
+        counters: &mut Counters,
+    ) -> Box<dyn PixelEstimator + 'a>;
+}
+
+/// An estimator without per-pass state.
+pub struct Stateless<E>(pub E);
+
+impl<E: PixelEstimator> Estimator for Stateless<E> {
+    fn begin_pass<'a>(
+        &'a self,
+        _ctx: &Context,
+        _seed: u64,
+        _pass: u32,
+        _counters: &mut Counters,
+    ) -> Box<dyn PixelEstimator + 'a> {
+        Box::new(Borrowed(&self.0))
+    }
+}
+
+struct Borrowed<'a, E>(&'a E);
+
+impl<E: PixelEstimator> PixelEstimator for Borrowed<'_, E> {
+    fn sample(&self, ctx: &Context, px: u32, py: u32, rng: &mut Rng, c: &mut Counters) -> PixelSample {
+        self.0.sample(ctx, px, py, rng, c)
+    }
+}
+
+/// The estimator of a method.
+pub fn estimator_for(method: Method, scene: &Scene) -> Box<dyn Estimator> {
+    match method {
+        Method::Pt => Box::new(Stateless(PathTracer)),
+        Method::Ao => Box::new(Stateless(AmbientOcclusion {
+            radius: 0.1 * scene.diagonal(),
+        })),
+        Method::Normals => Box::new(Stateless(Normals)),
+    }
+}
+
+/// The result of a render.
+pub struct RenderOutput {
+    pub image: Image,
+    pub accumulator: Accumulator,
+    pub stats: Stats,
+}
+
+const TILE: u32 = 16;
+
+/// Renders `scene` with its method's estimator.
+pub fn render(scene: &Scene, config: &RenderConfig) -> Result<RenderOutput> {
+    let estimator = estimator_for(config.method, scene);
+    render_with(scene, config, estimator.as_ref())
+}
+
+/// Renders `scene` with a given estimator (the library's entry point for custom estimators).
+pub fn render_with(scene: &Scene, config: &RenderConfig, estimator: &dyn Estimator) -> Result<RenderOutput> {
+    if config.passes == 0 {
+        bail!("--passes must be at least 1");
+    }
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.threads)
+        .build()?;
+    let threads = pool.current_num_threads();
+    let mut stats = Stats {
+        scene: scene.name.clone(),
+        method: config.method.name().into(),
+        backend: format!("{:?}", config.backend).to_lowercase(),
+        width: scene.camera.width,
+        height: scene.camera.height,
+        seed: config.seed,
+        threads,
+        triangles: scene.triangle_count(),
+        skipped_degenerate_triangles: scene.skipped_degenerate,
+        ..Stats::default()
+    };
+
+    let t_build = Instant::now();
+    let accel = accel::build(config.backend, &scene.soup(), threads)?;
+    let lights = Lights::new(scene);
+    stats.phases.insert("build".into(), t_build.elapsed().as_secs_f64());
+    if lights.is_empty() && matches!(config.method, Method::Pt) {
+        stats
+            .warnings
+            .push(format!("{}: the scene has no emitters: the image is black", scene.name));
+    }
+
+    let ctx = Context {
+        scene,
+        accel: accel.as_ref() as &dyn Accel,
+        lights: &lights,
+    };
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
+        .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
+        .collect();
+    let mut acc = Accumulator::new(w, h);
+    let mut counters = Counters::default();
+    let mut pass_samples = vec![PixelSample::default(); w as usize * h as usize];
+
+    let progress = crate::progress::Progress::new(config.progress, config.passes as u64, "passes");
+    let t_render = Instant::now();
+    pool.install(|| {
+        for pass in 0..config.passes {
+            let pixel_estimator = estimator.begin_pass(&ctx, config.seed, pass, &mut counters);
+            let results: Vec<(Vec<PixelSample>, Counters)> = tiles
+                .par_iter()
+                .map(|&(x0, y0)| {
+                    let mut local = Counters::default();
+                    let mut out = Vec::with_capacity((TILE * TILE) as usize);
+                    for y in y0..(y0 + TILE).min(h) {
+                        for x in x0..(x0 + TILE).min(w) {
+                            let index = (y * w + x) as u64;
+                            let mut rng = Rng::new(config.seed, pass as u64, index, Purpose::Camera);
+                            let mut s = pixel_estimator.sample(&ctx, x, y, &mut rng, &mut local);
+                            if !(s.direct.is_finite() && s.indirect.is_finite() && s.weight.is_finite()) {
+                                local.nonfinite += 1;
+                                s = PixelSample { weight: 0.0, ..PixelSample::default() };
+                            }
+                            out.push(s);
+                        }
+                    }
+                    (out, local)
+                })
+                .collect();
+            for (&(x0, y0), (samples, local)) in tiles.iter().zip(results) {
+                counters += local;
+                let mut it = samples.into_iter();
+                for y in y0..(y0 + TILE).min(h) {
+                    for x in x0..(x0 + TILE).min(w) {
+                        pass_samples[(y * w + x) as usize] = it.next().unwrap_or_default();
+                    }
+                }
+            }
+            acc.add_pass(pass, &pass_samples);
+            progress.tick(t_render.elapsed().as_secs_f64());
+            if config.time.is_some_and(|t| t_render.elapsed().as_secs_f64() >= t) {
+                break;
+            }
+        }
+    });
+    progress.finish();
+    let render_seconds = t_render.elapsed().as_secs_f64();
+    stats.phases.insert("render".into(), render_seconds);
+    stats.passes = acc.passes;
+    stats.rays = counters.rays;
+    stats.rays_per_second = counters.rays.total() as f64 / render_seconds.max(1e-9);
+    stats.depth_cap_hits = counters.depth_cap;
+    stats.dirac_cap_hits = counters.dirac_cap;
+    stats.nonfinite_samples = counters.nonfinite;
+    let image = acc.image();
+    stats.image_mean = image.mean();
+    Ok(RenderOutput {
+        image,
+        accumulator: acc,
+        stats,
+    })
+}

@@ -1,0 +1,133 @@
+//! Pinhole camera (DESIGN.md section 2): screen right is `normalize(cross(forward, up))`, raster
+//! row 0 is the top row, one uniform point per pixel per sample (box filter).
+//!
+//! ```toml
+//! [camera]
+//! position = [278.0, 273.0, -800.0]
+//! look_at = [278.0, 273.0, 0.0]
+//! up = [0.0, 1.0, 0.0]
+//! fov = 39.3077   # vertical, degrees
+//! width = 256
+//! height = 256
+//! ```
+
+use glam::{Vec2, Vec3};
+
+/// A pinhole camera with its raster.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Camera {
+    pub position: Vec3,
+    pub forward: Vec3,
+    pub right: Vec3,
+    pub up: Vec3,
+    /// Vertical field of view in degrees.
+    pub fov_degrees: f32,
+    pub width: u32,
+    pub height: u32,
+    tan_half: f32,
+}
+
+impl Camera {
+    /// A camera at `position` looking at `look_at`. `Err` names what is degenerate.
+    pub fn new(
+        position: Vec3,
+        look_at: Vec3,
+        up: Vec3,
+        fov_degrees: f32,
+        width: u32,
+        height: u32,
+    ) -> Result<Camera, String> {
+        let forward = (look_at - position).normalize_or_zero();
+        if forward == Vec3::ZERO {
+            return Err("camera look_at equals its position".into());
+        }
+        let right = forward.cross(up).normalize_or_zero();
+        if right == Vec3::ZERO {
+            return Err("camera up is parallel to the viewing direction".into());
+        }
+        if !(fov_degrees > 0.0 && fov_degrees < 180.0) {
+            return Err(format!(
+                "camera fov must be in (0, 180) degrees, got {fov_degrees}"
+            ));
+        }
+        if width == 0 || height == 0 {
+            return Err(format!(
+                "camera resolution must be positive, got {width} x {height}"
+            ));
+        }
+        Ok(Camera {
+            position,
+            forward,
+            right,
+            up: right.cross(forward),
+            fov_degrees,
+            width,
+            height,
+            tan_half: (0.5 * fov_degrees.to_radians()).tan(),
+        })
+    }
+
+    /// Number of pixels.
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+
+    /// The unit direction through raster position `(x, y)` in pixels (`(0, 0)` is the top-left
+    /// corner of the top-left pixel).
+    #[inline]
+    pub fn direction(&self, raster: Vec2) -> Vec3 {
+        let aspect = self.width as f32 / self.height as f32;
+        let sx = (2.0 * raster.x / self.width as f32 - 1.0) * self.tan_half * aspect;
+        let sy = (1.0 - 2.0 * raster.y / self.height as f32) * self.tan_half;
+        (self.forward + sx * self.right + sy * self.up).normalize()
+    }
+
+    /// The direction through a uniform point of pixel `(px, py)`, jittered by `u`.
+    #[inline]
+    pub fn pixel_direction(&self, px: u32, py: u32, u: Vec2) -> Vec3 {
+        self.direction(Vec2::new(px as f32 + u.x, py as f32 + u.y))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cornell() -> Camera {
+        Camera::new(
+            Vec3::new(278.0, 273.0, -800.0),
+            Vec3::new(278.0, 273.0, 0.0),
+            Vec3::Y,
+            39.3077,
+            256,
+            256,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn centre_pixel_looks_forward() {
+        let c = cornell();
+        let d = c.direction(Vec2::new(128.0, 128.0));
+        assert!((d - Vec3::Z).length() < 1e-6);
+    }
+
+    #[test]
+    fn left_of_image_is_plus_x_and_top_is_up() {
+        // Looking along +z with y up, screen right is -x: the red wall (x = 552.8) is on the left.
+        let c = cornell();
+        assert!(c.direction(Vec2::new(0.0, 128.0)).x > 0.0);
+        assert!(c.direction(Vec2::new(128.0, 0.0)).y > 0.0);
+        let top = c.direction(Vec2::new(128.0, 0.0));
+        let half = top.y.atan2(top.z).to_degrees();
+        assert!((half - 39.3077 / 2.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn degenerate_cameras_are_rejected() {
+        assert!(Camera::new(Vec3::ZERO, Vec3::ZERO, Vec3::Y, 40.0, 4, 4).is_err());
+        assert!(Camera::new(Vec3::ZERO, Vec3::Y, Vec3::Y, 40.0, 4, 4).is_err());
+        assert!(Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Y, 0.0, 4, 4).is_err());
+        assert!(Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Y, 40.0, 0, 4).is_err());
+    }
+}

@@ -1,0 +1,173 @@
+//! Emitters: every emissive triangle and every point light, in one distribution by power.
+//!
+//! The same object serves next-event estimation (a point with its area pdf) and photon shooting
+//! (a point and a cosine-distributed direction, with both pdfs).
+
+use super::Scene;
+use crate::sampling::{cosine_hemisphere, uniform_sphere, uniform_triangle, Distribution1D, Frame};
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+#[derive(Clone, Copy, Debug)]
+enum Emitter {
+    Triangle(u32),
+    Point(u32),
+}
+
+/// All emitters of a scene.
+#[derive(Clone, Debug)]
+pub struct Lights {
+    emitters: Vec<Emitter>,
+    distribution: Option<Distribution1D>,
+    /// Selection probability divided by area, per triangle (0 for non-emitters).
+    triangle_pdf_area: Vec<f32>,
+}
+
+/// A point sampled on an emitter for next-event estimation.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    pub position: Vec3,
+    /// The emitter's normal; `None` for point lights.
+    pub normal: Option<Vec3>,
+    /// Radiance `Le` of an area emitter, or intensity `I` (W/sr) of a point light.
+    pub emission: Vec3,
+    /// `pL`: selection probability times the area density (selection probability alone for a
+    /// point light, which is Dirac in position).
+    pub pdf: f32,
+}
+
+/// A photon's start: a point on an emitter and a direction leaving it.
+#[derive(Clone, Copy, Debug)]
+pub struct EmissionSample {
+    pub position: Vec3,
+    /// The emitter's normal; `None` for point lights.
+    pub normal: Option<Vec3>,
+    pub direction: Vec3,
+    /// `Le cos / (pL pdf(w))` (or `I / (pL pdf(w))` for a point light): the power of the path,
+    /// before division by the number of light paths.
+    pub power: Vec3,
+    /// `pL(z0)`.
+    pub pdf_position: f32,
+    /// Solid-angle pdf of the direction.
+    pub pdf_direction: f32,
+}
+
+impl Lights {
+    /// Collects the emitters of `scene`, weighted by emitted power.
+    pub fn new(scene: &Scene) -> Lights {
+        let mut emitters = Vec::new();
+        let mut weights = Vec::new();
+        for (i, &m) in scene.tri_material.iter().enumerate() {
+            let le = scene.materials[m as usize].emission;
+            if le.max_element() > 0.0 {
+                emitters.push(Emitter::Triangle(i as u32));
+                weights.push(le.element_sum() as f64 * scene.areas[i] as f64 * PI as f64);
+            }
+        }
+        for (i, light) in scene.point_lights.iter().enumerate() {
+            let intensity = Vec3::from_array(light.intensity);
+            if intensity.max_element() > 0.0 {
+                emitters.push(Emitter::Point(i as u32));
+                weights.push(intensity.element_sum() as f64 * 4.0 * PI as f64);
+            }
+        }
+        let distribution = Distribution1D::new(&weights);
+        let mut triangle_pdf_area = vec![0.0; scene.triangle_count()];
+        if let Some(d) = &distribution {
+            for (k, e) in emitters.iter().enumerate() {
+                if let Emitter::Triangle(t) = *e {
+                    triangle_pdf_area[t as usize] = (d.pmf(k) / scene.areas[t as usize] as f64) as f32;
+                }
+            }
+        }
+        Lights {
+            emitters,
+            distribution,
+            triangle_pdf_area,
+        }
+    }
+
+    /// Whether there is nothing to sample.
+    pub fn is_empty(&self) -> bool {
+        self.distribution.is_none()
+    }
+
+    /// Number of emitters (triangles and point lights).
+    pub fn len(&self) -> usize {
+        self.emitters.len()
+    }
+
+    /// `pL` of a point on emissive triangle `prim` (0 for other triangles).
+    #[inline]
+    pub fn pdf_area(&self, prim: u32) -> f32 {
+        self.triangle_pdf_area[prim as usize]
+    }
+
+    /// Samples an emitter by power and a point on it uniformly.
+    pub fn sample(&self, scene: &Scene, u_pick: f32, u_pos: Vec2) -> Option<LightSample> {
+        let d = self.distribution.as_ref()?;
+        let (k, pmf) = d.sample(u_pick);
+        Some(match self.emitters[k] {
+            Emitter::Triangle(t) => {
+                let [a, b, c] = scene.triangle(t);
+                let bary = uniform_triangle(u_pos);
+                LightSample {
+                    position: a * (1.0 - bary.x - bary.y) + b * bary.x + c * bary.y,
+                    normal: Some(scene.normals[t as usize]),
+                    emission: scene.materials[scene.tri_material[t as usize] as usize].emission,
+                    pdf: self.triangle_pdf_area[t as usize],
+                }
+            }
+            Emitter::Point(i) => {
+                let light = &scene.point_lights[i as usize];
+                LightSample {
+                    position: Vec3::from_array(light.position),
+                    normal: None,
+                    emission: Vec3::from_array(light.intensity),
+                    pdf: pmf as f32,
+                }
+            }
+        })
+    }
+
+    /// Samples the start of a light path: a point as in [`Lights::sample`], and a direction,
+    /// cosine-distributed about an area emitter's normal or uniform for a point light.
+    pub fn sample_emission(
+        &self,
+        scene: &Scene,
+        u_pick: f32,
+        u_pos: Vec2,
+        u_dir: Vec2,
+    ) -> Option<EmissionSample> {
+        let s = self.sample(scene, u_pick, u_pos)?;
+        match s.normal {
+            Some(n) => {
+                let local = cosine_hemisphere(u_dir);
+                let pdf_direction = local.z / PI;
+                if pdf_direction <= 0.0 {
+                    return None;
+                }
+                // Le cos / (pL cos/pi) = Le pi / pL.
+                Some(EmissionSample {
+                    position: s.position,
+                    normal: Some(n),
+                    direction: Frame::from_z(n).to_world(local),
+                    power: s.emission * (local.z / (s.pdf * pdf_direction)),
+                    pdf_position: s.pdf,
+                    pdf_direction,
+                })
+            }
+            None => {
+                let pdf_direction = 1.0 / (4.0 * PI);
+                Some(EmissionSample {
+                    position: s.position,
+                    normal: None,
+                    direction: uniform_sphere(u_dir),
+                    power: s.emission / (s.pdf * pdf_direction),
+                    pdf_position: s.pdf,
+                    pdf_direction,
+                })
+            }
+        }
+    }
+}

@@ -1,0 +1,446 @@
+//! Loading `scene.toml` + OBJ/MTL (through `tobj`) into a validated [`Scene`].
+//!
+//! ```toml
+//! mesh = "cornell-box.obj"      # relative to scene.toml; its mtllib is relative to the OBJ
+//! [camera]                      # see camera.rs
+//! [render]                      # optional defaults: method, passes, light_paths, time
+//! [[point_light]]               # optional, any number
+//! position = [278.0, 274.4, 279.6]
+//! intensity = [1e5, 1e5, 1e5]   # W/sr
+//! ```
+//!
+//! Every error names the file (and the line, where it can be known) and what is wrong. Input is
+//! checked line by line before `tobj` sees it, because `tobj` reports neither lines nor
+//! non-finite numbers.
+
+use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial};
+use crate::material::{Dielectric, Lambert, Material, Mirror, Phong};
+use anyhow::{anyhow, bail, Context, Result};
+use glam::Vec3;
+use serde::Deserialize;
+use std::collections::HashMap;
+use std::io::BufReader;
+use std::path::{Path, PathBuf};
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct SceneFile {
+    mesh: String,
+    camera: CameraFile,
+    #[serde(default)]
+    render: RenderDefaults,
+    #[serde(default, rename = "point_light")]
+    point_lights: Vec<PointLight>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraFile {
+    position: [f32; 3],
+    look_at: [f32; 3],
+    up: [f32; 3],
+    fov: f32,
+    width: u32,
+    height: u32,
+}
+
+/// Where the files of a scene come from: a directory on disk, or the built-in Cornell box.
+trait SceneFiles {
+    /// The text of `rel` (relative to the scene's base) and a label for messages.
+    fn read(&self, rel: &Path) -> Result<(String, String)>;
+}
+
+struct DiskFiles {
+    base: PathBuf,
+}
+
+impl SceneFiles for DiskFiles {
+    fn read(&self, rel: &Path) -> Result<(String, String)> {
+        let path = self.base.join(rel);
+        let label = path.display().to_string();
+        let text = std::fs::read_to_string(&path).with_context(|| format!("{label}: cannot read"))?;
+        Ok((text, label))
+    }
+}
+
+struct EmbeddedFiles(&'static [(&'static str, &'static str)]);
+
+impl SceneFiles for EmbeddedFiles {
+    fn read(&self, rel: &Path) -> Result<(String, String)> {
+        let name = rel.to_string_lossy();
+        self.0
+            .iter()
+            .find(|(n, _)| *n == name)
+            .map(|(n, text)| (text.to_string(), format!("<built-in>/{n}")))
+            .ok_or_else(|| anyhow!("<built-in>/{name}: no such built-in file"))
+    }
+}
+
+const BUILTIN_CORNELL: &[(&str, &str)] = &[
+    (
+        "scene.toml",
+        include_str!("../../scenes/cornell-box/scene.toml"),
+    ),
+    (
+        "cornell-box.obj",
+        include_str!("../../scenes/cornell-box/cornell-box.obj"),
+    ),
+    (
+        "cornell-box.mtl",
+        include_str!("../../scenes/cornell-box/cornell-box.mtl"),
+    ),
+];
+
+/// The Cornell box built into the binary (the same files as `scenes/cornell-box`).
+pub fn builtin_cornell_box() -> Result<Scene> {
+    load_with("cornell-box", &EmbeddedFiles(BUILTIN_CORNELL))
+}
+
+/// Loads a scene from its directory or its `scene.toml`.
+pub fn load_scene(path: &Path) -> Result<Scene> {
+    let toml_path = if path.is_dir() {
+        path.join("scene.toml")
+    } else {
+        path.to_path_buf()
+    };
+    if !toml_path.is_file() {
+        bail!(
+            "{}: no such scene (expected a scene directory or its scene.toml)",
+            toml_path.display()
+        );
+    }
+    let base = toml_path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let name = base
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
+    let file_name = toml_path
+        .file_name()
+        .map(PathBuf::from)
+        .unwrap_or_else(|| PathBuf::from("scene.toml"));
+    load_toml_named(&name, &DiskFiles { base }, &file_name)
+}
+
+fn load_with(name: &str, files: &dyn SceneFiles) -> Result<Scene> {
+    load_toml_named(name, files, Path::new("scene.toml"))
+}
+
+fn finite3(v: [f32; 3], what: &str, label: &str) -> Result<Vec3> {
+    if v.iter().all(|x| x.is_finite()) {
+        Ok(Vec3::from_array(v))
+    } else {
+        bail!("{label}: {what} has a non-finite component: {v:?}")
+    }
+}
+
+fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Result<Scene> {
+    let (text, label) = files.read(toml_rel)?;
+    let file: SceneFile = toml::from_str(&text).map_err(|e| anyhow!("{label}: {e}"))?;
+
+    let c = &file.camera;
+    const MAX_PIXELS: u64 = 1 << 26;
+    if c.width as u64 * c.height as u64 > MAX_PIXELS {
+        bail!(
+            "{label}: camera resolution {} x {} exceeds the limit of {MAX_PIXELS} pixels",
+            c.width,
+            c.height
+        );
+    }
+    let camera = Camera::new(
+        finite3(c.position, "camera position", &label)?,
+        finite3(c.look_at, "camera look_at", &label)?,
+        finite3(c.up, "camera up", &label)?,
+        c.fov,
+        c.width,
+        c.height,
+    )
+    .map_err(|e| anyhow!("{label}: {e}"))?;
+
+    for (i, light) in file.point_lights.iter().enumerate() {
+        finite3(light.position, &format!("point_light {i} position"), &label)?;
+        let intensity = finite3(light.intensity, &format!("point_light {i} intensity"), &label)?;
+        if intensity.min_element() < 0.0 {
+            bail!("{label}: point_light {i} has a negative intensity {intensity}");
+        }
+    }
+    check_render_defaults(&file.render, &label)?;
+
+    let obj_rel = toml_rel.parent().unwrap_or(Path::new("")).join(&file.mesh);
+    let (obj_text, obj_label) = files.read(&obj_rel)?;
+    let mut scene = load_obj(name, &obj_text, &obj_label, &obj_rel, files)?;
+    scene.camera = camera;
+    scene.point_lights = file.point_lights;
+    scene.defaults = file.render;
+    scene.source = label;
+    for light in &scene.point_lights {
+        let p = Vec3::from_array(light.position);
+        scene.bounds_min = scene.bounds_min.min(p);
+        scene.bounds_max = scene.bounds_max.max(p);
+    }
+    Ok(scene)
+}
+
+fn check_render_defaults(r: &RenderDefaults, label: &str) -> Result<()> {
+    if r.passes == Some(0) {
+        bail!("{label}: render.passes must be at least 1");
+    }
+    if r.light_paths == Some(0) {
+        bail!("{label}: render.light_paths must be at least 1");
+    }
+    if let Some(t) = r.time {
+        if !(t.is_finite() && t > 0.0) {
+            bail!("{label}: render.time must be a positive number of seconds, got {t}");
+        }
+    }
+    Ok(())
+}
+
+/// Checks the numbers of every `v` and `f` line, so that errors carry line numbers.
+fn check_obj_lines(text: &str, label: &str) -> Result<()> {
+    for (i, line) in text.lines().enumerate() {
+        let mut words = line.split_whitespace();
+        let line_no = i + 1;
+        match words.next() {
+            Some("v") => {
+                let coords: Vec<&str> = words.collect();
+                if coords.len() < 3 {
+                    bail!("{label}:{line_no}: vertex needs three coordinates: '{line}'");
+                }
+                for w in &coords[..3] {
+                    match w.parse::<f32>() {
+                        Ok(x) if x.is_finite() => {}
+                        Ok(_) => bail!("{label}:{line_no}: vertex has a non-finite coordinate '{w}'"),
+                        Err(_) => bail!("{label}:{line_no}: vertex coordinate '{w}' is not a number"),
+                    }
+                }
+            }
+            Some("f") => {
+                let corners: Vec<&str> = words.collect();
+                if corners.len() < 3 {
+                    bail!("{label}:{line_no}: face needs at least three vertices: '{line}'");
+                }
+                for w in corners {
+                    let index = w.split('/').next().unwrap_or("");
+                    match index.parse::<i64>() {
+                        Ok(k) if k != 0 => {}
+                        _ => bail!("{label}:{line_no}: face vertex '{w}' is not a valid index"),
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(())
+}
+
+/// MTL keys wisp understands; `Ka`, `d` and `Tf` are accepted and ignored.
+const MTL_KEYS: &[&str] = &[
+    "newmtl", "Kd", "Ks", "Ke", "Ns", "Ni", "illum", "Ka", "d", "Tf",
+];
+
+/// Checks every MTL line for known keys and finite numbers; returns each material's line.
+fn check_mtl_lines(text: &str, label: &str) -> Result<HashMap<String, usize>> {
+    let mut lines = HashMap::new();
+    for (i, line) in text.lines().enumerate() {
+        let line_no = i + 1;
+        let mut words = line.split_whitespace();
+        let Some(key) = words.next() else { continue };
+        if key.starts_with('#') {
+            continue;
+        }
+        if !MTL_KEYS.contains(&key) {
+            bail!(
+                "{label}:{line_no}: unknown or unsupported material key '{key}' (wisp reads {})",
+                MTL_KEYS.join(", ")
+            );
+        }
+        let args: Vec<&str> = words.collect();
+        match key {
+            "newmtl" => {
+                let name = args.join(" ");
+                if name.is_empty() {
+                    bail!("{label}:{line_no}: newmtl without a name");
+                }
+                lines.insert(name, line_no);
+            }
+            "Kd" | "Ks" | "Ke" | "Ka" | "Tf" | "Ns" | "Ni" | "d" | "illum" => {
+                let want = if matches!(key, "Ns" | "Ni" | "d" | "illum") { 1 } else { 3 };
+                if args.len() != want {
+                    bail!("{label}:{line_no}: {key} needs {want} number(s), got '{}'", args.join(" "));
+                }
+                for w in args {
+                    match w.parse::<f32>() {
+                        Ok(x) if x.is_finite() => {}
+                        _ => bail!("{label}:{line_no}: {key} value '{w}' is not a finite number"),
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+    Ok(lines)
+}
+
+fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Result<SceneMaterial> {
+    let at = match line {
+        Some(l) => format!("{label}:{l}: material '{}'", m.name),
+        None => format!("{label}: material '{}'", m.name),
+    };
+    let kd = Vec3::from_array(m.diffuse.unwrap_or([0.0; 3]));
+    let ks = Vec3::from_array(m.specular.unwrap_or([0.0; 3]));
+    let ke = Vec3::from_array(m.emissive.unwrap_or([0.0; 3]));
+    let in_unit = |c: Vec3, key: &str| -> Result<()> {
+        if c.min_element() < 0.0 || c.max_element() > 1.0 {
+            bail!("{at}: {key} {c} must lie in [0, 1] per channel (an albedo above 1 creates energy)");
+        }
+        Ok(())
+    };
+    in_unit(kd, "Kd")?;
+    in_unit(ks, "Ks")?;
+    if ke.min_element() < 0.0 {
+        bail!("{at}: Ke {ke} must not be negative");
+    }
+    if !m.unknown_param.is_empty() {
+        let keys: Vec<&String> = m.unknown_param.keys().collect();
+        bail!("{at}: unknown material keys {keys:?}");
+    }
+    let illum = m.illumination_model.unwrap_or(if ks.max_element() > 0.0 { 2 } else { 1 });
+    let bsdf = match illum {
+        3 | 5 => Material::Mirror(Mirror { ks }),
+        4 | 6 | 7 => {
+            let ior = m
+                .optical_density
+                .ok_or_else(|| anyhow!("{at}: a dielectric (illum {illum}) needs Ni"))?;
+            if !(ior > 0.0) {
+                bail!("{at}: Ni {ior} must be positive");
+            }
+            Material::Dielectric(Dielectric { ior })
+        }
+        2 if ks.max_element() > 0.0 => {
+            if (kd + ks).max_element() > 1.0 {
+                bail!("{at}: Kd + Ks = {} exceeds 1 in some channel", kd + ks);
+            }
+            let exponent = m.shininess.unwrap_or(1.0);
+            if !(exponent >= 0.0) {
+                bail!("{at}: Ns {exponent} must not be negative");
+            }
+            Material::Phong(Phong { kd, ks, exponent })
+        }
+        0..=2 => Material::Lambert(Lambert { kd }),
+        other => bail!("{at}: illum {other} is not supported (use 1, 2, 3, 5 or 7)"),
+    };
+    Ok(SceneMaterial {
+        name: m.name.clone(),
+        bsdf,
+        emission: ke,
+    })
+}
+
+fn load_obj(
+    name: &str,
+    obj_text: &str,
+    obj_label: &str,
+    obj_rel: &Path,
+    files: &dyn SceneFiles,
+) -> Result<Scene> {
+    check_obj_lines(obj_text, obj_label)?;
+    let obj_dir = obj_rel.parent().unwrap_or(Path::new("")).to_path_buf();
+    let mtl_errors = std::cell::RefCell::new(None::<anyhow::Error>);
+    let mtl_lines = std::cell::RefCell::new(HashMap::new());
+    let mtl_label = std::cell::RefCell::new(String::new());
+    let options = tobj::LoadOptions {
+        triangulate: true,
+        single_index: false,
+        ignore_points: true,
+        ignore_lines: true,
+    };
+    let loaded = tobj::load_obj_buf(&mut BufReader::new(obj_text.as_bytes()), &options, |mtl| {
+        let rel = obj_dir.join(mtl);
+        let result = files.read(&rel).and_then(|(text, label)| {
+            *mtl_lines.borrow_mut() = check_mtl_lines(&text, &label)?;
+            *mtl_label.borrow_mut() = label;
+            Ok(text)
+        });
+        match result {
+            Ok(text) => tobj::load_mtl_buf(&mut BufReader::new(text.as_bytes())),
+            Err(e) => {
+                *mtl_errors.borrow_mut() = Some(e);
+                Err(tobj::LoadError::OpenFileFailed)
+            }
+        }
+    });
+    if let Some(e) = mtl_errors.into_inner() {
+        return Err(e);
+    }
+    let (models, materials) = loaded.map_err(|e| anyhow!("{obj_label}: cannot parse OBJ: {e}"))?;
+    let mtl_label = mtl_label.into_inner();
+    let mtl_lines = mtl_lines.into_inner();
+    let materials = materials.map_err(|e| anyhow!("{mtl_label}: cannot parse MTL: {e}"))?;
+
+    let mut scene_materials = materials
+        .iter()
+        .map(|m| convert_material(m, &mtl_label, mtl_lines.get(&m.name).copied()))
+        .collect::<Result<Vec<_>>>()?;
+    let default_material = scene_materials.len() as u32;
+    scene_materials.push(SceneMaterial {
+        name: "default".into(),
+        bsdf: Material::Lambert(Lambert {
+            kd: Vec3::splat(0.5),
+        }),
+        emission: Vec3::ZERO,
+    });
+
+    let mut scene = Scene {
+        name: name.to_string(),
+        source: String::new(),
+        positions: Vec::new(),
+        indices: Vec::new(),
+        normals: Vec::new(),
+        areas: Vec::new(),
+        tri_material: Vec::new(),
+        tri_object: Vec::new(),
+        objects: Vec::new(),
+        materials: scene_materials,
+        point_lights: Vec::new(),
+        camera: Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Y, 45.0, 1, 1).map_err(|e| anyhow!(e))?,
+        defaults: RenderDefaults::default(),
+        bounds_min: Vec3::splat(f32::INFINITY),
+        bounds_max: Vec3::splat(f32::NEG_INFINITY),
+        skipped_degenerate: 0,
+    };
+    for model in &models {
+        let mesh = &model.mesh;
+        let base = scene.positions.len() as u32;
+        for p in mesh.positions.chunks_exact(3) {
+            let v = Vec3::new(p[0], p[1], p[2]);
+            scene.bounds_min = scene.bounds_min.min(v);
+            scene.bounds_max = scene.bounds_max.max(v);
+            scene.positions.push(v);
+        }
+        let object = scene.objects.len() as u32;
+        scene.objects.push(model.name.clone());
+        let material = mesh.material_id.map_or(default_material, |m| m as u32);
+        for tri in mesh.indices.chunks_exact(3) {
+            let idx = [base + tri[0], base + tri[1], base + tri[2]];
+            if idx.iter().any(|&i| i as usize >= scene.positions.len()) {
+                bail!("{obj_label}: face index out of range in object '{}'", model.name);
+            }
+            let [a, b, c] = idx.map(|i| scene.positions[i as usize]);
+            let cross = (b - a).cross(c - a);
+            let area = 0.5 * cross.length();
+            if !(area > 0.0 && area.is_finite()) {
+                scene.skipped_degenerate += 1;
+                continue;
+            }
+            scene.indices.push(idx);
+            scene.normals.push(cross.normalize());
+            scene.areas.push(area);
+            scene.tri_material.push(material);
+            scene.tri_object.push(object);
+        }
+    }
+    if scene.indices.is_empty() {
+        bail!("{obj_label}: the mesh has no (non-degenerate) triangles");
+    }
+    Ok(scene)
+}

@@ -1,0 +1,161 @@
+//! The scene: a triangle soup with per-triangle materials, point lights and a camera.
+//!
+//! Shading data lives here, not in the ray-tracing backend: a backend reports a triangle index
+//! and barycentrics, and [`Scene::surface`] turns them into a point, a normal and a material.
+
+pub mod camera;
+pub mod lights;
+pub mod loader;
+
+pub use camera::Camera;
+pub use lights::{EmissionSample, LightSample, Lights};
+pub use loader::{builtin_cornell_box, load_scene};
+
+use crate::accel::{Hit, TriangleSoup};
+use crate::material::Material;
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// A named material: how it scatters and what it emits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneMaterial {
+    pub name: String,
+    pub bsdf: Material,
+    /// Radiance emitted on the front side of the geometric normal (MTL `Ke`).
+    pub emission: Vec3,
+}
+
+impl SceneMaterial {
+    /// Whether the material emits.
+    pub fn is_emitter(&self) -> bool {
+        self.emission.max_element() > 0.0
+    }
+}
+
+/// An isotropic point light (DESIGN.md section 3): `intensity` in W/sr.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PointLight {
+    pub position: [f32; 3],
+    pub intensity: [f32; 3],
+}
+
+/// Render settings a scene file may suggest; the command line overrides them.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RenderDefaults {
+    pub method: Option<String>,
+    pub passes: Option<u32>,
+    pub light_paths: Option<u32>,
+    pub time: Option<f64>,
+}
+
+/// A point on a surface, found by a ray.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    pub p: Vec3,
+    /// Unit geometric normal from the triangle's winding.
+    pub n: Vec3,
+    pub prim: u32,
+    pub material: u32,
+}
+
+/// A loaded, validated scene.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// Short name (the scene directory's name).
+    pub name: String,
+    /// Where it came from, for messages.
+    pub source: String,
+    pub positions: Vec<Vec3>,
+    pub indices: Vec<[u32; 3]>,
+    /// Unit geometric normal per triangle, `normalize((v1-v0) x (v2-v0))`.
+    pub normals: Vec<Vec3>,
+    pub areas: Vec<f32>,
+    pub tri_material: Vec<u32>,
+    /// Index into `objects` per triangle (OBJ `o`/`g` groups).
+    pub tri_object: Vec<u32>,
+    pub objects: Vec<String>,
+    pub materials: Vec<SceneMaterial>,
+    pub point_lights: Vec<PointLight>,
+    pub camera: Camera,
+    pub defaults: RenderDefaults,
+    pub bounds_min: Vec3,
+    pub bounds_max: Vec3,
+    /// Zero-area (or non-finite-area) triangles dropped at load time.
+    pub skipped_degenerate: usize,
+}
+
+impl Scene {
+    /// Number of triangles.
+    pub fn triangle_count(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// The geometry for a ray-tracing backend.
+    pub fn soup(&self) -> TriangleSoup {
+        TriangleSoup {
+            positions: self.positions.clone(),
+            indices: self.indices.clone(),
+        }
+    }
+
+    /// The three vertices of triangle `prim`.
+    #[inline]
+    pub fn triangle(&self, prim: u32) -> [Vec3; 3] {
+        let [a, b, c] = self.indices[prim as usize];
+        [
+            self.positions[a as usize],
+            self.positions[b as usize],
+            self.positions[c as usize],
+        ]
+    }
+
+    /// The surface point of a hit, from barycentrics (more accurate than `o + t d`).
+    #[inline]
+    pub fn surface(&self, hit: &Hit) -> SurfacePoint {
+        let [a, b, c] = self.triangle(hit.prim);
+        SurfacePoint {
+            p: a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v,
+            n: self.normals[hit.prim as usize],
+            prim: hit.prim,
+            material: self.tri_material[hit.prim as usize],
+        }
+    }
+
+    /// The material of a surface point.
+    #[inline]
+    pub fn material(&self, sp: &SurfacePoint) -> &SceneMaterial {
+        &self.materials[sp.material as usize]
+    }
+
+    /// Length of the bounding box's diagonal.
+    pub fn diagonal(&self) -> f32 {
+        (self.bounds_max - self.bounds_min).length()
+    }
+
+    /// Whether any triangle has a Dirac material (mirror, glass).
+    pub fn has_dirac(&self) -> bool {
+        self.used_materials().any(|m| m.bsdf.is_dirac())
+    }
+
+    /// Whether any triangle has a glossy material.
+    pub fn has_glossy(&self) -> bool {
+        self.used_materials().any(|m| m.bsdf.is_glossy())
+    }
+
+    /// Whether the scene has any emitter (emissive triangle or point light).
+    pub fn has_emitters(&self) -> bool {
+        !self.point_lights.is_empty() || self.used_materials().any(|m| m.is_emitter())
+    }
+
+    fn used_materials(&self) -> impl Iterator<Item = &SceneMaterial> {
+        let mut used = vec![false; self.materials.len()];
+        for &m in &self.tri_material {
+            used[m as usize] = true;
+        }
+        self.materials
+            .iter()
+            .zip(used)
+            .filter_map(|(m, u)| u.then_some(m))
+    }
+}

@@ -1,0 +1,63 @@
+//! `--method ao` (ambient occlusion) and `--method normals`: debug views that need no lights.
+
+use super::{Context, PixelEstimator, PixelSample};
+use crate::accel::Ray;
+use crate::sampling::{cosine_hemisphere, Frame, Rng};
+use crate::stats::Counters;
+use glam::Vec3;
+
+/// Ambient occlusion: the cosine-weighted share of the hemisphere unblocked within `radius`.
+pub struct AmbientOcclusion {
+    /// Occlusion distance (a fraction of the scene diagonal is a good default).
+    pub radius: f32,
+}
+
+impl PixelEstimator for AmbientOcclusion {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> PixelSample {
+        let camera = &ctx.scene.camera;
+        let dir = camera.pixel_direction(px, py, rng.uniform2());
+        counters.rays.camera += 1;
+        let Some((_, x)) = ctx.trace(&Ray::new(camera.position, dir, f32::INFINITY)) else {
+            return PixelSample::plain(Vec3::ZERO);
+        };
+        let n = if x.n.dot(dir) > 0.0 { -x.n } else { x.n };
+        let wi = Frame::from_z(n).to_world(cosine_hemisphere(rng.uniform2()));
+        let target = x.p + wi * self.radius;
+        counters.rays.shadow_direct += 1;
+        let open = ctx.visible(x.p, n, target, None);
+        PixelSample::plain(if open { Vec3::ONE } else { Vec3::ZERO })
+    }
+}
+
+/// Geometric normals mapped to colours, `0.5 (n + 1)`, on the side facing the camera.
+pub struct Normals;
+
+impl PixelEstimator for Normals {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> PixelSample {
+        let camera = &ctx.scene.camera;
+        let dir = camera.pixel_direction(px, py, rng.uniform2());
+        counters.rays.camera += 1;
+        let value = match ctx.trace(&Ray::new(camera.position, dir, f32::INFINITY)) {
+            Some((_, x)) => {
+                let n = if x.n.dot(dir) > 0.0 { -x.n } else { x.n };
+                0.5 * (n + Vec3::ONE)
+            }
+            None => Vec3::ZERO,
+        };
+        PixelSample::plain(value)
+    }
+}

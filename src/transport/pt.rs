@@ -1,0 +1,143 @@
+//! `--method pt`: the reference path tracer (DESIGN.md section 4).
+//!
+//! Next-event estimation and BSDF sampling combined by the power heuristic, Russian roulette with
+//! the material's `q`, emission after Dirac bounces counted in full, no depth limit but a safety
+//! cap of [`MAX_PATH_LENGTH`] bounces whose hits are counted.
+
+use super::direct::{emission_mis_weight, emitted, sample_light};
+use super::{Context, PixelEstimator, PixelSample, MAX_PATH_LENGTH};
+use crate::accel::{Hit, Ray};
+use crate::sampling::Rng;
+use crate::scene::SurfacePoint;
+use crate::stats::Counters;
+use glam::Vec3;
+
+/// The state of a path between two vertices.
+#[derive(Clone, Copy, Debug)]
+pub struct PathState {
+    /// Throughput from the eye to the next vertex.
+    pub beta: Vec3,
+    /// Whether the last scattering was Dirac (or the ray is the camera's): emission found next
+    /// counts in full, since light sampling cannot produce it.
+    pub specular: bool,
+    /// Solid-angle pdf of the last BSDF sample, for the MIS weight of emission found next.
+    pub prev_pdf: f32,
+    /// The vertex the ray leaves from.
+    pub prev_p: Vec3,
+    /// Number of vertices already on the path.
+    pub depth: u32,
+}
+
+impl PathState {
+    /// The state of a camera ray.
+    pub fn camera(origin: Vec3) -> PathState {
+        PathState {
+            beta: Vec3::ONE,
+            specular: true,
+            prev_pdf: 0.0,
+            prev_p: origin,
+            depth: 0,
+        }
+    }
+}
+
+/// Radiance arriving along `ray` in path state `state`. `first` is the ray's closest hit when the
+/// caller has already traced it; `skip_first_emission` leaves out the emission of that first
+/// vertex (when the caller counts it elsewhere).
+pub fn radiance(
+    ctx: &Context,
+    mut ray: Ray,
+    mut state: PathState,
+    mut first: Option<Option<(Hit, SurfacePoint)>>,
+    skip_first_emission: bool,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> Vec3 {
+    let mut l = Vec3::ZERO;
+    let mut skip_emission = skip_first_emission;
+    loop {
+        if state.depth >= MAX_PATH_LENGTH {
+            counters.depth_cap += 1;
+            break;
+        }
+        let found = match first.take() {
+            Some(found) => found,
+            None => {
+                if state.depth == 0 {
+                    counters.rays.camera += 1;
+                } else {
+                    counters.rays.bounce += 1;
+                }
+                ctx.trace(&ray)
+            }
+        };
+        let Some((_, x)) = found else { break };
+        let wo = -ray.direction().normalize();
+        let material = ctx.scene.material(&x);
+
+        if !std::mem::take(&mut skip_emission) {
+            let le = emitted(ctx, &x, wo);
+            if le != Vec3::ZERO {
+                let w = if state.specular {
+                    1.0
+                } else {
+                    emission_mis_weight(ctx, state.prev_p, &x, wo, state.prev_pdf)
+                };
+                l += state.beta * le * w;
+            }
+        }
+
+        let bsdf = &material.bsdf;
+        if !bsdf.is_dirac() {
+            l += state.beta * sample_light(ctx, &x, bsdf, wo, rng, counters);
+        }
+        let u_lobe = rng.uniform();
+        let u = rng.uniform2();
+        let Some(s) = bsdf.sample(x.n, wo, u, u_lobe) else {
+            break;
+        };
+        let q = bsdf.continuation();
+        if !(rng.uniform() < q) {
+            break;
+        }
+        state.beta *= s.weight / q;
+        state.specular = s.dirac;
+        state.prev_pdf = s.pdf;
+        state.prev_p = x.p;
+        state.depth += 1;
+        ray = Ray::new(
+            crate::geometry::offset_ray_origin(x.p, x.n, s.wi),
+            s.wi,
+            f32::INFINITY,
+        );
+    }
+    l
+}
+
+/// The path tracer as a pixel estimator.
+pub struct PathTracer;
+
+impl PixelEstimator for PathTracer {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> PixelSample {
+        let camera = &ctx.scene.camera;
+        let dir = camera.pixel_direction(px, py, rng.uniform2());
+        let ray = Ray::new(camera.position, dir, f32::INFINITY);
+        let l = radiance(
+            ctx,
+            ray,
+            PathState::camera(camera.position),
+            None,
+            false,
+            rng,
+            counters,
+        );
+        PixelSample::plain(l)
+    }
+}

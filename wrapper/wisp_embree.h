@@ -1,0 +1,40 @@
+/* The Embree API surface wisp uses, for bindgen, plus a small shim that hides the differences
+ * between Embree 3 and Embree 4 (intersection context vs. optional arguments, Embree 4's missing
+ * stream call) and provides what bindgen cannot see (static-inline initialisers, macros). */
+#ifndef WISP_EMBREE_H
+#define WISP_EMBREE_H
+
+#ifdef WISP_EMBREE4
+#include <embree4/rtcore.h>
+#else
+#include <embree3/rtcore.h>
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Major version of the Embree headers the shim was compiled against (3 or 4). */
+int wisp_embree_major_version(void);
+
+/* RTC_INVALID_GEOMETRY_ID, a macro with a cast that bindgen does not emit. */
+unsigned int wisp_invalid_geometry_id(void);
+
+/* Closest hit of one ray; fills rayhit->hit and rayhit->ray.tfar. */
+void wisp_intersect1(RTCScene scene, struct RTCRayHit* rayhit);
+
+/* Occlusion of one ray: ray->tfar becomes -inf when the ray is blocked. */
+void wisp_occluded1(RTCScene scene, struct RTCRay* ray);
+
+/* Occlusion of up to 16 rays in SoA layout; `valid` must be 64-byte aligned (-1 = active). */
+void wisp_occluded16(const int* valid, RTCScene scene, struct RTCRay16* rays);
+
+/* Occlusion of `count` rays stored as an array of RTCRay (a stream in Embree 3; a loop over
+ * rtcOccluded1 in Embree 4, which has no stream API). */
+void wisp_occluded1m(RTCScene scene, struct RTCRay* rays, unsigned int count);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
