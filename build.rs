@@ -16,13 +16,18 @@ struct Embree {
 fn find_in(prefix: &Path) -> Option<Embree> {
     for (major, header) in [(4, "embree4/rtcore.h"), (3, "embree3/rtcore.h")] {
         if prefix.join("include").join(header).is_file() {
-            let lib_dir = ["lib", "lib64", "lib/x86_64-linux-gnu", "lib/aarch64-linux-gnu"]
-                .iter()
-                .map(|d| prefix.join(d))
-                .find(|d| {
-                    let name = format!("libembree{major}.so");
-                    d.join(&name).exists() || d.join(format!("{name}.{major}")).exists()
-                });
+            let lib_dir = [
+                "lib",
+                "lib64",
+                "lib/x86_64-linux-gnu",
+                "lib/aarch64-linux-gnu",
+            ]
+            .iter()
+            .map(|d| prefix.join(d))
+            .find(|d| {
+                let name = format!("libembree{major}.so");
+                d.join(&name).exists() || d.join(format!("{name}.{major}")).exists()
+            });
             return Some(Embree {
                 major,
                 include: Some(prefix.join("include")),

@@ -109,7 +109,11 @@ impl Image {
 
 /// The sRGB transfer function of a linear value, clamped and quantised to 8 bits.
 pub fn encode_srgb(linear: f32) -> u8 {
-    let x = if linear.is_finite() { linear.clamp(0.0, 1.0) } else { 0.0 };
+    let x = if linear.is_finite() {
+        linear.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
     let s = if x <= 0.003_130_8 {
         12.92 * x
     } else {
@@ -131,7 +135,11 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
         _ => PathBuf::from("."),
     };
     if !dir.is_dir() {
-        bail!("{}: the directory {} does not exist", path.display(), dir.display());
+        bail!(
+            "{}: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
     }
     let file_name = path
         .file_name()
@@ -141,8 +149,12 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
     let result = write(&tmp)
         .with_context(|| format!("{}: cannot write", path.display()))
         .and_then(|()| {
-            std::fs::rename(&tmp, path)
-                .with_context(|| format!("{}: cannot move the finished file into place", path.display()))
+            std::fs::rename(&tmp, path).with_context(|| {
+                format!(
+                    "{}: cannot move the finished file into place",
+                    path.display()
+                )
+            })
         });
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);

@@ -10,7 +10,11 @@ use wisp::render::{render, Method, RenderConfig};
 use wisp::scene::{builtin_cornell_box, load_scene, Scene};
 
 #[derive(Parser)]
-#[command(name = "wisp", version, about = "Indirect photon mapping with weighted importance sampling, on Embree")]
+#[command(
+    name = "wisp",
+    version,
+    about = "Indirect photon mapping with weighted importance sampling, on Embree"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
@@ -107,7 +111,11 @@ fn check_writable(path: &Path, what: &str) -> Result<()> {
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        bail!("{what} {}: the directory {} does not exist", path.display(), dir.display());
+        bail!(
+            "{what} {}: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
     }
     if path.is_dir() {
         bail!("{what} {} is a directory", path.display());
@@ -138,7 +146,11 @@ fn run_render(args: RenderArgs) -> Result<()> {
     let reference = match &args.reference {
         Some(r) => {
             if same_file(r, &output) || same_file(r, &preview) {
-                bail!("the output {} would overwrite the reference {}", output.display(), r.display());
+                bail!(
+                    "the output {} would overwrite the reference {}",
+                    output.display(),
+                    r.display()
+                );
             }
             let image = Image::read_exr(r)?;
             if (image.width, image.height) != (scene.camera.width, scene.camera.height) {
@@ -158,15 +170,19 @@ fn run_render(args: RenderArgs) -> Result<()> {
 
     let method = match (args.method, &scene.defaults.method) {
         (Some(m), _) => m,
-        (None, Some(name)) => <Method as clap::ValueEnum>::from_str(name, false)
-            .map_err(|_| anyhow::anyhow!("{}: render.method '{name}' is not a method", scene.source))?,
+        (None, Some(name)) => <Method as clap::ValueEnum>::from_str(name, false).map_err(|_| {
+            anyhow::anyhow!("{}: render.method '{name}' is not a method", scene.source)
+        })?,
         (None, None) => Method::Pt,
     };
     let config = RenderConfig {
         method,
         passes: args.passes.or(scene.defaults.passes).unwrap_or(16),
         time: args.time.or(scene.defaults.time),
-        light_paths: args.light_paths.or(scene.defaults.light_paths).unwrap_or(1024),
+        light_paths: args
+            .light_paths
+            .or(scene.defaults.light_paths)
+            .unwrap_or(1024),
         seed: args.common.seed,
         threads: args.common.threads,
         backend: args.common.backend,
@@ -186,7 +202,9 @@ fn run_render(args: RenderArgs) -> Result<()> {
     let t_out = Instant::now();
     out.image.write_exr(&output)?;
     out.image.write_png(&preview, args.exposure)?;
-    out.stats.phases.insert("output".into(), t_out.elapsed().as_secs_f64());
+    out.stats
+        .phases
+        .insert("output".into(), t_out.elapsed().as_secs_f64());
     let mean = out.stats.image_mean;
     println!(
         "{}: {} x {}, {}, {} passes in {:.2} s ({:.1} M rays/s); mean RGB ({:.5}, {:.5}, {:.5})",
@@ -222,7 +240,10 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
     let dir = if args.scene.is_dir() {
         args.scene.clone()
     } else {
-        args.scene.parent().map(Path::to_path_buf).unwrap_or_default()
+        args.scene
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
     };
     let config = RenderConfig {
         method: Method::Pt,

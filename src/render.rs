@@ -184,7 +184,14 @@ impl<E: PixelEstimator> Estimator for Stateless<E> {
 struct Borrowed<'a, E>(&'a E);
 
 impl<E: PixelEstimator> PixelEstimator for Borrowed<'_, E> {
-    fn sample(&self, ctx: &Context, px: u32, py: u32, rng: &mut Rng, c: &mut Counters) -> PixelSample {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        rng: &mut Rng,
+        c: &mut Counters,
+    ) -> PixelSample {
         self.0.sample(ctx, px, py, rng, c)
     }
 }
@@ -216,7 +223,11 @@ pub fn render(scene: &Scene, config: &RenderConfig) -> Result<RenderOutput> {
 }
 
 /// Renders `scene` with a given estimator (the library's entry point for custom estimators).
-pub fn render_with(scene: &Scene, config: &RenderConfig, estimator: &dyn Estimator) -> Result<RenderOutput> {
+pub fn render_with(
+    scene: &Scene,
+    config: &RenderConfig,
+    estimator: &dyn Estimator,
+) -> Result<RenderOutput> {
     if config.passes == 0 {
         bail!("--passes must be at least 1");
     }
@@ -240,11 +251,14 @@ pub fn render_with(scene: &Scene, config: &RenderConfig, estimator: &dyn Estimat
     let t_build = Instant::now();
     let accel = accel::build(config.backend, &scene.soup(), threads)?;
     let lights = Lights::new(scene);
-    stats.phases.insert("build".into(), t_build.elapsed().as_secs_f64());
+    stats
+        .phases
+        .insert("build".into(), t_build.elapsed().as_secs_f64());
     if lights.is_empty() && matches!(config.method, Method::Pt) {
-        stats
-            .warnings
-            .push(format!("{}: the scene has no emitters: the image is black", scene.name));
+        stats.warnings.push(format!(
+            "{}: the scene has no emitters: the image is black",
+            scene.name
+        ));
     }
 
     let ctx = Context {
@@ -273,11 +287,18 @@ pub fn render_with(scene: &Scene, config: &RenderConfig, estimator: &dyn Estimat
                     for y in y0..(y0 + TILE).min(h) {
                         for x in x0..(x0 + TILE).min(w) {
                             let index = (y * w + x) as u64;
-                            let mut rng = Rng::new(config.seed, pass as u64, index, Purpose::Camera);
+                            let mut rng =
+                                Rng::new(config.seed, pass as u64, index, Purpose::Camera);
                             let mut s = pixel_estimator.sample(&ctx, x, y, &mut rng, &mut local);
-                            if !(s.direct.is_finite() && s.indirect.is_finite() && s.weight.is_finite()) {
+                            if !(s.direct.is_finite()
+                                && s.indirect.is_finite()
+                                && s.weight.is_finite())
+                            {
                                 local.nonfinite += 1;
-                                s = PixelSample { weight: 0.0, ..PixelSample::default() };
+                                s = PixelSample {
+                                    weight: 0.0,
+                                    ..PixelSample::default()
+                                };
                             }
                             out.push(s);
                         }
@@ -296,7 +317,10 @@ pub fn render_with(scene: &Scene, config: &RenderConfig, estimator: &dyn Estimat
             }
             acc.add_pass(pass, &pass_samples);
             progress.tick(t_render.elapsed().as_secs_f64());
-            if config.time.is_some_and(|t| t_render.elapsed().as_secs_f64() >= t) {
+            if config
+                .time
+                .is_some_and(|t| t_render.elapsed().as_secs_f64() >= t)
+            {
                 break;
             }
         }

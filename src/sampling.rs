@@ -212,9 +212,7 @@ impl Distribution1D {
 #[inline]
 pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
     let (a, b) = (pdf_a * pdf_a, pdf_b * pdf_b);
-    if a == 0.0 {
-        0.0
-    } else if !b.is_finite() {
+    if a == 0.0 || !b.is_finite() {
         0.0
     } else if !a.is_finite() {
         1.0

@@ -67,7 +67,11 @@ unsafe impl Send for DeviceInner {}
 // SAFETY: as above.
 unsafe impl Sync for DeviceInner {}
 
-unsafe extern "C" fn error_callback(user: *mut c_void, code: ffi::RTCError, message: *const c_char) {
+unsafe extern "C" fn error_callback(
+    user: *mut c_void,
+    code: ffi::RTCError,
+    message: *const c_char,
+) {
     let text = if message.is_null() {
         String::from("(no message)")
     } else {
@@ -152,15 +156,18 @@ impl SceneBuilder {
         positions: &[Vec3],
         indices: &[[u32; 3]],
     ) -> Result<u32, EmbreeError> {
-        if let Some(bad) = indices.iter().flatten().find(|&&i| i as usize >= positions.len()) {
+        if let Some(bad) = indices
+            .iter()
+            .flatten()
+            .find(|&&i| i as usize >= positions.len())
+        {
             return Err(EmbreeError::Device(format!(
                 "triangle index {bad} out of range for {} vertices",
                 positions.len()
             )));
         }
         // SAFETY: the device is alive; the geometry is released below after attaching.
-        let geom =
-            unsafe { ffi::rtcNewGeometry(self.device.raw, ffi::RTC_GEOMETRY_TYPE_TRIANGLE) };
+        let geom = unsafe { ffi::rtcNewGeometry(self.device.raw, ffi::RTC_GEOMETRY_TYPE_TRIANGLE) };
         self.device.take_error()?;
         if geom.is_null() {
             return Err(EmbreeError::Call("create a triangle geometry"));

@@ -83,7 +83,11 @@ impl Phong {
         let h = 1.0 / intervals as f64;
         let g = |t: f64| -> f64 {
             let s = t * t;
-            let u = if s == 0.0 { 0.0 } else { (s.ln() / (n + 1.0)).exp() };
+            let u = if s == 0.0 {
+                0.0
+            } else {
+                (s.ln() / (n + 1.0)).exp()
+            };
             azimuthal(u) * 2.0 * t
         };
         let mut sum = g(0.0) + g(1.0);

@@ -76,7 +76,8 @@ impl Lights {
         if let Some(d) = &distribution {
             for (k, e) in emitters.iter().enumerate() {
                 if let Emitter::Triangle(t) = *e {
-                    triangle_pdf_area[t as usize] = (d.pmf(k) / scene.areas[t as usize] as f64) as f32;
+                    triangle_pdf_area[t as usize] =
+                        (d.pmf(k) / scene.areas[t as usize] as f64) as f32;
                 }
             }
         }

@@ -58,7 +58,8 @@ impl SceneFiles for DiskFiles {
     fn read(&self, rel: &Path) -> Result<(String, String)> {
         let path = self.base.join(rel);
         let label = path.display().to_string();
-        let text = std::fs::read_to_string(&path).with_context(|| format!("{label}: cannot read"))?;
+        let text =
+            std::fs::read_to_string(&path).with_context(|| format!("{label}: cannot read"))?;
         Ok((text, label))
     }
 }
@@ -158,7 +159,11 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
 
     for (i, light) in file.point_lights.iter().enumerate() {
         finite3(light.position, &format!("point_light {i} position"), &label)?;
-        let intensity = finite3(light.intensity, &format!("point_light {i} intensity"), &label)?;
+        let intensity = finite3(
+            light.intensity,
+            &format!("point_light {i} intensity"),
+            &label,
+        )?;
         if intensity.min_element() < 0.0 {
             bail!("{label}: point_light {i} has a negative intensity {intensity}");
         }
@@ -209,8 +214,12 @@ fn check_obj_lines(text: &str, label: &str) -> Result<()> {
                 for w in &coords[..3] {
                     match w.parse::<f32>() {
                         Ok(x) if x.is_finite() => {}
-                        Ok(_) => bail!("{label}:{line_no}: vertex has a non-finite coordinate '{w}'"),
-                        Err(_) => bail!("{label}:{line_no}: vertex coordinate '{w}' is not a number"),
+                        Ok(_) => {
+                            bail!("{label}:{line_no}: vertex has a non-finite coordinate '{w}'")
+                        }
+                        Err(_) => {
+                            bail!("{label}:{line_no}: vertex coordinate '{w}' is not a number")
+                        }
                     }
                 }
             }
@@ -264,9 +273,16 @@ fn check_mtl_lines(text: &str, label: &str) -> Result<HashMap<String, usize>> {
                 lines.insert(name, line_no);
             }
             "Kd" | "Ks" | "Ke" | "Ka" | "Tf" | "Ns" | "Ni" | "d" | "illum" => {
-                let want = if matches!(key, "Ns" | "Ni" | "d" | "illum") { 1 } else { 3 };
+                let want = if matches!(key, "Ns" | "Ni" | "d" | "illum") {
+                    1
+                } else {
+                    3
+                };
                 if args.len() != want {
-                    bail!("{label}:{line_no}: {key} needs {want} number(s), got '{}'", args.join(" "));
+                    bail!(
+                        "{label}:{line_no}: {key} needs {want} number(s), got '{}'",
+                        args.join(" ")
+                    );
                 }
                 for w in args {
                     match w.parse::<f32>() {
@@ -291,7 +307,9 @@ fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Res
     let ke = Vec3::from_array(m.emissive.unwrap_or([0.0; 3]));
     let in_unit = |c: Vec3, key: &str| -> Result<()> {
         if c.min_element() < 0.0 || c.max_element() > 1.0 {
-            bail!("{at}: {key} {c} must lie in [0, 1] per channel (an albedo above 1 creates energy)");
+            bail!(
+                "{at}: {key} {c} must lie in [0, 1] per channel (an albedo above 1 creates energy)"
+            );
         }
         Ok(())
     };
@@ -304,7 +322,9 @@ fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Res
         let keys: Vec<&String> = m.unknown_param.keys().collect();
         bail!("{at}: unknown material keys {keys:?}");
     }
-    let illum = m.illumination_model.unwrap_or(if ks.max_element() > 0.0 { 2 } else { 1 });
+    let illum = m
+        .illumination_model
+        .unwrap_or(if ks.max_element() > 0.0 { 2 } else { 1 });
     let bsdf = match illum {
         3 | 5 => Material::Mirror(Mirror { ks }),
         4 | 6 | 7 => {
@@ -423,7 +443,10 @@ fn load_obj(
         for tri in mesh.indices.chunks_exact(3) {
             let idx = [base + tri[0], base + tri[1], base + tri[2]];
             if idx.iter().any(|&i| i as usize >= scene.positions.len()) {
-                bail!("{obj_label}: face index out of range in object '{}'", model.name);
+                bail!(
+                    "{obj_label}: face index out of range in object '{}'",
+                    model.name
+                );
             }
             let [a, b, c] = idx.map(|i| scene.positions[i as usize]);
             let cross = (b - a).cross(c - a);

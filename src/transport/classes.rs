@@ -64,7 +64,12 @@ pub struct FirstVertex {
 }
 
 /// Follows `ray` through up to [`MAX_DIRAC_CHAIN`] Dirac bounces to the first non-Dirac vertex.
-pub fn first_vertex(ctx: &Context, mut ray: Ray, rng: &mut Rng, counters: &mut Counters) -> FirstVertex {
+pub fn first_vertex(
+    ctx: &Context,
+    mut ray: Ray,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> FirstVertex {
     let mut beta = Vec3::ONE;
     let mut emission = Vec3::ZERO;
     for bounce in 0..=MAX_DIRAC_CHAIN {
@@ -84,7 +89,9 @@ pub fn first_vertex(ctx: &Context, mut ray: Ray, rng: &mut Rng, counters: &mut C
             break;
         }
         let u_lobe = rng.uniform();
-        let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe) else { break };
+        let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe) else {
+            break;
+        };
         beta *= s.weight;
         ray = Ray::new(offset_ray_origin(x.p, x.n, s.wi), s.wi, f32::INFINITY);
     }
@@ -138,7 +145,8 @@ pub fn gather_classes(
                     prev_p: x.p,
                     depth: 1,
                 };
-                let reflected = radiance(ctx, ray, state, Some(Some((hit, y))), true, rng, counters);
+                let reflected =
+                    radiance(ctx, ray, state, Some(Some((hit, y))), true, rng, counters);
                 out.indirect += beta / q * reflected;
             }
             return out;
@@ -156,10 +164,21 @@ pub fn gather_classes(
 }
 
 /// All four classes of one pixel sample.
-pub fn sample_classes(ctx: &Context, px: u32, py: u32, rng: &mut Rng, counters: &mut Counters) -> Classes {
+pub fn sample_classes(
+    ctx: &Context,
+    px: u32,
+    py: u32,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> Classes {
     let camera = &ctx.scene.camera;
     let dir = camera.pixel_direction(px, py, rng.uniform2());
-    let first = first_vertex(ctx, Ray::new(camera.position, dir, f32::INFINITY), rng, counters);
+    let first = first_vertex(
+        ctx,
+        Ray::new(camera.position, dir, f32::INFINITY),
+        rng,
+        counters,
+    );
     let mut classes = match first.vertex {
         Some((x, wo, beta)) => {
             let c = gather_classes(ctx, &x, wo, rng, counters);
@@ -182,7 +201,14 @@ pub struct ClassEstimator {
 }
 
 impl PixelEstimator for ClassEstimator {
-    fn sample(&self, ctx: &Context, px: u32, py: u32, rng: &mut Rng, counters: &mut Counters) -> PixelSample {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        rng: &mut Rng,
+        counters: &mut Counters,
+    ) -> PixelSample {
         let c = sample_classes(ctx, px, py, rng, counters);
         PixelSample::plain(match self.only {
             Some(class) => c.get(class),

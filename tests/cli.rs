@@ -1,0 +1,150 @@
+//! The `wisp` binary: default render, outputs, and bad input (non-zero exit, no output file).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn wisp(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wisp"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn scene(name: &str) -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name)
+        .display()
+        .to_string()
+}
+
+fn files(dir: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn default_command_renders_the_builtin_box() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = wisp(dir.path(), &["render", "--passes", "2", "--quiet"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("wrote cornell-box.exr and cornell-box.png"),
+        "{stdout}"
+    );
+    let img = wisp::film::Image::read_exr(&dir.path().join("cornell-box.exr")).unwrap();
+    assert_eq!((img.width, img.height), (256, 256));
+    assert!(dir.path().join("cornell-box.png").is_file());
+}
+
+#[test]
+fn stats_json_has_phases_and_rays() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            &scene("cornell-empty"),
+            "--passes",
+            "1",
+            "--stats",
+            "s.json",
+            "-o",
+            "e.exr",
+            "--quiet",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap();
+    for phase in ["load", "build", "render", "output"] {
+        assert!(
+            json["phases"][phase].as_f64().unwrap() >= 0.0,
+            "phase {phase}"
+        );
+    }
+    assert_eq!(json["rays"]["camera"].as_u64().unwrap(), 256 * 256);
+    assert!(json["rays"]["shadow_direct"].as_u64().unwrap() > 0);
+}
+
+fn assert_fails_cleanly(args: &[&str], needle: &str) {
+    let dir = tempfile::tempdir().unwrap();
+    let out = wisp(dir.path(), args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    assert!(
+        stderr.contains(needle),
+        "{args:?}: expected '{needle}' in: {stderr}"
+    );
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(
+        files(dir.path()).is_empty(),
+        "{args:?} left {:?}",
+        files(dir.path())
+    );
+}
+
+#[test]
+fn missing_scene_fails_cleanly() {
+    assert_fails_cleanly(&["render", "no/such/scene"], "no/such/scene");
+}
+
+#[test]
+fn malformed_scene_fails_cleanly() {
+    let src = tempfile::tempdir().unwrap();
+    for f in ["scene.toml", "cornell-box.obj", "cornell-box.mtl"] {
+        std::fs::copy(Path::new(&scene("cornell-box")).join(f), src.path().join(f)).unwrap();
+    }
+    let mtl = src.path().join("cornell-box.mtl");
+    let text = std::fs::read_to_string(&mtl)
+        .unwrap()
+        .replacen("Kd 0.725", "Kd 1.725", 1);
+    std::fs::write(&mtl, text).unwrap();
+    assert_fails_cleanly(
+        &["render", &src.path().display().to_string()],
+        "cornell-box.mtl:1",
+    );
+}
+
+#[test]
+fn unwritable_output_fails_before_rendering() {
+    assert_fails_cleanly(&["render", "-o", "missing-dir/out.exr"], "does not exist");
+}
+
+#[test]
+fn zero_passes_is_refused() {
+    assert_fails_cleanly(&["render", "--passes", "0"], "passes");
+}
+
+#[test]
+fn output_equal_to_reference_is_refused_and_the_reference_survives() {
+    let dir = tempfile::tempdir().unwrap();
+    let reference = dir.path().join("ref.exr");
+    let out = wisp(
+        dir.path(),
+        &["render", "--passes", "1", "-o", "ref.exr", "--quiet"],
+    );
+    assert!(out.status.success());
+    let before = std::fs::read(&reference).unwrap();
+    let out = wisp(
+        dir.path(),
+        &["render", "--reference", "ref.exr", "-o", "ref.exr"],
+    );
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("overwrite the reference"));
+    assert_eq!(std::fs::read(&reference).unwrap(), before);
+}
