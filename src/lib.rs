@@ -10,6 +10,7 @@ pub mod film;
 pub mod geometry;
 pub mod material;
 pub mod metrics;
+pub mod plan;
 pub mod progress;
 pub mod reference;
 pub mod render;

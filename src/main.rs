@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use wisp::accel::BackendKind;
 use wisp::film::{preview_path, write_atomically, Image};
-use wisp::render::{render, Method, RenderConfig};
+use wisp::render::{render, Method, Normalize, RenderConfig, VplOptions};
+use wisp::transport::path_ratio::GatherModel;
 use wisp::scene::{builtin_cornell_box, load_scene, Scene};
 
 #[derive(Parser)]
@@ -69,11 +70,53 @@ struct RenderArgs {
     /// Output EXR (a PNG preview is written beside it).
     #[arg(short, long)]
     output: Option<PathBuf>,
+    #[command(flatten)]
+    vpl: VplArgs,
     /// Exposure of the PNG preview in stops.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     exposure: f32,
     #[command(flatten)]
     common: CommonArgs,
+}
+
+/// Options of the VPL methods (DESIGN.md section 6).
+#[derive(Args, Clone)]
+struct VplArgs {
+    /// vpl: clamp |x-y| to at least this fraction of the scene diagonal (biased baseline).
+    #[arg(long)]
+    clamp: Option<f32>,
+    /// wis-step: neighbours of the kNN VPL density.
+    #[arg(long, default_value_t = 16)]
+    knn: usize,
+    /// wis-path: the gathering walk whose density the weights use.
+    #[arg(long, value_enum, default_value = "rr-connect")]
+    gather_model: GatherModel,
+    /// WIS: missing-mass normalisation.
+    #[arg(long, value_enum)]
+    normalize: Option<Normalize>,
+    /// Escape samples per shading point (measured for WIS; used by --normalize escape).
+    #[arg(long, default_value_t = 4)]
+    norm_rays: u32,
+    /// Gathering walks per visible object and pass (--normalize object).
+    #[arg(long, default_value_t = 64)]
+    norm_walks: u32,
+    /// Light-visibility rays per VPL (--gather-model continue-occluded).
+    #[arg(long, default_value_t = 4)]
+    visibility_rays: u32,
+}
+
+impl VplArgs {
+    fn options(&self) -> VplOptions {
+        VplOptions {
+            clamp: self.clamp,
+            knn: self.knn,
+            gather_model: self.gather_model,
+            normalize: self.normalize,
+            norm_rays: self.norm_rays,
+            norm_walks: self.norm_walks,
+            visibility_rays: self.visibility_rays,
+        }
+    }
 }
 
 #[derive(Args, Clone)]
@@ -187,6 +230,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
         threads: args.common.threads,
         backend: args.common.backend,
         progress: !args.common.quiet,
+        vpl: args.vpl.options(),
     };
     if let Some(t) = config.time {
         if !(t.is_finite() && t > 0.0) {
@@ -254,6 +298,7 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
         threads: args.common.threads,
         backend: args.common.backend,
         progress: !args.common.quiet,
+        vpl: VplOptions::default(),
     };
     let summary = wisp::reference::render_reference(&scene, &config, &dir)
         .with_context(|| format!("reference for {}", scene.source))?;

@@ -10,8 +10,11 @@ use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
 use crate::stats::{Counters, Stats};
 use crate::transport::ao::{AmbientOcclusion, Normals};
+use crate::plan::plan;
+use crate::transport::estimator::VplMethod;
+use crate::transport::path_ratio::GatherModel;
 use crate::transport::pt::PathTracer;
-use crate::transport::{Context, PixelEstimator, PixelSample};
+use crate::transport::{Context, PixelEstimator, PixelSample, Scratch};
 use anyhow::{bail, Result};
 use glam::Vec3;
 use rayon::prelude::*;
@@ -23,6 +26,12 @@ use std::time::Instant;
 pub enum Method {
     /// Reference path tracer (NEE + BSDF sampling with MIS).
     Pt,
+    /// Plain VPL sum (optionally clamped with --clamp).
+    Vpl,
+    /// VPLs with single-step weighted importance sampling (kNN densities).
+    WisStep,
+    /// VPLs with full-path weighted importance sampling.
+    WisPath,
     /// Ambient occlusion (debug view).
     Ao,
     /// Geometric normals (debug view).
@@ -34,9 +43,85 @@ impl Method {
     pub fn name(&self) -> &'static str {
         match self {
             Method::Pt => "pt",
+            Method::Vpl => "vpl",
+            Method::WisStep => "wis-step",
+            Method::WisPath => "wis-path",
             Method::Ao => "ao",
             Method::Normals => "normals",
         }
+    }
+
+    /// Whether the method shoots photons and gathers from VPLs.
+    pub fn uses_vpls(&self) -> bool {
+        matches!(self, Method::Vpl | Method::WisStep | Method::WisPath)
+    }
+
+    /// Whether the method divides by a denominator (weighted importance sampling).
+    pub fn is_weighted(&self) -> bool {
+        matches!(self, Method::WisStep | Method::WisPath)
+    }
+}
+
+/// Missing-mass normalisation of the WIS methods (`--normalize`, DESIGN.md 6.2a and 6.3).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normalize {
+    /// Add the escaped share of gathering samples to the denominator (unbiased estimate).
+    Escape,
+    /// Divide the denominator by the covered share of gathering walks per object (biased).
+    Object,
+}
+
+/// Options of the VPL methods.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct VplOptions {
+    /// `--clamp c`: clamp `|x-y|` to at least `c` times the scene diagonal (`vpl` only).
+    pub clamp: Option<f32>,
+    /// `--knn k` of single-step weighting.
+    pub knn: usize,
+    /// `--gather-model` of full-path weighting.
+    pub gather_model: GatherModel,
+    pub normalize: Option<Normalize>,
+    /// `--norm-rays`: escape samples per shading point.
+    pub norm_rays: u32,
+    /// `--norm-walks`: gathering walks per visible object and pass.
+    pub norm_walks: u32,
+    /// `--visibility-rays`: light samples estimating `v(z)` per VPL (`continue-occluded`).
+    pub visibility_rays: u32,
+}
+
+impl Default for VplOptions {
+    fn default() -> Self {
+        VplOptions {
+            clamp: None,
+            knn: 16,
+            gather_model: GatherModel::RrConnect,
+            normalize: None,
+            norm_rays: 4,
+            norm_walks: 64,
+            visibility_rays: 4,
+        }
+    }
+}
+
+impl VplOptions {
+    /// Rejects impossible settings.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(c) = self.clamp {
+            if !(c.is_finite() && c >= 0.0) {
+                bail!("--clamp must be a non-negative fraction of the scene diagonal, got {c}");
+            }
+        }
+        if self.knn == 0 {
+            bail!("--knn must be at least 1");
+        }
+        if self.norm_rays == 0 {
+            bail!("--norm-rays must be at least 1");
+        }
+        if self.visibility_rays == 0 {
+            bail!("--visibility-rays must be at least 1");
+        }
+        Ok(())
     }
 }
 
@@ -56,6 +141,7 @@ pub struct RenderConfig {
     pub backend: BackendKind,
     /// Show a progress bar on renders that take longer than a second.
     pub progress: bool,
+    pub vpl: VplOptions,
 }
 
 impl Default for RenderConfig {
@@ -69,6 +155,7 @@ impl Default for RenderConfig {
             threads: 0,
             backend: BackendKind::Embree,
             progress: false,
+            vpl: VplOptions::default(),
         }
     }
 }
@@ -190,16 +277,24 @@ impl<E: PixelEstimator> PixelEstimator for Borrowed<'_, E> {
         px: u32,
         py: u32,
         rng: &mut Rng,
+        scratch: &mut Scratch,
         c: &mut Counters,
     ) -> PixelSample {
-        self.0.sample(ctx, px, py, rng, c)
+        self.0.sample(ctx, px, py, rng, scratch, c)
     }
 }
 
-/// The estimator of a method.
-pub fn estimator_for(method: Method, scene: &Scene) -> Box<dyn Estimator> {
-    match method {
+/// The estimator of a configuration's method.
+pub fn estimator_for(config: &RenderConfig, scene: &Scene) -> Box<dyn Estimator> {
+    match config.method {
         Method::Pt => Box::new(Stateless(PathTracer)),
+        m @ (Method::Vpl | Method::WisStep | Method::WisPath) => Box::new(VplMethod::new(
+            m,
+            config.vpl.clone(),
+            plan(scene, m, &config.vpl),
+            config.light_paths,
+            scene.diagonal(),
+        )),
         Method::Ao => Box::new(Stateless(AmbientOcclusion {
             radius: 0.1 * scene.diagonal(),
         })),
@@ -218,7 +313,7 @@ const TILE: u32 = 16;
 
 /// Renders `scene` with its method's estimator.
 pub fn render(scene: &Scene, config: &RenderConfig) -> Result<RenderOutput> {
-    let estimator = estimator_for(config.method, scene);
+    let estimator = estimator_for(config, scene);
     render_with(scene, config, estimator.as_ref())
 }
 
@@ -231,6 +326,10 @@ pub fn render_with(
     if config.passes == 0 {
         bail!("--passes must be at least 1");
     }
+    if config.method.uses_vpls() && config.light_paths == 0 {
+        bail!("--light-paths must be at least 1");
+    }
+    config.vpl.validate()?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads)
         .build()?;
@@ -245,6 +344,8 @@ pub fn render_with(
         threads,
         triangles: scene.triangle_count(),
         skipped_degenerate_triangles: scene.skipped_degenerate,
+        light_paths: if config.method.uses_vpls() { config.light_paths } else { 0 },
+        plan: Some(plan(scene, config.method, &config.vpl)),
         ..Stats::default()
     };
 
@@ -254,7 +355,7 @@ pub fn render_with(
     stats
         .phases
         .insert("build".into(), t_build.elapsed().as_secs_f64());
-    if lights.is_empty() && matches!(config.method, Method::Pt) {
+    if lights.is_empty() && !matches!(config.method, Method::Ao | Method::Normals) {
         stats.warnings.push(format!(
             "{}: the scene has no emitters: the image is black",
             scene.name
@@ -283,13 +384,14 @@ pub fn render_with(
                 .par_iter()
                 .map(|&(x0, y0)| {
                     let mut local = Counters::default();
+                    let mut scratch = Scratch::default();
                     let mut out = Vec::with_capacity((TILE * TILE) as usize);
                     for y in y0..(y0 + TILE).min(h) {
                         for x in x0..(x0 + TILE).min(w) {
                             let index = (y * w + x) as u64;
                             let mut rng =
                                 Rng::new(config.seed, pass as u64, index, Purpose::Camera);
-                            let mut s = pixel_estimator.sample(&ctx, x, y, &mut rng, &mut local);
+                            let mut s = pixel_estimator.sample(&ctx, x, y, &mut rng, &mut scratch, &mut local);
                             if !(s.direct.is_finite()
                                 && s.indirect.is_finite()
                                 && s.weight.is_finite())
@@ -334,6 +436,20 @@ pub fn render_with(
     stats.depth_cap_hits = counters.depth_cap;
     stats.dirac_cap_hits = counters.dirac_cap;
     stats.nonfinite_samples = counters.nonfinite;
+    if config.method.uses_vpls() {
+        let t = threads as f64;
+        stats.phases.insert("shooting".into(), counters.seconds_shoot);
+        stats.phases.insert("density".into(), counters.seconds_density);
+        stats.phases.insert("normalize".into(), counters.seconds_normalize);
+        // Per-pixel phases are summed over threads; divide by the thread count for wall time.
+        stats.phases.insert("direct".into(), counters.seconds_direct / t);
+        stats.phases.insert("gather".into(), counters.seconds_gather / t);
+        stats.vpls_per_pass = counters.vpls as f64 / acc.passes.max(1) as f64;
+    }
+    if counters.gather_points > 0 {
+        stats.mean_density = Some(counters.density_sum / counters.gather_points as f64);
+        stats.escaped_share = Some(counters.escaped_sum / counters.gather_points as f64);
+    }
     let image = acc.image();
     stats.image_mean = image.mean();
     Ok(RenderOutput {

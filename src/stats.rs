@@ -17,12 +17,16 @@ pub struct RayCounts {
     pub shoot: u64,
     /// Shadow rays from shading points to VPLs.
     pub shadow_vpl: u64,
+    /// Shadow rays estimating light visibility `v(z)` at shooting time (`continue-occluded`).
+    pub visibility: u64,
+    /// Rays of the normalisations (`--normalize escape` samples, `object` walks).
+    pub normalize: u64,
 }
 
 impl RayCounts {
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.camera + self.bounce + self.shadow_direct + self.shoot + self.shadow_vpl
+        self.camera + self.bounce + self.shadow_direct + self.shoot + self.shadow_vpl + self.visibility + self.normalize
     }
 }
 
@@ -33,11 +37,13 @@ impl AddAssign for RayCounts {
         self.shadow_direct += o.shadow_direct;
         self.shoot += o.shoot;
         self.shadow_vpl += o.shadow_vpl;
+        self.visibility += o.visibility;
+        self.normalize += o.normalize;
     }
 }
 
-/// Per-thread counters, summed after each pass.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+/// Per-thread counters, summed after each pass (in a fixed order, so sums are deterministic).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Counters {
     pub rays: RayCounts,
     /// Paths cut by the safety cap on path length.
@@ -46,6 +52,20 @@ pub struct Counters {
     pub dirac_cap: u64,
     /// Samples whose value was not finite and was dropped (should stay 0).
     pub nonfinite: u64,
+    /// VPLs shot, over all passes.
+    pub vpls: u64,
+    /// Shading points that gathered with a denominator, and the sums of `D` and of the escaped
+    /// share over them.
+    pub gather_points: u64,
+    pub density_sum: f64,
+    pub escaped_sum: f64,
+    /// Seconds spent per phase (wall time for shooting, density and normalisation; summed
+    /// thread time for the per-pixel phases).
+    pub seconds_shoot: f64,
+    pub seconds_density: f64,
+    pub seconds_normalize: f64,
+    pub seconds_direct: f64,
+    pub seconds_gather: f64,
 }
 
 impl AddAssign for Counters {
@@ -54,6 +74,15 @@ impl AddAssign for Counters {
         self.depth_cap += o.depth_cap;
         self.dirac_cap += o.dirac_cap;
         self.nonfinite += o.nonfinite;
+        self.vpls += o.vpls;
+        self.gather_points += o.gather_points;
+        self.density_sum += o.density_sum;
+        self.escaped_sum += o.escaped_sum;
+        self.seconds_shoot += o.seconds_shoot;
+        self.seconds_density += o.seconds_density;
+        self.seconds_normalize += o.seconds_normalize;
+        self.seconds_direct += o.seconds_direct;
+        self.seconds_gather += o.seconds_gather;
     }
 }
 
@@ -81,4 +110,13 @@ pub struct Stats {
     pub image_mean: [f64; 3],
     /// Warnings worth a user's attention (no emitters, ...).
     pub warnings: Vec<String>,
+    /// What the planner decided, and what it left out.
+    pub plan: Option<crate::plan::Plan>,
+    /// Light paths per pass and VPLs stored per pass (mean).
+    pub light_paths: u32,
+    pub vpls_per_pass: f64,
+    /// Image mean of the denominator `D` (before normalisation) over shading points (WIS).
+    pub mean_density: Option<f64>,
+    /// Mean share of gathering samples that escape the scene (WIS).
+    pub escaped_share: Option<f64>,
 }

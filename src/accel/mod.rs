@@ -137,7 +137,7 @@ pub fn build(
             Ok(Box::new(builder.commit()?))
         }
         #[cfg(feature = "obvhs")]
-        BackendKind::Obvhs => Ok(Box::new(obvhs::ObvhsAccel::new(soup))),
+        BackendKind::Obvhs => Ok(Box::new(obvhs::ObvhsAccel::new(soup)?)),
         #[cfg(not(feature = "obvhs"))]
         BackendKind::Obvhs => anyhow::bail!(
             "the obvhs backend is not compiled in: rebuild with `cargo build --release --features obvhs`"

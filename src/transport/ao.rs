@@ -1,6 +1,6 @@
 //! `--method ao` (ambient occlusion) and `--method normals`: debug views that need no lights.
 
-use super::{Context, PixelEstimator, PixelSample};
+use super::{Context, PixelEstimator, PixelSample, Scratch};
 use crate::accel::Ray;
 use crate::sampling::{cosine_hemisphere, Frame, Rng};
 use crate::stats::Counters;
@@ -19,6 +19,7 @@ impl PixelEstimator for AmbientOcclusion {
         px: u32,
         py: u32,
         rng: &mut Rng,
+        _scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> PixelSample {
         let camera = &ctx.scene.camera;
@@ -46,6 +47,7 @@ impl PixelEstimator for Normals {
         px: u32,
         py: u32,
         rng: &mut Rng,
+        _scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> PixelSample {
         let camera = &ctx.scene.camera;

@@ -11,7 +11,7 @@
 
 use super::direct::{emission_mis_weight, emitted, sample_light};
 use super::pt::{radiance, PathState};
-use super::{Context, PixelEstimator, PixelSample, MAX_DIRAC_CHAIN};
+use super::{Context, PixelEstimator, PixelSample, Scratch, MAX_DIRAC_CHAIN};
 use crate::accel::Ray;
 use crate::geometry::offset_ray_origin;
 use crate::sampling::Rng;
@@ -101,11 +101,21 @@ pub fn first_vertex(
     }
 }
 
-/// Direct light, caustics and (path-traced) indirect light at `x`, without `Le(x)`.
+/// Where `L_indirect` comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Indirect {
+    /// Path tracing from the first vertex of the BSDF sample at `x` (the reference split).
+    PathTraced,
+    /// The VPL sum, computed by the caller; only paths behind a Dirac chain are path traced.
+    FromVpls,
+}
+
+/// Direct light, caustics and indirect light at `x`, without `Le(x)`.
 pub fn gather_classes(
     ctx: &Context,
     x: &SurfacePoint,
     wo: Vec3,
+    indirect: Indirect,
     rng: &mut Rng,
     counters: &mut Counters,
 ) -> Classes {
@@ -137,7 +147,7 @@ pub fn gather_classes(
             out.direct += beta * le * emission_mis_weight(ctx, x.p, &y, wo_y, s.pdf);
         }
         if !bsdf_y.is_dirac() {
-            if continues {
+            if continues && (through_dirac || indirect == Indirect::PathTraced) {
                 let state = PathState {
                     beta: Vec3::ONE,
                     specular: through_dirac,
@@ -181,7 +191,7 @@ pub fn sample_classes(
     );
     let mut classes = match first.vertex {
         Some((x, wo, beta)) => {
-            let c = gather_classes(ctx, &x, wo, rng, counters);
+            let c = gather_classes(ctx, &x, wo, Indirect::PathTraced, rng, counters);
             Classes {
                 emission: Vec3::ZERO,
                 direct: beta * c.direct,
@@ -207,6 +217,7 @@ impl PixelEstimator for ClassEstimator {
         px: u32,
         py: u32,
         rng: &mut Rng,
+        _scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> PixelSample {
         let c = sample_classes(ctx, px, py, rng, counters);

@@ -7,8 +7,14 @@
 
 pub mod ao;
 pub mod classes;
+pub mod density;
 pub mod direct;
+pub mod estimator;
+pub mod normalize;
+pub mod path_ratio;
 pub mod pt;
+pub mod shoot;
+pub mod vpl;
 
 use crate::accel::{Accel, Hit, Ray};
 use crate::geometry::offset_ray_origin;
@@ -86,6 +92,15 @@ impl Context<'_> {
     }
 }
 
+/// Per-thread buffers reused from pixel to pixel, so the gather loop allocates nothing.
+#[derive(Default)]
+pub struct Scratch {
+    /// Shadow rays of one batch.
+    pub rays: Vec<Ray>,
+    /// Per ray: VPL index, unit direction, squared distance, cosines at x and y.
+    pub candidates: Vec<(u32, Vec3, f32, f32, f32)>,
+}
+
 /// The per-pass part of an estimator: gives the sample of one pixel.
 pub trait PixelEstimator: Sync {
     /// One sample of pixel `(px, py)`; `rng` is the pixel's stream for this pass.
@@ -95,6 +110,7 @@ pub trait PixelEstimator: Sync {
         px: u32,
         py: u32,
         rng: &mut Rng,
+        scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> PixelSample;
 }

@@ -5,7 +5,7 @@
 //! cap of [`MAX_PATH_LENGTH`] bounces whose hits are counted.
 
 use super::direct::{emission_mis_weight, emitted, sample_light};
-use super::{Context, PixelEstimator, PixelSample, MAX_PATH_LENGTH};
+use super::{Context, PixelEstimator, PixelSample, Scratch, MAX_PATH_LENGTH};
 use crate::accel::{Hit, Ray};
 use crate::sampling::Rng;
 use crate::scene::SurfacePoint;
@@ -124,6 +124,7 @@ impl PixelEstimator for PathTracer {
         px: u32,
         py: u32,
         rng: &mut Rng,
+        _scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> PixelSample {
         let camera = &ctx.scene.camera;

@@ -1,0 +1,98 @@
+//! What a scene and method need, and what is left out (DESIGN.md section 7).
+//!
+//! The planner runs before rendering; the render's statistics list every part it left out and
+//! why, so a profile never shows work that the scene did not need.
+
+use crate::render::{Method, Normalize, VplOptions};
+use crate::scene::Scene;
+use crate::transport::path_ratio::GatherModel;
+use crate::transport::vpl::{VplFields, VplSet};
+use serde::Serialize;
+
+/// A part of the renderer that a render does not use.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct LeftOut {
+    pub what: String,
+    pub why: String,
+}
+
+/// What a render builds and computes.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Plan {
+    /// Photon shooting and VPL gathering.
+    pub vpls: bool,
+    /// The fields the VPL records carry.
+    pub vpl_fields: VplFields,
+    /// Bytes per VPL with those fields.
+    pub vpl_bytes: usize,
+    /// kNN density estimation over the VPLs (`wis-step`).
+    pub kd_tree: bool,
+    /// Dirac chains from the shading point and the caustic class.
+    pub dirac_chains: bool,
+    /// Light-visibility rays at shooting time (`continue-occluded`).
+    pub visibility_rays: bool,
+    /// Escape samples at every shading point (statistics; added to `D` with `--normalize escape`).
+    pub escape_rays: bool,
+    /// Per-object gathering walks (`--normalize object`).
+    pub object_walks: bool,
+    pub left_out: Vec<LeftOut>,
+}
+
+/// Decides what `method` needs on `scene`.
+pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
+    let vpls = method.uses_vpls();
+    let weighted = method.is_weighted();
+    let glossy = scene.has_glossy();
+    let fields = VplFields {
+        w_in: vpls && glossy,
+        ratio: method == Method::WisPath,
+        area: method == Method::WisStep,
+    };
+    let mut plan = Plan {
+        vpls,
+        vpl_fields: fields,
+        vpl_bytes: VplSet::bytes_for(fields),
+        kd_tree: method == Method::WisStep,
+        dirac_chains: scene.has_dirac(),
+        visibility_rays: method == Method::WisPath && options.gather_model == GatherModel::ContinueOccluded,
+        escape_rays: weighted,
+        object_walks: weighted && options.normalize == Some(Normalize::Object),
+        left_out: Vec::new(),
+    };
+    let mut leave = |on: bool, what: &str, why: String| {
+        if !on {
+            plan.left_out.push(LeftOut {
+                what: what.into(),
+                why,
+            });
+        }
+    };
+    let m = method.name();
+    leave(vpls, "photon shooting and VPLs", format!("method {m} does not gather from VPLs"));
+    leave(plan.kd_tree, "kd-tree and kNN VPL densities", format!("only wis-step needs them (method {m})"));
+    if vpls {
+        leave(
+            fields.w_in,
+            "w_in and glossy terms in VPLs",
+            "every VPL material is Lambert: eq. 2 path, f(y) = Kd/pi".into(),
+        );
+    }
+    leave(fields.ratio, "path-ratio terms in VPLs", format!("only wis-path needs them (method {m})"));
+    leave(
+        plan.dirac_chains,
+        "Dirac chains and caustic class",
+        "the scene has no mirror or glass".into(),
+    );
+    leave(
+        plan.visibility_rays,
+        "light-visibility rays at shooting time",
+        "only wis-path --gather-model continue-occluded needs them".into(),
+    );
+    leave(plan.escape_rays, "escape samples", format!("only the WIS methods measure missing mass (method {m})"));
+    leave(
+        plan.object_walks,
+        "per-object gathering walks",
+        "only --normalize object needs them".into(),
+    );
+    plan
+}

@@ -1,0 +1,116 @@
+//! The VPL gather loop shared by every VPL method: one shadow ray per VPL, cosine-culled before
+//! the ray and cast as one batch through the backend, then the contribution
+//! `c_y = V f(x; w_xy, wo) G(x,y) f(y; w_in, w_yx) Phi_y` (paper eq. 3; eq. 2 for Lambert VPLs)
+//! and the method's denominator term.
+
+use super::vpl::g_distance2;
+use super::wis_path::path_term;
+use super::wis_step::step_term;
+use crate::material::Material;
+use crate::transport::path_ratio::GatherModel;
+use crate::transport::vpl::VplSet;
+use crate::transport::{Context, Scratch};
+use crate::stats::Counters;
+use glam::Vec3;
+use std::f32::consts::FRAC_1_PI;
+
+/// The denominator a method accumulates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Denominator {
+    /// Unweighted (`vpl`): no denominator.
+    None,
+    /// `D1` of single-step weighting.
+    Step,
+    /// `D2` of full-path weighting under a gathering model.
+    Path(GatherModel),
+}
+
+/// The receiving shading point `x`.
+#[derive(Clone, Copy)]
+pub struct Receiver<'a> {
+    pub p: Vec3,
+    /// Geometric normal flipped to the side of `wo`.
+    pub n: Vec3,
+    pub wo: Vec3,
+    pub bsdf: &'a Material,
+}
+
+/// The sums of one gather: `sum c_y` and the denominator `D`.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Gathered {
+    pub sum: Vec3,
+    pub density: f64,
+    /// Shadow rays cast (after culling).
+    pub rays: u64,
+}
+
+/// Gathers the VPLs of `vpls` at `x`.
+pub fn gather(
+    ctx: &Context,
+    vpls: &VplSet,
+    x: &Receiver,
+    denominator: Denominator,
+    clamp2: f32,
+    scratch: &mut Scratch,
+    counters: &mut Counters,
+) -> Gathered {
+    scratch.rays.clear();
+    scratch.candidates.clear();
+    for i in 0..vpls.len() {
+        let y = vpls.position[i];
+        let d = y - x.p;
+        let dist2 = d.length_squared();
+        if !(dist2 > 0.0) {
+            continue;
+        }
+        let w = d / dist2.sqrt();
+        // Cull before the ray: x must see the front of y and y the front of x.
+        let cos_x = x.n.dot(w);
+        let cos_y = -vpls.normal[i].dot(w);
+        if cos_x <= 0.0 || cos_y <= 0.0 {
+            continue;
+        }
+        scratch.rays.push(Context::shadow_ray(x.p, x.n, y, Some(vpls.normal[i])));
+        scratch.candidates.push((i as u32, w, dist2, cos_x, cos_y));
+    }
+    counters.rays.shadow_vpl += scratch.rays.len() as u64;
+    ctx.accel.occluded_batch(&mut scratch.rays);
+
+    let mut out = Gathered {
+        rays: scratch.rays.len() as u64,
+        ..Gathered::default()
+    };
+    let materials = &ctx.scene.materials;
+    for (ray, &(i, w, dist2, cos_x, cos_y)) in scratch.rays.iter().zip(&scratch.candidates) {
+        if ray.is_occluded() {
+            continue;
+        }
+        let i = i as usize;
+        let vpl_bsdf = &materials[vpls.material[i] as usize].bsdf;
+        let f_x = x.bsdf.eval(x.n, w, x.wo);
+        // Lambert VPLs need no w_in: f(y) = Kd / pi (eq. 2).
+        let f_y = match vpl_bsdf {
+            Material::Lambert(l) => l.kd * FRAC_1_PI,
+            other => other.eval(vpls.normal[i], vpls.w_in[i], -w),
+        };
+        let g = cos_x * cos_y / g_distance2(dist2, clamp2);
+        out.sum += f_x * f_y * vpls.power[i] * g;
+        out.density += match denominator {
+            Denominator::None => 0.0,
+            Denominator::Step => {
+                let pdf_x = x.bsdf.pdf(x.n, w, x.wo);
+                step_term(pdf_x, cos_y, dist2, vpls.area[i])
+            }
+            Denominator::Path(model) => {
+                let pdf_x = x.bsdf.pdf(x.n, w, x.wo);
+                let pdf_rev = if vpl_bsdf.is_glossy() && model.needs_reverse_pdf(vpls.bounce[i]) {
+                    vpl_bsdf.pdf(vpls.normal[i], vpls.w_in[i], -w)
+                } else {
+                    1.0
+                };
+                path_term(pdf_x, cos_y, dist2, vpls.ratio[i], pdf_rev, vpls.light_paths)
+            }
+        };
+    }
+    out
+}

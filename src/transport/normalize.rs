@@ -1,0 +1,170 @@
+//! Measuring and reducing missing mass (DESIGN.md sections 6.2a and 6.3).
+//!
+//! - Escape samples: `--norm-rays` samples of `f cos` at `x`; the share that leaves the scene
+//!   (or whose direction falls below the surface, mass no VPL can cover either) is an unbiased
+//!   estimate of the escaped mass. It is always measured for the statistics of the WIS methods,
+//!   and added to `D` with `--normalize escape`.
+//! - Object walks (`--normalize object`, biased): for each object visible in the image,
+//!   `--norm-walks` real gathering walks from random visible points of it estimate `P_obj`, the
+//!   share of the gathering density the VPLs can cover; `D / P_obj` is used as denominator.
+
+use super::classes::first_vertex;
+use super::estimator::gather::Receiver;
+use super::path_ratio::GatherModel;
+use super::{Context, MAX_PATH_LENGTH};
+use crate::accel::Ray;
+use crate::geometry::offset_ray_origin;
+use crate::sampling::{Purpose, Rng};
+use crate::scene::SurfacePoint;
+use crate::stats::Counters;
+use glam::{Vec2, Vec3};
+
+/// Share of `rays` samples of `f cos` at `x` that escape the scene or fall below the surface.
+pub fn escaped_share(ctx: &Context, x: &Receiver, rays: u32, rng: &mut Rng, counters: &mut Counters) -> f64 {
+    let mut escaped = 0u32;
+    for _ in 0..rays {
+        let u_lobe = rng.uniform();
+        match x.bsdf.sample(x.n, x.wo, rng.uniform2(), u_lobe) {
+            None => escaped += 1,
+            Some(s) => {
+                counters.rays.normalize += 1;
+                let ray = Ray::new(offset_ray_origin(x.p, x.n, s.wi), s.wi, f32::INFINITY);
+                if !ctx.accel.occluded(&ray) {
+                    escaped += 1;
+                }
+            }
+        }
+    }
+    escaped as f64 / rays.max(1) as f64
+}
+
+/// Points seen by the camera, grouped by object: `(x, wo)` of first non-Dirac vertices.
+#[derive(Clone, Debug, Default)]
+pub struct VisiblePoints {
+    pub per_object: Vec<Vec<(SurfacePoint, Vec3)>>,
+}
+
+/// Collects visible points through a `grid x grid` raster of camera rays.
+pub fn visible_points(ctx: &Context, grid: u32, seed: u64) -> VisiblePoints {
+    let mut per_object = vec![Vec::new(); ctx.scene.objects.len()];
+    let camera = &ctx.scene.camera;
+    let mut rng = Rng::new(seed, u64::MAX, 0, Purpose::Normalize);
+    let mut counters = Counters::default();
+    for j in 0..grid {
+        for i in 0..grid {
+            let raster = Vec2::new(
+                (i as f32 + rng.uniform()) / grid as f32 * camera.width as f32,
+                (j as f32 + rng.uniform()) / grid as f32 * camera.height as f32,
+            );
+            let ray = Ray::new(camera.position, camera.direction(raster), f32::INFINITY);
+            if let Some((x, wo, _)) = first_vertex(ctx, ray, &mut rng, &mut counters).vertex {
+                per_object[ctx.scene.tri_object[x.prim as usize] as usize].push((x, wo));
+            }
+        }
+    }
+    VisiblePoints { per_object }
+}
+
+/// What a gathering walk must reach to count as covered.
+#[derive(Clone, Copy, Debug)]
+pub enum WalkModel<'a> {
+    /// Single-step weighting: the first hit lies on an object that received VPLs this pass.
+    Step { objects_with_vpls: &'a [bool] },
+    /// Full-path weighting: the walk's final light connection succeeds under the model.
+    Path(GatherModel),
+}
+
+/// `P_obj` per object (1 for objects not seen, which keeps their denominator as it is).
+pub fn object_coverage(
+    ctx: &Context,
+    points: &VisiblePoints,
+    walks: u32,
+    model: WalkModel,
+    seed: u64,
+    pass: u32,
+    counters: &mut Counters,
+) -> Vec<f64> {
+    points
+        .per_object
+        .iter()
+        .enumerate()
+        .map(|(object, pts)| {
+            if pts.is_empty() || walks == 0 {
+                return 1.0;
+            }
+            let mut rng = Rng::new(seed, pass as u64, object as u64, Purpose::Normalize);
+            let mut covered = 0u32;
+            for _ in 0..walks {
+                let k = ((rng.uniform() * pts.len() as f32) as usize).min(pts.len() - 1);
+                let (x, wo) = pts[k];
+                if walk(ctx, &x, wo, model, &mut rng, counters) {
+                    covered += 1;
+                }
+            }
+            covered as f64 / walks as f64
+        })
+        .collect()
+}
+
+/// Whether a light point sampled by `pL` connects to `z` (seen from the side of `n`).
+fn connects(ctx: &Context, z: &SurfacePoint, n: Vec3, rng: &mut Rng, counters: &mut Counters) -> bool {
+    let u_pick = rng.uniform();
+    let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, rng.uniform2()) else {
+        return false;
+    };
+    let to_light = ls.position - z.p;
+    let faces = ls.normal.is_none_or(|nl| nl.dot(-to_light) > 0.0);
+    if !faces || n.dot(to_light) <= 0.0 {
+        return false;
+    }
+    counters.rays.normalize += 1;
+    ctx.visible(z.p, n, ls.position, ls.normal)
+}
+
+/// One gathering walk from `x`; true when it ends the way shooting could have produced.
+fn walk(ctx: &Context, x: &SurfacePoint, wo: Vec3, model: WalkModel, rng: &mut Rng, counters: &mut Counters) -> bool {
+    let mut at = *x;
+    let mut wo = wo;
+    let mut bsdf = &ctx.scene.material(x).bsdf;
+    for _ in 0..MAX_PATH_LENGTH {
+        let u_lobe = rng.uniform();
+        let Some(s) = bsdf.sample(at.n, wo, rng.uniform2(), u_lobe) else {
+            return false;
+        };
+        counters.rays.normalize += 1;
+        let Some((_, z)) = ctx.trace_from(at.p, at.n, s.wi) else {
+            return false;
+        };
+        let w_in = -s.wi;
+        let material = ctx.scene.material(&z);
+        let n = if z.n.dot(w_in) < 0.0 { -z.n } else { z.n };
+        match model {
+            WalkModel::Step { objects_with_vpls } => {
+                let object = ctx.scene.tri_object[z.prim as usize] as usize;
+                return !material.bsdf.is_dirac() && objects_with_vpls[object];
+            }
+            WalkModel::Path(gm) => {
+                if gm == GatherModel::NoRr && material.is_emitter() && z.n.dot(w_in) > 0.0 {
+                    return true;
+                }
+                if !material.bsdf.is_dirac() {
+                    let q = material.bsdf.continuation();
+                    let continues = rng.uniform() < q;
+                    match gm {
+                        GatherModel::RrConnect if !continues => return connects(ctx, &z, n, rng, counters),
+                        GatherModel::ContinueOccluded if !continues => {
+                            if connects(ctx, &z, n, rng, counters) {
+                                return true;
+                            }
+                        }
+                        _ => {}
+                    }
+                }
+            }
+        }
+        at = z;
+        wo = w_in;
+        bsdf = &material.bsdf;
+    }
+    false
+}

@@ -1,0 +1,153 @@
+//! Photon shooting (DESIGN.md section 5): light paths that leave VPLs at every non-Dirac hit.
+//!
+//! `z0` on an emitter (chosen by power, uniform on the triangle), direction cosine-distributed;
+//! `Phi = Le cos / (pL pdf(w) N_L)`. At every hit a non-Dirac vertex stores a VPL; the path goes
+//! on with Russian roulette `q(z)` (the same function the gathering side uses), sampling `f cos`:
+//! `Phi_{j+1} = Phi_j f cos / (pdf q)`. Dirac vertices are passed through.
+
+use super::path_ratio::{GatherModel, PathRatio, PathStart};
+use super::vpl::{VplFields, VplSet};
+use super::{Context, MAX_PATH_LENGTH};
+use crate::accel::Ray;
+use crate::geometry::offset_ray_origin;
+use crate::material::Material;
+use crate::sampling::{Purpose, Rng};
+use crate::scene::SurfacePoint;
+use crate::stats::Counters;
+use rayon::prelude::*;
+
+/// What a pass's shooting must produce.
+#[derive(Clone, Copy, Debug)]
+pub struct ShootSettings {
+    /// `N_L`, light paths per pass.
+    pub light_paths: u32,
+    pub fields: VplFields,
+    /// The gathering model of the path-ratio terms (when `fields.ratio`).
+    pub model: GatherModel,
+    /// Shadow rays per stored vertex estimating `v(z)` (0: not needed).
+    pub visibility_rays: u32,
+}
+
+/// Light paths are shot in blocks; each block is one task.
+const BLOCK: u32 = 64;
+
+/// Shoots the light paths of pass `pass`. Deterministic: path `i` draws from its own stream and
+/// the VPLs are stored in path order.
+pub fn shoot(ctx: &Context, settings: &ShootSettings, seed: u64, pass: u32, counters: &mut Counters) -> VplSet {
+    let blocks: Vec<(VplSet, Counters)> = (0..settings.light_paths.div_ceil(BLOCK))
+        .into_par_iter()
+        .map(|b| {
+            let mut set = VplSet::new(settings.light_paths, settings.fields);
+            set.objects_with_vpls = vec![false; ctx.scene.objects.len()];
+            let mut local = Counters::default();
+            for i in b * BLOCK..((b + 1) * BLOCK).min(settings.light_paths) {
+                let mut rng = Rng::new(seed, pass as u64, i as u64, Purpose::LightPath);
+                shoot_path(ctx, settings, &mut rng, &mut set, &mut local);
+            }
+            (set, local)
+        })
+        .collect();
+    let mut set = VplSet::new(settings.light_paths, settings.fields);
+    for (mut block, local) in blocks {
+        set.append(&mut block);
+        *counters += local;
+    }
+    set
+}
+
+/// `v(z)`: the share of `rays` light samples visible from `z` (section 6.3).
+fn light_visibility(ctx: &Context, z: &SurfacePoint, rays: u32, rng: &mut Rng, counters: &mut Counters) -> f64 {
+    let mut visible = 0u32;
+    for _ in 0..rays {
+        let u_pick = rng.uniform();
+        let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, rng.uniform2()) else {
+            return 0.0;
+        };
+        let faces = ls.normal.is_none_or(|nl| nl.dot(z.p - ls.position) > 0.0);
+        counters.rays.visibility += 1;
+        if faces && ctx.visible(z.p, z.n, ls.position, ls.normal) {
+            visible += 1;
+        }
+    }
+    visible as f64 / rays.max(1) as f64
+}
+
+fn shoot_path(ctx: &Context, settings: &ShootSettings, rng: &mut Rng, set: &mut VplSet, counters: &mut Counters) {
+    let u_pick = rng.uniform();
+    let u_pos = rng.uniform2();
+    let Some(e) = ctx.lights.sample_emission(ctx.scene, u_pick, u_pos, rng.uniform2()) else {
+        return;
+    };
+    let mut power = e.power / settings.light_paths as f32;
+    let mut ratio = PathRatio::new(
+        settings.model,
+        PathStart {
+            pdf_position: e.pdf_position as f64,
+            pdf_direction: e.pdf_direction as f64,
+            cos_light: e.normal.map(|n| n.dot(e.direction) as f64),
+        },
+    );
+    let mut origin = match e.normal {
+        Some(n) => offset_ray_origin(e.position, n, e.direction),
+        None => e.position,
+    };
+    let mut from = e.position;
+    let mut dir = e.direction;
+    for _ in 0..MAX_PATH_LENGTH {
+        counters.rays.shoot += 1;
+        let Some((_, z)) = ctx.trace(&Ray::new(origin, dir, f32::INFINITY)) else {
+            return;
+        };
+        let w_in = -dir;
+        let bsdf: &Material = &ctx.scene.material(&z).bsdf;
+        let n = if z.n.dot(w_in) < 0.0 { -z.n } else { z.n };
+        let cos_here = n.dot(w_in);
+        let q = bsdf.continuation();
+        if bsdf.is_dirac() {
+            ratio.pass_dirac();
+        } else {
+            let bounce = ratio.bounce();
+            if settings.fields.ratio {
+                let v = if settings.visibility_rays > 0 {
+                    light_visibility(ctx, &z, settings.visibility_rays, rng, counters)
+                } else {
+                    1.0
+                };
+                let dist2 = (z.p - from).length_squared() as f64;
+                let mut value = ratio.arrive(cos_here as f64, dist2, q as f64, v);
+                // Lambert: pdf_rev(zk) = cos(w_in)/pi does not depend on x; fold it in now.
+                if settings.model.needs_reverse_pdf(bounce) && !bsdf.is_glossy() {
+                    value *= (cos_here / std::f32::consts::PI) as f64;
+                }
+                set.ratio.push(value);
+            }
+            set.position.push(z.p);
+            set.normal.push(n);
+            set.power.push(power);
+            set.material.push(z.material);
+            set.bounce.push(bounce);
+            set.objects_with_vpls[ctx.scene.tri_object[z.prim as usize] as usize] = true;
+            if settings.fields.w_in {
+                set.w_in.push(w_in);
+            }
+        }
+        let u_lobe = rng.uniform();
+        let Some(s) = bsdf.sample(z.n, w_in, rng.uniform2(), u_lobe) else {
+            return;
+        };
+        if !(rng.uniform() < q) {
+            return;
+        }
+        power *= s.weight / q;
+        if !s.dirac && settings.fields.ratio {
+            let pdf_rev = bsdf.pdf(z.n, w_in, s.wi);
+            ratio.depart(s.pdf as f64, n.dot(s.wi).abs() as f64, q as f64, pdf_rev as f64);
+        }
+        if !s.dirac {
+            from = z.p;
+        }
+        origin = offset_ray_origin(z.p, z.n, s.wi);
+        dir = s.wi;
+    }
+    counters.depth_cap += 1;
+}
