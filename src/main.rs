@@ -103,6 +103,10 @@ struct VplArgs {
     /// Light-visibility rays per VPL (--gather-model continue-occluded).
     #[arg(long, default_value_t = 4)]
     visibility_rays: u32,
+    /// wis-step: probe rays per VPL correcting kNN areas at edges and corners (0: the paper's
+    /// plain pi r_k^2).
+    #[arg(long, default_value_t = 16)]
+    boundary_probes: u32,
 }
 
 impl VplArgs {
@@ -115,6 +119,7 @@ impl VplArgs {
             norm_rays: self.norm_rays,
             norm_walks: self.norm_walks,
             visibility_rays: self.visibility_rays,
+            boundary_probes: self.boundary_probes,
         }
     }
 }
@@ -131,6 +136,14 @@ struct ReferenceArgs {
     time: Option<f64>,
     #[command(flatten)]
     common: CommonArgs,
+}
+
+/// Prints a line to stdout, ignoring a closed pipe (`wisp render | head` must not panic).
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
 }
 
 /// The arguments of `wisp` alone: `render` with every default.
@@ -250,7 +263,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
         .phases
         .insert("output".into(), t_out.elapsed().as_secs_f64());
     let mean = out.stats.image_mean;
-    println!(
+    say!(
         "{}: {} x {}, {}, {} passes in {:.2} s ({:.1} M rays/s); mean RGB ({:.5}, {:.5}, {:.5})",
         scene.name,
         scene.camera.width,
@@ -265,16 +278,16 @@ fn run_render(args: RenderArgs) -> Result<()> {
     );
     if let Some(reference) = &reference {
         let e = wisp::metrics::errors(&out.image, reference);
-        println!(
+        say!(
             "against the reference: relMSE {:.3e}, RMSE {:.3e}, MAPE {:.3e}, spikes {:.2e}",
             e.relmse, e.rmse, e.mape, e.spikes
         );
     }
-    println!("wrote {} and {}", output.display(), preview.display());
+    say!("wrote {} and {}", output.display(), preview.display());
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&out.stats)?;
         write_atomically(path, |tmp| Ok(std::fs::write(tmp, json)?))?;
-        println!("wrote {}", path.display());
+        say!("wrote {}", path.display());
     }
     Ok(())
 }
@@ -302,7 +315,7 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
     };
     let summary = wisp::reference::render_reference(&scene, &config, &dir)
         .with_context(|| format!("reference for {}", scene.source))?;
-    println!("{summary}");
+    say!("{summary}");
     Ok(())
 }
 

@@ -88,6 +88,9 @@ pub struct VplOptions {
     pub norm_walks: u32,
     /// `--visibility-rays`: light samples estimating `v(z)` per VPL (`continue-occluded`).
     pub visibility_rays: u32,
+    /// `--boundary-probes`: probe rays per VPL correcting kNN areas at edges (`wis-step`; 0
+    /// gives the paper's plain `A_y = pi r_k^2`).
+    pub boundary_probes: u32,
 }
 
 impl Default for VplOptions {
@@ -100,6 +103,7 @@ impl Default for VplOptions {
             norm_rays: 4,
             norm_walks: 64,
             visibility_rays: 4,
+            boundary_probes: 16,
         }
     }
 }
@@ -408,6 +412,7 @@ pub fn render_with(
                     (out, local)
                 })
                 .collect();
+            let before = counters;
             for (&(x0, y0), (samples, local)) in tiles.iter().zip(results) {
                 counters += local;
                 let mut it = samples.into_iter();
@@ -418,6 +423,12 @@ pub fn render_with(
                 }
             }
             acc.add_pass(pass, &pass_samples);
+            let points = counters.gather_points - before.gather_points;
+            if points > 0 {
+                stats
+                    .pass_density
+                    .push((counters.density_sum - before.density_sum) / points as f64);
+            }
             progress.tick(t_render.elapsed().as_secs_f64());
             if config
                 .time

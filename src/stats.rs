@@ -19,6 +19,8 @@ pub struct RayCounts {
     pub shadow_vpl: u64,
     /// Shadow rays estimating light visibility `v(z)` at shooting time (`continue-occluded`).
     pub visibility: u64,
+    /// Probe rays of the boundary-corrected kNN densities (`wis-step`).
+    pub density: u64,
     /// Rays of the normalisations (`--normalize escape` samples, `object` walks).
     pub normalize: u64,
 }
@@ -26,7 +28,7 @@ pub struct RayCounts {
 impl RayCounts {
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.camera + self.bounce + self.shadow_direct + self.shoot + self.shadow_vpl + self.visibility + self.normalize
+        self.camera + self.bounce + self.shadow_direct + self.shoot + self.shadow_vpl + self.visibility + self.normalize + self.density
     }
 }
 
@@ -39,6 +41,7 @@ impl AddAssign for RayCounts {
         self.shadow_vpl += o.shadow_vpl;
         self.visibility += o.visibility;
         self.normalize += o.normalize;
+        self.density += o.density;
     }
 }
 
@@ -119,4 +122,6 @@ pub struct Stats {
     pub mean_density: Option<f64>,
     /// Mean share of gathering samples that escape the scene (WIS).
     pub escaped_share: Option<f64>,
+    /// Mean of `D` over the shading points of each pass (WIS), for noise estimates.
+    pub pass_density: Vec<f64>,
 }

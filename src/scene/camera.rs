@@ -67,6 +67,19 @@ impl Camera {
         })
     }
 
+    /// The same camera with another raster (tests and previews render at lower resolution;
+    /// the image mean, an integral over the image plane, does not depend on it).
+    pub fn with_resolution(&self, width: u32, height: u32) -> Result<Camera, String> {
+        Camera::new(
+            self.position,
+            self.position + self.forward,
+            self.up,
+            self.fov_degrees,
+            width,
+            height,
+        )
+    }
+
     /// Number of pixels.
     pub fn pixel_count(&self) -> usize {
         self.width as usize * self.height as usize

@@ -91,7 +91,9 @@ impl Estimator for VplMethod {
         counters.seconds_shoot += t.elapsed().as_secs_f64();
         if self.plan.kd_tree {
             let t = Instant::now();
-            estimate_areas(&mut vpls, self.options.knn);
+            let salt = crate::sampling::stream_hash(seed, pass as u64, 0, crate::sampling::Purpose::Normalize);
+            counters.rays.density +=
+                estimate_areas(Some(ctx), &mut vpls, self.options.knn, self.options.boundary_probes, salt);
             counters.seconds_density += t.elapsed().as_secs_f64();
         }
         let coverage = if self.plan.object_walks {
