@@ -16,6 +16,7 @@ Other files in the scene directories (reference renders) are left alone.
 import math
 import random
 import sys
+import textwrap
 import tomllib
 from pathlib import Path
 
@@ -272,6 +273,135 @@ def icosphere(centre, radius, level, decimals=4):
 
 
 # ---------------------------------------------------------------------------------------------
+# Geometry: two rooms joined by a door standing ajar (mm)
+# ---------------------------------------------------------------------------------------------
+
+# Both rooms span x in [0, 600] and y in [0, 500]; the front room (camera) is z in [0, 600], the
+# dividing wall z in [600, 620], the back room (light) z in [620, 1220].
+AJAR_W, AJAR_H, AJAR_D = 600.0, 500.0, 1220.0
+AJAR_WALL = (600.0, 620.0)  # the dividing wall's front and back face (20 mm thick)
+AJAR_DOORWAY = (225.0, 375.0, 350.0)  # x0, x1 and height of the doorway: 150 x 350, centred
+AJAR_LAP = 1.0  # faces meeting another surface reach 1 mm into the solid behind it: no cracks
+DOOR_ANGLE = 6.0  # degrees open, swung into the back room
+DOOR_THICKNESS = 20.0
+DOOR_OVERLAP = 15.0  # the door covers the doorway with 15 mm to spare at both sides and the top
+DOOR_EMBED = 1.0  # the hinge line and the door's bottom lie 1 mm inside the wall and the floor
+AJAR_LIGHT_Y = 495.0  # 5 mm below the ceiling
+AJAR_LIGHT_XZ = ((225.0, 845.0), (375.0, 995.0))  # 150 x 150, centred on the back room
+AJAR_LIGHT_KE = (40.0, 40.0, 40.0)
+
+
+def axis_quad(label, axis, c, lo, hi, sign):
+    """The rectangle where coordinate `axis` is `c` and the other two coordinates (in increasing
+    axis order) run from `lo` to `hi`, wound so that its normal is exactly sign * e_axis."""
+    a, b = [i for i in range(3) if i != axis]
+
+    def point(pa, pb):
+        p = [0.0, 0.0, 0.0]
+        p[axis], p[a], p[b] = c, pa, pb
+        return tuple(x + 0.0 for x in p)
+
+    face = [point(lo[0], lo[1]), point(hi[0], lo[1]), point(hi[0], hi[1]), point(lo[0], hi[1])]
+    normal = tuple(float(sign) if i == axis else 0.0 for i in range(3))
+    if dot(tri_normal(face[:3]), normal) < 0.0:
+        face = reversed_face(face)
+    check_exact_normal(label, face, normal)
+    return face
+
+
+def ajar_door_geometry():
+    """Walls, dividing wall, door and light of `ajar-door`, every winding asserted; returns the
+    objects [(name, material, faces)] and the door's measurements."""
+    w, h, d, o = AJAR_W, AJAR_H, AJAR_D, AJAR_LAP
+    z0, z1 = AJAR_WALL
+    x0, x1, top = AJAR_DOORWAY
+    objects = []
+
+    # The shell around both rooms, normals inward; each face runs 1 mm past the others.
+    shell = [
+        ("floor", "floor", axis_quad("floor", 1, 0.0, (-o, -o), (w + o, d + o), 1)),
+        ("ceiling", "white", axis_quad("ceiling", 1, h, (-o, -o), (w + o, d + o), -1)),
+        ("right", "white", axis_quad("right", 0, 0.0, (-o, -o), (h + o, d + o), 1)),
+        ("left", "white", axis_quad("left", 0, w, (-o, -o), (h + o, d + o), -1)),
+        ("front", "white", axis_quad("front", 2, 0.0, (-o, -o), (w + o, h + o), 1)),
+        ("back", "white", axis_quad("back", 2, d, (-o, -o), (w + o, h + o), -1)),
+    ]
+    objects += [(name, mat, [face]) for name, mat, face in shell]
+
+    # The dividing wall: a 20 mm solid with the doorway cut out. Each side is three quads (left of
+    # the doorway, right of it, the lintel above it), the doorway has two jambs and a head. Faces
+    # reach 1 mm into the shell and into each other's solid at the doorway's top corners.
+    divider = []
+    for z, sign, side in [(z0, -1, "front"), (z1, 1, "back")]:
+        divider += [
+            axis_quad(f"divider {side} (x < {x0:g})", 2, z, (-o, -o), (x0, h + o), sign),
+            axis_quad(f"divider {side} (x > {x1:g})", 2, z, (x1, -o), (w + o, h + o), sign),
+            axis_quad(f"divider {side} (lintel)", 2, z, (x0, top), (x1, h + o), sign),
+        ]
+    divider += [
+        axis_quad("jamb (hinge side)", 0, x0, (-o, z0), (top + o, z1), 1),
+        axis_quad("jamb (strike side)", 0, x1, (-o, z0), (top + o, z1), -1),
+        axis_quad("doorway head", 1, top, (x0 - o, z0), (x1 + o, z1), -1),
+    ]
+    objects.append(("divider", "white", divider))
+
+    # The door: a slab on the back-room side of the wall, larger than the doorway, hinged about
+    # the vertical line (hx, hz) and swung DOOR_ANGLE into the back room. Local coordinates:
+    # u across the door (0 = hinge edge), v through it (0 = the side facing the wall).
+    th = math.radians(DOOR_ANGLE)
+    c, s = math.cos(th), math.sin(th)
+    hx, hz = x0 - DOOR_OVERLAP, z1 - DOOR_EMBED
+    dw, dt = (x1 - x0) + 2.0 * DOOR_OVERLAP, DOOR_THICKNESS
+    y0, y1 = -DOOR_EMBED, top + DOOR_OVERLAP
+    e_u, e_v = (c, 0.0, s), (-s, 0.0, c)
+
+    def p(u, v, y):
+        return (round(hx + u * c - v * s, 4) + 0.0, y, round(hz + u * s + v * c, 4) + 0.0)
+
+    door_faces = [
+        ("wall side", [p(0, 0, y0), p(dw, 0, y0), p(dw, 0, y1), p(0, 0, y1)], scale(e_v, -1.0)),
+        ("room side", [p(0, dt, y0), p(dw, dt, y0), p(dw, dt, y1), p(0, dt, y1)], e_v),
+        ("hinge edge", [p(0, 0, y0), p(0, dt, y0), p(0, dt, y1), p(0, 0, y1)], scale(e_u, -1.0)),
+        ("free edge", [p(dw, 0, y0), p(dw, dt, y0), p(dw, dt, y1), p(dw, 0, y1)], e_u),
+        ("bottom", [p(0, 0, y0), p(dw, 0, y0), p(dw, dt, y0), p(0, dt, y0)], (0.0, -1.0, 0.0)),
+        ("top", [p(0, 0, y1), p(dw, 0, y1), p(dw, dt, y1), p(0, dt, y1)], (0.0, 1.0, 0.0)),
+    ]
+    door_centre = centroid([p(u, v, y) for u in (0, dw) for v in (0, dt) for y in (y0, y1)])
+    door = []
+    for label, face, normal in door_faces:
+        if dot(tri_normal(face[:3]), normal) < 0.0:
+            face = reversed_face(face)
+        check_facing(f"door {label}", face, normal, min_cos=1.0 - 1e-9)
+        for t in triangles_of(face):
+            assert dot(tri_normal(t), sub(centroid(face), door_centre)) > 0.0, label
+        assert planarity(face) < 1e-3, (label, planarity(face))  # vertices rounded to 0.1 um
+        door.append(face)
+    objects.append(("door", "door", door))
+
+    light = axis_quad("light", 1, AJAR_LIGHT_Y, AJAR_LIGHT_XZ[0], AJAR_LIGHT_XZ[1], -1)
+    objects.append(("light", "light", [light]))
+
+    # Where the door sits. The wall side of the door leaves the wall's back face at x = seal_x,
+    # over the wall beside the doorway, so the wedge between door and wall is closed at the hinge
+    # and open at the free edge (and along the top, above the lintel).
+    corners = [q for f in door for q in f]
+    seal_x = hx + DOOR_EMBED / s * c
+    assert hx < seal_x < x0 - 1.0, seal_x
+    assert min(q[2] for q in corners) >= hz and max(q[2] for q in corners) < 700.0
+    assert min(q[0] for q in corners) > 100.0 and max(q[0] for q in corners) < w - 100.0
+    assert y1 < h - 100.0
+    # The narrowest part of the gap: from the strike-side corner of the doorway (x1, z1) to the
+    # plane of the door's wall side; and the free edge's distance from the wall.
+    gap_jamb = dot(sub((x1, 0.0, z1), (hx, 0.0, hz)), scale(e_v, -1.0))
+    gap_edge = hz + dw * s - z1
+    assert 5.0 < gap_jamb < gap_edge < 30.0, (gap_jamb, gap_edge)
+    assert abs(gap_jamb - ((x1 - hx) * s - DOOR_EMBED * c)) < 1e-9
+    door_size = (dw, y1 - y0, dt)
+    return objects, dict(angle=DOOR_ANGLE, gap_jamb=gap_jamb, gap_edge=gap_edge, seal_x=seal_x,
+                         hinge=(hx, hz), door_size=door_size, door_centre=door_centre)
+
+
+# ---------------------------------------------------------------------------------------------
 # Scene description and writers
 # ---------------------------------------------------------------------------------------------
 
@@ -314,6 +444,8 @@ CLOSED_CAMERA = dict(position=(278.0, 273.0, 10.0), look_at=(278.0, 273.0, 100.0
                      up=(0.0, 1.0, 0.0), fov=60.0, width=256, height=256)
 FURNACE_CAMERA = dict(position=(0.0, 0.0, 0.0), look_at=(0.0, 0.0, 1.0),
                       up=(0.0, 1.0, 0.0), fov=90.0, width=64, height=64)
+AJAR_CAMERA = dict(position=(100.0, 300.0, 40.0), look_at=(300.0, 130.0, 610.0),
+                   up=(0.0, 1.0, 0.0), fov=50.0, width=256, height=256)
 
 
 class Scene:
@@ -327,6 +459,9 @@ class Scene:
         self.materials = {}  # name -> [(key, value)], in insertion order
         self.objects = []  # (object name, material name, faces); a face is a list of points
         self.meshes = []  # (object name, material name, points, index triples)
+        self.probes = []  # further origins for the closure check (closed scenes)
+        self.check = None  # optional scene-specific check: f(scene, toml, tris) -> report lines
+        self.report = []  # what that check measured; printed, not written anywhere
 
     def material(self, name, statements):
         assert self.materials.get(name, statements) == statements, name
@@ -433,6 +568,7 @@ class Scene:
 # ---------------------------------------------------------------------------------------------
 
 BLOCKS = verify_cornell_data()
+AJAR_GEOMETRY = ajar_door_geometry()
 
 
 def cornell_base(scene, blocks=True, light=LIGHT, front=False, area_light=True, glossy=None):
@@ -559,6 +695,31 @@ def make_scenes():
                 check_exact_normal(f"{name} face {label}", face, inward)
                 s.add(f"{'p' if sign > 0 else 'n'}{label}", "furnace", [face])
         scenes.append(s)
+
+    s = Scene("ajar-door",
+              "Two rooms joined by a doorway whose door stands 6 degrees ajar; the only light is in "
+              "the back room, the camera in the front room.",
+              f"Two closed rooms (600 x 500 x 600 mm each) joined by a 150 x 350 doorway in a 20 mm "
+              f"wall, its door (a 20 mm slab on the back-room side) {AJAR_GEOMETRY[1]['angle']:g} "
+              f"degrees ajar, leaving a {AJAR_GEOMETRY[1]['gap_jamb']:.0f} mm wedge-shaped gap. "
+              f"The only light (150 x 150, Ke 40, facing down) is on the back room's ceiling: most "
+              f"VPLs land where the camera cannot see, and the visible room is lit only through "
+              f"the gap (Veach's door ajar; occlusion remedies of VPL rendering).",
+              AJAR_CAMERA, closed=True)
+    s.material("white", lambert((0.7, 0.7, 0.7)))
+    s.material("floor", lambert((0.6, 0.5, 0.4)))
+    s.material("door", lambert((0.5, 0.3, 0.2)))
+    s.material("light", emitter(BLACK, AJAR_LIGHT_KE))
+    for obj, mat, faces in AJAR_GEOMETRY[0]:
+        s.add(obj, mat, faces)
+    # Closure probes: both rooms, the doorway, the wedge between door and wall (near the free
+    # edge, 0.3 mm from the wall next to the hinge, above the door) and just below the light.
+    s.probes = [(300.0, 250.0, 300.0), (300.0, 250.0, 920.0), (300.0, 175.0, 610.0),
+                (370.0, 200.0, 625.0), (380.0, 0.5, 625.0), (226.0, 100.0, 620.3),
+                (300.0, 420.0, 623.0), (300.0, 494.0, 920.0), (230.0, 494.0, 850.0),
+                (370.0, 494.0, 990.0)]
+    s.check = check_ajar_door
+    scenes.append(s)
     return scenes
 
 
@@ -686,6 +847,90 @@ def check_closed(scene, tris, origins, rays=4000):
             )
 
 
+def first_hit(o, d, tris):
+    """(distance, material, triangle) of the nearest hit along the ray, or None."""
+    best = None
+    for mat, t in tris:
+        dist = ray_triangle(o, d, t)
+        if dist is not None and (best is None or dist < best[0]):
+            best = (dist, mat, t)
+    return best
+
+
+def camera_frame(cam):
+    """(position, forward, right, up, tan of half the vertical fov, aspect), as the renderer's
+    pinhole camera: right = normalize(forward x up)."""
+    pos = tuple(cam["position"])
+    f = normalize(sub(tuple(cam["look_at"]), pos))
+    r = normalize(cross(f, tuple(cam["up"])))
+    return pos, f, r, cross(r, f), math.tan(math.radians(cam["fov"]) / 2.0), (
+        cam["width"] / cam["height"])
+
+
+def check_ajar_door(scene, toml, tris):
+    """The camera is in the front room, sees the door but not the light; measures how much of the
+    light's first bounce (the first generation of VPLs) the camera sees and how much of the view
+    is lit directly."""
+    geo = AJAR_GEOMETRY[1]
+    pos, f, r, u, tan_half, aspect = camera_frame(toml["camera"])
+    assert 0.0 < pos[0] < AJAR_W and 0.0 < pos[1] < AJAR_H and 0.0 < pos[2] < AJAR_WALL[0], pos
+
+    def in_view(q):
+        v = sub(q, pos)
+        z = dot(v, f)
+        return z > 0.0 and abs(dot(v, r)) <= tan_half * aspect * z and abs(dot(v, u)) <= tan_half * z
+
+    def visible(a, b):
+        """No surface strictly between the points a and b (b on a surface)."""
+        dist = length(sub(b, a))
+        hit = first_hit(a, normalize(sub(b, a)), tris)
+        return hit is None or hit[0] > dist * (1.0 - 1e-6)
+
+    # The door is in view and seen through the doorway; no point of the light is.
+    door_centre = geo["door_centre"]
+    assert in_view(door_centre)
+    hit = first_hit(pos, normalize(sub(door_centre, pos)), tris)
+    assert hit is not None and hit[1] == "door", hit
+    (lx0, lz0), (lx1, lz1) = AJAR_LIGHT_XZ
+    light_points = [(lx0 + (lx1 - lx0) * (i + 0.5) / 3.0, AJAR_LIGHT_Y, lz0 + (lz1 - lz0) * (j + 0.5) / 3.0)
+                    for i in range(3) for j in range(3)]
+    corners = [(x, AJAR_LIGHT_Y, z) for x in (lx0, lx1) for z in (lz0, lz1)]
+    for q in light_points + corners:
+        assert not visible(pos, q), f"the camera sees the light at {q}"
+
+    rng = random.Random(2003)
+    n_light, front, seen = 4000, 0, 0
+    for _ in range(n_light):
+        o = (lx0 + (lx1 - lx0) * rng.random(), AJAR_LIGHT_Y, lz0 + (lz1 - lz0) * rng.random())
+        u1, phi = rng.random(), 2.0 * math.pi * rng.random()
+        rad = math.sqrt(u1)
+        d = (rad * math.cos(phi), -math.sqrt(max(0.0, 1.0 - u1)), rad * math.sin(phi))
+        hit = first_hit(o, d, tris)
+        assert hit is not None
+        q = add(o, scale(d, hit[0]))
+        front += q[2] < AJAR_WALL[0]
+        seen += in_view(q) and visible(pos, q)
+    n_pix, lit = 32, 0
+    for j in range(n_pix):
+        for i in range(n_pix):
+            x = (2.0 * (i + 0.5) / n_pix - 1.0) * tan_half * aspect
+            y = (1.0 - 2.0 * (j + 0.5) / n_pix) * tan_half
+            d = normalize(add(f, add(scale(r, x), scale(u, y))))
+            hit = first_hit(pos, d, tris)
+            q = add(pos, scale(d, hit[0]))
+            lit += any(visible(q, lp) for lp in light_points)
+    assert seen < n_light // 20, "the camera sees too much of the light's first bounce"
+    return [
+        f"door {geo['angle']:g} degrees ajar, hinged at x = {geo['hinge'][0]:g}, "
+        f"z = {geo['hinge'][1]:g}; gap {geo['gap_jamb']:.2f} mm at the strike jamb (narrowest), "
+        f"{geo['gap_edge']:.2f} mm at the door's free edge",
+        f"light's first hits (cosine rays): {front} of {n_light} land in the front room, "
+        f"{seen} are visible from the camera",
+        f"camera: {lit} of {n_pix * n_pix} sampled pixels see a point lit directly "
+        f"(by one of 9 points on the light)",
+    ]
+
+
 def validate(scene, files):
     toml, tris, materials = parse_back(scene, files)
     emissive = [(m, t) for m, t in tris if max(materials[m].get("Ke", [0.0])) > 0.0]
@@ -697,7 +942,10 @@ def validate(scene, files):
         origins += [tuple(pl["position"]) for pl in toml.get("point_light", [])]
         if scene.name.startswith("furnace"):
             origins += [(0.5, -0.3, 0.7), (-0.9, 0.9, -0.9)]
+        origins += scene.probes
         check_closed(scene, tris, origins)
+    if scene.check is not None:
+        scene.report = scene.check(scene, toml, tris)
     return len(tris), len(emissive)
 
 
@@ -707,6 +955,8 @@ def validate(scene, files):
 
 
 def readme(scenes, counts):
+    geo = AJAR_GEOMETRY[1]
+    cam = AJAR_CAMERA
     lines = [
         "# Scenes",
         "",
@@ -721,8 +971,8 @@ def readme(scenes, counts):
         "",
         "Each `scenes/<name>/` holds `scene.toml` (camera, optional `[[point_light]]`s, the mesh),",
         "`<name>.obj` (one `o`/`usemtl` group per object; quads are split as (0,1,2), (0,2,3))",
-        "and `<name>.mtl`. Units are millimetres for the Cornell scenes. The camera looks along",
-        "+z with up +y, so screen right is -x: the red wall (x = 556) is on the left.",
+        "and `<name>.mtl`. Units are millimetres for the Cornell scenes and `ajar-door`. The camera",
+        "looks along +z with up +y, so screen right is -x: the red wall (x = 556) is on the left.",
         "",
         "| scene | triangles | emissive triangles | point lights | what it is for |",
         "| --- | ---: | ---: | ---: | --- |",
@@ -752,6 +1002,44 @@ def readme(scenes, counts):
         "  (asserted), as the dielectric requires (outside = front of the normal).",
         "- Furnaces: cube [-1, 1]^3, one quad per face, normals inward (asserted), every face",
         "  `Kd a`, `Ke 1`; the camera at the centre, fov 90, 64 x 64.",
+    ]
+
+    def g(v):
+        return "(" + ", ".join(f"{c:g}" for c in v) + ")"
+
+    (lx0, lz0), (lx1, lz1) = AJAR_LIGHT_XZ
+    x0, x1, top = AJAR_DOORWAY
+    ajar_notes = [
+        f"`ajar-door`: a shell x in [0, {AJAR_W:g}], y in [0, {AJAR_H:g}], z in [0, {AJAR_D:g}] "
+        f"(front room z < {AJAR_WALL[0]:g}, dividing wall z in [{AJAR_WALL[0]:g}, "
+        f"{AJAR_WALL[1]:g}], back room beyond), one quad per side, normals inward. The dividing "
+        f"wall is a solid: three quads on each side (beside the doorway and the lintel), two "
+        f"jambs and a head around the doorway x in [{x0:g}, {x1:g}], y < {top:g}. Every face "
+        f"that meets another surface reaches {AJAR_LAP:g} mm into the solid behind it, so no "
+        f"edge is a crack.",
+        f"`ajar-door` door: a {geo['door_size'][0]:g} x {geo['door_size'][1]:g} x "
+        f"{geo['door_size'][2]:g} box (6 faces, wound outward) on the back-room side, covering "
+        f"the doorway with {DOOR_OVERLAP:g} mm to spare at the sides and the top, hinged about the "
+        f"vertical line x = {geo['hinge'][0]:g}, z = {geo['hinge'][1]:g} ({DOOR_EMBED:g} mm "
+        f"inside the wall; its bottom is {DOOR_EMBED:g} mm inside the floor) and swung "
+        f"{geo['angle']:g} degrees into the back room. Its wall side leaves the wall at "
+        f"x = {geo['seal_x']:.1f}, so the wedge between door and wall is closed at the hinge and "
+        f"open at the free edge ({geo['gap_edge']:.1f} mm from the wall) and along the top; its "
+        f"narrowest part, at the strike-side jamb, is {geo['gap_jamb']:.2f} mm. (A "
+        f"{DOOR_THICKNESS:g} mm door inside the {x1 - x0:g} mm doorway would not do: it clears "
+        f"the {AJAR_WALL[1] - AJAR_WALL[0]:g} mm frame only beyond "
+        f"{math.degrees(math.atan2(DOOR_THICKNESS, x1 - x0)):.1f} degrees.)",
+        f"`ajar-door` light: {lx1 - lx0:g} x {lz1 - lz0:g} at y = {AJAR_LIGHT_Y:g}, normal "
+        f"exactly (0, -1, 0), Kd 0, Ke {g(AJAR_LIGHT_KE)}; walls and ceiling Kd 0.7, floor "
+        f"(0.6, 0.5, 0.4), door (0.5, 0.3, 0.2). Camera at {g(cam['position'])} looking at "
+        f"{g(cam['look_at'])}, fov {cam['fov']:g}: it sees the door through the doorway but "
+        f"not the light (asserted). The closure check also casts rays from both rooms, the "
+        f"doorway, the wedge between door and wall and from just below the light.",
+    ]
+    for note in ajar_notes:
+        lines += textwrap.wrap(note, 92, initial_indent="- ", subsequent_indent="  ",
+                               break_long_words=False, break_on_hyphens=False)
+    lines += [
         "",
         "Findings about the given data (printed by the script as well):",
         "",
@@ -787,6 +1075,9 @@ def main():
               f"{len(s.point_lights)} point light(s)")
     for f in FINDINGS:
         print(f"note: {f}")
+    for s in scenes:
+        for line in s.report:
+            print(f"{s.name}: {line}")
     if check:
         if stale:
             print("out of date: " + ", ".join(stale))

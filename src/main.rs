@@ -91,9 +91,9 @@ struct VplArgs {
     /// wis-path: the gathering walk whose density the weights use.
     #[arg(long, value_enum, default_value = "rr-connect")]
     gather_model: GatherModel,
-    /// WIS: missing-mass normalisation.
-    #[arg(long, value_enum)]
-    normalize: Option<Normalize>,
+    /// WIS: missing-mass normalisation (none gives the paper's estimators as they are).
+    #[arg(long, value_enum, default_value = "escape")]
+    normalize: Normalize,
     /// Escape samples per shading point (measured for WIS; used by --normalize escape).
     #[arg(long, default_value_t = 4)]
     norm_rays: u32,

@@ -56,7 +56,7 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         dirac_chains: scene.has_dirac(),
         visibility_rays: method == Method::WisPath && options.gather_model == GatherModel::ContinueOccluded,
         escape_rays: weighted,
-        object_walks: weighted && options.normalize == Some(Normalize::Object),
+        object_walks: weighted && options.normalize == Normalize::Object,
         left_out: Vec::new(),
     };
     let mut leave = |on: bool, what: &str, why: String| {

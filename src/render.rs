@@ -8,7 +8,7 @@ use crate::accel::{self, Accel, BackendKind};
 use crate::film::Image;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
-use crate::stats::{Counters, Stats};
+use crate::stats::{Counters, PassMeans, Stats};
 use crate::transport::ao::{AmbientOcclusion, Normals};
 use crate::plan::plan;
 use crate::transport::estimator::VplMethod;
@@ -63,10 +63,13 @@ impl Method {
 }
 
 /// Missing-mass normalisation of the WIS methods (`--normalize`, DESIGN.md 6.2a and 6.3).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normalize {
+    /// The paper's estimators as they are: too bright by `1/m(x)` where mass is missing.
+    None,
     /// Add the escaped share of gathering samples to the denominator (unbiased estimate).
+    #[default]
     Escape,
     /// Divide the denominator by the covered share of gathering walks per object (biased).
     Object,
@@ -81,7 +84,7 @@ pub struct VplOptions {
     pub knn: usize,
     /// `--gather-model` of full-path weighting.
     pub gather_model: GatherModel,
-    pub normalize: Option<Normalize>,
+    pub normalize: Normalize,
     /// `--norm-rays`: escape samples per shading point.
     pub norm_rays: u32,
     /// `--norm-walks`: gathering walks per visible object and pass.
@@ -99,7 +102,7 @@ impl Default for VplOptions {
             clamp: None,
             knn: 16,
             gather_model: GatherModel::RrConnect,
-            normalize: None,
+            normalize: Normalize::Escape,
             norm_rays: 4,
             norm_walks: 64,
             visibility_rays: 4,
@@ -234,6 +237,19 @@ impl Accumulator {
         img
     }
 
+    /// The weighted (VPL) part alone: `sum N / sum D` per pixel.
+    pub fn indirect_image(&self) -> Image {
+        let mut img = Image::new(self.width, self.height);
+        for (i, p) in img.pixels.iter_mut().enumerate() {
+            let den = self.denominator[0][i] + self.denominator[1][i];
+            if den > 0.0 {
+                let num = |c: usize| (self.numerator[0][i][c] + self.numerator[1][i][c]) / den;
+                *p = Vec3::new(num(0) as f32, num(1) as f32, num(2) as f32);
+            }
+        }
+        img
+    }
+
     /// The image of all passes so far.
     pub fn image(&self) -> Image {
         self.resolve(&[0, 1])
@@ -314,6 +330,21 @@ pub struct RenderOutput {
 }
 
 const TILE: u32 = 16;
+
+/// Image means of one pass's samples (`direct` and `indirect / weight` per pixel).
+fn pass_mean(samples: &[PixelSample]) -> PassMeans {
+    let mut m = PassMeans::default();
+    let n = samples.len().max(1) as f64;
+    for s in samples {
+        for c in 0..3 {
+            m.plain[c] += s.direct[c] as f64 / n;
+            if s.weight > 0.0 {
+                m.weighted[c] += s.indirect[c] as f64 / s.weight / n;
+            }
+        }
+    }
+    m
+}
 
 /// Renders `scene` with its method's estimator.
 pub fn render(scene: &Scene, config: &RenderConfig) -> Result<RenderOutput> {
@@ -423,6 +454,7 @@ pub fn render_with(
                 }
             }
             acc.add_pass(pass, &pass_samples);
+            stats.pass_means.push(pass_mean(&pass_samples));
             let points = counters.gather_points - before.gather_points;
             if points > 0 {
                 stats

@@ -124,4 +124,22 @@ pub struct Stats {
     pub escaped_share: Option<f64>,
     /// Mean of `D` over the shading points of each pass (WIS), for noise estimates.
     pub pass_density: Vec<f64>,
+    /// Image means of each pass's samples (for unweighted methods: independent estimates).
+    pub pass_means: Vec<PassMeans>,
+}
+
+/// Image means of one pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PassMeans {
+    /// The plainly averaged part (emission, direct light, caustics).
+    pub plain: [f64; 3],
+    /// The weighted part, each pixel divided by its own denominator of the pass.
+    pub weighted: [f64; 3],
+}
+
+impl PassMeans {
+    /// The whole image mean.
+    pub fn total(&self) -> [f64; 3] {
+        [0, 1, 2].map(|c| self.plain[c] + self.weighted[c])
+    }
 }

@@ -16,6 +16,9 @@
 //!   `e2 = v2 - v0`, `Ng = (v1 - v0) x (v2 - v0)`: closed edges (a `-0.0` edge value counts as
 //!   inside, where obvhs's sign-bit test rejects it), depth test `tnear < t <= tfar`, and the
 //!   barycentrics Embree reports (`u` weights `v1`, `v` weights `v2`) from the same products.
+//!   Embree's AVX2 kernels fuse multiply-adds and this code does not, so a ray through an edge
+//!   or vertex to within rounding can still get a different answer (`tests/parity.rs` counts
+//!   and classifies those).
 //! - Closest hit: `CwBvh::ray_traverse`, whose callback returns only `t`; the callback keeps
 //!   `(t, u, v, slot)` of the best hit itself.
 //! - Occlusion: `CwBvh::ray_traverse_miss`, which stops at the first hit (`ray_traverse_anyhit`
@@ -152,11 +155,7 @@ impl Query {
         let bvh_ray = BvhRay {
             origin: org,
             direction: bvh_dir,
-            inv_direction: Vec3A::new(
-                inverse(bvh_dir.x),
-                inverse(bvh_dir.y),
-                inverse(bvh_dir.z),
-            ),
+            inv_direction: Vec3A::new(inverse(bvh_dir.x), inverse(bvh_dir.y), inverse(bvh_dir.z)),
             tmin: tnear * to_bvh_t,
             tmax: widen(tfar * to_bvh_t),
         };
@@ -304,7 +303,10 @@ impl Accel for ObvhsAccel {
         };
         let mut blocked = false;
         bvh.ray_traverse_miss(q.bvh_ray, |_, slot| {
-            if self.tris[slot].test(q.org, q.dir, q.tnear, q.tfar).is_some() {
+            if self.tris[slot]
+                .test(q.org, q.dir, q.tnear, q.tfar)
+                .is_some()
+            {
                 blocked = true;
                 // Below any tmax: ray_traverse_miss stops here.
                 f32::NEG_INFINITY

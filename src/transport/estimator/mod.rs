@@ -168,7 +168,7 @@ impl PixelEstimator for VplPass<'_> {
         if m.plan.escape_rays {
             let escaped = escaped_share(ctx, &receiver, m.options.norm_rays, rng, counters);
             counters.escaped_sum += escaped;
-            if m.options.normalize == Some(Normalize::Escape) {
+            if m.options.normalize == Normalize::Escape {
                 density += escaped;
             }
         }

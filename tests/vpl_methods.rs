@@ -1,0 +1,200 @@
+//! The VPL methods where theory makes promises (DESIGN.md 6.2a), their corner spikes and their
+//! glossy behaviour, against the path-traced references in `scenes/`.
+//!
+//! Renders run at reduced resolution: the image mean is an integral over the image plane and
+//! does not depend on the raster, and per-pixel comparisons use the reference box-filtered down
+//! to the same raster.
+
+use std::path::Path;
+use wisp::film::Image;
+use wisp::metrics::errors;
+use wisp::reference::ReferenceInfo;
+use wisp::render::{render, render_with, Method, Normalize, RenderConfig, RenderOutput, Stateless, VplOptions};
+use wisp::transport::classes::{ClassEstimator, PathClass};
+use wisp::scene::{load_scene, Scene};
+
+fn scene_dir(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
+}
+
+fn scene_at(name: &str, size: u32) -> Scene {
+    let mut scene = load_scene(&scene_dir(name)).unwrap();
+    scene.camera = scene.camera.with_resolution(size, size).unwrap();
+    scene
+}
+
+fn reference_info(name: &str) -> ReferenceInfo {
+    let text = std::fs::read_to_string(scene_dir(name).join("reference.json")).unwrap();
+    serde_json::from_str(&text).unwrap()
+}
+
+/// The reference box-filtered to `size x size`.
+fn reference_image(name: &str, size: u32) -> Image {
+    let full = Image::read_exr(&scene_dir(name).join("reference.exr")).unwrap();
+    let f = full.width / size;
+    let mut out = Image::new(size, size);
+    for y in 0..size {
+        for x in 0..size {
+            let mut sum = glam::Vec3::ZERO;
+            for j in 0..f {
+                for i in 0..f {
+                    sum += full.get(x * f + i, y * f + j);
+                }
+            }
+            out.pixels[(y * size + x) as usize] = sum / (f * f) as f32;
+        }
+    }
+    out
+}
+
+fn run(scene: &Scene, method: Method, passes: u32, light_paths: u32, vpl: VplOptions) -> RenderOutput {
+    let config = RenderConfig {
+        method,
+        passes,
+        light_paths,
+        seed: 17,
+        vpl,
+        ..RenderConfig::default()
+    };
+    render(scene, &config).unwrap()
+}
+
+/// The path-traced mean of the indirect class (paths with at least one bounce between the
+/// light and the first non-Dirac vertex), the quantity the VPL part estimates.
+fn pt_indirect_mean(scene: &Scene, passes: u32) -> [f64; 3] {
+    let config = RenderConfig {
+        method: Method::Pt,
+        passes,
+        seed: 99,
+        ..RenderConfig::default()
+    };
+    let estimator = Stateless(ClassEstimator {
+        only: Some(PathClass::Indirect),
+    });
+    render_with(scene, &config, &estimator).unwrap().image.mean()
+}
+
+/// Relative error of the VPL part's mean against the path-traced indirect class, and the
+/// standard error of the whole image mean from the per-pass means (unweighted methods).
+fn indirect_error(out: &RenderOutput, expected: [f64; 3]) -> [f64; 3] {
+    let m = out.accumulator.indirect_image().mean();
+    [0, 1, 2].map(|c| (m[c] - expected[c]) / expected[c])
+}
+
+fn mean_and_standard_error(values: &[f64]) -> (f64, f64) {
+    let n = values.len() as f64;
+    let mean = values.iter().sum::<f64>() / n;
+    let var = values.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+#[test]
+fn unclamped_vpl_converges_to_the_path_tracer() {
+    let scene = scene_at("cornell-box", 32);
+    let reference = reference_info("cornell-box");
+    let out = run(&scene, Method::Vpl, 128, 1024, VplOptions::default());
+    // The VPL part against the path-traced indirect class: within 1%.
+    let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
+    assert!(rel.iter().all(|r| r.abs() < 0.01), "vpl indirect mean off by {rel:?}");
+    // The whole image against the reference, within four standard errors of its own noise
+    // (dominated by the one-sample direct light of each pass at this raster).
+    for c in 0..3 {
+        let totals: Vec<f64> = out.stats.pass_means.iter().map(|p| p.total()[c]).collect();
+        let (mean, se) = mean_and_standard_error(&totals);
+        assert!((mean - reference.mean[c]).abs() < 4.0 * se, "channel {c}: {mean} +- {se} vs {}", reference.mean[c]);
+        assert!(se < 0.02 * reference.mean[c]);
+    }
+    // relMSE falls with passes (as 1/passes for an unbiased estimator: allow a factor 2).
+    let ref_img = reference_image("cornell-box", 32);
+    let early = errors(&run(&scene, Method::Vpl, 8, 1024, VplOptions::default()).image, &ref_img).relmse;
+    let late = errors(&out.image, &ref_img).relmse;
+    assert!(late < early * 8.0 / 128.0 * 2.0, "relMSE {early} after 8 passes, {late} after 128");
+}
+
+#[test]
+fn full_path_weighting_converges_where_no_mass_is_missing() {
+    let scene = scene_at("cornell-closed-point", 32);
+    let out = run(&scene, Method::WisPath, 64, 1024, VplOptions::default());
+    let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
+    assert!(rel.iter().all(|r| r.abs() < 0.01), "wis-path indirect mean off by {rel:?}");
+    // E[D2] = 1: the mean of the per-pass means, within four of its standard errors.
+    let d = &out.stats.pass_density;
+    assert_eq!(d.len(), 64);
+    let (mean, se) = mean_and_standard_error(d);
+    assert!((mean - 1.0).abs() < 4.0 * se, "E[D2] = {mean} +- {se}");
+    assert!(se < 0.02, "the test cannot tell: standard error {se}");
+}
+
+#[test]
+fn single_step_weighting_is_close_in_the_closed_box() {
+    let scene = scene_at("cornell-closed", 32);
+    let out = run(&scene, Method::WisStep, 32, 1024, VplOptions::default());
+    let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
+    println!("wis-step on cornell-closed: indirect mean off by {rel:?}");
+    assert!(rel.iter().all(|r| r.abs() < 0.02), "wis-step indirect mean off by {rel:?}");
+}
+
+/// Fraction of pixels whose VPL part alone exceeds ten times the reference: the corner spikes
+/// of the indirect estimator (the shared one-sample direct light is left out, since its noise
+/// is the same for every method).
+fn indirect_spikes(out: &RenderOutput, reference: &Image) -> f64 {
+    let indirect = out.accumulator.indirect_image();
+    let n = indirect
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .filter(|(x, r)| x.element_sum() > 10.0 * r.element_sum())
+        .count();
+    n as f64 / indirect.pixels.len() as f64
+}
+
+#[test]
+fn weighting_removes_corner_spikes() {
+    let scene = load_scene(&scene_dir("cornell-box")).unwrap();
+    let reference = Image::read_exr(&scene_dir("cornell-box").join("reference.exr")).unwrap();
+    // One pass each with eight seeds, fractions averaged: single renders have too few spikes
+    // to compare.
+    let spikes = |method, normalize| {
+        let mut sums = (0.0, 0.0);
+        for seed in 0..8 {
+            let config = RenderConfig {
+                method,
+                passes: 1,
+                light_paths: 64,
+                seed: 1000 + seed,
+                vpl: VplOptions {
+                    normalize,
+                    ..VplOptions::default()
+                },
+                ..RenderConfig::default()
+            };
+            let out = render(&scene, &config).unwrap();
+            sums.0 += errors(&out.image, &reference).spikes / 8.0;
+            sums.1 += indirect_spikes(&out, &reference) / 8.0;
+        }
+        sums
+    };
+    let vpl = spikes(Method::Vpl, Normalize::None);
+    println!("spike fractions at 64 light paths, one pass, mean of 8 seeds (whole image, VPL part):");
+    println!("  vpl {:.2e} {:.2e}", vpl.0, vpl.1);
+    assert!(vpl.1 > 0.0, "no spikes to remove");
+    for method in [Method::WisStep, Method::WisPath] {
+        for normalize in [Normalize::None, Normalize::Escape, Normalize::Object] {
+            let s = spikes(method, normalize);
+            println!("  {} --normalize {normalize:?}: {:.2e} {:.2e}", method.name(), s.0, s.1);
+            if normalize == Normalize::Object {
+                assert!(s.1 * 10.0 <= vpl.1, "{}: {} vs vpl {}", method.name(), s.1, vpl.1);
+            }
+        }
+    }
+}
+
+#[test]
+fn single_step_weighting_beats_vpl_on_glossy_surfaces() {
+    let scene = scene_at("cornell-glossy", 128);
+    let reference = reference_image("cornell-glossy", 128);
+    let relmse = |method| errors(&run(&scene, method, 4, 256, VplOptions::default()).image, &reference).relmse;
+    let (vpl, step) = (relmse(Method::Vpl), relmse(Method::WisStep));
+    println!("cornell-glossy relMSE at 4 x 256 light paths: vpl {vpl:.3e}, wis-step {step:.3e}");
+    assert!(step < vpl, "wis-step {step} vs vpl {vpl}");
+}

@@ -1,0 +1,184 @@
+//! The WIS weights of DESIGN.md section 6 against hand-computed cases, and the boundedness of
+//! single-step weighting (section 6.1).
+
+use glam::Vec3;
+use std::f32::consts::PI;
+use wisp::material::Material;
+use wisp::scene::{load_scene, Lights, Scene};
+use wisp::transport::estimator::gather::{gather, Denominator, Receiver};
+use wisp::transport::path_ratio::GatherModel;
+use wisp::transport::vpl::{VplFields, VplSet};
+use wisp::transport::{Context, Scratch};
+
+/// A scene with one far-away triangle (nothing occludes near the origin) and two Lambert
+/// materials: 0 with albedo 0.5 (the receiver), 1 with albedo 0.8 (the VPLs).
+fn open_scene() -> (tempfile::TempDir, Scene) {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("scene.toml"),
+        "mesh = \"s.obj\"\n[camera]\nposition = [0.0, 0.0, -5.0]\nlook_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov = 40.0\nwidth = 4\nheight = 4\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("s.mtl"),
+        "newmtl receiver\nKd 0.5 0.5 0.5\nnewmtl vpl\nKd 0.8 0.8 0.8\nnewmtl light\nKd 0 0 0\nKe 1 1 1\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.path().join("s.obj"),
+        "mtllib s.mtl\nusemtl receiver\nv 100 100 100\nv 101 100 100\nv 100 101 100\nf 1 2 3\nusemtl vpl\nv 200 100 100\nv 201 100 100\nv 200 101 100\nf 4 5 6\nusemtl light\nv 300 100 100\nv 301 100 100\nv 300 101 100\nf 7 8 9\n",
+    )
+    .unwrap();
+    let scene = load_scene(dir.path()).unwrap();
+    (dir, scene)
+}
+
+fn vpl_set(positions: &[Vec3], normals: &[Vec3], powers: &[Vec3], areas: &[f32], ratios: &[f64]) -> VplSet {
+    let mut set = VplSet::new(
+        7,
+        VplFields {
+            w_in: false,
+            ratio: true,
+            area: true,
+        },
+    );
+    set.position = positions.to_vec();
+    set.normal = normals.to_vec();
+    set.power = powers.to_vec();
+    set.material = vec![1; positions.len()];
+    set.bounce = vec![2; positions.len()];
+    set.area = areas.to_vec();
+    set.ratio = ratios.to_vec();
+    set
+}
+
+#[test]
+fn two_vpls_by_hand() {
+    let (_dir, scene) = open_scene();
+    let accel = wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap();
+    let lights = Lights::new(&scene);
+    let ctx = Context {
+        scene: &scene,
+        accel: accel.as_ref(),
+        lights: &lights,
+    };
+    // x at the origin facing +z; a right above it, b at (1, 0, 1); both facing x.
+    let (phi_a, phi_b) = (Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.5, 0.5, 0.5));
+    let (area_a, area_b) = (0.3f32, 0.7f32);
+    let (rho_a, rho_b) = (2.0f64, 5.0f64);
+    let set = vpl_set(
+        &[Vec3::new(0.0, 0.0, 1.0), Vec3::new(1.0, 0.0, 1.0)],
+        &[-Vec3::Z, -Vec3::Z],
+        &[phi_a, phi_b],
+        &[area_a, area_b],
+        &[rho_a, rho_b],
+    );
+    let bsdf = scene.materials[0].bsdf.clone();
+    let x = Receiver {
+        p: Vec3::ZERO,
+        n: Vec3::Z,
+        wo: Vec3::Z,
+        bsdf: &bsdf,
+    };
+    let mut scratch = Scratch::default();
+    let mut counters = wisp::stats::Counters::default();
+
+    // a: d2 = 1, both cosines 1, G = 1. b: d2 = 2, both cosines 1/sqrt2, G = 1/4.
+    let f = |kd: f32| kd / PI;
+    let expected_sum = f(0.5) * f(0.8) * (phi_a * 1.0 + phi_b * 0.25);
+    // D1 terms: pdf_x J A/k with pdf_x = cos_x/pi and J = cos_y/d2: a: 1/pi, b: 1/(4 pi).
+    let expected_d1 = (1.0 / PI * area_a + 1.0 / (4.0 * PI) * area_b) as f64;
+    // D2 terms: t_k * rho / N_L with t_k = pdf_x J: a: 1/pi, b: 1/(4 pi); N_L = 7.
+    let expected_d2 = (rho_a / std::f64::consts::PI + rho_b / (4.0 * std::f64::consts::PI)) / 7.0;
+
+    let step = gather(&ctx, &set, &x, Denominator::Step, 0.0, &mut scratch, &mut counters);
+    assert!((step.sum - expected_sum).abs().max_element() < 1e-6, "{} vs {expected_sum}", step.sum);
+    assert!((step.density - expected_d1).abs() < 1e-6 * expected_d1, "{} vs {expected_d1}", step.density);
+    assert_eq!(step.rays, 2);
+    let path = gather(
+        &ctx,
+        &set,
+        &x,
+        Denominator::Path(GatherModel::RrConnect),
+        0.0,
+        &mut scratch,
+        &mut counters,
+    );
+    assert!((path.density - expected_d2).abs() < 1e-6 * expected_d2, "{} vs {expected_d2}", path.density);
+    assert_eq!(path.sum, step.sum);
+
+    // Clamping at 1.5: a's d2 = 1 becomes 2.25, b's d2 = 2 becomes 2.25 (G uses cosines too).
+    let clamped = gather(&ctx, &set, &x, Denominator::None, 2.25, &mut scratch, &mut counters);
+    let expected_clamped = f(0.5) * f(0.8) * (phi_a / 2.25 + phi_b * 0.5 / 2.25);
+    assert!((clamped.sum - expected_clamped).abs().max_element() < 1e-6);
+
+    // A VPL behind x, or facing away from it, is culled before any ray.
+    let culled = vpl_set(
+        &[Vec3::new(0.0, 0.0, -1.0), Vec3::new(0.0, 0.0, 1.0)],
+        &[Vec3::Z, Vec3::Z],
+        &[phi_a, phi_a],
+        &[1.0, 1.0],
+        &[1.0, 1.0],
+    );
+    let g = gather(&ctx, &culled, &x, Denominator::Step, 0.0, &mut scratch, &mut counters);
+    assert_eq!((g.rays, g.sum, g.density), (0, Vec3::ZERO, 0.0));
+}
+
+#[test]
+fn single_step_weighting_is_bounded_however_close_the_vpls() {
+    let (_dir, scene) = open_scene();
+    let accel = wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap();
+    let lights = Lights::new(&scene);
+    let ctx = Context {
+        scene: &scene,
+        accel: accel.as_ref(),
+        lights: &lights,
+    };
+    let bsdf = scene.materials[0].bsdf.clone();
+    let Material::Lambert(receiver) = &bsdf else { unreachable!() };
+    let x = Receiver {
+        p: Vec3::new(0.25, -0.5, 0.125),
+        n: Vec3::Z,
+        wo: Vec3::new(0.3, 0.1, 1.0).normalize(),
+        bsdf: &bsdf,
+    };
+    let mut rng = wisp::sampling::Rng::new(9, 0, 0, wisp::sampling::Purpose::Test);
+    let mut scratch = Scratch::default();
+    let mut counters = wisp::stats::Counters::default();
+    for trial in 0..200 {
+        let n = 2 + trial % 40;
+        let mut positions = Vec::new();
+        let mut normals = Vec::new();
+        let mut powers = Vec::new();
+        let mut areas = Vec::new();
+        for k in 0..n {
+            // Distances from 1e-6 to 10, directions above x, VPLs facing x.
+            let dist = 10f32.powf(-6.0 + 7.0 * rng.uniform());
+            let w = wisp::sampling::cosine_hemisphere(rng.uniform2());
+            let y = x.p + w * dist;
+            let facing = (-w + 0.5 * wisp::sampling::uniform_sphere(rng.uniform2())).normalize();
+            let normal = if facing.dot(-w) > 0.05 { facing } else { -w };
+            positions.push(y);
+            normals.push(normal);
+            powers.push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 10f32.powi(k as i32 % 5));
+            areas.push(10f32.powf(-3.0 + 4.0 * rng.uniform()));
+        }
+        let set = vpl_set(&positions, &normals, &powers, &areas, &vec![1.0; n]);
+        let g = gather(&ctx, &set, &x, Denominator::Step, 0.0, &mut scratch, &mut counters);
+        assert!(g.density > 0.0);
+        let estimate = g.sum / g.density as f32;
+        // c_y / (g1 A_y / k) = Kd_x * f_y Phi_y k / A_y: the estimate is a convex combination.
+        let local: Vec<Vec3> = (0..n)
+            .map(|i| receiver.kd * (0.8 / PI) * powers[i] / areas[i])
+            .collect();
+        for c in 0..3 {
+            let lo = local.iter().map(|v| v[c]).fold(f32::INFINITY, f32::min);
+            let hi = local.iter().map(|v| v[c]).fold(0.0, f32::max);
+            assert!(
+                estimate[c] >= lo * (1.0 - 1e-4) && estimate[c] <= hi * (1.0 + 1e-4),
+                "trial {trial} channel {c}: {} outside [{lo}, {hi}]",
+                estimate[c]
+            );
+        }
+    }
+}
