@@ -7,8 +7,8 @@ use std::time::Instant;
 use wisp::accel::BackendKind;
 use wisp::film::{preview_path, write_atomically, Image};
 use wisp::render::{render, Method, Normalize, RenderConfig, VplOptions};
-use wisp::transport::path_ratio::GatherModel;
 use wisp::scene::{builtin_cornell_box, load_scene, Scene};
+use wisp::transport::path_ratio::GatherModel;
 
 #[derive(Parser)]
 #[command(
@@ -280,7 +280,10 @@ fn run_render(args: RenderArgs) -> Result<()> {
         let e = wisp::metrics::errors(&out.image, reference);
         say!(
             "against the reference: relMSE {:.3e}, RMSE {:.3e}, MAPE {:.3e}, spikes {:.2e}",
-            e.relmse, e.rmse, e.mape, e.spikes
+            e.relmse,
+            e.rmse,
+            e.mape,
+            e.spikes
         );
     }
     say!("wrote {} and {}", output.display(), preview.display());

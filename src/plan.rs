@@ -54,7 +54,8 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         vpl_bytes: VplSet::bytes_for(fields),
         kd_tree: method == Method::WisStep,
         dirac_chains: scene.has_dirac(),
-        visibility_rays: method == Method::WisPath && options.gather_model == GatherModel::ContinueOccluded,
+        visibility_rays: method == Method::WisPath
+            && options.gather_model == GatherModel::ContinueOccluded,
         escape_rays: weighted,
         object_walks: weighted && options.normalize == Normalize::Object,
         left_out: Vec::new(),
@@ -68,8 +69,16 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         }
     };
     let m = method.name();
-    leave(vpls, "photon shooting and VPLs", format!("method {m} does not gather from VPLs"));
-    leave(plan.kd_tree, "kd-tree and kNN VPL densities", format!("only wis-step needs them (method {m})"));
+    leave(
+        vpls,
+        "photon shooting and VPLs",
+        format!("method {m} does not gather from VPLs"),
+    );
+    leave(
+        plan.kd_tree,
+        "kd-tree and kNN VPL densities",
+        format!("only wis-step needs them (method {m})"),
+    );
     if vpls {
         leave(
             fields.w_in,
@@ -77,7 +86,11 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
             "every VPL material is Lambert: eq. 2 path, f(y) = Kd/pi".into(),
         );
     }
-    leave(fields.ratio, "path-ratio terms in VPLs", format!("only wis-path needs them (method {m})"));
+    leave(
+        fields.ratio,
+        "path-ratio terms in VPLs",
+        format!("only wis-path needs them (method {m})"),
+    );
     leave(
         plan.dirac_chains,
         "Dirac chains and caustic class",
@@ -88,7 +101,11 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         "light-visibility rays at shooting time",
         "only wis-path --gather-model continue-occluded needs them".into(),
     );
-    leave(plan.escape_rays, "escape samples", format!("only the WIS methods measure missing mass (method {m})"));
+    leave(
+        plan.escape_rays,
+        "escape samples",
+        format!("only the WIS methods measure missing mass (method {m})"),
+    );
     leave(
         plan.object_walks,
         "per-object gathering walks",

@@ -6,11 +6,11 @@
 
 use crate::accel::{self, Accel, BackendKind};
 use crate::film::Image;
+use crate::plan::plan;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
 use crate::stats::{Counters, PassMeans, Stats};
 use crate::transport::ao::{AmbientOcclusion, Normals};
-use crate::plan::plan;
 use crate::transport::estimator::VplMethod;
 use crate::transport::path_ratio::GatherModel;
 use crate::transport::pt::PathTracer;
@@ -379,7 +379,11 @@ pub fn render_with(
         threads,
         triangles: scene.triangle_count(),
         skipped_degenerate_triangles: scene.skipped_degenerate,
-        light_paths: if config.method.uses_vpls() { config.light_paths } else { 0 },
+        light_paths: if config.method.uses_vpls() {
+            config.light_paths
+        } else {
+            0
+        },
         plan: Some(plan(scene, config.method, &config.vpl)),
         ..Stats::default()
     };
@@ -426,7 +430,14 @@ pub fn render_with(
                             let index = (y * w + x) as u64;
                             let mut rng =
                                 Rng::new(config.seed, pass as u64, index, Purpose::Camera);
-                            let mut s = pixel_estimator.sample(&ctx, x, y, &mut rng, &mut scratch, &mut local);
+                            let mut s = pixel_estimator.sample(
+                                &ctx,
+                                x,
+                                y,
+                                &mut rng,
+                                &mut scratch,
+                                &mut local,
+                            );
                             if !(s.direct.is_finite()
                                 && s.indirect.is_finite()
                                 && s.weight.is_finite())
@@ -481,12 +492,22 @@ pub fn render_with(
     stats.nonfinite_samples = counters.nonfinite;
     if config.method.uses_vpls() {
         let t = threads as f64;
-        stats.phases.insert("shooting".into(), counters.seconds_shoot);
-        stats.phases.insert("density".into(), counters.seconds_density);
-        stats.phases.insert("normalize".into(), counters.seconds_normalize);
+        stats
+            .phases
+            .insert("shooting".into(), counters.seconds_shoot);
+        stats
+            .phases
+            .insert("density".into(), counters.seconds_density);
+        stats
+            .phases
+            .insert("normalize".into(), counters.seconds_normalize);
         // Per-pixel phases are summed over threads; divide by the thread count for wall time.
-        stats.phases.insert("direct".into(), counters.seconds_direct / t);
-        stats.phases.insert("gather".into(), counters.seconds_gather / t);
+        stats
+            .phases
+            .insert("direct".into(), counters.seconds_direct / t);
+        stats
+            .phases
+            .insert("gather".into(), counters.seconds_gather / t);
         stats.vpls_per_pass = counters.vpls as f64 / acc.passes.max(1) as f64;
     }
     if counters.gather_points > 0 {

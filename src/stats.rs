@@ -28,7 +28,14 @@ pub struct RayCounts {
 impl RayCounts {
     /// All rays.
     pub fn total(&self) -> u64 {
-        self.camera + self.bounce + self.shadow_direct + self.shoot + self.shadow_vpl + self.visibility + self.normalize + self.density
+        self.camera
+            + self.bounce
+            + self.shadow_direct
+            + self.shoot
+            + self.shadow_vpl
+            + self.visibility
+            + self.normalize
+            + self.density
     }
 }
 

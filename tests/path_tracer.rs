@@ -9,7 +9,12 @@ use wisp::scene::{load_scene, Scene};
 use wisp::transport::classes::{ClassEstimator, PathClass};
 
 fn scene(name: &str) -> Scene {
-    load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)).unwrap()
+    load_scene(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name),
+    )
+    .unwrap()
 }
 
 fn pt(scene: &Scene, passes: u32, seed: u64) -> RenderOutput {
@@ -36,7 +41,11 @@ fn check_furnace(name: &str, albedo: f64) {
     let (mean, se) = mean_and_error(&out);
     for c in 0..3 {
         let rel = (mean[c] - expected).abs() / expected;
-        assert!(rel < 0.01, "{name}: channel {c} mean {} vs {expected}", mean[c]);
+        assert!(
+            rel < 0.01,
+            "{name}: channel {c} mean {} vs {expected}",
+            mean[c]
+        );
         assert!(
             (mean[c] - expected).abs() < 5.0 * se[c] + 1e-4 * expected,
             "{name}: channel {c} mean {} is {} standard errors from {expected}",
@@ -58,7 +67,11 @@ fn check_furnace(name: &str, albedo: f64) {
     for (i, p) in out.image.pixels.iter().enumerate() {
         for c in 0..3 {
             let err = (p[c] as f64 - expected).abs();
-            assert!(err < bound, "{name}: pixel {i} channel {c} = {} (bound {bound})", p[c]);
+            assert!(
+                err < bound,
+                "{name}: pixel {i} channel {c} = {} (bound {bound})",
+                p[c]
+            );
         }
     }
     assert_eq!(out.stats.nonfinite_samples, 0);
@@ -82,9 +95,18 @@ fn cornell_box_matches_mitsuba() {
     let (mean, se) = mean_and_error(&out);
     for c in 0..3 {
         let rel = (mean[c] - MITSUBA[c]).abs() / MITSUBA[c];
-        assert!(rel < 0.005, "channel {c}: {} vs Mitsuba {}", mean[c], MITSUBA[c]);
+        assert!(
+            rel < 0.005,
+            "channel {c}: {} vs Mitsuba {}",
+            mean[c],
+            MITSUBA[c]
+        );
         // The test is meaningful only if our own noise is well below the tolerance.
-        assert!(se[c] / MITSUBA[c] < 0.0015, "channel {c}: standard error {}", se[c]);
+        assert!(
+            se[c] / MITSUBA[c] < 0.0015,
+            "channel {c}: standard error {}",
+            se[c]
+        );
     }
 }
 
@@ -125,7 +147,10 @@ fn two_seeds_agree_within_their_noise() {
     let s = scene("cornell-box");
     let (a, b) = (pt(&s, 16, 100), pt(&s, 16, 200));
     let ratio = difference_in_noise_units(&a, &b);
-    assert!((0.85..1.15).contains(&ratio), "difference is {ratio} times the noise");
+    assert!(
+        (0.85..1.15).contains(&ratio),
+        "difference is {ratio} times the noise"
+    );
     let z = mean_z(&a, &b);
     assert!(z < 5.0, "image means are {z} sigma apart");
     // A render that is wrong by 2% everywhere is told apart.
@@ -161,7 +186,10 @@ fn path_classes_sum_to_the_path_tracer_on_the_caustic_scene() {
     for class in classes {
         let out = class_render(&s, Some(class), passes, 3);
         let m = out.image.mean();
-        assert!(m.iter().all(|&v| v > 0.0), "{class:?} contributes nothing: {m:?}");
+        assert!(
+            m.iter().all(|&v| v > 0.0),
+            "{class:?} contributes nothing: {m:?}"
+        );
         for (p, q) in sum.pixels.iter_mut().zip(&out.image.pixels) {
             *p += *q;
         }
@@ -173,7 +201,13 @@ fn path_classes_sum_to_the_path_tracer_on_the_caustic_scene() {
     // The sum agrees with the path tracer (independent seed) within the two noises.
     let reference = pt(&s, passes, 4);
     let ratio = difference_in_noise_units(&all, &reference);
-    assert!((0.8..1.25).contains(&ratio), "classes differ from pt by {ratio} noise units");
+    assert!(
+        (0.8..1.25).contains(&ratio),
+        "classes differ from pt by {ratio} noise units"
+    );
     let z = mean_z(&all, &reference);
-    assert!(z < 5.0, "image means of the classes and pt are {z} sigma apart");
+    assert!(
+        z < 5.0,
+        "image means of the classes and pt are {z} sigma apart"
+    );
 }

@@ -9,12 +9,16 @@ use std::path::Path;
 use wisp::film::Image;
 use wisp::metrics::errors;
 use wisp::reference::ReferenceInfo;
-use wisp::render::{render, render_with, Method, Normalize, RenderConfig, RenderOutput, Stateless, VplOptions};
-use wisp::transport::classes::{ClassEstimator, PathClass};
+use wisp::render::{
+    render, render_with, Method, Normalize, RenderConfig, RenderOutput, Stateless, VplOptions,
+};
 use wisp::scene::{load_scene, Scene};
+use wisp::transport::classes::{ClassEstimator, PathClass};
 
 fn scene_dir(name: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes").join(name)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("scenes")
+        .join(name)
 }
 
 fn scene_at(name: &str, size: u32) -> Scene {
@@ -47,7 +51,13 @@ fn reference_image(name: &str, size: u32) -> Image {
     out
 }
 
-fn run(scene: &Scene, method: Method, passes: u32, light_paths: u32, vpl: VplOptions) -> RenderOutput {
+fn run(
+    scene: &Scene,
+    method: Method,
+    passes: u32,
+    light_paths: u32,
+    vpl: VplOptions,
+) -> RenderOutput {
     let config = RenderConfig {
         method,
         passes,
@@ -71,7 +81,10 @@ fn pt_indirect_mean(scene: &Scene, passes: u32) -> [f64; 3] {
     let estimator = Stateless(ClassEstimator {
         only: Some(PathClass::Indirect),
     });
-    render_with(scene, &config, &estimator).unwrap().image.mean()
+    render_with(scene, &config, &estimator)
+        .unwrap()
+        .image
+        .mean()
 }
 
 /// Relative error of the VPL part's mean against the path-traced indirect class, and the
@@ -95,20 +108,34 @@ fn unclamped_vpl_converges_to_the_path_tracer() {
     let out = run(&scene, Method::Vpl, 128, 1024, VplOptions::default());
     // The VPL part against the path-traced indirect class: within 1%.
     let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
-    assert!(rel.iter().all(|r| r.abs() < 0.01), "vpl indirect mean off by {rel:?}");
+    assert!(
+        rel.iter().all(|r| r.abs() < 0.01),
+        "vpl indirect mean off by {rel:?}"
+    );
     // The whole image against the reference, within four standard errors of its own noise
     // (dominated by the one-sample direct light of each pass at this raster).
     for c in 0..3 {
         let totals: Vec<f64> = out.stats.pass_means.iter().map(|p| p.total()[c]).collect();
         let (mean, se) = mean_and_standard_error(&totals);
-        assert!((mean - reference.mean[c]).abs() < 4.0 * se, "channel {c}: {mean} +- {se} vs {}", reference.mean[c]);
+        assert!(
+            (mean - reference.mean[c]).abs() < 4.0 * se,
+            "channel {c}: {mean} +- {se} vs {}",
+            reference.mean[c]
+        );
         assert!(se < 0.02 * reference.mean[c]);
     }
     // relMSE falls with passes (as 1/passes for an unbiased estimator: allow a factor 2).
     let ref_img = reference_image("cornell-box", 32);
-    let early = errors(&run(&scene, Method::Vpl, 8, 1024, VplOptions::default()).image, &ref_img).relmse;
+    let early = errors(
+        &run(&scene, Method::Vpl, 8, 1024, VplOptions::default()).image,
+        &ref_img,
+    )
+    .relmse;
     let late = errors(&out.image, &ref_img).relmse;
-    assert!(late < early * 8.0 / 128.0 * 2.0, "relMSE {early} after 8 passes, {late} after 128");
+    assert!(
+        late < early * 8.0 / 128.0 * 2.0,
+        "relMSE {early} after 8 passes, {late} after 128"
+    );
 }
 
 #[test]
@@ -116,7 +143,10 @@ fn full_path_weighting_converges_where_no_mass_is_missing() {
     let scene = scene_at("cornell-closed-point", 32);
     let out = run(&scene, Method::WisPath, 64, 1024, VplOptions::default());
     let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
-    assert!(rel.iter().all(|r| r.abs() < 0.01), "wis-path indirect mean off by {rel:?}");
+    assert!(
+        rel.iter().all(|r| r.abs() < 0.01),
+        "wis-path indirect mean off by {rel:?}"
+    );
     // E[D2] = 1: the mean of the per-pass means, within four of its standard errors.
     let d = &out.stats.pass_density;
     assert_eq!(d.len(), 64);
@@ -131,7 +161,10 @@ fn single_step_weighting_is_close_in_the_closed_box() {
     let out = run(&scene, Method::WisStep, 32, 1024, VplOptions::default());
     let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
     println!("wis-step on cornell-closed: indirect mean off by {rel:?}");
-    assert!(rel.iter().all(|r| r.abs() < 0.02), "wis-step indirect mean off by {rel:?}");
+    assert!(
+        rel.iter().all(|r| r.abs() < 0.02),
+        "wis-step indirect mean off by {rel:?}"
+    );
 }
 
 /// Fraction of pixels whose VPL part alone exceeds ten times the reference: the corner spikes
@@ -175,15 +208,28 @@ fn weighting_removes_corner_spikes() {
         sums
     };
     let vpl = spikes(Method::Vpl, Normalize::None);
-    println!("spike fractions at 64 light paths, one pass, mean of 8 seeds (whole image, VPL part):");
+    println!(
+        "spike fractions at 64 light paths, one pass, mean of 8 seeds (whole image, VPL part):"
+    );
     println!("  vpl {:.2e} {:.2e}", vpl.0, vpl.1);
     assert!(vpl.1 > 0.0, "no spikes to remove");
     for method in [Method::WisStep, Method::WisPath] {
         for normalize in [Normalize::None, Normalize::Escape, Normalize::Object] {
             let s = spikes(method, normalize);
-            println!("  {} --normalize {normalize:?}: {:.2e} {:.2e}", method.name(), s.0, s.1);
+            println!(
+                "  {} --normalize {normalize:?}: {:.2e} {:.2e}",
+                method.name(),
+                s.0,
+                s.1
+            );
             if normalize == Normalize::Object {
-                assert!(s.1 * 10.0 <= vpl.1, "{}: {} vs vpl {}", method.name(), s.1, vpl.1);
+                assert!(
+                    s.1 * 10.0 <= vpl.1,
+                    "{}: {} vs vpl {}",
+                    method.name(),
+                    s.1,
+                    vpl.1
+                );
             }
         }
     }
@@ -193,7 +239,13 @@ fn weighting_removes_corner_spikes() {
 fn single_step_weighting_beats_vpl_on_glossy_surfaces() {
     let scene = scene_at("cornell-glossy", 128);
     let reference = reference_image("cornell-glossy", 128);
-    let relmse = |method| errors(&run(&scene, method, 4, 256, VplOptions::default()).image, &reference).relmse;
+    let relmse = |method| {
+        errors(
+            &run(&scene, method, 4, 256, VplOptions::default()).image,
+            &reference,
+        )
+        .relmse
+    };
     let (vpl, step) = (relmse(Method::Vpl), relmse(Method::WisStep));
     println!("cornell-glossy relMSE at 4 x 256 light paths: vpl {vpl:.3e}, wis-step {step:.3e}");
     assert!(step < vpl, "wis-step {step} vs vpl {vpl}");

@@ -33,7 +33,13 @@ fn open_scene() -> (tempfile::TempDir, Scene) {
     (dir, scene)
 }
 
-fn vpl_set(positions: &[Vec3], normals: &[Vec3], powers: &[Vec3], areas: &[f32], ratios: &[f64]) -> VplSet {
+fn vpl_set(
+    positions: &[Vec3],
+    normals: &[Vec3],
+    powers: &[Vec3],
+    areas: &[f32],
+    ratios: &[f64],
+) -> VplSet {
     let mut set = VplSet::new(
         7,
         VplFields {
@@ -91,9 +97,25 @@ fn two_vpls_by_hand() {
     // D2 terms: t_k * rho / N_L with t_k = pdf_x J: a: 1/pi, b: 1/(4 pi); N_L = 7.
     let expected_d2 = (rho_a / std::f64::consts::PI + rho_b / (4.0 * std::f64::consts::PI)) / 7.0;
 
-    let step = gather(&ctx, &set, &x, Denominator::Step, 0.0, &mut scratch, &mut counters);
-    assert!((step.sum - expected_sum).abs().max_element() < 1e-6, "{} vs {expected_sum}", step.sum);
-    assert!((step.density - expected_d1).abs() < 1e-6 * expected_d1, "{} vs {expected_d1}", step.density);
+    let step = gather(
+        &ctx,
+        &set,
+        &x,
+        Denominator::Step,
+        0.0,
+        &mut scratch,
+        &mut counters,
+    );
+    assert!(
+        (step.sum - expected_sum).abs().max_element() < 1e-6,
+        "{} vs {expected_sum}",
+        step.sum
+    );
+    assert!(
+        (step.density - expected_d1).abs() < 1e-6 * expected_d1,
+        "{} vs {expected_d1}",
+        step.density
+    );
     assert_eq!(step.rays, 2);
     let path = gather(
         &ctx,
@@ -104,11 +126,23 @@ fn two_vpls_by_hand() {
         &mut scratch,
         &mut counters,
     );
-    assert!((path.density - expected_d2).abs() < 1e-6 * expected_d2, "{} vs {expected_d2}", path.density);
+    assert!(
+        (path.density - expected_d2).abs() < 1e-6 * expected_d2,
+        "{} vs {expected_d2}",
+        path.density
+    );
     assert_eq!(path.sum, step.sum);
 
     // Clamping at 1.5: a's d2 = 1 becomes 2.25, b's d2 = 2 becomes 2.25 (G uses cosines too).
-    let clamped = gather(&ctx, &set, &x, Denominator::None, 2.25, &mut scratch, &mut counters);
+    let clamped = gather(
+        &ctx,
+        &set,
+        &x,
+        Denominator::None,
+        2.25,
+        &mut scratch,
+        &mut counters,
+    );
     let expected_clamped = f(0.5) * f(0.8) * (phi_a / 2.25 + phi_b * 0.5 / 2.25);
     assert!((clamped.sum - expected_clamped).abs().max_element() < 1e-6);
 
@@ -120,7 +154,15 @@ fn two_vpls_by_hand() {
         &[1.0, 1.0],
         &[1.0, 1.0],
     );
-    let g = gather(&ctx, &culled, &x, Denominator::Step, 0.0, &mut scratch, &mut counters);
+    let g = gather(
+        &ctx,
+        &culled,
+        &x,
+        Denominator::Step,
+        0.0,
+        &mut scratch,
+        &mut counters,
+    );
     assert_eq!((g.rays, g.sum, g.density), (0, Vec3::ZERO, 0.0));
 }
 
@@ -135,7 +177,9 @@ fn single_step_weighting_is_bounded_however_close_the_vpls() {
         lights: &lights,
     };
     let bsdf = scene.materials[0].bsdf.clone();
-    let Material::Lambert(receiver) = &bsdf else { unreachable!() };
+    let Material::Lambert(receiver) = &bsdf else {
+        unreachable!()
+    };
     let x = Receiver {
         p: Vec3::new(0.25, -0.5, 0.125),
         n: Vec3::Z,
@@ -160,11 +204,21 @@ fn single_step_weighting_is_bounded_however_close_the_vpls() {
             let normal = if facing.dot(-w) > 0.05 { facing } else { -w };
             positions.push(y);
             normals.push(normal);
-            powers.push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 10f32.powi(k as i32 % 5));
+            powers.push(
+                Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 10f32.powi(k as i32 % 5),
+            );
             areas.push(10f32.powf(-3.0 + 4.0 * rng.uniform()));
         }
         let set = vpl_set(&positions, &normals, &powers, &areas, &vec![1.0; n]);
-        let g = gather(&ctx, &set, &x, Denominator::Step, 0.0, &mut scratch, &mut counters);
+        let g = gather(
+            &ctx,
+            &set,
+            &x,
+            Denominator::Step,
+            0.0,
+            &mut scratch,
+            &mut counters,
+        );
         assert!(g.density > 0.0);
         let estimate = g.sum / g.density as f32;
         // c_y / (g1 A_y / k) = Kd_x * f_y Phi_y k / A_y: the estimate is a convex combination.

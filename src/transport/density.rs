@@ -29,7 +29,9 @@ pub const PLANE_AGREEMENT: f32 = 0.25;
 
 fn agrees(set: &VplSet, i: usize, j: usize) -> bool {
     let (n, d) = (set.normal[i], set.position[j] - set.position[i]);
-    j != i && set.normal[j].dot(n) > NORMAL_AGREEMENT && n.dot(d).abs() <= PLANE_AGREEMENT * d.length()
+    j != i
+        && set.normal[j].dot(n) > NORMAL_AGREEMENT
+        && n.dot(d).abs() <= PLANE_AGREEMENT * d.length()
 }
 
 /// `r_k^2 * pi / k` from the squared distances of the agreeing neighbours (all of them if
@@ -69,7 +71,13 @@ fn disk_coverage(ctx: &Context, y: Vec3, n: Vec3, r: f32, probes: u32, salt: u64
 
 /// Fills `set.area` with `A_y / k` for every VPL. `salt` decorrelates the probe patterns of
 /// different passes. Returns the number of probe rays cast.
-pub fn estimate_areas(ctx: Option<&Context>, set: &mut VplSet, k: usize, boundary_probes: u32, salt: u64) -> u64 {
+pub fn estimate_areas(
+    ctx: Option<&Context>,
+    set: &mut VplSet,
+    k: usize,
+    boundary_probes: u32,
+    salt: u64,
+) -> u64 {
     let n = set.len();
     if n == 0 {
         set.area.clear();
@@ -86,8 +94,13 @@ pub fn estimate_areas(ctx: Option<&Context>, set: &mut VplSet, k: usize, boundar
         .map(|i| {
             let mut want = (4 * k + 1).min(n);
             let (area, r) = loop {
-                let Some(m) = NonZeroUsize::new(want) else { break (0.0, 0.0) };
-                let found = tree.query(&points[i]).nearest_n::<SquaredEuclidean<f32>>(m).execute();
+                let Some(m) = NonZeroUsize::new(want) else {
+                    break (0.0, 0.0);
+                };
+                let found = tree
+                    .query(&points[i])
+                    .nearest_n::<SquaredEuclidean<f32>>(m)
+                    .execute();
                 let agreeing: Vec<f32> = found
                     .iter()
                     .filter(|r| agrees(set_ref, i, r.item as usize))
@@ -102,7 +115,14 @@ pub fn estimate_areas(ctx: Option<&Context>, set: &mut VplSet, k: usize, boundar
             match ctx {
                 Some(ctx) if boundary_probes > 0 && r > 0.0 => {
                     let salt = salt ^ (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-                    area * disk_coverage(ctx, set_ref.position[i], set_ref.normal[i], r, boundary_probes, salt)
+                    area * disk_coverage(
+                        ctx,
+                        set_ref.position[i],
+                        set_ref.normal[i],
+                        r,
+                        boundary_probes,
+                        salt,
+                    )
                 }
                 _ => area,
             }
@@ -129,7 +149,8 @@ mod tests {
             for y in 0..9 {
                 set.position.push(Vec3::new(x as f32, y as f32, 0.0));
                 set.normal.push(Vec3::Z);
-                set.position.push(Vec3::new(x as f32 + 0.5, y as f32 + 0.5, 0.0));
+                set.position
+                    .push(Vec3::new(x as f32 + 0.5, y as f32 + 0.5, 0.0));
                 set.normal.push(-Vec3::Z);
                 set.position.push(Vec3::new(x as f32 + 0.5, y as f32, 0.6));
                 set.normal.push(Vec3::Z);
@@ -137,7 +158,11 @@ mod tests {
         }
         estimate_areas(None, &mut set, 4, 0, 0);
         let centre = (4 * 9 + 4) * 3;
-        assert!((set.area[centre] - std::f32::consts::PI / 4.0).abs() < 1e-5, "{}", set.area[centre]);
+        assert!(
+            (set.area[centre] - std::f32::consts::PI / 4.0).abs() < 1e-5,
+            "{}",
+            set.area[centre]
+        );
     }
 
     #[test]

@@ -20,7 +20,13 @@ use crate::stats::Counters;
 use glam::{Vec2, Vec3};
 
 /// Share of `rays` samples of `f cos` at `x` that escape the scene or fall below the surface.
-pub fn escaped_share(ctx: &Context, x: &Receiver, rays: u32, rng: &mut Rng, counters: &mut Counters) -> f64 {
+pub fn escaped_share(
+    ctx: &Context,
+    x: &Receiver,
+    rays: u32,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> f64 {
     let mut escaped = 0u32;
     for _ in 0..rays {
         let u_lobe = rng.uniform();
@@ -107,7 +113,13 @@ pub fn object_coverage(
 }
 
 /// Whether a light point sampled by `pL` connects to `z` (seen from the side of `n`).
-fn connects(ctx: &Context, z: &SurfacePoint, n: Vec3, rng: &mut Rng, counters: &mut Counters) -> bool {
+fn connects(
+    ctx: &Context,
+    z: &SurfacePoint,
+    n: Vec3,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> bool {
     let u_pick = rng.uniform();
     let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, rng.uniform2()) else {
         return false;
@@ -122,7 +134,14 @@ fn connects(ctx: &Context, z: &SurfacePoint, n: Vec3, rng: &mut Rng, counters: &
 }
 
 /// One gathering walk from `x`; true when it ends the way shooting could have produced.
-fn walk(ctx: &Context, x: &SurfacePoint, wo: Vec3, model: WalkModel, rng: &mut Rng, counters: &mut Counters) -> bool {
+fn walk(
+    ctx: &Context,
+    x: &SurfacePoint,
+    wo: Vec3,
+    model: WalkModel,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> bool {
     let mut at = *x;
     let mut wo = wo;
     let mut bsdf = &ctx.scene.material(x).bsdf;
@@ -151,11 +170,13 @@ fn walk(ctx: &Context, x: &SurfacePoint, wo: Vec3, model: WalkModel, rng: &mut R
                     let q = material.bsdf.continuation();
                     let continues = rng.uniform() < q;
                     match gm {
-                        GatherModel::RrConnect if !continues => return connects(ctx, &z, n, rng, counters),
-                        GatherModel::ContinueOccluded if !continues => {
-                            if connects(ctx, &z, n, rng, counters) {
-                                return true;
-                            }
+                        GatherModel::RrConnect if !continues => {
+                            return connects(ctx, &z, n, rng, counters)
+                        }
+                        GatherModel::ContinueOccluded
+                            if !continues && connects(ctx, &z, n, rng, counters) =>
+                        {
+                            return true;
                         }
                         _ => {}
                     }

@@ -191,7 +191,10 @@ mod tests {
             let v = r.arrive(cos_in, 1e6, q[j], 1.0);
             // Folding pdf_rev(zk) = cos_in/pi, the product is the end terms times q(zk)/q(z1).
             let expected = (1.0 - q[0]) / s1 * q[j] / q[0] / cos_in * PI;
-            assert!((v - expected).abs() < 1e-12 * expected, "j={j}: {v} vs {expected}");
+            assert!(
+                (v - expected).abs() < 1e-12 * expected,
+                "j={j}: {v} vs {expected}"
+            );
         }
     }
 

@@ -33,7 +33,13 @@ const BLOCK: u32 = 64;
 
 /// Shoots the light paths of pass `pass`. Deterministic: path `i` draws from its own stream and
 /// the VPLs are stored in path order.
-pub fn shoot(ctx: &Context, settings: &ShootSettings, seed: u64, pass: u32, counters: &mut Counters) -> VplSet {
+pub fn shoot(
+    ctx: &Context,
+    settings: &ShootSettings,
+    seed: u64,
+    pass: u32,
+    counters: &mut Counters,
+) -> VplSet {
     let blocks: Vec<(VplSet, Counters)> = (0..settings.light_paths.div_ceil(BLOCK))
         .into_par_iter()
         .map(|b| {
@@ -56,7 +62,13 @@ pub fn shoot(ctx: &Context, settings: &ShootSettings, seed: u64, pass: u32, coun
 }
 
 /// `v(z)`: the share of `rays` light samples visible from `z` (section 6.3).
-fn light_visibility(ctx: &Context, z: &SurfacePoint, rays: u32, rng: &mut Rng, counters: &mut Counters) -> f64 {
+fn light_visibility(
+    ctx: &Context,
+    z: &SurfacePoint,
+    rays: u32,
+    rng: &mut Rng,
+    counters: &mut Counters,
+) -> f64 {
     let mut visible = 0u32;
     for _ in 0..rays {
         let u_pick = rng.uniform();
@@ -72,10 +84,19 @@ fn light_visibility(ctx: &Context, z: &SurfacePoint, rays: u32, rng: &mut Rng, c
     visible as f64 / rays.max(1) as f64
 }
 
-fn shoot_path(ctx: &Context, settings: &ShootSettings, rng: &mut Rng, set: &mut VplSet, counters: &mut Counters) {
+fn shoot_path(
+    ctx: &Context,
+    settings: &ShootSettings,
+    rng: &mut Rng,
+    set: &mut VplSet,
+    counters: &mut Counters,
+) {
     let u_pick = rng.uniform();
     let u_pos = rng.uniform2();
-    let Some(e) = ctx.lights.sample_emission(ctx.scene, u_pick, u_pos, rng.uniform2()) else {
+    let Some(e) = ctx
+        .lights
+        .sample_emission(ctx.scene, u_pick, u_pos, rng.uniform2())
+    else {
         return;
     };
     let mut power = e.power / settings.light_paths as f32;
@@ -141,7 +162,12 @@ fn shoot_path(ctx: &Context, settings: &ShootSettings, rng: &mut Rng, set: &mut 
         power *= s.weight / q;
         if !s.dirac && settings.fields.ratio {
             let pdf_rev = bsdf.pdf(z.n, w_in, s.wi);
-            ratio.depart(s.pdf as f64, n.dot(s.wi).abs() as f64, q as f64, pdf_rev as f64);
+            ratio.depart(
+                s.pdf as f64,
+                n.dot(s.wi).abs() as f64,
+                q as f64,
+                pdf_rev as f64,
+            );
         }
         if !s.dirac {
             from = z.p;

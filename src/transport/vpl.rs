@@ -93,9 +93,14 @@ impl VplSet {
         self.ratio.append(&mut other.ratio);
         self.area.append(&mut other.area);
         if self.objects_with_vpls.len() < other.objects_with_vpls.len() {
-            self.objects_with_vpls.resize(other.objects_with_vpls.len(), false);
+            self.objects_with_vpls
+                .resize(other.objects_with_vpls.len(), false);
         }
-        for (a, b) in self.objects_with_vpls.iter_mut().zip(&other.objects_with_vpls) {
+        for (a, b) in self
+            .objects_with_vpls
+            .iter_mut()
+            .zip(&other.objects_with_vpls)
+        {
             *a |= *b;
         }
     }

@@ -7,10 +7,10 @@ use super::vpl::g_distance2;
 use super::wis_path::path_term;
 use super::wis_step::step_term;
 use crate::material::Material;
+use crate::stats::Counters;
 use crate::transport::path_ratio::GatherModel;
 use crate::transport::vpl::VplSet;
 use crate::transport::{Context, Scratch};
-use crate::stats::Counters;
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
 
@@ -70,7 +70,9 @@ pub fn gather(
         if cos_x <= 0.0 || cos_y <= 0.0 {
             continue;
         }
-        scratch.rays.push(Context::shadow_ray(x.p, x.n, y, Some(vpls.normal[i])));
+        scratch
+            .rays
+            .push(Context::shadow_ray(x.p, x.n, y, Some(vpls.normal[i])));
         scratch.candidates.push((i as u32, w, dist2, cos_x, cos_y));
     }
     counters.rays.shadow_vpl += scratch.rays.len() as u64;
@@ -108,7 +110,14 @@ pub fn gather(
                 } else {
                     1.0
                 };
-                path_term(pdf_x, cos_y, dist2, vpls.ratio[i], pdf_rev, vpls.light_paths)
+                path_term(
+                    pdf_x,
+                    cos_y,
+                    dist2,
+                    vpls.ratio[i],
+                    pdf_rev,
+                    vpls.light_paths,
+                )
             }
         };
     }

@@ -39,7 +39,13 @@ pub struct VplMethod {
 
 impl VplMethod {
     /// The method `method` (one of the VPL methods) on a scene with bounding-box diagonal `diag`.
-    pub fn new(method: Method, options: VplOptions, plan: Plan, light_paths: u32, diag: f32) -> VplMethod {
+    pub fn new(
+        method: Method,
+        options: VplOptions,
+        plan: Plan,
+        light_paths: u32,
+        diag: f32,
+    ) -> VplMethod {
         VplMethod {
             clamp2: vpl::clamp_distance2(options.clamp.filter(|_| method == Method::Vpl), diag),
             method,
@@ -91,9 +97,19 @@ impl Estimator for VplMethod {
         counters.seconds_shoot += t.elapsed().as_secs_f64();
         if self.plan.kd_tree {
             let t = Instant::now();
-            let salt = crate::sampling::stream_hash(seed, pass as u64, 0, crate::sampling::Purpose::Normalize);
-            counters.rays.density +=
-                estimate_areas(Some(ctx), &mut vpls, self.options.knn, self.options.boundary_probes, salt);
+            let salt = crate::sampling::stream_hash(
+                seed,
+                pass as u64,
+                0,
+                crate::sampling::Purpose::Normalize,
+            );
+            counters.rays.density += estimate_areas(
+                Some(ctx),
+                &mut vpls,
+                self.options.knn,
+                self.options.boundary_probes,
+                salt,
+            );
             counters.seconds_density += t.elapsed().as_secs_f64();
         }
         let coverage = if self.plan.object_walks {
@@ -105,7 +121,15 @@ impl Estimator for VplMethod {
                 },
                 _ => WalkModel::Path(self.options.gather_model),
             };
-            let c = object_coverage(ctx, points, self.options.norm_walks, model, seed, pass, counters);
+            let c = object_coverage(
+                ctx,
+                points,
+                self.options.norm_walks,
+                model,
+                seed,
+                pass,
+                counters,
+            );
             counters.seconds_normalize += t.elapsed().as_secs_f64();
             c
         } else {
@@ -132,7 +156,12 @@ impl PixelEstimator for VplPass<'_> {
         let m = self.method;
         let camera = &ctx.scene.camera;
         let dir = camera.pixel_direction(px, py, rng.uniform2());
-        let first = first_vertex(ctx, Ray::new(camera.position, dir, f32::INFINITY), rng, counters);
+        let first = first_vertex(
+            ctx,
+            Ray::new(camera.position, dir, f32::INFINITY),
+            rng,
+            counters,
+        );
         let weighted = m.method.is_weighted();
         let Some((x, wo, beta)) = first.vertex else {
             return PixelSample {
@@ -152,7 +181,15 @@ impl PixelEstimator for VplPass<'_> {
         };
         let t_gather = Instant::now();
         counters.seconds_direct += (t_gather - t).as_secs_f64();
-        let g = gather(ctx, &self.vpls, &receiver, m.denominator(), m.clamp2, scratch, counters);
+        let g = gather(
+            ctx,
+            &self.vpls,
+            &receiver,
+            m.denominator(),
+            m.clamp2,
+            scratch,
+            counters,
+        );
         counters.seconds_gather += t_gather.elapsed().as_secs_f64();
         let plain = first.emission + beta * (classes.direct + classes.caustic + classes.indirect);
         if !weighted {
@@ -172,7 +209,10 @@ impl PixelEstimator for VplPass<'_> {
                 density += escaped;
             }
         }
-        if let Some(&p_obj) = self.coverage.get(ctx.scene.tri_object[x.prim as usize] as usize) {
+        if let Some(&p_obj) = self
+            .coverage
+            .get(ctx.scene.tri_object[x.prim as usize] as usize)
+        {
             if p_obj > 0.0 {
                 density /= p_obj;
             }

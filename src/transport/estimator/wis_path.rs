@@ -8,7 +8,14 @@
 
 /// One VPL's term of `D2`: `t_k * ratio * pdf_rev / N_L`.
 #[inline]
-pub fn path_term(pdf_x: f32, cos_y: f32, dist2: f32, ratio: f64, pdf_rev: f32, light_paths: u32) -> f64 {
+pub fn path_term(
+    pdf_x: f32,
+    cos_y: f32,
+    dist2: f32,
+    ratio: f64,
+    pdf_rev: f32,
+    light_paths: u32,
+) -> f64 {
     let t_k = pdf_x as f64 * (cos_y as f64 / dist2 as f64);
     t_k * ratio * pdf_rev as f64 / light_paths as f64
 }
