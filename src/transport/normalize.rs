@@ -1,8 +1,8 @@
 //! Measuring and reducing missing mass (DESIGN.md sections 6.2a and 6.3).
 //!
 //! - Escape samples: `--norm-rays` samples of `f cos` at `x`; the share that leaves the scene
-//!   (or whose direction falls below the surface, mass no VPL can cover either) is an unbiased
-//!   estimate of the escaped mass. It is always measured for the statistics of the WIS methods,
+//!   (or whose direction falls below the surface, or meets a mirror or glass first: mass no VPL
+//!   can cover either) is an unbiased estimate of the escaped mass. It is always measured for the statistics of the WIS methods,
 //!   and added to `D` with `--normalize escape`.
 //! - Object walks (`--normalize object`, biased): for each object visible in the image,
 //!   `--norm-walks` real gathering walks from random visible points of it estimate `P_obj`, the
@@ -19,11 +19,14 @@ use crate::scene::SurfacePoint;
 use crate::stats::Counters;
 use glam::{Vec2, Vec3};
 
-/// Share of `rays` samples of `f cos` at `x` that escape the scene or fall below the surface.
+/// Share of `rays` samples of `f cos` at `x` that no VPL can cover: directions that escape the
+/// scene, fall below the surface, or (with `dirac`, when the scene has mirrors or glass) first
+/// meet a Dirac surface, whose paths the caustic estimator handles instead.
 pub fn escaped_share(
     ctx: &Context,
     x: &Receiver,
     rays: u32,
+    dirac: bool,
     rng: &mut Rng,
     counters: &mut Counters,
 ) -> f64 {
@@ -35,7 +38,13 @@ pub fn escaped_share(
             Some(s) => {
                 counters.rays.normalize += 1;
                 let ray = Ray::new(offset_ray_origin(x.p, x.n, s.wi), s.wi, f32::INFINITY);
-                if !ctx.accel.occluded(&ray) {
+                let uncovered = if dirac {
+                    ctx.trace(&ray)
+                        .is_none_or(|(_, z)| ctx.scene.material(&z).bsdf.is_dirac())
+                } else {
+                    !ctx.accel.occluded(&ray)
+                };
+                if uncovered {
                     escaped += 1;
                 }
             }
