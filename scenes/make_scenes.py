@@ -456,6 +456,7 @@ class Scene:
         self.camera = camera
         self.closed = closed
         self.point_lights = []  # (position, intensity)
+        self.render = []  # optional [render] defaults: (key, TOML value text)
         self.materials = {}  # name -> [(key, value)], in insertion order
         self.objects = []  # (object name, material name, faces); a face is a list of points
         self.meshes = []  # (object name, material name, points, index triples)
@@ -505,6 +506,8 @@ class Scene:
             f"width = {int(c['width'])}",
             f"height = {int(c['height'])}",
         ]
+        if self.render:
+            lines += ["", "[render]"] + [f"{k} = {v}" for k, v in self.render]
         for pos, intensity in self.point_lights:
             lines += ["", "[[point_light]]", f"position = {toml_vec(pos)}",
                       f"intensity = {toml_vec(intensity)}"]
@@ -603,6 +606,9 @@ def make_scenes():
               "(gathering samples escape through it). The baseline scene.",
               CORNELL_CAMERA)
     cornell_base(s)
+    # The default render (`wisp` with no arguments renders this scene, built into the binary):
+    # the best method, for about ten seconds.
+    s.render = [("method", '"wis-step"'), ("passes", "64"), ("light_paths", "512"), ("time", "10.0")]
     scenes.append(s)
 
     s = Scene("cornell-empty",
@@ -697,11 +703,11 @@ def make_scenes():
         scenes.append(s)
 
     s = Scene("ajar-door",
-              "Two rooms joined by a doorway whose door stands 6 degrees ajar; the only light is in "
-              "the back room, the camera in the front room.",
-              f"Two closed rooms (600 x 500 x 600 mm each) joined by a 150 x 350 doorway in a 20 mm "
-              f"wall, its door (a 20 mm slab on the back-room side) {AJAR_GEOMETRY[1]['angle']:g} "
-              f"degrees ajar, leaving a {AJAR_GEOMETRY[1]['gap_jamb']:.0f} mm wedge-shaped gap. "
+              "Two rooms joined by a doorway whose door stands 6 degrees ajar; the only light "
+              "is in the back room, the camera in the front room.",
+              f"Two closed rooms (600 x 500 x 600 mm each) joined by a 150 x 350 doorway in a "
+              f"20 mm wall, its door (a 20 mm slab on the back-room side) "
+              f"{AJAR_GEOMETRY[1]['angle']:g} degrees ajar, leaving a {AJAR_GEOMETRY[1]['gap_jamb']:.0f} mm wedge-shaped gap. "
               f"The only light (150 x 150, Ke 40, facing down) is on the back room's ceiling: most "
               f"VPLs land where the camera cannot see, and the visible room is lit only through "
               f"the gap (Veach's door ajar; occlusion remedies of VPL rendering).",
@@ -739,7 +745,7 @@ def cube_face(axis, sign):
 # Validation of the written text (parsed back, as the loader will see it)
 # ---------------------------------------------------------------------------------------------
 
-TOML_TOP = {"mesh", "camera", "point_light"}
+TOML_TOP = {"mesh", "camera", "render", "point_light"}
 TOML_CAMERA = {"position", "look_at", "up", "fov", "width", "height"}
 TOML_POINT = {"position", "intensity"}
 OBJ_KEYS = {"mtllib", "o", "usemtl", "v", "f"}
@@ -878,7 +884,8 @@ def check_ajar_door(scene, toml, tris):
     def in_view(q):
         v = sub(q, pos)
         z = dot(v, f)
-        return z > 0.0 and abs(dot(v, r)) <= tan_half * aspect * z and abs(dot(v, u)) <= tan_half * z
+        return (z > 0.0 and abs(dot(v, r)) <= tan_half * aspect * z
+                and abs(dot(v, u)) <= tan_half * z)
 
     def visible(a, b):
         """No surface strictly between the points a and b (b on a surface)."""
@@ -892,8 +899,8 @@ def check_ajar_door(scene, toml, tris):
     hit = first_hit(pos, normalize(sub(door_centre, pos)), tris)
     assert hit is not None and hit[1] == "door", hit
     (lx0, lz0), (lx1, lz1) = AJAR_LIGHT_XZ
-    light_points = [(lx0 + (lx1 - lx0) * (i + 0.5) / 3.0, AJAR_LIGHT_Y, lz0 + (lz1 - lz0) * (j + 0.5) / 3.0)
-                    for i in range(3) for j in range(3)]
+    light_points = [(lx0 + (lx1 - lx0) * (i + 0.5) / 3.0, AJAR_LIGHT_Y,
+                     lz0 + (lz1 - lz0) * (j + 0.5) / 3.0) for i in range(3) for j in range(3)]
     corners = [(x, AJAR_LIGHT_Y, z) for x in (lx0, lx1) for z in (lz0, lz1)]
     for q in light_points + corners:
         assert not visible(pos, q), f"the camera sees the light at {q}"
@@ -971,8 +978,9 @@ def readme(scenes, counts):
         "",
         "Each `scenes/<name>/` holds `scene.toml` (camera, optional `[[point_light]]`s, the mesh),",
         "`<name>.obj` (one `o`/`usemtl` group per object; quads are split as (0,1,2), (0,2,3))",
-        "and `<name>.mtl`. Units are millimetres for the Cornell scenes and `ajar-door`. The camera",
-        "looks along +z with up +y, so screen right is -x: the red wall (x = 556) is on the left.",
+        "and `<name>.mtl`. Units are millimetres for the Cornell scenes and `ajar-door`. The",
+        "camera looks along +z with up +y, so screen right is -x: the red wall (x = 556) is on the",
+        "left.",
         "",
         "| scene | triangles | emissive triangles | point lights | what it is for |",
         "| --- | ---: | ---: | ---: | --- |",

@@ -29,6 +29,10 @@ pub const MAX_DIRAC_CHAIN: u32 = 16;
 /// Safety cap on path length in the path tracer (hits are counted and reported).
 pub const MAX_PATH_LENGTH: u32 = 1024;
 
+/// End of a shadow segment's parametric interval: its direction spans the whole (offset)
+/// segment, so `[0, 1)` less a sliver keeps the target surface out.
+pub const SHADOW_TFAR: f32 = 1.0 - 1e-5;
+
 /// What one pixel sample contributes to the film.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct PixelSample {
@@ -81,8 +85,7 @@ impl Context<'_> {
             Some(nb) => offset_ray_origin(b, nb, -dir0),
             None => b,
         };
-        // Parametric in [0, 1): the direction is the whole segment.
-        Ray::new(origin, target - origin, 1.0 - 1e-5)
+        Ray::new(origin, target - origin, SHADOW_TFAR)
     }
 
     /// Whether `b` is visible from `a`.

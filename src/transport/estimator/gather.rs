@@ -10,7 +10,9 @@ use crate::material::Material;
 use crate::stats::Counters;
 use crate::transport::path_ratio::GatherModel;
 use crate::transport::vpl::VplSet;
-use crate::transport::{Context, Scratch};
+use crate::accel::Ray;
+use crate::geometry::offset_ray_origin;
+use crate::transport::{Context, Scratch, SHADOW_TFAR};
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
 
@@ -56,6 +58,9 @@ pub fn gather(
 ) -> Gathered {
     scratch.rays.clear();
     scratch.candidates.clear();
+    // Every ray that survives culling leaves x on the side of x.n and reaches y on the side of
+    // n_y, so both offsets are known without looking at the direction: x's once per pixel.
+    let origin = offset_ray_origin(x.p, x.n, x.n);
     for i in 0..vpls.len() {
         let y = vpls.position[i];
         let d = y - x.p;
@@ -70,9 +75,8 @@ pub fn gather(
         if cos_x <= 0.0 || cos_y <= 0.0 {
             continue;
         }
-        scratch
-            .rays
-            .push(Context::shadow_ray(x.p, x.n, y, Some(vpls.normal[i])));
+        let target = offset_ray_origin(y, vpls.normal[i], vpls.normal[i]);
+        scratch.rays.push(Ray::new(origin, target - origin, SHADOW_TFAR));
         scratch.candidates.push((i as u32, w, dist2, cos_x, cos_y));
     }
     counters.rays.shadow_vpl += scratch.rays.len() as u64;
