@@ -6,12 +6,12 @@
 use super::vpl::g_distance2;
 use super::wis_path::path_term;
 use super::wis_step::step_term;
+use crate::accel::Ray;
+use crate::geometry::offset_ray_origin;
 use crate::material::Material;
 use crate::stats::Counters;
 use crate::transport::path_ratio::GatherModel;
 use crate::transport::vpl::VplSet;
-use crate::accel::Ray;
-use crate::geometry::offset_ray_origin;
 use crate::transport::{Context, Scratch, SHADOW_TFAR};
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
@@ -76,7 +76,9 @@ pub fn gather(
             continue;
         }
         let target = offset_ray_origin(y, vpls.normal[i], vpls.normal[i]);
-        scratch.rays.push(Ray::new(origin, target - origin, SHADOW_TFAR));
+        scratch
+            .rays
+            .push(Ray::new(origin, target - origin, SHADOW_TFAR));
         scratch.candidates.push((i as u32, w, dist2, cos_x, cos_y));
     }
     counters.rays.shadow_vpl += scratch.rays.len() as u64;

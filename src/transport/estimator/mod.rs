@@ -203,7 +203,14 @@ impl PixelEstimator for VplPass<'_> {
         counters.density_sum += density;
         counters.gather_points += 1;
         if m.plan.escape_rays {
-            let escaped = escaped_share(ctx, &receiver, m.options.norm_rays, m.plan.dirac_chains, rng, counters);
+            let escaped = escaped_share(
+                ctx,
+                &receiver,
+                m.options.norm_rays,
+                m.plan.dirac_chains,
+                rng,
+                counters,
+            );
             counters.escaped_sum += escaped;
             if m.options.normalize == Normalize::Escape {
                 density += escaped;
