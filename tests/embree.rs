@@ -45,6 +45,20 @@ fn closest_hit_distance_barycentrics_and_id() {
 }
 
 #[test]
+fn geometric_normal_follows_the_winding() {
+    let scene = two_triangles();
+    let h = scene
+        .closest_hit(&Ray::new(Vec3::new(0.25, 0.5, 0.0), Vec3::Z, f32::INFINITY))
+        .unwrap();
+    // (v1 - v0) x (v2 - v0) = (1,0,0) x (0,1,0) = +z, whichever side the ray comes from.
+    assert!((h.ng - Vec3::Z).length() < 1e-6, "{}", h.ng);
+    let back = scene
+        .closest_hit(&Ray::new(Vec3::new(0.25, 0.5, 2.0), -Vec3::Z, f32::INFINITY))
+        .unwrap();
+    assert!((back.ng - Vec3::Z).length() < 1e-6);
+}
+
+#[test]
 fn misses() {
     let scene = two_triangles();
     assert!(scene

@@ -266,6 +266,14 @@ const _: () = {
     assert!(std::mem::offset_of!(Ray, flags) == std::mem::offset_of!(ffi::RTCRay, flags));
 };
 
+/// A closest hit as Embree reports it: the backend-independent [`Hit`] and the unit geometric
+/// normal.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EmbreeHit {
+    pub hit: Hit,
+    pub ng: Vec3,
+}
+
 /// The 64-byte aligned `valid` mask of a 16-wide query.
 #[repr(C, align(64))]
 struct Valid16([i32; 16]);
@@ -274,6 +282,36 @@ impl CommittedScene {
     /// Any Embree error recorded since the last check, e.g. after a batch of queries.
     pub fn check(&self) -> Result<(), EmbreeError> {
         self.device.take_error()
+    }
+
+    /// Closest hit with Embree's geometric normal, normalised; it follows the winding like
+    /// DESIGN.md's `normalize((v1 - v0) x (v2 - v0))` (checked by a test).
+    pub fn closest_hit(&self, ray: &Ray) -> Option<EmbreeHit> {
+        // SAFETY: RTCRayHit is plain old data; all-zero is valid before we fill it.
+        let mut rayhit: ffi::RTCRayHit = unsafe { std::mem::zeroed() };
+        let r = &mut rayhit.ray;
+        (r.org_x, r.org_y, r.org_z) = (ray.org[0], ray.org[1], ray.org[2]);
+        (r.dir_x, r.dir_y, r.dir_z) = (ray.dir[0], ray.dir[1], ray.dir[2]);
+        r.tnear = ray.tnear;
+        r.tfar = ray.tfar;
+        r.mask = ray.mask;
+        r.time = ray.time;
+        // SAFETY: a pure function of the shim.
+        let invalid = unsafe { ffi::wisp_invalid_geometry_id() };
+        rayhit.hit.geomID = invalid;
+        rayhit.hit.instID[0] = invalid;
+        // SAFETY: `rayhit` is a valid, aligned RTCRayHit and the scene is committed.
+        unsafe { ffi::wisp_intersect1(self.raw, &mut rayhit) };
+        let h = &rayhit.hit;
+        (h.geomID != invalid).then(|| EmbreeHit {
+            hit: Hit {
+                t: rayhit.ray.tfar,
+                prim: self.prim_offsets[h.geomID as usize] + h.primID,
+                u: h.u,
+                v: h.v,
+            },
+            ng: Vec3::new(h.Ng_x, h.Ng_y, h.Ng_z).normalize_or_zero(),
+        })
     }
 
     /// Occlusion of up to 16 rays through `rtcOccluded16`; blocked rays get `tfar = -inf`.
@@ -327,27 +365,7 @@ impl Accel for CommittedScene {
     }
 
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        // SAFETY: RTCRayHit is plain old data; all-zero is valid before we fill it.
-        let mut rayhit: ffi::RTCRayHit = unsafe { std::mem::zeroed() };
-        let r = &mut rayhit.ray;
-        (r.org_x, r.org_y, r.org_z) = (ray.org[0], ray.org[1], ray.org[2]);
-        (r.dir_x, r.dir_y, r.dir_z) = (ray.dir[0], ray.dir[1], ray.dir[2]);
-        r.tnear = ray.tnear;
-        r.tfar = ray.tfar;
-        r.mask = ray.mask;
-        r.time = ray.time;
-        // SAFETY: a pure function of the shim.
-        let invalid = unsafe { ffi::wisp_invalid_geometry_id() };
-        rayhit.hit.geomID = invalid;
-        rayhit.hit.instID[0] = invalid;
-        // SAFETY: `rayhit` is a valid, aligned RTCRayHit and the scene is committed.
-        unsafe { ffi::wisp_intersect1(self.raw, &mut rayhit) };
-        (rayhit.hit.geomID != invalid).then(|| Hit {
-            t: rayhit.ray.tfar,
-            prim: self.prim_offsets[rayhit.hit.geomID as usize] + rayhit.hit.primID,
-            u: rayhit.hit.u,
-            v: rayhit.hit.v,
-        })
+        self.closest_hit(ray).map(|h| h.hit)
     }
 
     fn occluded(&self, ray: &Ray) -> bool {
