@@ -939,3 +939,33 @@ fn obvhs_agrees_with_embree_on_every_scene() {
     assert!(total.total() >= 1_000_000);
     assert!(failures.is_empty(), "{failures:#?}");
 }
+
+/// The same seed renders the Cornell box alike with both backends: the VPL methods and the
+/// path tracer only see the backends through `Accel`, so where every hit agrees the images are
+/// bit-identical, and a rare edge tie moves a few pixels by one path's worth at most.
+#[test]
+fn renders_agree_between_backends() {
+    use wisp::render::{render, Method, RenderConfig};
+    let mut scene = wisp::scene::load_scene(&scene_dirs()[0].parent().unwrap().join("cornell-box")).unwrap();
+    scene.camera = scene.camera.with_resolution(64, 64).unwrap();
+    for method in [Method::WisStep, Method::Pt] {
+        let config = |backend| RenderConfig {
+            method,
+            passes: 2,
+            light_paths: 256,
+            seed: 3,
+            backend,
+            ..RenderConfig::default()
+        };
+        let a = render(&scene, &config(BackendKind::Embree)).unwrap();
+        let b = render(&scene, &config(BackendKind::Obvhs)).unwrap();
+        let identical = a.image.pixels.iter().zip(&b.image.pixels).filter(|(x, y)| x == y).count();
+        let rel = wisp::metrics::errors(&b.image, &a.image).relmse;
+        println!(
+            "{}: {identical} of {} pixels bit-identical, relMSE between backends {rel:.2e}",
+            method.name(),
+            a.image.pixels.len()
+        );
+        assert!(rel < 1e-6, "{}: relMSE {rel} between backends", method.name());
+    }
+}
