@@ -99,7 +99,7 @@ fn main() {
         .allowlist_function("rtc(NewScene|ReleaseScene|CommitScene|SetSceneBuildQuality|SetSceneFlags|AttachGeometry)")
         .allowlist_function("rtc(NewGeometry|ReleaseGeometry|CommitGeometry|SetNewGeometryBuffer)")
         .allowlist_function("wisp_.*")
-        .allowlist_type("RTC(Ray|RayHit|Ray16|Error|BuildQuality|SceneFlags|GeometryType|BufferType|Format)")
+        .allowlist_type("RTC(Ray|RayHit|Ray16|RayHit16|Error|BuildQuality|SceneFlags|GeometryType|BufferType|Format)")
         .allowlist_var("RTC_(ERROR|BUILD_QUALITY|SCENE_FLAG|GEOMETRY_TYPE_TRIANGLE|BUFFER_TYPE|FORMAT_FLOAT3|FORMAT_UINT3).*")
         .default_enum_style(bindgen::EnumVariation::Consts)
         .prepend_enum_name(false)

@@ -10,6 +10,14 @@ use wisp::render::{render, Method, Normalize, RenderConfig, VplOptions};
 use wisp::scene::{builtin_cornell_box, load_scene, Scene};
 use wisp::transport::path_ratio::GatherModel;
 
+/// Prints a line to stdout, ignoring a closed pipe (`wisp render | head` must not panic).
+macro_rules! say {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stdout(), $($arg)*);
+    }};
+}
+
 #[derive(Parser)]
 #[command(
     name = "wisp",
@@ -27,6 +35,44 @@ enum Command {
     Render(RenderArgs),
     /// Render a converged path-traced reference into the scene's directory.
     Reference(ReferenceArgs),
+    /// Measure ray throughput on the same rays (raw Embree against the gather), print key=value.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Clone)]
+struct BenchArgs {
+    /// A scene directory or its scene.toml (default: the built-in Cornell box).
+    scene: Option<PathBuf>,
+    /// Light paths of the benchmark's VPL set.
+    #[arg(long, default_value_t = 1024)]
+    light_paths: u32,
+    /// Worker threads (0: all cores).
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Receivers on a GRID x GRID raster.
+    #[arg(long, default_value_t = 64)]
+    grid: u32,
+    /// Repetitions per timing (the fastest counts).
+    #[arg(long, default_value_t = 3)]
+    repeats: u32,
+    /// Also measure render time against VPL count and resolution (tens of seconds).
+    #[arg(long)]
+    scaling: bool,
+}
+
+fn run_bench(args: BenchArgs) -> Result<()> {
+    let scene = load(args.scene.as_deref())?;
+    let config = wisp::bench::BenchConfig {
+        light_paths: args.light_paths,
+        threads: args.threads,
+        grid: args.grid,
+        repeats: args.repeats,
+        scaling: args.scaling,
+    };
+    for (key, value) in wisp::bench::run(&scene, &config)? {
+        say!("{key}={value}");
+    }
+    Ok(())
 }
 
 #[derive(Args, Clone)]
@@ -136,14 +182,6 @@ struct ReferenceArgs {
     time: Option<f64>,
     #[command(flatten)]
     common: CommonArgs,
-}
-
-/// Prints a line to stdout, ignoring a closed pipe (`wisp render | head` must not panic).
-macro_rules! say {
-    ($($arg:tt)*) => {{
-        use std::io::Write as _;
-        let _ = writeln!(std::io::stdout(), $($arg)*);
-    }};
 }
 
 /// The arguments of `wisp` alone: `render` with every default.
@@ -327,6 +365,7 @@ fn main() {
     let result = match cli.command {
         Some(Command::Render(args)) => run_render(args),
         Some(Command::Reference(args)) => run_reference(args),
+        Some(Command::Bench(args)) => run_bench(args),
         None => run_render(DefaultRender::parse_from(["wisp"]).args),
     };
     if let Err(e) = result {

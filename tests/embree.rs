@@ -101,6 +101,13 @@ fn batches_agree_ray_for_ray_with_single_calls() {
     let streamed: Vec<bool> = stream.iter().map(Ray::is_occluded).collect();
     assert_eq!(streamed, single);
 
+    let hits: Vec<_> = rays.iter().map(|r| scene.intersect(r)).collect();
+    let mut packed_hits = vec![None; rays.len()];
+    for (chunk, out) in rays.chunks(16).zip(packed_hits.chunks_mut(16)) {
+        scene.intersect16(chunk, out);
+    }
+    assert_eq!(packed_hits, hits);
+
     let mut packets = rays.clone();
     for chunk in packets.chunks_mut(16) {
         scene.occluded16(chunk);

@@ -10,6 +10,10 @@ void wisp_intersect1(RTCScene scene, struct RTCRayHit* rayhit) {
   rtcIntersect1(scene, rayhit, NULL);
 }
 
+void wisp_intersect16(const int* valid, RTCScene scene, struct RTCRayHit16* rayhit) {
+  rtcIntersect16(valid, scene, rayhit, NULL);
+}
+
 void wisp_occluded1(RTCScene scene, struct RTCRay* ray) { rtcOccluded1(scene, ray, NULL); }
 
 void wisp_occluded16(const int* valid, RTCScene scene, struct RTCRay16* rays) {
@@ -26,6 +30,12 @@ void wisp_intersect1(RTCScene scene, struct RTCRayHit* rayhit) {
   struct RTCIntersectContext context;
   rtcInitIntersectContext(&context);
   rtcIntersect1(scene, &context, rayhit);
+}
+
+void wisp_intersect16(const int* valid, RTCScene scene, struct RTCRayHit16* rayhit) {
+  struct RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  rtcIntersect16(valid, scene, &context, rayhit);
 }
 
 void wisp_occluded1(RTCScene scene, struct RTCRay* ray) {

@@ -23,6 +23,9 @@ unsigned int wisp_invalid_geometry_id(void);
 /* Closest hit of one ray; fills rayhit->hit and rayhit->ray.tfar. */
 void wisp_intersect1(RTCScene scene, struct RTCRayHit* rayhit);
 
+/* Closest hits of up to 16 rays in SoA layout; `valid` must be 64-byte aligned (-1 = active). */
+void wisp_intersect16(const int* valid, RTCScene scene, struct RTCRayHit16* rayhit);
+
 /* Occlusion of one ray: ray->tfar becomes -inf when the ray is blocked. */
 void wisp_occluded1(RTCScene scene, struct RTCRay* ray);
 

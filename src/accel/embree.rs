@@ -314,6 +314,44 @@ impl CommittedScene {
         })
     }
 
+    /// Closest hits of up to 16 rays through `rtcIntersect16` (coherent camera rays gain most).
+    pub fn intersect16(&self, rays: &[Ray], out: &mut [Option<Hit>]) {
+        assert!(rays.len() <= 16 && out.len() >= rays.len());
+        let mut valid = Valid16([0; 16]);
+        // SAFETY: RTCRayHit16 is plain old data; all-zero is a valid (inactive) packet.
+        let mut packet: ffi::RTCRayHit16 = unsafe { std::mem::zeroed() };
+        // SAFETY: a pure function of the shim.
+        let invalid = unsafe { ffi::wisp_invalid_geometry_id() };
+        for (i, r) in rays.iter().enumerate() {
+            valid.0[i] = -1;
+            let p = &mut packet.ray;
+            p.org_x[i] = r.org[0];
+            p.org_y[i] = r.org[1];
+            p.org_z[i] = r.org[2];
+            p.tnear[i] = r.tnear;
+            p.dir_x[i] = r.dir[0];
+            p.dir_y[i] = r.dir[1];
+            p.dir_z[i] = r.dir[2];
+            p.time[i] = r.time;
+            p.tfar[i] = r.tfar;
+            p.mask[i] = r.mask;
+            packet.hit.geomID[i] = invalid;
+            packet.hit.instID[0][i] = invalid;
+        }
+        // SAFETY: `valid` is 64-byte aligned, `packet` is a properly aligned RTCRayHit16 and the
+        // scene is committed.
+        unsafe { ffi::wisp_intersect16(valid.0.as_ptr(), self.raw, &mut packet) };
+        for (i, o) in out.iter_mut().enumerate().take(rays.len()) {
+            let h = &packet.hit;
+            *o = (h.geomID[i] != invalid).then(|| Hit {
+                t: packet.ray.tfar[i],
+                prim: self.prim_offsets[h.geomID[i] as usize] + h.primID[i],
+                u: h.u[i],
+                v: h.v[i],
+            });
+        }
+    }
+
     /// Occlusion of up to 16 rays through `rtcOccluded16`; blocked rays get `tfar = -inf`.
     pub fn occluded16(&self, rays: &mut [Ray]) {
         assert!(rays.len() <= 16, "occluded16 takes at most 16 rays");

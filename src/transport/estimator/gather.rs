@@ -46,16 +46,9 @@ pub struct Gathered {
     pub rays: u64,
 }
 
-/// Gathers the VPLs of `vpls` at `x`.
-pub fn gather(
-    ctx: &Context,
-    vpls: &VplSet,
-    x: &Receiver,
-    denominator: Denominator,
-    clamp2: f32,
-    scratch: &mut Scratch,
-    counters: &mut Counters,
-) -> Gathered {
+/// Fills `scratch` with the shadow rays from `x` to every VPL that survives cosine culling
+/// (and the per-ray geometry the evaluation needs). Returns the number of rays.
+pub fn build_shadow_rays(vpls: &VplSet, x: &Receiver, scratch: &mut Scratch) -> usize {
     scratch.rays.clear();
     scratch.candidates.clear();
     // Every ray that survives culling leaves x on the side of x.n and reaches y on the side of
@@ -76,11 +69,23 @@ pub fn gather(
             continue;
         }
         let target = offset_ray_origin(y, vpls.normal[i], vpls.normal[i]);
-        scratch
-            .rays
-            .push(Ray::new(origin, target - origin, SHADOW_TFAR));
+        scratch.rays.push(Ray::new(origin, target - origin, SHADOW_TFAR));
         scratch.candidates.push((i as u32, w, dist2, cos_x, cos_y));
     }
+    scratch.rays.len()
+}
+
+/// Gathers the VPLs of `vpls` at `x`.
+pub fn gather(
+    ctx: &Context,
+    vpls: &VplSet,
+    x: &Receiver,
+    denominator: Denominator,
+    clamp2: f32,
+    scratch: &mut Scratch,
+    counters: &mut Counters,
+) -> Gathered {
+    build_shadow_rays(vpls, x, scratch);
     counters.rays.shadow_vpl += scratch.rays.len() as u64;
     ctx.accel.occluded_batch(&mut scratch.rays);
 

@@ -1,0 +1,329 @@
+//! `wisp bench`: throughput on the same rays in one run, so that ratios are meaningful on a
+//! noisy shared machine (absolute rates drift by tens of percent between runs).
+//!
+//! Prints one `key=value` line per figure: raw Embree closest-hit and occlusion rates (single,
+//! 16-wide packets, stream), the renderer's gather shadow-ray rate on exactly the rays the raw
+//! rates were measured on, their ratio, VPLs shot per second, kd-tree time per VPL, memory per
+//! VPL and per pixel; with `scaling`, tables of render time against VPL count and resolution
+//! beside the prediction `pixels x VPLs x (1 - culled) / measured gather rate`.
+
+use crate::accel::embree::{CommittedScene, Device};
+use crate::accel::{Accel, Hit, Ray};
+use crate::plan::plan;
+use crate::render::{render, Method, RenderConfig, VplOptions};
+use crate::sampling::{Purpose, Rng};
+use crate::scene::{Lights, Scene};
+use crate::stats::Counters;
+use crate::transport::classes::first_vertex;
+use crate::transport::density::estimate_areas;
+use crate::transport::estimator::gather::{build_shadow_rays, gather, Denominator, Receiver};
+use crate::transport::shoot::{shoot, ShootSettings};
+use crate::transport::{Context, Scratch};
+use anyhow::Result;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// What to measure.
+#[derive(Clone, Debug)]
+pub struct BenchConfig {
+    pub light_paths: u32,
+    pub threads: usize,
+    /// Receivers on a `grid x grid` raster of camera rays (the rays of the gather benchmark).
+    pub grid: u32,
+    /// Repetitions of each timing; the fastest is reported.
+    pub repeats: u32,
+    /// Also print the scaling tables (slow: tens of seconds).
+    pub scaling: bool,
+}
+
+/// The figures, in print order.
+pub type Figures = Vec<(String, String)>;
+
+fn best_of<F: FnMut()>(repeats: u32, mut f: F) -> f64 {
+    (0..repeats.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Peak resident memory of the process in bytes (Linux), if known.
+fn peak_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// Runs the benchmark on `scene`.
+pub fn run(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(config.threads).build()?;
+    pool.install(|| run_in_pool(scene, config))
+}
+
+fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
+    let mut out: Figures = Vec::new();
+    let mut put = |k: &str, v: String| out.push((k.to_string(), v));
+    let threads = rayon::current_num_threads();
+    put("scene", scene.name.clone());
+    put("threads", threads.to_string());
+    put("triangles", scene.triangle_count().to_string());
+
+    let soup = scene.soup();
+    let t = Instant::now();
+    let device = Device::new(&format!("threads={threads}"))?;
+    let mut builder = device.new_scene()?;
+    builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
+    let embree: CommittedScene = builder.commit()?;
+    put("embree_build_seconds", format!("{:.4}", t.elapsed().as_secs_f64()));
+    let lights = Lights::new(scene);
+    let ctx = Context {
+        scene,
+        accel: &embree,
+        lights: &lights,
+    };
+
+    // One pass of VPLs, as wis-step shoots them.
+    let options = VplOptions::default();
+    let p = plan(scene, Method::WisStep, &options);
+    let settings = ShootSettings {
+        light_paths: config.light_paths,
+        fields: p.vpl_fields,
+        model: options.gather_model,
+        visibility_rays: 0,
+    };
+    let mut counters = Counters::default();
+    let mut vpls = shoot(&ctx, &settings, 1, 0, &mut counters);
+    let shoot_s = best_of(config.repeats, || {
+        let mut c = Counters::default();
+        shoot(&ctx, &settings, 1, 0, &mut c);
+    });
+    let n = vpls.len().max(1);
+    put("light_paths", config.light_paths.to_string());
+    put("vpls", vpls.len().to_string());
+    put("vpls_shot_per_s", format!("{:.0}", vpls.len() as f64 / shoot_s));
+    let kd_s = best_of(config.repeats, || {
+        let mut copy = vpls.clone();
+        estimate_areas(None, &mut copy, options.knn, 0, 0);
+    });
+    put("kdtree_knn_seconds_per_vpl", format!("{:.3e}", kd_s / n as f64));
+    estimate_areas(Some(&ctx), &mut vpls, options.knn, options.boundary_probes, 0);
+    put("vpl_bytes", p.vpl_bytes.to_string());
+
+    // Receivers: first non-Dirac camera hits on a grid.
+    let camera = &scene.camera;
+    let mut receivers = Vec::new();
+    let mut rng = Rng::new(1, 0, 0, Purpose::Test);
+    for j in 0..config.grid {
+        for i in 0..config.grid {
+            let raster = glam::Vec2::new(
+                (i as f32 + 0.5) / config.grid as f32 * camera.width as f32,
+                (j as f32 + 0.5) / config.grid as f32 * camera.height as f32,
+            );
+            let ray = Ray::new(camera.position, camera.direction(raster), f32::INFINITY);
+            if let Some((x, wo, _)) = first_vertex(&ctx, ray, &mut rng, &mut counters).vertex {
+                receivers.push((x, wo));
+            }
+        }
+    }
+    let receiver = |(x, wo): &(crate::scene::SurfacePoint, glam::Vec3)| Receiver {
+        p: x.p,
+        n: if x.n.dot(*wo) < 0.0 { -x.n } else { x.n },
+        wo: *wo,
+        bsdf: &scene.materials[x.material as usize].bsdf,
+    };
+    // The gather's own rays, grouped by receiver.
+    let groups: Vec<Vec<Ray>> = receivers
+        .iter()
+        .map(|r| {
+            let mut scratch = Scratch::default();
+            build_shadow_rays(&vpls, &receiver(r), &mut scratch);
+            scratch.rays
+        })
+        .collect();
+    let rays: usize = groups.iter().map(Vec::len).sum();
+    let candidates = receivers.len() * vpls.len();
+    put("gather_receivers", receivers.len().to_string());
+    put("shadow_rays", rays.to_string());
+    put("culled_share", format!("{:.3}", 1.0 - rays as f64 / candidates.max(1) as f64));
+
+    let rate = |seconds: f64| rays as f64 / seconds;
+    let single = best_of(config.repeats, || {
+        groups.par_iter().for_each(|g| {
+            for r in g {
+                std::hint::black_box(embree.occluded(r));
+            }
+        })
+    });
+    let packet = best_of(config.repeats, || {
+        groups.par_iter().for_each(|g| {
+            let mut copy = g.clone();
+            for chunk in copy.chunks_mut(16) {
+                embree.occluded16(chunk);
+            }
+            std::hint::black_box(&copy);
+        })
+    });
+    let stream = best_of(config.repeats, || {
+        groups.par_iter().for_each(|g| {
+            let mut copy = g.clone();
+            embree.occluded_stream(&mut copy);
+            std::hint::black_box(&copy);
+        })
+    });
+    let gather_s = best_of(config.repeats, || {
+        receivers.par_iter().for_each_init(
+            || (Scratch::default(), Counters::default()),
+            |(scratch, c), r| {
+                std::hint::black_box(gather(&ctx, &vpls, &receiver(r), Denominator::Step, 0.0, scratch, c));
+            },
+        )
+    });
+    let raw_best = rate(single).max(rate(packet)).max(rate(stream));
+    put("raw_occluded1_rays_per_s", format!("{:.0}", rate(single)));
+    put("raw_occluded16_rays_per_s", format!("{:.0}", rate(packet)));
+    put("raw_occluded_stream_rays_per_s", format!("{:.0}", rate(stream)));
+    put("raw_occluded_rays_per_s", format!("{raw_best:.0}"));
+    put("gather_shadow_rays_per_s", format!("{:.0}", rate(gather_s)));
+    put("gather_to_raw_ratio", format!("{:.3}", rate(gather_s) / raw_best));
+
+    // Closest hit: camera rays of the full raster, single and 4x4 packets.
+    let (w, h) = (camera.width, camera.height);
+    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(4))
+        .flat_map(|ty| (0..w.div_ceil(4)).map(move |tx| (tx * 4, ty * 4)))
+        .collect();
+    let tile_rays = |&(x0, y0): &(u32, u32)| -> Vec<Ray> {
+        let mut v = Vec::with_capacity(16);
+        for y in y0..(y0 + 4).min(h) {
+            for x in x0..(x0 + 4).min(w) {
+                let d = camera.pixel_direction(x, y, glam::Vec2::splat(0.5));
+                v.push(Ray::new(camera.position, d, f32::INFINITY));
+            }
+        }
+        v
+    };
+    let camera_rays: Vec<Vec<Ray>> = tiles.iter().map(tile_rays).collect();
+    let camera_count: usize = camera_rays.iter().map(Vec::len).sum();
+    let isect1 = best_of(config.repeats, || {
+        camera_rays.par_iter().for_each(|t| {
+            for r in t {
+                std::hint::black_box(embree.intersect(r));
+            }
+        })
+    });
+    let isect16 = best_of(config.repeats, || {
+        camera_rays.par_iter().for_each(|t| {
+            let mut hits: [Option<Hit>; 16] = [None; 16];
+            embree.intersect16(t, &mut hits);
+            std::hint::black_box(&hits);
+        })
+    });
+    put("raw_intersect1_rays_per_s", format!("{:.0}", camera_count as f64 / isect1));
+    put("raw_intersect16_rays_per_s", format!("{:.0}", camera_count as f64 / isect16));
+
+    #[cfg(feature = "obvhs")]
+    {
+        let t = Instant::now();
+        let o = crate::accel::obvhs::ObvhsAccel::new(&soup)?;
+        put("obvhs_build_seconds", format!("{:.4}", t.elapsed().as_secs_f64()));
+        let occ = best_of(config.repeats, || {
+            groups.par_iter().for_each(|g| {
+                for r in g {
+                    std::hint::black_box(o.occluded(r));
+                }
+            })
+        });
+        let isect = best_of(config.repeats, || {
+            camera_rays.par_iter().for_each(|t| {
+                for r in t {
+                    std::hint::black_box(o.intersect(r));
+                }
+            })
+        });
+        put("obvhs_occluded_rays_per_s", format!("{:.0}", rate(occ)));
+        put("obvhs_intersect_rays_per_s", format!("{:.0}", camera_count as f64 / isect));
+        let ctx_o = Context {
+            scene,
+            accel: &o,
+            lights: &lights,
+        };
+        let gather_o = best_of(config.repeats, || {
+            receivers.par_iter().for_each_init(
+                || (Scratch::default(), Counters::default()),
+                |(scratch, c), r| {
+                    std::hint::black_box(gather(&ctx_o, &vpls, &receiver(r), Denominator::Step, 0.0, scratch, c));
+                },
+            )
+        });
+        put("obvhs_gather_shadow_rays_per_s", format!("{:.0}", rate(gather_o)));
+    }
+
+    // Memory: the film keeps, per pixel, two halves of (plain RGB, numerator RGB, denominator)
+    // in f64 plus one pass buffer of samples.
+    let per_pixel = 2 * (3 + 3 + 1) * 8 + std::mem::size_of::<crate::transport::PixelSample>();
+    put("film_bytes_per_pixel", per_pixel.to_string());
+    if let Some(peak) = peak_memory() {
+        put("peak_memory_bytes", peak.to_string());
+    }
+
+    if config.scaling {
+        let seconds_per_ray = gather_s / rays.max(1) as f64;
+        let culled = 1.0 - rays as f64 / candidates.max(1) as f64;
+        scaling_tables(scene, config, seconds_per_ray, culled, &mut put)?;
+    }
+    Ok(out)
+}
+
+/// Render time against light paths (at 32x32) and against resolution (at 64 light paths).
+fn scaling_tables(
+    scene: &Scene,
+    config: &BenchConfig,
+    seconds_per_ray: f64,
+    culled: f64,
+    put: &mut impl FnMut(&str, String),
+) -> Result<()> {
+    let vpls_per_path = {
+        // Measured from one pass at the benchmark's light-path count.
+        let mut s = scene.clone();
+        s.camera = s.camera.with_resolution(1, 1).map_err(anyhow::Error::msg)?;
+        let out = render(&s, &gather_config(config, 1024))?;
+        out.stats.vpls_per_pass / 1024.0
+    };
+    let time_of = |size: u32, light_paths: u32| -> Result<(f64, f64)> {
+        let mut s = scene.clone();
+        s.camera = s.camera.with_resolution(size, size).map_err(anyhow::Error::msg)?;
+        let out = render(&s, &gather_config(config, light_paths))?;
+        let measured = out.stats.phases["gather"];
+        let vpls = out.stats.vpls_per_pass;
+        let predicted = (size * size) as f64 * vpls * (1.0 - culled) * seconds_per_ray;
+        Ok((measured, predicted))
+    };
+    for lp in [256u32, 1024, 4096, 16384, 65536] {
+        let (m, p) = time_of(32, lp)?;
+        put(
+            &format!("scaling_light_paths_{lp}_at_32x32"),
+            format!("measured {m:.3} s, predicted {p:.3} s, ratio {:.2}, vpls {:.0}", m / p, lp as f64 * vpls_per_path),
+        );
+    }
+    for size in [128u32, 256, 512, 1024] {
+        let (m, p) = time_of(size, 64)?;
+        put(
+            &format!("scaling_resolution_{size}_at_64_light_paths"),
+            format!("measured {m:.3} s, predicted {p:.3} s, ratio {:.2}", m / p),
+        );
+    }
+    Ok(())
+}
+
+fn gather_config(config: &BenchConfig, light_paths: u32) -> RenderConfig {
+    RenderConfig {
+        method: Method::Vpl,
+        passes: 1,
+        light_paths,
+        seed: 1,
+        threads: config.threads,
+        ..RenderConfig::default()
+    }
+}
