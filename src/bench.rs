@@ -59,7 +59,9 @@ fn peak_memory() -> Option<u64> {
 
 /// Runs the benchmark on `scene`.
 pub fn run(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(config.threads).build()?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.threads)
+        .build()?;
     pool.install(|| run_in_pool(scene, config))
 }
 
@@ -77,7 +79,10 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
     let mut builder = device.new_scene()?;
     builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
     let embree: CommittedScene = builder.commit()?;
-    put("embree_build_seconds", format!("{:.4}", t.elapsed().as_secs_f64()));
+    put(
+        "embree_build_seconds",
+        format!("{:.4}", t.elapsed().as_secs_f64()),
+    );
     let lights = Lights::new(scene);
     let ctx = Context {
         scene,
@@ -103,13 +108,25 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
     let n = vpls.len().max(1);
     put("light_paths", config.light_paths.to_string());
     put("vpls", vpls.len().to_string());
-    put("vpls_shot_per_s", format!("{:.0}", vpls.len() as f64 / shoot_s));
+    put(
+        "vpls_shot_per_s",
+        format!("{:.0}", vpls.len() as f64 / shoot_s),
+    );
     let kd_s = best_of(config.repeats, || {
         let mut copy = vpls.clone();
         estimate_areas(None, &mut copy, options.knn, 0, 0);
     });
-    put("kdtree_knn_seconds_per_vpl", format!("{:.3e}", kd_s / n as f64));
-    estimate_areas(Some(&ctx), &mut vpls, options.knn, options.boundary_probes, 0);
+    put(
+        "kdtree_knn_seconds_per_vpl",
+        format!("{:.3e}", kd_s / n as f64),
+    );
+    estimate_areas(
+        Some(&ctx),
+        &mut vpls,
+        options.knn,
+        options.boundary_probes,
+        0,
+    );
     put("vpl_bytes", p.vpl_bytes.to_string());
 
     // Receivers: first non-Dirac camera hits on a grid.
@@ -147,7 +164,10 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
     let candidates = receivers.len() * vpls.len();
     put("gather_receivers", receivers.len().to_string());
     put("shadow_rays", rays.to_string());
-    put("culled_share", format!("{:.3}", 1.0 - rays as f64 / candidates.max(1) as f64));
+    put(
+        "culled_share",
+        format!("{:.3}", 1.0 - rays as f64 / candidates.max(1) as f64),
+    );
 
     let rate = |seconds: f64| rays as f64 / seconds;
     let single = best_of(config.repeats, || {
@@ -177,17 +197,31 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         receivers.par_iter().for_each_init(
             || (Scratch::default(), Counters::default()),
             |(scratch, c), r| {
-                std::hint::black_box(gather(&ctx, &vpls, &receiver(r), Denominator::Step, 0.0, scratch, c));
+                std::hint::black_box(gather(
+                    &ctx,
+                    &vpls,
+                    &receiver(r),
+                    Denominator::Step,
+                    0.0,
+                    scratch,
+                    c,
+                ));
             },
         )
     });
     let raw_best = rate(single).max(rate(packet)).max(rate(stream));
     put("raw_occluded1_rays_per_s", format!("{:.0}", rate(single)));
     put("raw_occluded16_rays_per_s", format!("{:.0}", rate(packet)));
-    put("raw_occluded_stream_rays_per_s", format!("{:.0}", rate(stream)));
+    put(
+        "raw_occluded_stream_rays_per_s",
+        format!("{:.0}", rate(stream)),
+    );
     put("raw_occluded_rays_per_s", format!("{raw_best:.0}"));
     put("gather_shadow_rays_per_s", format!("{:.0}", rate(gather_s)));
-    put("gather_to_raw_ratio", format!("{:.3}", rate(gather_s) / raw_best));
+    put(
+        "gather_to_raw_ratio",
+        format!("{:.3}", rate(gather_s) / raw_best),
+    );
 
     // Closest hit: camera rays of the full raster, single and 4x4 packets.
     let (w, h) = (camera.width, camera.height);
@@ -220,14 +254,23 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             std::hint::black_box(&hits);
         })
     });
-    put("raw_intersect1_rays_per_s", format!("{:.0}", camera_count as f64 / isect1));
-    put("raw_intersect16_rays_per_s", format!("{:.0}", camera_count as f64 / isect16));
+    put(
+        "raw_intersect1_rays_per_s",
+        format!("{:.0}", camera_count as f64 / isect1),
+    );
+    put(
+        "raw_intersect16_rays_per_s",
+        format!("{:.0}", camera_count as f64 / isect16),
+    );
 
     #[cfg(feature = "obvhs")]
     {
         let t = Instant::now();
         let o = crate::accel::obvhs::ObvhsAccel::new(&soup)?;
-        put("obvhs_build_seconds", format!("{:.4}", t.elapsed().as_secs_f64()));
+        put(
+            "obvhs_build_seconds",
+            format!("{:.4}", t.elapsed().as_secs_f64()),
+        );
         let occ = best_of(config.repeats, || {
             groups.par_iter().for_each(|g| {
                 for r in g {
@@ -243,7 +286,10 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             })
         });
         put("obvhs_occluded_rays_per_s", format!("{:.0}", rate(occ)));
-        put("obvhs_intersect_rays_per_s", format!("{:.0}", camera_count as f64 / isect));
+        put(
+            "obvhs_intersect_rays_per_s",
+            format!("{:.0}", camera_count as f64 / isect),
+        );
         let ctx_o = Context {
             scene,
             accel: &o,
@@ -253,11 +299,22 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             receivers.par_iter().for_each_init(
                 || (Scratch::default(), Counters::default()),
                 |(scratch, c), r| {
-                    std::hint::black_box(gather(&ctx_o, &vpls, &receiver(r), Denominator::Step, 0.0, scratch, c));
+                    std::hint::black_box(gather(
+                        &ctx_o,
+                        &vpls,
+                        &receiver(r),
+                        Denominator::Step,
+                        0.0,
+                        scratch,
+                        c,
+                    ));
                 },
             )
         });
-        put("obvhs_gather_shadow_rays_per_s", format!("{:.0}", rate(gather_o)));
+        put(
+            "obvhs_gather_shadow_rays_per_s",
+            format!("{:.0}", rate(gather_o)),
+        );
     }
 
     // Memory: the film keeps, per pixel, two halves of (plain RGB, numerator RGB, denominator)
@@ -293,7 +350,10 @@ fn scaling_tables(
     };
     let time_of = |size: u32, light_paths: u32| -> Result<(f64, f64)> {
         let mut s = scene.clone();
-        s.camera = s.camera.with_resolution(size, size).map_err(anyhow::Error::msg)?;
+        s.camera = s
+            .camera
+            .with_resolution(size, size)
+            .map_err(anyhow::Error::msg)?;
         let out = render(&s, &gather_config(config, light_paths))?;
         let measured = out.stats.phases["gather"];
         let vpls = out.stats.vpls_per_pass;
@@ -304,7 +364,11 @@ fn scaling_tables(
         let (m, p) = time_of(32, lp)?;
         put(
             &format!("scaling_light_paths_{lp}_at_32x32"),
-            format!("measured {m:.3} s, predicted {p:.3} s, ratio {:.2}, vpls {:.0}", m / p, lp as f64 * vpls_per_path),
+            format!(
+                "measured {m:.3} s, predicted {p:.3} s, ratio {:.2}, vpls {:.0}",
+                m / p,
+                lp as f64 * vpls_per_path
+            ),
         );
     }
     for size in [128u32, 256, 512, 1024] {

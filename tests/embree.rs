@@ -53,7 +53,11 @@ fn geometric_normal_follows_the_winding() {
     // (v1 - v0) x (v2 - v0) = (1,0,0) x (0,1,0) = +z, whichever side the ray comes from.
     assert!((h.ng - Vec3::Z).length() < 1e-6, "{}", h.ng);
     let back = scene
-        .closest_hit(&Ray::new(Vec3::new(0.25, 0.5, 2.0), -Vec3::Z, f32::INFINITY))
+        .closest_hit(&Ray::new(
+            Vec3::new(0.25, 0.5, 2.0),
+            -Vec3::Z,
+            f32::INFINITY,
+        ))
         .unwrap();
     assert!((back.ng - Vec3::Z).length() < 1e-6);
 }

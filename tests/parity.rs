@@ -946,7 +946,8 @@ fn obvhs_agrees_with_embree_on_every_scene() {
 #[test]
 fn renders_agree_between_backends() {
     use wisp::render::{render, Method, RenderConfig};
-    let mut scene = wisp::scene::load_scene(&scene_dirs()[0].parent().unwrap().join("cornell-box")).unwrap();
+    let mut scene =
+        wisp::scene::load_scene(&scene_dirs()[0].parent().unwrap().join("cornell-box")).unwrap();
     scene.camera = scene.camera.with_resolution(64, 64).unwrap();
     for method in [Method::WisStep, Method::Pt] {
         let config = |backend| RenderConfig {
@@ -959,13 +960,23 @@ fn renders_agree_between_backends() {
         };
         let a = render(&scene, &config(BackendKind::Embree)).unwrap();
         let b = render(&scene, &config(BackendKind::Obvhs)).unwrap();
-        let identical = a.image.pixels.iter().zip(&b.image.pixels).filter(|(x, y)| x == y).count();
+        let identical = a
+            .image
+            .pixels
+            .iter()
+            .zip(&b.image.pixels)
+            .filter(|(x, y)| x == y)
+            .count();
         let rel = wisp::metrics::errors(&b.image, &a.image).relmse;
         println!(
             "{}: {identical} of {} pixels bit-identical, relMSE between backends {rel:.2e}",
             method.name(),
             a.image.pixels.len()
         );
-        assert!(rel < 1e-6, "{}: relMSE {rel} between backends", method.name());
+        assert!(
+            rel < 1e-6,
+            "{}: relMSE {rel} between backends",
+            method.name()
+        );
     }
 }

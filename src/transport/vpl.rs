@@ -26,6 +26,9 @@ pub struct VplSet {
     pub position: Vec<Vec3>,
     /// Unit geometric normal flipped to the side the photon arrived from.
     pub normal: Vec<Vec3>,
+    /// The shadow-ray target: the position offset off the surface along `normal` (every
+    /// connection that survives culling arrives from that side).
+    pub target: Vec<Vec3>,
     /// Incident power `Phi_y`, already divided by `N_L`.
     pub power: Vec<Vec3>,
     pub material: Vec<u32>,
@@ -69,7 +72,7 @@ impl VplSet {
     /// Bytes one VPL occupies with `fields`.
     pub fn bytes_for(fields: VplFields) -> usize {
         let v3 = std::mem::size_of::<Vec3>();
-        let mut bytes = 3 * v3 + std::mem::size_of::<u32>() + std::mem::size_of::<u16>();
+        let mut bytes = 4 * v3 + std::mem::size_of::<u32>() + std::mem::size_of::<u16>();
         if fields.w_in {
             bytes += v3;
         }
@@ -86,6 +89,7 @@ impl VplSet {
     pub fn append(&mut self, other: &mut VplSet) {
         self.position.append(&mut other.position);
         self.normal.append(&mut other.normal);
+        self.target.append(&mut other.target);
         self.power.append(&mut other.power);
         self.material.append(&mut other.material);
         self.bounce.append(&mut other.bounce);

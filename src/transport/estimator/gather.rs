@@ -68,8 +68,9 @@ pub fn build_shadow_rays(vpls: &VplSet, x: &Receiver, scratch: &mut Scratch) -> 
         if cos_x <= 0.0 || cos_y <= 0.0 {
             continue;
         }
-        let target = offset_ray_origin(y, vpls.normal[i], vpls.normal[i]);
-        scratch.rays.push(Ray::new(origin, target - origin, SHADOW_TFAR));
+        scratch
+            .rays
+            .push(Ray::new(origin, vpls.target[i] - origin, SHADOW_TFAR));
         scratch.candidates.push((i as u32, w, dist2, cos_x, cos_y));
     }
     scratch.rays.len()
@@ -94,13 +95,22 @@ pub fn gather(
         ..Gathered::default()
     };
     let materials = &ctx.scene.materials;
+    // A Lambert receiver has constant f and pdf = cos/pi: no per-ray dispatch.
+    let lambert_x = match x.bsdf {
+        Material::Lambert(l) => Some(l.kd * FRAC_1_PI),
+        _ => None,
+    };
     for (ray, &(i, w, dist2, cos_x, cos_y)) in scratch.rays.iter().zip(&scratch.candidates) {
         if ray.is_occluded() {
             continue;
         }
         let i = i as usize;
         let vpl_bsdf = &materials[vpls.material[i] as usize].bsdf;
-        let f_x = x.bsdf.eval(x.n, w, x.wo);
+        let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, w, x.wo));
+        let pdf_x = || match lambert_x {
+            Some(_) => cos_x * FRAC_1_PI,
+            None => x.bsdf.pdf(x.n, w, x.wo),
+        };
         // Lambert VPLs need no w_in: f(y) = Kd / pi (eq. 2).
         let f_y = match vpl_bsdf {
             Material::Lambert(l) => l.kd * FRAC_1_PI,
@@ -110,19 +120,15 @@ pub fn gather(
         out.sum += f_x * f_y * vpls.power[i] * g;
         out.density += match denominator {
             Denominator::None => 0.0,
-            Denominator::Step => {
-                let pdf_x = x.bsdf.pdf(x.n, w, x.wo);
-                step_term(pdf_x, cos_y, dist2, vpls.area[i])
-            }
+            Denominator::Step => step_term(pdf_x(), cos_y, dist2, vpls.area[i]),
             Denominator::Path(model) => {
-                let pdf_x = x.bsdf.pdf(x.n, w, x.wo);
                 let pdf_rev = if vpl_bsdf.is_glossy() && model.needs_reverse_pdf(vpls.bounce[i]) {
                     vpl_bsdf.pdf(vpls.normal[i], vpls.w_in[i], -w)
                 } else {
                     1.0
                 };
                 path_term(
-                    pdf_x,
+                    pdf_x(),
                     cos_y,
                     dist2,
                     vpls.ratio[i],
