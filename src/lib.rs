@@ -17,5 +17,6 @@ pub mod reference;
 pub mod render;
 pub mod sampling;
 pub mod scene;
+pub mod shard;
 pub mod stats;
 pub mod transport;

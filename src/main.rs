@@ -37,6 +37,41 @@ enum Command {
     Reference(ReferenceArgs),
     /// Measure ray throughput on the same rays (raw Embree against the gather), print key=value.
     Bench(BenchArgs),
+    /// Merge partial renders (`render --shard I/N`) into one image.
+    Merge(MergeArgs),
+}
+
+#[derive(Args, Clone)]
+struct MergeArgs {
+    /// Partial files written by `render --shard I/N`.
+    #[arg(required = true)]
+    parts: Vec<PathBuf>,
+    /// Output EXR (a PNG preview is written beside it).
+    #[arg(short, long)]
+    output: PathBuf,
+    /// Exposure of the PNG preview in stops.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    exposure: f32,
+}
+
+fn run_merge(args: MergeArgs) -> Result<()> {
+    check_writable(&args.output, "output")?;
+    if let Some(p) = args.parts.iter().find(|p| same_file(p, &args.output)) {
+        bail!("the output {} would overwrite the partial file {}", args.output.display(), p.display());
+    }
+    let acc = wisp::shard::merge(&args.parts)?;
+    let image = acc.image();
+    let preview = preview_path(&args.output);
+    image.write_exr(&args.output)?;
+    image.write_png(&preview, args.exposure)?;
+    say!(
+        "merged {} partial renders ({} passes); wrote {} and {}",
+        args.parts.len(),
+        acc.passes,
+        args.output.display(),
+        preview.display()
+    );
+    Ok(())
 }
 
 #[derive(Args, Clone)]
@@ -121,6 +156,10 @@ struct RenderArgs {
     /// Exposure of the PNG preview in stops.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     exposure: f32,
+    /// Render passes I, I+N, ... only and write a partial file for `wisp merge` (as -o, default
+    /// <scene>.part-I-of-N.exr).
+    #[arg(long, value_name = "I/N")]
+    shard: Option<wisp::shard::Shard>,
     #[command(flatten)]
     common: CommonArgs,
 }
@@ -228,10 +267,10 @@ fn run_render(args: RenderArgs) -> Result<()> {
     let t_load = Instant::now();
     let scene = load(args.scene.as_deref())?;
     let load_seconds = t_load.elapsed().as_secs_f64();
-    let output = args
-        .output
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("{}.exr", scene.name)));
+    let output = args.output.clone().unwrap_or_else(|| match args.shard {
+        Some(s) => PathBuf::from(format!("{}.part-{}-of-{}.exr", scene.name, s.index, s.count)),
+        None => PathBuf::from(format!("{}.exr", scene.name)),
+    });
     check_writable(&output, "output")?;
     let preview = preview_path(&output);
     if let Some(stats) = &args.stats {
@@ -282,6 +321,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
         backend: args.common.backend,
         progress: !args.common.quiet,
         vpl: args.vpl.options(),
+        shard: args.shard,
     };
     if let Some(t) = config.time {
         if !(t.is_finite() && t > 0.0) {
@@ -295,11 +335,21 @@ fn run_render(args: RenderArgs) -> Result<()> {
     }
 
     let t_out = Instant::now();
+    if let Some(shard) = args.shard {
+        wisp::shard::write_partial(&out.accumulator, &output)?;
+        say!(
+            "{}: shard {}/{}: {} passes in {:.2} s; wrote the partial render {} (combine with wisp merge)",
+            scene.name,
+            shard.index,
+            shard.count,
+            out.stats.passes,
+            out.stats.phases["render"],
+            output.display()
+        );
+        return write_stats(&args, &mut out, t_out);
+    }
     out.image.write_exr(&output)?;
     out.image.write_png(&preview, args.exposure)?;
-    out.stats
-        .phases
-        .insert("output".into(), t_out.elapsed().as_secs_f64());
     let mean = out.stats.image_mean;
     say!(
         "{}: {} x {}, {}, {} passes in {:.2} s ({:.1} M rays/s); mean RGB ({:.5}, {:.5}, {:.5})",
@@ -325,6 +375,11 @@ fn run_render(args: RenderArgs) -> Result<()> {
         );
     }
     say!("wrote {} and {}", output.display(), preview.display());
+    write_stats(&args, &mut out, t_out)
+}
+
+fn write_stats(args: &RenderArgs, out: &mut wisp::render::RenderOutput, t_out: Instant) -> Result<()> {
+    out.stats.phases.insert("output".into(), t_out.elapsed().as_secs_f64());
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&out.stats)?;
         write_atomically(path, |tmp| Ok(std::fs::write(tmp, json)?))?;
@@ -353,6 +408,7 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
         backend: args.common.backend,
         progress: !args.common.quiet,
         vpl: VplOptions::default(),
+        shard: None,
     };
     let summary = wisp::reference::render_reference(&scene, &config, &dir)
         .with_context(|| format!("reference for {}", scene.source))?;
@@ -366,6 +422,7 @@ fn main() {
         Some(Command::Render(args)) => run_render(args),
         Some(Command::Reference(args)) => run_reference(args),
         Some(Command::Bench(args)) => run_bench(args),
+        Some(Command::Merge(args)) => run_merge(args),
         None => run_render(DefaultRender::parse_from(["wisp"]).args),
     };
     if let Err(e) = result {

@@ -7,6 +7,7 @@
 use crate::accel::{self, Accel, BackendKind};
 use crate::film::Image;
 use crate::plan::plan;
+use crate::shard::Shard;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
 use crate::stats::{Counters, PassMeans, Stats};
@@ -149,6 +150,8 @@ pub struct RenderConfig {
     /// Show a progress bar on renders that take longer than a second.
     pub progress: bool,
     pub vpl: VplOptions,
+    /// Render only the passes of this shard (`--shard I/N`).
+    pub shard: Option<Shard>,
 }
 
 impl Default for RenderConfig {
@@ -163,6 +166,7 @@ impl Default for RenderConfig {
             backend: BackendKind::Embree,
             progress: false,
             vpl: VplOptions::default(),
+            shard: None,
         }
     }
 }
@@ -174,10 +178,10 @@ pub struct Accumulator {
     pub width: u32,
     pub height: u32,
     pub passes: u32,
-    direct: [Vec<[f64; 3]>; 2],
-    numerator: [Vec<[f64; 3]>; 2],
-    denominator: [Vec<f64>; 2],
-    pass_count: [u32; 2],
+    pub(crate) direct: [Vec<[f64; 3]>; 2],
+    pub(crate) numerator: [Vec<[f64; 3]>; 2],
+    pub(crate) denominator: [Vec<f64>; 2],
+    pub(crate) pass_count: [u32; 2],
 }
 
 impl Accumulator {
@@ -193,6 +197,37 @@ impl Accumulator {
             denominator: [vec![0.0; n], vec![0.0; n]],
             pass_count: [0; 2],
         }
+    }
+
+    /// Adds the sums of `other` (another shard of the same render) to these.
+    pub fn merge(&mut self, other: &Accumulator) -> Result<()> {
+        if (self.width, self.height) != (other.width, other.height) {
+            bail!(
+                "partial renders of different sizes: {} x {} and {} x {}",
+                self.width,
+                self.height,
+                other.width,
+                other.height
+            );
+        }
+        for h in 0..2 {
+            for (a, b) in self.direct[h].iter_mut().zip(&other.direct[h]) {
+                for c in 0..3 {
+                    a[c] += b[c];
+                }
+            }
+            for (a, b) in self.numerator[h].iter_mut().zip(&other.numerator[h]) {
+                for c in 0..3 {
+                    a[c] += b[c];
+                }
+            }
+            for (a, b) in self.denominator[h].iter_mut().zip(&other.denominator[h]) {
+                *a += b;
+            }
+            self.pass_count[h] += other.pass_count[h];
+        }
+        self.passes += other.passes;
+        Ok(())
     }
 
     /// Adds pass number `pass`; `samples` in pixel order.
@@ -414,10 +449,12 @@ pub fn render_with(
     let mut counters = Counters::default();
     let mut pass_samples = vec![PixelSample::default(); w as usize * h as usize];
 
-    let progress = crate::progress::Progress::new(config.progress, config.passes as u64, "passes");
+    let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
+    let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
+    let progress = crate::progress::Progress::new(config.progress, total, "passes");
     let t_render = Instant::now();
     pool.install(|| {
-        for pass in 0..config.passes {
+        for pass in (0..config.passes).filter(|&p| owned(p)) {
             let pixel_estimator = estimator.begin_pass(&ctx, config.seed, pass, &mut counters);
             let results: Vec<(Vec<PixelSample>, Counters)> = tiles
                 .par_iter()
