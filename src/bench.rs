@@ -50,7 +50,7 @@ fn best_of<F: FnMut()>(repeats: u32, mut f: F) -> f64 {
 }
 
 /// Peak resident memory of the process in bytes (Linux), if known.
-fn peak_memory() -> Option<u64> {
+pub fn peak_memory() -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;

@@ -57,7 +57,11 @@ struct MergeArgs {
 fn run_merge(args: MergeArgs) -> Result<()> {
     check_writable(&args.output, "output")?;
     if let Some(p) = args.parts.iter().find(|p| same_file(p, &args.output)) {
-        bail!("the output {} would overwrite the partial file {}", args.output.display(), p.display());
+        bail!(
+            "the output {} would overwrite the partial file {}",
+            args.output.display(),
+            p.display()
+        );
     }
     let acc = wisp::shard::merge(&args.parts)?;
     let image = acc.image();
@@ -268,7 +272,10 @@ fn run_render(args: RenderArgs) -> Result<()> {
     let scene = load(args.scene.as_deref())?;
     let load_seconds = t_load.elapsed().as_secs_f64();
     let output = args.output.clone().unwrap_or_else(|| match args.shard {
-        Some(s) => PathBuf::from(format!("{}.part-{}-of-{}.exr", scene.name, s.index, s.count)),
+        Some(s) => PathBuf::from(format!(
+            "{}.part-{}-of-{}.exr",
+            scene.name, s.index, s.count
+        )),
         None => PathBuf::from(format!("{}.exr", scene.name)),
     });
     check_writable(&output, "output")?;
@@ -378,8 +385,14 @@ fn run_render(args: RenderArgs) -> Result<()> {
     write_stats(&args, &mut out, t_out)
 }
 
-fn write_stats(args: &RenderArgs, out: &mut wisp::render::RenderOutput, t_out: Instant) -> Result<()> {
-    out.stats.phases.insert("output".into(), t_out.elapsed().as_secs_f64());
+fn write_stats(
+    args: &RenderArgs,
+    out: &mut wisp::render::RenderOutput,
+    t_out: Instant,
+) -> Result<()> {
+    out.stats
+        .phases
+        .insert("output".into(), t_out.elapsed().as_secs_f64());
     if let Some(path) = &args.stats {
         let json = serde_json::to_string_pretty(&out.stats)?;
         write_atomically(path, |tmp| Ok(std::fs::write(tmp, json)?))?;

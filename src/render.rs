@@ -7,9 +7,9 @@
 use crate::accel::{self, Accel, BackendKind};
 use crate::film::Image;
 use crate::plan::plan;
-use crate::shard::Shard;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
+use crate::shard::Shard;
 use crate::stats::{Counters, PassMeans, Stats};
 use crate::transport::ao::{AmbientOcclusion, Normals};
 use crate::transport::estimator::VplMethod;
@@ -553,6 +553,10 @@ pub fn render_with(
     }
     let image = acc.image();
     stats.image_mean = image.mean();
+    stats.peak_memory_bytes = crate::bench::peak_memory();
+    if config.method.uses_vpls() {
+        stats.vpl_bytes = stats.plan.as_ref().map(|p| p.vpl_bytes);
+    }
     Ok(RenderOutput {
         image,
         accumulator: acc,

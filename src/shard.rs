@@ -26,8 +26,14 @@ impl std::str::FromStr for Shard {
         let (i, n) = s
             .split_once('/')
             .ok_or_else(|| format!("shard '{s}' is not of the form I/N"))?;
-        let index: u32 = i.trim().parse().map_err(|_| format!("shard index '{i}' is not a number"))?;
-        let count: u32 = n.trim().parse().map_err(|_| format!("shard count '{n}' is not a number"))?;
+        let index: u32 = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard index '{i}' is not a number"))?;
+        let count: u32 = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard count '{n}' is not a number"))?;
         if count == 0 || index >= count {
             return Err(format!("shard {index}/{count}: need 0 <= I < N"));
         }
@@ -44,18 +50,32 @@ impl Shard {
 
 const COLOURS: [&str; 3] = ["R", "G", "B"];
 
-fn split(values: impl Iterator<Item = f64>, name: &str, channels: &mut Vec<AnyChannel<FlatSamples>>) {
+fn split(
+    values: impl Iterator<Item = f64>,
+    name: &str,
+    channels: &mut Vec<AnyChannel<FlatSamples>>,
+) {
     let (hi, lo): (Vec<u32>, Vec<u32>) = values
         .map(|v| {
             let bits = v.to_bits();
             ((bits >> 32) as u32, bits as u32)
         })
         .unzip();
-    channels.push(AnyChannel::new(format!("{name}.hi").as_str(), FlatSamples::U32(hi)));
-    channels.push(AnyChannel::new(format!("{name}.lo").as_str(), FlatSamples::U32(lo)));
+    channels.push(AnyChannel::new(
+        format!("{name}.hi").as_str(),
+        FlatSamples::U32(hi),
+    ));
+    channels.push(AnyChannel::new(
+        format!("{name}.lo").as_str(),
+        FlatSamples::U32(lo),
+    ));
 }
 
-fn layer(name: &str, size: (usize, usize), channels: Vec<AnyChannel<FlatSamples>>) -> Layer<AnyChannels<FlatSamples>> {
+fn layer(
+    name: &str,
+    size: (usize, usize),
+    channels: Vec<AnyChannel<FlatSamples>>,
+) -> Layer<AnyChannels<FlatSamples>> {
     Layer::new(
         size,
         LayerAttributes::named(name),
@@ -72,14 +92,31 @@ pub fn write_partial(acc: &Accumulator, path: &Path) -> Result<()> {
     let mut denominator = Vec::new();
     for h in 0..2 {
         for (c, colour) in COLOURS.iter().enumerate() {
-            split(acc.direct[h].iter().map(|v| v[c]), &format!("h{h}.{colour}"), &mut direct);
-            split(acc.numerator[h].iter().map(|v| v[c]), &format!("h{h}.{colour}"), &mut numerator);
+            split(
+                acc.direct[h].iter().map(|v| v[c]),
+                &format!("h{h}.{colour}"),
+                &mut direct,
+            );
+            split(
+                acc.numerator[h].iter().map(|v| v[c]),
+                &format!("h{h}.{colour}"),
+                &mut numerator,
+            );
         }
-        split(acc.denominator[h].iter().copied(), &format!("h{h}.D"), &mut denominator);
+        split(
+            acc.denominator[h].iter().copied(),
+            &format!("h{h}.D"),
+            &mut denominator,
+        );
     }
     let n = size.0 * size.1;
     let passes = (0..2)
-        .map(|h| AnyChannel::new(format!("h{h}").as_str(), FlatSamples::U32(vec![acc.pass_count[h]; n])))
+        .map(|h| {
+            AnyChannel::new(
+                format!("h{h}").as_str(),
+                FlatSamples::U32(vec![acc.pass_count[h]; n]),
+            )
+        })
         .collect();
     let layers = smallvec::smallvec![
         layer("direct", size, direct),
@@ -87,8 +124,13 @@ pub fn write_partial(acc: &Accumulator, path: &Path) -> Result<()> {
         layer("denominator", size, denominator),
         layer("passes", size, passes),
     ];
-    let image = Image::from_layers(ImageAttributes::new(IntegerBounds::from_dimensions(size)), layers);
-    write_atomically(path, |tmp| image.write().to_file(tmp).map_err(|e| anyhow!("{e}")))
+    let image = Image::from_layers(
+        ImageAttributes::new(IntegerBounds::from_dimensions(size)),
+        layers,
+    );
+    write_atomically(path, |tmp| {
+        image.write().to_file(tmp).map_err(|e| anyhow!("{e}"))
+    })
 }
 
 /// Reads a partial file back into an accumulator.
@@ -108,21 +150,42 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
         let l = image
             .layer_data
             .iter()
-            .find(|l| l.attributes.layer_name.as_ref().is_some_and(|n| n.to_string() == layer))
-            .ok_or_else(|| anyhow!("{}: no layer '{layer}': not a wisp partial render", path.display()))?;
+            .find(|l| {
+                l.attributes
+                    .layer_name
+                    .as_ref()
+                    .is_some_and(|n| n.to_string() == layer)
+            })
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: no layer '{layer}': not a wisp partial render",
+                    path.display()
+                )
+            })?;
         let c = l
             .channel_data
             .list
             .iter()
             .find(|c| c.name.to_string() == channel)
-            .ok_or_else(|| anyhow!("{}: layer '{layer}' has no channel '{channel}'", path.display()))?;
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: layer '{layer}' has no channel '{channel}'",
+                    path.display()
+                )
+            })?;
         match &c.sample_data {
             FlatSamples::U32(v) if v.len() == (w * h) as usize => Ok(v),
-            _ => bail!("{}: channel {layer}.{channel} is not u32 of the image's size", path.display()),
+            _ => bail!(
+                "{}: channel {layer}.{channel} is not u32 of the image's size",
+                path.display()
+            ),
         }
     };
     let join = |layer: &str, name: &str| -> Result<Vec<f64>> {
-        let (hi, lo) = (find(layer, &format!("{name}.hi"))?, find(layer, &format!("{name}.lo"))?);
+        let (hi, lo) = (
+            find(layer, &format!("{name}.hi"))?,
+            find(layer, &format!("{name}.lo"))?,
+        );
         Ok(hi
             .iter()
             .zip(lo)
@@ -140,7 +203,10 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
             }
         }
         acc.denominator[half] = join("denominator", &format!("h{half}.D"))?;
-        acc.pass_count[half] = find("passes", &format!("h{half}"))?.first().copied().unwrap_or(0);
+        acc.pass_count[half] = find("passes", &format!("h{half}"))?
+            .first()
+            .copied()
+            .unwrap_or(0);
     }
     acc.passes = acc.pass_count[0] + acc.pass_count[1];
     Ok(acc)
@@ -149,11 +215,14 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
 /// Merges partial files into one accumulator.
 pub fn merge(paths: &[impl AsRef<Path>]) -> Result<Accumulator> {
     let mut iter = paths.iter();
-    let first = iter.next().ok_or_else(|| anyhow!("merge needs at least one partial file"))?;
+    let first = iter
+        .next()
+        .ok_or_else(|| anyhow!("merge needs at least one partial file"))?;
     let mut acc = read_partial(first.as_ref())?;
     for p in iter {
         let part = read_partial(p.as_ref())?;
-        acc.merge(&part).with_context(|| p.as_ref().display().to_string())?;
+        acc.merge(&part)
+            .with_context(|| p.as_ref().display().to_string())?;
     }
     Ok(acc)
 }

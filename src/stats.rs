@@ -133,6 +133,10 @@ pub struct Stats {
     pub pass_density: Vec<f64>,
     /// Image means of each pass's samples (for unweighted methods: independent estimates).
     pub pass_means: Vec<PassMeans>,
+    /// Peak resident memory of the process when the render finished (Linux), bytes.
+    pub peak_memory_bytes: Option<u64>,
+    /// Bytes per VPL with the fields the plan keeps (VPL methods).
+    pub vpl_bytes: Option<usize>,
 }
 
 /// Image means of one pass.

@@ -7,7 +7,8 @@ use wisp::shard::{merge, write_partial, Shard};
 
 #[test]
 fn merged_shards_equal_a_single_render() {
-    let mut scene = load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box")).unwrap();
+    let mut scene =
+        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box")).unwrap();
     scene.camera = scene.camera.with_resolution(48, 40).unwrap();
     for method in [Method::WisStep, Method::Pt] {
         let config = |shard| RenderConfig {
@@ -30,7 +31,11 @@ fn merged_shards_equal_a_single_render() {
         }
         let merged = merge(&parts).unwrap();
         assert_eq!(merged.passes, 7);
-        assert!(merged.image().pixels == single.image.pixels, "{}: merged image differs", method.name());
+        assert!(
+            merged.image().pixels == single.image.pixels,
+            "{}: merged image differs",
+            method.name()
+        );
         let (a, b) = merged.halves();
         let (c, d) = single.accumulator.halves();
         assert!(a.pixels == c.pixels && b.pixels == d.pixels);

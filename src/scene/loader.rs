@@ -13,6 +13,7 @@
 //! checked line by line before `tobj` sees it, because `tobj` reports neither lines nor
 //! non-finite numbers.
 
+use super::procedural::Procedural;
 use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial};
 use crate::material::{Dielectric, Lambert, Material, Mirror, Phong};
 use anyhow::{anyhow, bail, Context, Result};
@@ -31,6 +32,8 @@ struct SceneFile {
     render: RenderDefaults,
     #[serde(default, rename = "point_light")]
     point_lights: Vec<PointLight>,
+    #[serde(default)]
+    procedural: Vec<Procedural>,
 }
 
 #[derive(Deserialize)]
@@ -173,6 +176,28 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
     let obj_rel = toml_rel.parent().unwrap_or(Path::new("")).join(&file.mesh);
     let (obj_text, obj_label) = files.read(&obj_rel)?;
     let mut scene = load_obj(name, &obj_text, &obj_label, &obj_rel, files)?;
+    for (i, shape) in file.procedural.iter().enumerate() {
+        shape
+            .validate()
+            .map_err(|e| anyhow!("{label}: procedural {i}: {e}"))?;
+        let material = scene
+            .materials
+            .iter()
+            .position(|m| m.name == shape.material)
+            .ok_or_else(|| {
+                anyhow!(
+                    "{label}: procedural {i}: no material '{}' in the MTL",
+                    shape.material
+                )
+            })?;
+        let (positions, indices) = shape.triangles();
+        scene.append_mesh(
+            &format!("procedural-{i}"),
+            material as u32,
+            &positions,
+            &indices,
+        );
+    }
     scene.camera = camera;
     scene.point_lights = file.point_lights;
     scene.defaults = file.render;
@@ -448,18 +473,7 @@ fn load_obj(
                     model.name
                 );
             }
-            let [a, b, c] = idx.map(|i| scene.positions[i as usize]);
-            let cross = (b - a).cross(c - a);
-            let area = 0.5 * cross.length();
-            if !(area > 0.0 && area.is_finite()) {
-                scene.skipped_degenerate += 1;
-                continue;
-            }
-            scene.indices.push(idx);
-            scene.normals.push(cross.normalize());
-            scene.areas.push(area);
-            scene.tri_material.push(material);
-            scene.tri_object.push(object);
+            scene.push_triangle(idx, material, object);
         }
     }
     if scene.indices.is_empty() {

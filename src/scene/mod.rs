@@ -6,6 +6,7 @@
 pub mod camera;
 pub mod lights;
 pub mod loader;
+pub mod procedural;
 
 pub use camera::Camera;
 pub use lights::{EmissionSample, LightSample, Lights};
@@ -86,6 +87,43 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// Adds a triangle of existing vertices, or counts it as skipped if its area is zero.
+    pub(crate) fn push_triangle(&mut self, idx: [u32; 3], material: u32, object: u32) {
+        let [a, b, c] = idx.map(|i| self.positions[i as usize]);
+        let cross = (b - a).cross(c - a);
+        let area = 0.5 * cross.length();
+        if !(area > 0.0 && area.is_finite()) {
+            self.skipped_degenerate += 1;
+            return;
+        }
+        self.indices.push(idx);
+        self.normals.push(cross.normalize());
+        self.areas.push(area);
+        self.tri_material.push(material);
+        self.tri_object.push(object);
+    }
+
+    /// Appends a mesh as a new object with one material.
+    pub(crate) fn append_mesh(
+        &mut self,
+        name: &str,
+        material: u32,
+        positions: &[Vec3],
+        indices: &[[u32; 3]],
+    ) {
+        let base = self.positions.len() as u32;
+        for &p in positions {
+            self.bounds_min = self.bounds_min.min(p);
+            self.bounds_max = self.bounds_max.max(p);
+        }
+        self.positions.extend_from_slice(positions);
+        let object = self.objects.len() as u32;
+        self.objects.push(name.to_string());
+        for t in indices {
+            self.push_triangle(t.map(|i| base + i), material, object);
+        }
+    }
+
     /// Number of triangles.
     pub fn triangle_count(&self) -> usize {
         self.indices.len()

@@ -1,0 +1,74 @@
+//! A scene of over a million triangles (procedural, made at load time) renders with every
+//! method; the statistics report the BVH build time and the memory.
+
+use std::path::Path;
+use wisp::render::{render, Method, RenderConfig};
+use wisp::scene::load_scene;
+
+#[test]
+fn a_million_triangles_render_with_every_method() {
+    let mut scene =
+        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-sphere-1m"))
+            .unwrap();
+    assert!(
+        scene.triangle_count() > 1_000_000,
+        "{}",
+        scene.triangle_count()
+    );
+    scene.camera = scene.camera.with_resolution(16, 16).unwrap();
+    for method in [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath] {
+        let config = RenderConfig {
+            method,
+            passes: 1,
+            light_paths: 64,
+            ..RenderConfig::default()
+        };
+        let out = render(&scene, &config).unwrap();
+        let mean = out.image.mean();
+        assert!(
+            mean.iter().all(|m| m.is_finite() && *m > 0.0),
+            "{}: {mean:?}",
+            method.name()
+        );
+        assert_eq!(out.stats.nonfinite_samples, 0);
+        assert!(out.stats.phases["build"] > 0.0);
+        assert!(
+            out.stats.peak_memory_bytes.is_some_and(|b| b > 50 << 20),
+            "1.3M triangles take memory"
+        );
+        println!(
+            "{}: build {:.3} s, peak memory {} MiB",
+            method.name(),
+            out.stats.phases["build"],
+            out.stats.peak_memory_bytes.unwrap_or(0) >> 20
+        );
+    }
+}
+
+#[test]
+fn procedural_shapes_are_validated() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-sphere-1m/scene.toml");
+    let text = std::fs::read_to_string(src).unwrap().replace(
+        "mesh = \"../cornell-empty/cornell-empty.obj\"",
+        &format!(
+            "mesh = \"{}\"",
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("scenes/cornell-empty/cornell-empty.obj")
+                .display()
+        ),
+    );
+    for (from, to, needle) in [
+        ("subdivisions = 8", "subdivisions = 12", "exceed"),
+        (
+            "material = \"white\"",
+            "material = \"chrome\"",
+            "no material 'chrome'",
+        ),
+        ("radius = 150.0", "radius = -1.0", "positive"),
+    ] {
+        std::fs::write(dir.path().join("scene.toml"), text.replace(from, to)).unwrap();
+        let err = format!("{:#}", load_scene(dir.path()).unwrap_err());
+        assert!(err.contains("scene.toml") && err.contains(needle), "{err}");
+    }
+}
