@@ -150,12 +150,7 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
         let l = image
             .layer_data
             .iter()
-            .find(|l| {
-                l.attributes
-                    .layer_name
-                    .as_ref()
-                    .is_some_and(|n| n.to_string() == layer)
-            })
+            .find(|l| l.attributes.layer_name.as_ref().is_some_and(|n| n == layer))
             .ok_or_else(|| {
                 anyhow!(
                     "{}: no layer '{layer}': not a wisp partial render",
