@@ -108,6 +108,7 @@ def reversed_face(face):
 # ---------------------------------------------------------------------------------------------
 
 FINDINGS = []  # human-readable notes on the given data, printed and put into the README
+NOTES = []  # notes on this run (e.g. a missing optional source), printed only
 
 
 def check_facing(label, face, direction, min_cos=0.99):
@@ -270,6 +271,158 @@ def icosphere(centre, radius, level, decimals=4):
         # Outward and close to radial: a flipped or sliver triangle would fail this.
         assert dot(n, normalize(sub(centroid(t), centre))) > 0.99
     return points, faces
+
+
+# ---------------------------------------------------------------------------------------------
+# The Stanford bunny (Stanford 3D Scanning Repository; Meshlab reconstruction, shared data)
+# ---------------------------------------------------------------------------------------------
+
+# Outside the repository (beside it, in the shared data), so it is optional: when it is missing,
+# the committed cornell-bunny.obj is kept (and still validated) instead of being regenerated.
+BUNNY_SOURCE = HERE.parent / "../shared/data/bunny.obj"
+# What the script found in the source. Asserted whenever the source is read, so that the README,
+# which states these facts, comes out the same with or without the source.
+BUNNY_RECORD = dict(
+    vertices=13934, triangles=27864,  # all triangles, `f v//vn v//vn v//vn`, one vn per v
+    bbox_min=(-0.094508, 0.033345, -0.061643), bbox_max=(0.060801, 0.186998, 0.058628),
+    degenerate=0,  # zero-area triangles in the source
+    vn_agree=27864,  # triangles whose winding normal points the way of the sum of their 3 vn
+    closed=True,  # every edge is shared by exactly two triangles, traversed in opposite senses
+)
+BUNNY_HEIGHT = 300.0  # mm
+BUNNY_YAW = (20, -21, 29)  # (cos, sin) * r with r an integer: exact; about -46.4 degrees
+BUNNY_FOOT = (278.0, 280.0)  # x, z of the centre of the source's bounding box after the move
+BUNNY_DECIMALS = 2  # written to 0.01 mm
+BUNNY_KD = (0.75, 0.72, 0.68)
+
+
+def bunny_transform():
+    """(scale, pivot, (cos, sin), translation) of p -> R_y(yaw) (scale (p - pivot)) + t, all
+    derived from the constants above and the recorded bounding box (no source needed)."""
+    lo, hi = BUNNY_RECORD["bbox_min"], BUNNY_RECORD["bbox_max"]
+    s = BUNNY_HEIGHT / (hi[1] - lo[1])
+    pivot = ((lo[0] + hi[0]) / 2.0, lo[1], (lo[2] + hi[2]) / 2.0)  # the bottom centre
+    a, b, r = BUNNY_YAW
+    assert a * a + b * b == r * r, BUNNY_YAW
+    t = (BUNNY_FOOT[0], 0.0, BUNNY_FOOT[1])
+    return s, pivot, (a / r, b / r), t
+
+
+def bunny_yaw_degrees():
+    return math.degrees(math.atan2(BUNNY_YAW[1], BUNNY_YAW[0]))
+
+
+def read_bunny(path):
+    """Parses the source OBJ (v, vn, f with v//vn or v/vt/vn corners); checks it against
+    BUNNY_RECORD, including its winding; returns (positions, index triples)."""
+    verts, normals, faces, face_normals = [], [], [], []
+    for line in path.read_text(encoding="utf-8").splitlines():
+        words = line.split()
+        if not words or words[0].startswith("#"):
+            continue
+        key, args = words[0], words[1:]
+        if key == "v":
+            verts.append(tuple(float(a) for a in args[:3]))
+        elif key == "vn":
+            normals.append(tuple(float(a) for a in args[:3]))
+        elif key == "f":
+            assert len(args) == 3, f"{path}: not a triangle: {line}"
+            corners = [a.split("/") for a in args]
+            faces.append(tuple(int(c[0]) - 1 for c in corners))
+            face_normals.append(tuple(int(c[2]) - 1 for c in corners))
+        else:
+            raise AssertionError(f"{path}: unexpected line {line!r}")
+    rec = BUNNY_RECORD
+    assert (len(verts), len(faces)) == (rec["vertices"], rec["triangles"]), (len(verts), len(faces))
+    assert all(0 <= i < len(verts) for f in faces for i in f)
+    bbox = (tuple(min(v[i] for v in verts) for i in range(3)),
+            tuple(max(v[i] for v in verts) for i in range(3)))
+    assert bbox == (rec["bbox_min"], rec["bbox_max"]), bbox
+
+    degenerate = vn_agree = 0
+    for f, fn in zip(faces, face_normals):
+        t = [verts[i] for i in f]
+        n = cross(sub(t[1], t[0]), sub(t[2], t[0]))
+        if dot(n, n) == 0.0:
+            degenerate += 1
+            continue
+        vn = add(add(normals[fn[0]], normals[fn[1]]), normals[fn[2]])
+        vn_agree += dot(n, vn) > 0.0
+    edges = {}
+    for f in faces:
+        for k in range(3):
+            e = (f[k], f[(k + 1) % 3])
+            edges[e] = edges.get(e, 0) + 1
+    closed = all(c == 1 for c in edges.values()) and all((b, a) in edges for a, b in edges)
+    assert (degenerate, vn_agree, closed) == (rec["degenerate"], rec["vn_agree"], rec["closed"]), (
+        degenerate, vn_agree, closed)
+    # Closed and consistently wound: the sign of the enclosed volume tells the side. Positive:
+    # outward, as the vertex normals say.
+    assert closed and signed_volume(verts, faces) > 0.0
+    return verts, faces
+
+
+def signed_volume(points, faces):
+    """Volume enclosed by a closed mesh, positive if it is wound outward."""
+    return sum(dot(points[a], cross(points[b], points[c])) for a, b, c in faces) / 6.0
+
+
+def bunny_mesh(path):
+    """The bunny scaled, turned and placed on the floor of the Cornell box, vertices rounded to
+    BUNNY_DECIMALS, in the source's vertex and face order and winding, zero-area triangles (after
+    rounding) dropped; returns (points, faces)."""
+    src_points, src_faces = read_bunny(path)
+    s, pivot, (c, sn), t = bunny_transform()
+
+    def place(p):
+        x, y, z = scale(sub(p, pivot), s)
+        return (t[0] + c * x + sn * z, t[1] + y, t[2] - sn * x + c * z)
+
+    exact = [place(p) for p in src_points]
+    points = [tuple(round(q, BUNNY_DECIMALS) + 0.0 for q in p) for p in exact]
+    assert len(set(points)) == len(points), "rounding merged two vertices"
+    faces = []
+    for f in src_faces:
+        n = cross(sub(points[f[1]], points[f[0]]), sub(points[f[2]], points[f[0]]))
+        if dot(n, n) == 0.0:
+            continue
+        # Rounding moved no vertex far enough to turn a triangle over.
+        n0 = cross(sub(exact[f[1]], exact[f[0]]), sub(exact[f[2]], exact[f[0]]))
+        assert dot(normalize(n), normalize(n0)) > 0.5, f"rounding tilts triangle {f}"
+        faces.append(f)
+    return points, faces
+
+
+def check_bunny(scene, toml, tris):
+    """The bunny (as written) stands on the floor, clear of the walls and the light, 300 mm
+    tall, wound outward; the camera sees it. Works on the parsed-back text, so it checks the
+    committed OBJ as well when the source is missing."""
+    bunny = [t for m, t in tris if m == "bunny"]
+    pts = [p for t in bunny for p in t]
+    lo = tuple(min(p[i] for p in pts) for i in range(3))
+    hi = tuple(max(p[i] for p in pts) for i in range(3))
+    assert lo[1] == 0.0, f"the bunny does not stand on the floor: lowest y {lo[1]}"
+    assert abs(hi[1] - BUNNY_HEIGHT) <= 0.01, hi[1]
+    assert lo[0] > 50.0 and hi[0] < 549.6 - 50.0 and lo[2] > 50.0 and hi[2] < 559.2 - 50.0, (lo, hi)
+    assert hi[1] < 548.7 - 100.0
+    mid = tuple((lo[i] + hi[i]) / 2.0 for i in range(3))
+    assert abs(mid[0] - BUNNY_FOOT[0]) < 15.0 and abs(mid[2] - BUNNY_FOOT[1]) < 15.0, mid
+    # Outward winding: closed in the source, so the divergence theorem applies to the volume
+    # (dropped zero-area triangles change nothing); it must be positive and about scale^3 times
+    # the source's.
+    volume = sum(dot(t[0], cross(t[1], t[2])) for t in bunny) / 6.0
+    assert volume > 0.0, "the bunny is wound inward"
+    outward = sum(dot(tri_normal(t), sub(centroid(t), mid)) > 0.0 for t in bunny)
+    pos, f, r, u, tan_half, aspect = camera_frame(toml["camera"])
+    for target in [mid, (mid[0], hi[1] * 0.3, mid[2])]:
+        hit = first_hit(pos, normalize(sub(target, pos)), tris)
+        assert hit is not None and hit[1] == "bunny", f"the camera does not see the bunny at {target}"
+    return [
+        f"bunny: {len(bunny)} triangles ({BUNNY_RECORD['triangles'] - len(bunny)} zero-area "
+        f"dropped), bounding box {fmt_vec(lo)} .. {fmt_vec(hi)} mm, volume "
+        f"{volume / 1e6:.3f} litres (positive: wound outward); {outward} of {len(bunny)} "
+        f"normals point away from the box centre",
+    ]
 
 
 # ---------------------------------------------------------------------------------------------
@@ -463,6 +616,7 @@ class Scene:
         self.probes = []  # further origins for the closure check (closed scenes)
         self.check = None  # optional scene-specific check: f(scene, toml, tris) -> report lines
         self.report = []  # what that check measured; printed, not written anywhere
+        self.committed_obj = None  # the OBJ text kept as committed (its source is missing)
 
     def material(self, name, statements):
         assert self.materials.get(name, statements) == statements, name
@@ -514,6 +668,8 @@ class Scene:
         return "\n".join(lines) + "\n"
 
     def obj(self):
+        if self.committed_obj is not None:
+            return self.committed_obj
         lines = [f"mtllib {self.name}.mtl"]
         base = 0
         for obj, mat, faces in self.objects:
@@ -571,6 +727,14 @@ class Scene:
 # ---------------------------------------------------------------------------------------------
 
 BLOCKS = verify_cornell_data()
+FINDINGS.append(
+    f"bunny.obj (Stanford bunny, shared data): {BUNNY_RECORD['vertices']} vertices, "
+    f"{BUNNY_RECORD['triangles']} triangles (`f v//vn`), {BUNNY_RECORD['degenerate']} of zero "
+    f"area; closed (every edge shared by two triangles in opposite senses) and wound outward: "
+    f"the winding normal normalize((v1 - v0) x (v2 - v0)) of {BUNNY_RECORD['vn_agree']} of its "
+    f"{BUNNY_RECORD['triangles']} triangles points the way of the sum of their three vertex "
+    f"normals, and the enclosed volume is positive. `cornell-bunny` keeps that winding (and "
+    f"drops the normals)")
 AJAR_GEOMETRY = ajar_door_geometry()
 
 
@@ -653,6 +817,29 @@ def make_scenes():
         assert min(p[2] for p in points) > 10.0 and max(p[2] for p in points) < 559.2 - 10.0
         s.add_mesh(obj, mat, points, faces)
     scenes.append(s)
+
+    s = Scene("cornell-bunny",
+              "Empty Cornell box with the Stanford bunny (27,864 triangles, 300 mm tall) on the "
+              "floor.",
+              "The empty Cornell box with the Stanford bunny (Stanford 3D Scanning Repository), "
+              "Lambert, 300 mm tall, on the floor: a dense mesh of small triangles (acceleration "
+              "structure, VPL shadow rays), curved self-occluding surfaces.",
+              CORNELL_CAMERA)
+    cornell_base(s, blocks=False)
+    s.material("bunny", lambert(BUNNY_KD))
+    s.check = check_bunny
+    committed = HERE / s.name / f"{s.name}.obj"
+    if BUNNY_SOURCE.exists():
+        s.add_mesh("bunny", "bunny", *bunny_mesh(BUNNY_SOURCE))
+        scenes.append(s)
+    elif committed.exists():
+        NOTES.append(f"{BUNNY_SOURCE} not found: {s.name}/{committed.name} is not regenerated; "
+                     f"the committed file is validated and kept")
+        s.committed_obj = committed.read_text(encoding="utf-8")
+        scenes.append(s)
+    else:
+        NOTES.append(f"{BUNNY_SOURCE} not found and no {s.name}/{committed.name} committed: "
+                     f"{s.name} skipped")
 
     s = Scene("cornell-occluded",
               "Cornell box whose one-sided light hangs 10 mm below the ceiling facing up: lit "
@@ -1017,6 +1204,32 @@ def readme(scenes, counts):
 
     (lx0, lz0), (lx1, lz1) = AJAR_LIGHT_XZ
     x0, x1, top = AJAR_DOORWAY
+    notes = []
+    if "cornell-bunny" in counts:
+        s, pivot, (c, sn), t = bunny_transform()
+        lo, hi = BUNNY_RECORD["bbox_min"], BUNNY_RECORD["bbox_max"]
+        a, b, r = BUNNY_YAW
+        written = counts["cornell-bunny"][0] - counts["cornell-empty"][0]
+        notes.append(
+            f"`cornell-bunny`: the Stanford bunny (Stanford 3D Scanning Repository, Stanford "
+            f"University Computer Graphics Laboratory; Meshlab reconstruction, read from "
+            f"`../shared/data/bunny.obj` beside the repository) in the empty Cornell box. Scaled "
+            f"uniformly by {BUNNY_HEIGHT:g} / {hi[1] - lo[1]:g} = {s:.6g} to {BUNNY_HEIGHT:g} mm "
+            f"tall, turned by {bunny_yaw_degrees():.1f} degrees about the vertical (cos {a}/{r}, "
+            f"sin {b}/{r}: x' = c x + s z, z' = -s x + c z; its nose, towards -x in the source, "
+            f"points to ({-c:.2f}, 0, {sn:.2f}), towards the camera and the green wall) and moved "
+            f"so that the bottom centre of its bounding box, {g(pivot)}, lands at {g(t)}: its "
+            f"lowest vertex is at y = 0. Vertices rounded to {10.0 ** -BUNNY_DECIMALS:g} mm; "
+            f"positions and faces only (no normals), in the source's order and winding; "
+            f"{BUNNY_RECORD['triangles'] - written} zero-area triangles dropped. Material `bunny`, "
+            f"Kd {g(BUNNY_KD)}. Without the source the script keeps (and validates) the "
+            f"committed OBJ and says so.")
+    furnaces = lines.index("- Furnaces: cube [-1, 1]^3, one quad per face, normals inward "
+                           "(asserted), every face")
+    for note in reversed(notes):
+        lines[furnaces:furnaces] = textwrap.wrap(note, 92, initial_indent="- ",
+                                                 subsequent_indent="  ", break_long_words=False,
+                                                 break_on_hyphens=False)
     ajar_notes = [
         f"`ajar-door`: a shell x in [0, {AJAR_W:g}], y in [0, {AJAR_H:g}], z in [0, {AJAR_D:g}] "
         f"(front room z < {AJAR_WALL[0]:g}, dividing wall z in [{AJAR_WALL[0]:g}, "
@@ -1081,7 +1294,7 @@ def main():
         tris, emissive = counts[s.name]
         print(f"{s.name:22s} {tris:6d} triangles, {emissive:3d} emissive, "
               f"{len(s.point_lights)} point light(s)")
-    for f in FINDINGS:
+    for f in FINDINGS + NOTES:
         print(f"note: {f}")
     for s in scenes:
         for line in s.report:

@@ -16,7 +16,9 @@ use crate::scene::{Lights, Scene};
 use crate::stats::Counters;
 use crate::transport::classes::first_vertex;
 use crate::transport::density::estimate_areas;
-use crate::transport::estimator::gather::{build_shadow_rays, gather, Denominator, Receiver};
+use crate::transport::estimator::gather::{
+    build_shadow_rays, gather, Denominator, Receiver, BATCH,
+};
 use crate::transport::shoot::{shoot, ShootSettings};
 use crate::transport::{Context, Scratch};
 use anyhow::Result;
@@ -151,13 +153,16 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         wo: *wo,
         bsdf: &scene.materials[x.material as usize].bsdf,
     };
-    // The gather's own rays, grouped by receiver.
+    // The gather's own rays, grouped by receiver and batch as the gather casts them.
     let groups: Vec<Vec<Ray>> = receivers
         .iter()
-        .map(|r| {
-            let mut scratch = Scratch::default();
-            build_shadow_rays(&vpls, &receiver(r), &mut scratch);
-            scratch.rays
+        .flat_map(|r| {
+            (0..vpls.len()).step_by(BATCH).map(|start| {
+                let mut scratch = Scratch::default();
+                let range = start..(start + BATCH).min(vpls.len());
+                build_shadow_rays(&vpls, range, &receiver(r), &mut scratch);
+                scratch.rays
+            })
         })
         .collect();
     let rays: usize = groups.iter().map(Vec::len).sum();

@@ -46,15 +46,24 @@ pub struct Gathered {
     pub rays: u64,
 }
 
-/// Fills `scratch` with the shadow rays from `x` to every VPL that survives cosine culling
-/// (and the per-ray geometry the evaluation needs). Returns the number of rays.
-pub fn build_shadow_rays(vpls: &VplSet, x: &Receiver, scratch: &mut Scratch) -> usize {
+/// VPLs per batch of shadow rays: large sets are gathered in batches so that the rays and their
+/// geometry stay in cache (measured: with 119k VPLs in one batch a ray cost 1.5 times more).
+pub const BATCH: usize = 1024;
+
+/// Fills `scratch` with the shadow rays from `x` to the VPLs of `range` that survive cosine
+/// culling (and the per-ray geometry the evaluation needs). Returns the number of rays.
+pub fn build_shadow_rays(
+    vpls: &VplSet,
+    range: std::ops::Range<usize>,
+    x: &Receiver,
+    scratch: &mut Scratch,
+) -> usize {
     scratch.rays.clear();
     scratch.candidates.clear();
     // Every ray that survives culling leaves x on the side of x.n and reaches y on the side of
     // n_y, so both offsets are known without looking at the direction: x's once per pixel.
     let origin = offset_ray_origin(x.p, x.n, x.n);
-    for i in 0..vpls.len() {
+    for i in range {
         let y = vpls.position[i];
         let d = y - x.p;
         let dist2 = d.length_squared();
@@ -86,14 +95,28 @@ pub fn gather(
     scratch: &mut Scratch,
     counters: &mut Counters,
 ) -> Gathered {
-    build_shadow_rays(vpls, x, scratch);
-    counters.rays.shadow_vpl += scratch.rays.len() as u64;
-    ctx.accel.occluded_batch(&mut scratch.rays);
+    let mut out = Gathered::default();
+    for start in (0..vpls.len()).step_by(BATCH) {
+        let range = start..(start + BATCH).min(vpls.len());
+        build_shadow_rays(vpls, range, x, scratch);
+        ctx.accel.occluded_batch(&mut scratch.rays);
+        out.rays += scratch.rays.len() as u64;
+        evaluate(ctx, vpls, x, denominator, clamp2, scratch, &mut out);
+    }
+    counters.rays.shadow_vpl += out.rays;
+    out
+}
 
-    let mut out = Gathered {
-        rays: scratch.rays.len() as u64,
-        ..Gathered::default()
-    };
+/// Adds the contributions and denominator terms of the unoccluded rays in `scratch`.
+fn evaluate(
+    ctx: &Context,
+    vpls: &VplSet,
+    x: &Receiver,
+    denominator: Denominator,
+    clamp2: f32,
+    scratch: &Scratch,
+    out: &mut Gathered,
+) {
     let materials = &ctx.scene.materials;
     // A Lambert receiver has constant f and pdf = cos/pi: no per-ray dispatch.
     let lambert_x = match x.bsdf {
@@ -138,5 +161,4 @@ pub fn gather(
             }
         };
     }
-    out
 }
