@@ -290,8 +290,15 @@ BUNNY_RECORD = dict(
     closed=True,  # every edge is shared by exactly two triangles, traversed in opposite senses
 )
 BUNNY_HEIGHT = 300.0  # mm
-BUNNY_YAW = (20, -21, 29)  # (cos, sin) * r with r an integer: exact; about -46.4 degrees
-BUNNY_FOOT = (278.0, 280.0)  # x, z of the centre of the source's bounding box after the move
+# The yaw as (cos, sin) * r with integers (exact, no libm): about -61.9 degrees. The source's
+# bunny looks along -x; turned, it looks at (-0.47, 0, -0.88): a three-quarter view, its head
+# towards the camera and the green wall (screen right).
+BUNNY_YAW = (8, -15, 17)
+BUNNY_FOOT = (278.0, 280.0)  # x, z of the centre of the bunny's footprint (bounding box)
+# The point (source units) under the centre of the footprint once turned by BUNNY_YAW; it goes to
+# (BUNNY_FOOT[0], 0, BUNNY_FOOT[1]). Depends on the yaw: bunny_mesh() asserts it (and says the
+# right value) when the source is there.
+BUNNY_PIVOT_XZ = (-0.024881, 0.015059)
 BUNNY_DECIMALS = 2  # written to 0.01 mm
 BUNNY_KD = (0.75, 0.72, 0.68)
 
@@ -301,7 +308,7 @@ def bunny_transform():
     derived from the constants above and the recorded bounding box (no source needed)."""
     lo, hi = BUNNY_RECORD["bbox_min"], BUNNY_RECORD["bbox_max"]
     s = BUNNY_HEIGHT / (hi[1] - lo[1])
-    pivot = ((lo[0] + hi[0]) / 2.0, lo[1], (lo[2] + hi[2]) / 2.0)  # the bottom centre
+    pivot = (BUNNY_PIVOT_XZ[0], lo[1], BUNNY_PIVOT_XZ[1])  # lo[1]: the lowest vertex to y = 0
     a, b, r = BUNNY_YAW
     assert a * a + b * b == r * r, BUNNY_YAW
     t = (BUNNY_FOOT[0], 0.0, BUNNY_FOOT[1])
@@ -379,6 +386,13 @@ def bunny_mesh(path):
         return (t[0] + c * x + sn * z, t[1] + y, t[2] - sn * x + c * z)
 
     exact = [place(p) for p in src_points]
+    # The pivot centres the footprint (to the 1e-6 of BUNNY_PIVOT_XZ's digits).
+    xs, zs = [p[0] for p in src_points], [p[2] for p in src_points]
+    turned_x = [c * x + sn * z for x, z in zip(xs, zs)]
+    turned_z = [-sn * x + c * z for x, z in zip(xs, zs)]
+    mx, mz = (min(turned_x) + max(turned_x)) / 2.0, (min(turned_z) + max(turned_z)) / 2.0
+    ideal = (round(c * mx - sn * mz, 6) + 0.0, round(sn * mx + c * mz, 6) + 0.0)
+    assert ideal == BUNNY_PIVOT_XZ, f"set BUNNY_PIVOT_XZ = {ideal} (for the yaw {BUNNY_YAW})"
     points = [tuple(round(q, BUNNY_DECIMALS) + 0.0 for q in p) for p in exact]
     assert len(set(points)) == len(points), "rounding merged two vertices"
     faces = []
@@ -406,17 +420,16 @@ def check_bunny(scene, toml, tris):
     assert lo[0] > 50.0 and hi[0] < 549.6 - 50.0 and lo[2] > 50.0 and hi[2] < 559.2 - 50.0, (lo, hi)
     assert hi[1] < 548.7 - 100.0
     mid = tuple((lo[i] + hi[i]) / 2.0 for i in range(3))
-    assert abs(mid[0] - BUNNY_FOOT[0]) < 15.0 and abs(mid[2] - BUNNY_FOOT[1]) < 15.0, mid
+    assert abs(mid[0] - BUNNY_FOOT[0]) < 0.02 and abs(mid[2] - BUNNY_FOOT[1]) < 0.02, mid
     # Outward winding: closed in the source, so the divergence theorem applies to the volume
-    # (dropped zero-area triangles change nothing); it must be positive and about scale^3 times
-    # the source's.
+    # (dropped zero-area triangles would change nothing); it must be positive.
     volume = sum(dot(t[0], cross(t[1], t[2])) for t in bunny) / 6.0
     assert volume > 0.0, "the bunny is wound inward"
     outward = sum(dot(tri_normal(t), sub(centroid(t), mid)) > 0.0 for t in bunny)
     pos, f, r, u, tan_half, aspect = camera_frame(toml["camera"])
     for target in [mid, (mid[0], hi[1] * 0.3, mid[2])]:
         hit = first_hit(pos, normalize(sub(target, pos)), tris)
-        assert hit is not None and hit[1] == "bunny", f"the camera does not see the bunny at {target}"
+        assert hit is not None and hit[1] == "bunny", f"the camera misses the bunny at {target}"
     return [
         f"bunny: {len(bunny)} triangles ({BUNNY_RECORD['triangles'] - len(bunny)} zero-area "
         f"dropped), bounding box {fmt_vec(lo)} .. {fmt_vec(hi)} mm, volume "
@@ -698,7 +711,12 @@ class Scene:
 
     def mtl(self):
         used = []
-        for obj, mat, *_ in self.objects + self.meshes:
+        if self.committed_obj is not None:
+            mats = [ln.split()[1] for ln in self.committed_obj.splitlines()
+                    if ln.startswith("usemtl ")]
+        else:
+            mats = [mat for obj, mat, *_ in self.objects + self.meshes]
+        for mat in mats:
             if mat not in used:
                 used.append(mat)
         out = []
@@ -1218,8 +1236,9 @@ def readme(scenes, counts):
             f"tall, turned by {bunny_yaw_degrees():.1f} degrees about the vertical (cos {a}/{r}, "
             f"sin {b}/{r}: x' = c x + s z, z' = -s x + c z; its nose, towards -x in the source, "
             f"points to ({-c:.2f}, 0, {sn:.2f}), towards the camera and the green wall) and moved "
-            f"so that the bottom centre of its bounding box, {g(pivot)}, lands at {g(t)}: its "
-            f"lowest vertex is at y = 0. Vertices rounded to {10.0 ** -BUNNY_DECIMALS:g} mm; "
+            f"with the source point {g(pivot)} to {g(t)}: its lowest vertex is at y = 0 and its "
+            f"footprint (bounding box in x and z) is centred at {g(BUNNY_FOOT)}. Vertices "
+            f"rounded to {10.0 ** -BUNNY_DECIMALS:g} mm; "
             f"positions and faces only (no normals), in the source's order and winding; "
             f"{BUNNY_RECORD['triangles'] - written} zero-area triangles dropped. Material `bunny`, "
             f"Kd {g(BUNNY_KD)}. Without the source the script keeps (and validates) the "

@@ -175,14 +175,21 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
     );
 
     let rate = |seconds: f64| rays as f64 / seconds;
-    let single = best_of(config.repeats, || {
+    // The four timings are interleaved, repeat by repeat, so that a burst of load on a shared
+    // machine hits them alike; the fastest repeat of each counts.
+    let time = |f: &dyn Fn()| {
+        let t = Instant::now();
+        f();
+        t.elapsed().as_secs_f64()
+    };
+    let run_single = || {
         groups.par_iter().for_each(|g| {
             for r in g {
                 std::hint::black_box(embree.occluded(r));
             }
         })
-    });
-    let packet = best_of(config.repeats, || {
+    };
+    let run_packet = || {
         groups.par_iter().for_each(|g| {
             let mut copy = g.clone();
             for chunk in copy.chunks_mut(16) {
@@ -190,30 +197,31 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             }
             std::hint::black_box(&copy);
         })
-    });
-    let stream = best_of(config.repeats, || {
+    };
+    let run_stream = || {
         groups.par_iter().for_each(|g| {
             let mut copy = g.clone();
             embree.occluded_stream(&mut copy);
             std::hint::black_box(&copy);
         })
-    });
-    let gather_s = best_of(config.repeats, || {
+    };
+    let run_gather = || {
         receivers.par_iter().for_each_init(
             || (Scratch::default(), Counters::default()),
             |(scratch, c), r| {
-                std::hint::black_box(gather(
-                    &ctx,
-                    &vpls,
-                    &receiver(r),
-                    Denominator::Step,
-                    0.0,
-                    scratch,
-                    c,
-                ));
+                let x = receiver(r);
+                std::hint::black_box(gather(&ctx, &vpls, &x, Denominator::Step, 0.0, scratch, c));
             },
         )
-    });
+    };
+    let (mut single, mut packet, mut stream, mut gather_s) =
+        (f64::INFINITY, f64::INFINITY, f64::INFINITY, f64::INFINITY);
+    for _ in 0..config.repeats.max(1) {
+        single = single.min(time(&run_single));
+        packet = packet.min(time(&run_packet));
+        stream = stream.min(time(&run_stream));
+        gather_s = gather_s.min(time(&run_gather));
+    }
     let raw_best = rate(single).max(rate(packet)).max(rate(stream));
     put("raw_occluded1_rays_per_s", format!("{:.0}", rate(single)));
     put("raw_occluded16_rays_per_s", format!("{:.0}", rate(packet)));
@@ -320,6 +328,32 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             "obvhs_gather_shadow_rays_per_s",
             format!("{:.0}", rate(gather_o)),
         );
+        // Total render time with each backend: one wis-step pass at 128x128.
+        let mut small = scene.clone();
+        small.camera = small
+            .camera
+            .with_resolution(128, 128)
+            .map_err(anyhow::Error::msg)?;
+        for backend in [
+            crate::accel::BackendKind::Embree,
+            crate::accel::BackendKind::Obvhs,
+        ] {
+            let render_config = RenderConfig {
+                method: Method::WisStep,
+                passes: 1,
+                light_paths: config.light_paths,
+                threads: config.threads,
+                backend,
+                ..RenderConfig::default()
+            };
+            let t = Instant::now();
+            render(&small, &render_config)?;
+            let name = format!("{backend:?}").to_lowercase();
+            put(
+                &format!("render_seconds_{name}_128x128"),
+                format!("{:.3}", t.elapsed().as_secs_f64()),
+            );
+        }
     }
 
     // Memory: the film keeps, per pixel, two halves of (plain RGB, numerator RGB, denominator)
@@ -338,7 +372,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
     Ok(out)
 }
 
-/// Render time against light paths (at 32x32) and against resolution (at 64 light paths).
+/// Render time against light paths (at 32x32) and against resolution (at 256 light paths).
 fn scaling_tables(
     scene: &Scene,
     config: &BenchConfig,
@@ -377,9 +411,9 @@ fn scaling_tables(
         );
     }
     for size in [128u32, 256, 512, 1024] {
-        let (m, p) = time_of(size, 64)?;
+        let (m, p) = time_of(size, 256)?;
         put(
-            &format!("scaling_resolution_{size}_at_64_light_paths"),
+            &format!("scaling_resolution_{size}_at_256_light_paths"),
             format!("measured {m:.3} s, predicted {p:.3} s, ratio {:.2}", m / p),
         );
     }
