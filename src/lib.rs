@@ -7,6 +7,7 @@
 
 pub mod accel;
 pub mod bench;
+pub mod convergence;
 pub mod film;
 pub mod geometry;
 pub mod material;

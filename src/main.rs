@@ -146,9 +146,13 @@ struct RenderArgs {
     /// Light paths per pass (VPL methods).
     #[arg(long)]
     light_paths: Option<u32>,
-    /// Reference image to measure the error against.
+    /// Reference image to measure the error against after every pass (writes
+    /// OUT.convergence.csv and OUT.report.json).
     #[arg(long)]
     reference: Option<PathBuf>,
+    /// Stop once the relMSE estimated from the even and odd half buffers falls below this.
+    #[arg(long)]
+    target_error: Option<f64>,
     /// Write statistics as JSON.
     #[arg(long)]
     stats: Option<PathBuf>,
@@ -303,10 +307,16 @@ fn run_render(args: RenderArgs) -> Result<()> {
                     scene.camera.height
                 );
             }
-            Some(image)
+            wisp::reference::check_matches(r, &scene)?;
+            Some(std::sync::Arc::new(image))
         }
         None => None,
     };
+    if let Some(e) = args.target_error {
+        if !(e.is_finite() && e > 0.0) {
+            bail!("--target-error must be a positive relMSE, got {e}");
+        }
+    }
 
     let method = match (args.method, &scene.defaults.method) {
         (Some(m), _) => m,
@@ -329,6 +339,9 @@ fn run_render(args: RenderArgs) -> Result<()> {
         progress: !args.common.quiet,
         vpl: args.vpl.options(),
         shard: args.shard,
+        reference: reference.clone(),
+        target_error: args.target_error,
+        setup_seconds: load_seconds,
     };
     if let Some(t) = config.time {
         if !(t.is_finite() && t > 0.0) {
@@ -382,6 +395,13 @@ fn run_render(args: RenderArgs) -> Result<()> {
         );
     }
     say!("wrote {} and {}", output.display(), preview.display());
+    if reference.is_some() {
+        let csv = output.with_extension("convergence.csv");
+        let json = output.with_extension("report.json");
+        wisp::convergence::write_csv(&out.curve, &csv)?;
+        wisp::convergence::write_report(&config, &out, &json)?;
+        say!("wrote {} and {}", csv.display(), json.display());
+    }
     write_stats(&args, &mut out, t_out)
 }
 
@@ -422,6 +442,9 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
         progress: !args.common.quiet,
         vpl: VplOptions::default(),
         shard: None,
+        reference: None,
+        target_error: None,
+        setup_seconds: 0.0,
     };
     let summary = wisp::reference::render_reference(&scene, &config, &dir)
         .with_context(|| format!("reference for {}", scene.source))?;

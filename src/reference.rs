@@ -34,6 +34,45 @@ pub struct ReferenceInfo {
     pub pixel_rms_standard_error: f64,
 }
 
+/// Refuses a reference whose `reference.json` (beside the EXR, same stem) records another
+/// resolution or camera than `scene` has. A reference without that file is only checked for
+/// its resolution (by the caller, from the EXR).
+pub fn check_matches(exr: &Path, scene: &Scene) -> Result<()> {
+    let json = exr.with_extension("json");
+    let Ok(text) = std::fs::read_to_string(&json) else {
+        return Ok(());
+    };
+    let info: ReferenceInfo = serde_json::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: not a reference description: {e}", json.display()))?;
+    let c = &scene.camera;
+    let close = |a: [f32; 3], b: glam::Vec3| {
+        (glam::Vec3::from_array(a) - b).length() <= 1e-4 * (1.0 + b.length())
+    };
+    if (info.width, info.height) != (c.width, c.height) {
+        anyhow::bail!(
+            "{}: the reference was rendered at {} x {}, the scene renders {} x {}",
+            exr.display(),
+            info.width,
+            info.height,
+            c.width,
+            c.height
+        );
+    }
+    if !close(info.camera_position, c.position)
+        || !close(info.camera_forward, c.forward)
+        || (info.fov_degrees - c.fov_degrees).abs() > 1e-4
+    {
+        anyhow::bail!(
+            "{}: the reference was rendered with another camera (position {:?}, forward {:?}, fov {}) than the scene's",
+            exr.display(),
+            info.camera_position,
+            info.camera_forward,
+            info.fov_degrees
+        );
+    }
+    Ok(())
+}
+
 /// Noise of the full image estimated from its two halves: `(mean standard error per channel,
 /// relMSE estimate, RMS per-pixel standard error)`.
 pub fn noise_from_halves(full: &Image, a: &Image, b: &Image) -> ([f64; 3], f64, f64) {

@@ -152,6 +152,12 @@ pub struct RenderConfig {
     pub vpl: VplOptions,
     /// Render only the passes of this shard (`--shard I/N`).
     pub shard: Option<Shard>,
+    /// Reference to measure the error against after every pass (`--reference`).
+    pub reference: Option<std::sync::Arc<Image>>,
+    /// Stop once the half-buffer relMSE estimate falls below this (`--target-error`).
+    pub target_error: Option<f64>,
+    /// Seconds spent before the render started (load), counted in the records' total time.
+    pub setup_seconds: f64,
 }
 
 impl Default for RenderConfig {
@@ -167,6 +173,9 @@ impl Default for RenderConfig {
             progress: false,
             vpl: VplOptions::default(),
             shard: None,
+            reference: None,
+            target_error: None,
+            setup_seconds: 0.0,
         }
     }
 }
@@ -362,6 +371,8 @@ pub struct RenderOutput {
     pub image: Image,
     pub accumulator: Accumulator,
     pub stats: Stats,
+    /// One record per pass (error against time).
+    pub curve: Vec<crate::convergence::Record>,
 }
 
 const TILE: u32 = 16;
@@ -426,9 +437,8 @@ pub fn render_with(
     let t_build = Instant::now();
     let accel = accel::build(config.backend, &scene.soup(), threads)?;
     let lights = Lights::new(scene);
-    stats
-        .phases
-        .insert("build".into(), t_build.elapsed().as_secs_f64());
+    let build_seconds = t_build.elapsed().as_secs_f64();
+    stats.phases.insert("build".into(), build_seconds);
     if lights.is_empty() && !matches!(config.method, Method::Ao | Method::Normals) {
         stats.warnings.push(format!(
             "{}: the scene has no emitters: the image is black",
@@ -448,6 +458,7 @@ pub fn render_with(
     let mut acc = Accumulator::new(w, h);
     let mut counters = Counters::default();
     let mut pass_samples = vec![PixelSample::default(); w as usize * h as usize];
+    let mut curve = Vec::new();
 
     let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
     let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
@@ -509,10 +520,32 @@ pub fn render_with(
                     .pass_density
                     .push((counters.density_sum - before.density_sum) / points as f64);
             }
-            progress.tick(t_render.elapsed().as_secs_f64());
-            if config
-                .time
-                .is_some_and(|t| t_render.elapsed().as_secs_f64() >= t)
+            let seconds = t_render.elapsed().as_secs_f64();
+            let image = acc.image();
+            let record = crate::convergence::record(
+                &acc,
+                &image,
+                config.reference.as_deref(),
+                config.setup_seconds + build_seconds + seconds,
+                seconds,
+                counters.rays,
+            );
+            progress.message(match record.reference {
+                Some(e) => format!(
+                    "relMSE {:.2e} (estimate {:.2e})",
+                    e.relmse, record.relmse_estimate
+                ),
+                None if record.relmse_estimate.is_finite() => {
+                    format!("relMSE estimate {:.2e}", record.relmse_estimate)
+                }
+                None => String::new(),
+            });
+            curve.push(record);
+            progress.tick(seconds);
+            if config.time.is_some_and(|t| seconds >= t)
+                || config
+                    .target_error
+                    .is_some_and(|e| record.relmse_estimate < e)
             {
                 break;
             }
@@ -561,5 +594,6 @@ pub fn render_with(
         image,
         accumulator: acc,
         stats,
+        curve,
     })
 }

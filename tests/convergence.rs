@@ -1,0 +1,150 @@
+//! Error against time: per-pass records, the half-buffer estimate, and the reference checks.
+
+use std::path::Path;
+use std::sync::Arc;
+use wisp::film::Image;
+use wisp::render::{render, Method, RenderConfig};
+use wisp::scene::load_scene;
+
+fn downsample(full: &Image, size: u32) -> Image {
+    let f = full.width / size;
+    let mut out = Image::new(size, size);
+    for y in 0..size {
+        for x in 0..size {
+            let mut sum = glam::Vec3::ZERO;
+            for j in 0..f {
+                for i in 0..f {
+                    sum += full.get(x * f + i, y * f + j);
+                }
+            }
+            out.pixels[(y * size + x) as usize] = sum / (f * f) as f32;
+        }
+    }
+    out
+}
+
+/// Least-squares slope of `ln y` against `ln x`.
+fn log_log_slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (lx, ly): (Vec<f64>, Vec<f64>) = points.iter().map(|&(x, y)| (x.ln(), y.ln())).unzip();
+    let (mx, my) = (lx.iter().sum::<f64>() / n, ly.iter().sum::<f64>() / n);
+    let sxy: f64 = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
+    let sxx: f64 = lx.iter().map(|x| (x - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+#[test]
+fn path_tracer_relmse_falls_as_one_over_time() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut scene = load_scene(&root.join("scenes/cornell-box")).unwrap();
+    scene.camera = scene.camera.with_resolution(64, 64).unwrap();
+    let reference = downsample(
+        &Image::read_exr(&root.join("scenes/cornell-box/reference.exr")).unwrap(),
+        64,
+    );
+    let config = RenderConfig {
+        method: Method::Pt,
+        passes: 160,
+        seed: 2,
+        reference: Some(Arc::new(reference)),
+        ..RenderConfig::default()
+    };
+    let out = render(&scene, &config).unwrap();
+    assert_eq!(out.curve.len(), 160);
+    // A decade of passes, 16 to 160; time is proportional to passes at a fixed cost per pass
+    // (wall-clock seconds on a shared machine are too noisy for a slope).
+    let points: Vec<(f64, f64)> = out.curve[15..]
+        .iter()
+        .map(|r| (r.passes as f64, r.reference.unwrap().relmse))
+        .collect();
+    let slope = log_log_slope(&points);
+    assert!((-1.2..=-0.8).contains(&slope), "log-log slope {slope}");
+    // The half-buffer estimate agrees with the true relMSE for an unbiased method (factor 2).
+    let last = out.curve.last().unwrap();
+    let ratio = last.relmse_estimate / last.reference.unwrap().relmse;
+    assert!(
+        (0.5..2.0).contains(&ratio),
+        "estimate / true relMSE = {ratio}"
+    );
+    // Records are in order of passes and time.
+    assert!(out
+        .curve
+        .windows(2)
+        .all(|w| w[0].passes < w[1].passes && w[0].seconds <= w[1].seconds));
+}
+
+#[test]
+fn target_error_stops_the_render() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut scene = load_scene(&root.join("scenes/cornell-box")).unwrap();
+    scene.camera = scene.camera.with_resolution(32, 32).unwrap();
+    let config = RenderConfig {
+        method: Method::Pt,
+        passes: 10_000,
+        target_error: Some(0.02),
+        ..RenderConfig::default()
+    };
+    let out = render(&scene, &config).unwrap();
+    let last = out.curve.last().unwrap();
+    assert!(last.relmse_estimate < 0.02);
+    assert!(out.stats.passes < 10_000);
+    assert!(out.curve[out.curve.len() - 2].relmse_estimate >= 0.02);
+}
+
+#[test]
+fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let dir = tempfile::tempdir().unwrap();
+    let wisp = |args: &[&str]| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_wisp"))
+            .args(args)
+            .current_dir(dir.path())
+            .output()
+            .unwrap()
+    };
+    let box_ref = root
+        .join("scenes/cornell-box/reference.exr")
+        .display()
+        .to_string();
+    let out = wisp(&[
+        "render",
+        "--method",
+        "pt",
+        "--passes",
+        "3",
+        "--reference",
+        &box_ref,
+        "-o",
+        "a.exr",
+        "--quiet",
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("a.convergence.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4);
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("a.report.json")).unwrap())
+            .unwrap();
+    assert_eq!(report["curve"].as_array().unwrap().len(), 3);
+    assert!(report["curve"][2]["reference"]["relmse"].as_f64().unwrap() > 0.0);
+    // The closed box's reference has the same resolution but another camera: refused.
+    let closed = root
+        .join("scenes/cornell-closed/reference.exr")
+        .display()
+        .to_string();
+    let out = wisp(&[
+        "render",
+        "--passes",
+        "1",
+        "--reference",
+        &closed,
+        "-o",
+        "b.exr",
+    ]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("another camera"));
+    assert!(!dir.path().join("b.exr").exists());
+}
