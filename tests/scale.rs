@@ -46,6 +46,24 @@ fn a_million_triangles_render_with_every_method() {
 }
 
 #[test]
+fn the_bunny_renders_with_every_method() {
+    let mut scene = load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-bunny")).unwrap();
+    assert!(scene.triangle_count() > 27_000);
+    scene.camera = scene.camera.with_resolution(24, 24).unwrap();
+    for method in [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath] {
+        let config = RenderConfig {
+            method,
+            passes: 1,
+            light_paths: 64,
+            ..RenderConfig::default()
+        };
+        let out = render(&scene, &config).unwrap();
+        assert!(out.image.mean().iter().all(|m| m.is_finite() && *m > 0.0), "{}", method.name());
+        assert_eq!(out.stats.nonfinite_samples, 0);
+    }
+}
+
+#[test]
 fn procedural_shapes_are_validated() {
     let dir = tempfile::tempdir().unwrap();
     let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-sphere-1m/scene.toml");
