@@ -7,6 +7,7 @@
 
 pub mod accel;
 pub mod bench;
+pub mod compare;
 pub mod convergence;
 pub mod film;
 pub mod geometry;
@@ -16,6 +17,7 @@ pub mod plan;
 pub mod progress;
 pub mod reference;
 pub mod render;
+pub mod report;
 pub mod sampling;
 pub mod scene;
 pub mod shard;

@@ -39,6 +39,110 @@ enum Command {
     Bench(BenchArgs),
     /// Merge partial renders (`render --shard I/N`) into one image.
     Merge(MergeArgs),
+    /// Run several methods with one time budget each against the scene's reference.
+    Compare(CompareArgs),
+}
+
+#[derive(Args, Clone)]
+struct CompareArgs {
+    /// A scene directory (its reference.exr is the reference) or its scene.toml.
+    scene: PathBuf,
+    /// Methods, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "pt,vpl,wis-step,wis-path"
+    )]
+    methods: Vec<Method>,
+    /// Time budget per method and seed, seconds.
+    #[arg(long, default_value_t = 10.0)]
+    time: f64,
+    /// Seeds per method (curves show their spread; 2+ give a bias estimate).
+    #[arg(long, default_value_t = 1)]
+    seeds: u32,
+    /// The relMSE whose reaching time the summary reports (default: the median final one).
+    #[arg(long)]
+    target_relmse: Option<f64>,
+    /// Reference (default: reference.exr in the scene's directory).
+    #[arg(long)]
+    reference: Option<PathBuf>,
+    /// Light paths per pass (VPL methods).
+    #[arg(long, default_value_t = 1024)]
+    light_paths: u32,
+    /// Output directory (default: compare-<scene>).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    #[command(flatten)]
+    vpl: VplArgs,
+    #[command(flatten)]
+    common: CommonArgs,
+}
+
+fn run_compare(args: CompareArgs) -> Result<()> {
+    let scene = load_scene(&args.scene)?;
+    let dir = if args.scene.is_dir() {
+        args.scene.clone()
+    } else {
+        args.scene
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_default()
+    };
+    let reference_path = args
+        .reference
+        .clone()
+        .unwrap_or_else(|| dir.join("reference.exr"));
+    if !reference_path.is_file() {
+        bail!(
+            "{}: no reference (render one with `wisp reference {}` or pass --reference)",
+            reference_path.display(),
+            args.scene.display()
+        );
+    }
+    let reference = Image::read_exr(&reference_path)?;
+    if (reference.width, reference.height) != (scene.camera.width, scene.camera.height) {
+        bail!(
+            "{}: the reference is {} x {} but the scene renders {} x {}",
+            reference_path.display(),
+            reference.width,
+            reference.height,
+            scene.camera.width,
+            scene.camera.height
+        );
+    }
+    wisp::reference::check_matches(&reference_path, &scene)?;
+    if !(args.time.is_finite() && args.time > 0.0) {
+        bail!(
+            "--time must be a positive number of seconds, got {}",
+            args.time
+        );
+    }
+    let out_dir = args
+        .output
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("compare-{}", scene.name)));
+    let config = wisp::compare::CompareConfig {
+        methods: args.methods.clone(),
+        base: RenderConfig {
+            light_paths: args.light_paths,
+            seed: args.common.seed,
+            threads: args.common.threads,
+            backend: args.common.backend,
+            progress: !args.common.quiet,
+            vpl: args.vpl.options(),
+            ..RenderConfig::default()
+        },
+        seconds: args.time,
+        seeds: args.seeds,
+        target: args.target_relmse,
+    };
+    let summary = wisp::compare::compare(&scene, &reference, &config, &out_dir)?;
+    say!("{}", wisp::compare::markdown(&summary));
+    say!(
+        "wrote {0}/convergence.png, {0}/convergence.svg, {0}/images.png, {0}/summary.md and {0}/summary.json",
+        out_dir.display()
+    );
+    Ok(())
 }
 
 #[derive(Args, Clone)]
@@ -459,6 +563,7 @@ fn main() {
         Some(Command::Reference(args)) => run_reference(args),
         Some(Command::Bench(args)) => run_bench(args),
         Some(Command::Merge(args)) => run_merge(args),
+        Some(Command::Compare(args)) => run_compare(args),
         None => run_render(DefaultRender::parse_from(["wisp"]).args),
     };
     if let Err(e) = result {

@@ -148,3 +148,36 @@ fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("another camera"));
     assert!(!dir.path().join("b.exr").exists());
 }
+
+#[test]
+fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let mut scene = load_scene(&root.join("scenes/cornell-box")).unwrap();
+    scene.camera = scene.camera.with_resolution(32, 32).unwrap();
+    let reference = downsample(&Image::read_exr(&root.join("scenes/cornell-box/reference.exr")).unwrap(), 32);
+    let dir = tempfile::tempdir().unwrap();
+    let config = wisp::compare::CompareConfig {
+        methods: vec![Method::Pt, Method::WisPath],
+        base: RenderConfig {
+            light_paths: 128,
+            vpl: wisp::render::VplOptions {
+                normalize: wisp::render::Normalize::None,
+                ..Default::default()
+            },
+            ..RenderConfig::default()
+        },
+        seconds: 0.5,
+        seeds: 3,
+        target: None,
+    };
+    let summary = wisp::compare::compare(&scene, &reference, &config, dir.path()).unwrap();
+    for f in ["convergence.png", "convergence.svg", "images.png", "summary.md", "summary.json"] {
+        assert!(std::fs::metadata(dir.path().join(f)).unwrap().len() > 0, "{f}");
+    }
+    let (pt, wis) = (&summary.rows[0], &summary.rows[1]);
+    // Unbiased: averaging seeds removes most of the error. Biased (unnormalised full-path WIS
+    // on an open scene, +37%): it does not.
+    let share = |r: &wisp::compare::Row| r.bias_estimate.unwrap() / r.relmse_of_mean;
+    assert!(share(pt) < 0.3, "pt bias share {}", share(pt));
+    assert!(share(wis) > 0.5, "wis-path bias share {}", share(wis));
+}

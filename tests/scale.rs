@@ -47,7 +47,8 @@ fn a_million_triangles_render_with_every_method() {
 
 #[test]
 fn the_bunny_renders_with_every_method() {
-    let mut scene = load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-bunny")).unwrap();
+    let mut scene =
+        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-bunny")).unwrap();
     assert!(scene.triangle_count() > 27_000);
     scene.camera = scene.camera.with_resolution(24, 24).unwrap();
     for method in [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath] {
@@ -58,7 +59,11 @@ fn the_bunny_renders_with_every_method() {
             ..RenderConfig::default()
         };
         let out = render(&scene, &config).unwrap();
-        assert!(out.image.mean().iter().all(|m| m.is_finite() && *m > 0.0), "{}", method.name());
+        assert!(
+            out.image.mean().iter().all(|m| m.is_finite() && *m > 0.0),
+            "{}",
+            method.name()
+        );
         assert_eq!(out.stats.nonfinite_samples, 0);
     }
 }

@@ -1,0 +1,267 @@
+//! `wisp compare`: several methods on one scene with one time budget each, K seeds each,
+//! against the scene's reference. Writes one plot with every curve (and its spread over seeds),
+//! the images side by side with false-colour relative-error maps beneath, and a Markdown and
+//! JSON summary: relMSE at the budget, time to reach a given relMSE, spikes, and a bias
+//! estimate from the mean of the seeds (which only a biased method keeps away from the
+//! reference as seeds are added).
+
+use crate::film::{write_atomically, Image};
+use crate::metrics::errors;
+use crate::render::{render, Method, RenderConfig};
+use crate::report::montage::montage;
+use crate::report::plot::{plot_relmse, Curve};
+use crate::scene::Scene;
+use anyhow::{bail, Result};
+use serde::Serialize;
+use std::fmt::Write as _;
+use std::path::Path;
+use std::sync::Arc;
+
+/// One row of the summary.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub method: String,
+    pub seeds: u32,
+    /// Mean, min and max over seeds of the relMSE at the end of the budget.
+    pub relmse: f64,
+    pub relmse_min: f64,
+    pub relmse_max: f64,
+    /// Mean passes done within the budget.
+    pub passes: f64,
+    /// Mean seconds to first reach the target relMSE (`None` if some seed never did).
+    pub seconds_to_target: Option<f64>,
+    /// Mean spike fraction (pixels above ten times the reference).
+    pub spikes: f64,
+    /// relMSE of the mean of the seeds' images.
+    pub relmse_of_mean: f64,
+    /// `relMSE(mean) - mean relMSE / K`: what noise cannot explain (the squared bias).
+    pub bias_estimate: Option<f64>,
+}
+
+/// The outcome of a comparison.
+#[derive(Clone, Debug, Serialize)]
+pub struct Summary {
+    pub scene: String,
+    pub seconds: f64,
+    pub target_relmse: f64,
+    pub rows: Vec<Row>,
+}
+
+/// One render of a comparison.
+struct SeedRun {
+    /// `(seconds, relMSE)` after every pass.
+    curve: Vec<(f64, f64)>,
+    image: Image,
+    spikes: f64,
+    passes: u32,
+}
+
+/// What to compare.
+#[derive(Clone, Debug)]
+pub struct CompareConfig {
+    pub methods: Vec<Method>,
+    /// Settings shared by every run (VPL options, light paths, threads, backend, first seed).
+    pub base: RenderConfig,
+    /// Time budget per run, seconds.
+    pub seconds: f64,
+    /// Seeds per method.
+    pub seeds: u32,
+    /// The relMSE whose reaching time is reported (default: the median final relMSE).
+    pub target: Option<f64>,
+}
+
+/// Runs the comparison of `config` on `scene`, writing into `dir`.
+pub fn compare(
+    scene: &Scene,
+    reference: &Image,
+    config: &CompareConfig,
+    dir: &Path,
+) -> Result<Summary> {
+    let (methods, base, seconds, seeds) =
+        (&config.methods, &config.base, config.seconds, config.seeds);
+    if methods.is_empty() || seeds == 0 {
+        bail!("compare needs at least one method and one seed");
+    }
+    if !dir.is_dir() {
+        std::fs::create_dir_all(dir)?;
+    }
+    let reference_arc = Arc::new(reference.clone());
+    let mut runs: Vec<(Method, Vec<SeedRun>)> = Vec::new();
+    for &method in methods.iter() {
+        let mut per_seed = Vec::new();
+        for seed in 0..seeds {
+            let config = RenderConfig {
+                method,
+                passes: u32::MAX / 2,
+                time: Some(seconds),
+                seed: base.seed + seed as u64,
+                reference: Some(reference_arc.clone()),
+                ..base.clone()
+            };
+            let out = render(scene, &config)?;
+            let curve = out
+                .curve
+                .iter()
+                .filter_map(|r| r.reference.map(|e| (r.seconds, e.relmse)))
+                .collect();
+            let spikes = errors(&out.image, reference).spikes;
+            per_seed.push(SeedRun {
+                curve,
+                image: out.image,
+                spikes,
+                passes: out.stats.passes,
+            });
+        }
+        runs.push((method, per_seed));
+    }
+
+    let final_relmse = |c: &[(f64, f64)]| c.last().map_or(f64::INFINITY, |p| p.1);
+    let target = config.target.unwrap_or_else(|| {
+        let mut finals: Vec<f64> = runs
+            .iter()
+            .map(|(_, s)| s.iter().map(|r| final_relmse(&r.curve)).sum::<f64>() / s.len() as f64)
+            .collect();
+        finals.sort_by(f64::total_cmp);
+        finals[finals.len() / 2]
+    });
+
+    let mut rows = Vec::new();
+    let mut curves = Vec::new();
+    for (method, per_seed) in &runs {
+        let k = per_seed.len() as f64;
+        let finals: Vec<f64> = per_seed.iter().map(|r| final_relmse(&r.curve)).collect();
+        let mean = finals.iter().sum::<f64>() / k;
+        let reach: Vec<Option<f64>> = per_seed
+            .iter()
+            .map(|r| r.curve.iter().find(|p| p.1 <= target).map(|p| p.0))
+            .collect();
+        let seconds_to_target = reach
+            .iter()
+            .copied()
+            .collect::<Option<Vec<f64>>>()
+            .map(|v| v.iter().sum::<f64>() / k);
+        let mut mean_image = Image::new(reference.width, reference.height);
+        for r in per_seed {
+            for (m, p) in mean_image.pixels.iter_mut().zip(&r.image.pixels) {
+                *m += *p / k as f32;
+            }
+        }
+        let relmse_of_mean = errors(&mean_image, reference).relmse;
+        rows.push(Row {
+            method: method.name().into(),
+            seeds: per_seed.len() as u32,
+            relmse: mean,
+            relmse_min: finals.iter().copied().fold(f64::INFINITY, f64::min),
+            relmse_max: finals.iter().copied().fold(0.0, f64::max),
+            passes: per_seed.iter().map(|r| r.passes as f64).sum::<f64>() / k,
+            seconds_to_target,
+            spikes: per_seed.iter().map(|r| r.spikes).sum::<f64>() / k,
+            relmse_of_mean,
+            bias_estimate: (per_seed.len() > 1).then(|| (relmse_of_mean - mean / k).max(0.0)),
+        });
+        curves.push(seed_curve(
+            method.name(),
+            per_seed.iter().map(|r| r.curve.as_slice()),
+        ));
+    }
+
+    let title = format!("{}: relMSE against time, {} seed(s)", scene.name, seeds);
+    plot_relmse(
+        &curves,
+        &title,
+        &dir.join("convergence.png"),
+        &dir.join("convergence.svg"),
+    )?;
+    let mut columns: Vec<(String, &Image, &Image)> =
+        vec![("reference".into(), reference, reference)];
+    for (method, per_seed) in &runs {
+        columns.push((method.name().to_string(), &per_seed[0].image, reference));
+    }
+    montage(&columns, 0.0, 1.0, &dir.join("images.png"))?;
+
+    let summary = Summary {
+        scene: scene.name.clone(),
+        seconds,
+        target_relmse: target,
+        rows,
+    };
+    let md = markdown(&summary);
+    write_atomically(&dir.join("summary.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
+    let json = serde_json::to_string_pretty(&summary)?;
+    write_atomically(&dir.join("summary.json"), |tmp| {
+        Ok(std::fs::write(tmp, &json)?)
+    })?;
+    Ok(summary)
+}
+
+/// The mean curve of a method over seeds (geometric mean of relMSE on a common log-spaced time
+/// grid) with the min-max band.
+fn seed_curve<'a>(label: &str, seeds: impl Iterator<Item = &'a [(f64, f64)]>) -> Curve {
+    let seeds: Vec<&[(f64, f64)]> = seeds.filter(|c| !c.is_empty()).collect();
+    let start = seeds.iter().map(|c| c[0].0).fold(0.0, f64::max);
+    let end = seeds
+        .iter()
+        .map(|c| c[c.len() - 1].0)
+        .fold(f64::INFINITY, f64::min);
+    let mut points = Vec::new();
+    let mut band = Vec::new();
+    if seeds.len() == 1 || !(end > start && start > 0.0) {
+        points = seeds.first().map(|c| c.to_vec()).unwrap_or_default();
+    } else {
+        let n = 40;
+        for i in 0..=n {
+            let t = start * (end / start).powf(i as f64 / n as f64);
+            let values: Vec<f64> = seeds.iter().map(|c| interpolate(c, t)).collect();
+            let log_mean = values.iter().map(|v| v.ln()).sum::<f64>() / values.len() as f64;
+            points.push((t, log_mean.exp()));
+            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = values.iter().copied().fold(0.0, f64::max);
+            band.push((t, lo, hi));
+        }
+    }
+    Curve {
+        label: label.to_string(),
+        points,
+        band: (!band.is_empty()).then_some(band),
+    }
+}
+
+/// The relMSE of a curve at time `t`: the last record at or before `t` (a render's image only
+/// changes when a pass ends).
+fn interpolate(curve: &[(f64, f64)], t: f64) -> f64 {
+    curve
+        .iter()
+        .take_while(|p| p.0 <= t)
+        .last()
+        .map_or(curve[0].1, |p| p.1)
+}
+
+/// The summary as a Markdown table.
+pub fn markdown(s: &Summary) -> String {
+    let mut out = format!(
+        "{}, {} s per method, target relMSE {:.2e}\n\n| method | relMSE at budget (min-max) | passes | time to target | spikes | relMSE of seed mean | bias^2 estimate |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        s.scene, s.seconds, s.target_relmse
+    );
+    for r in &s.rows {
+        let reach = r
+            .seconds_to_target
+            .map_or("not reached".into(), |t| format!("{t:.2} s"));
+        let bias = r
+            .bias_estimate
+            .map_or("needs 2+ seeds".into(), |b| format!("{b:.2e}"));
+        let _ = writeln!(
+            out,
+            "| {} | {:.2e} ({:.2e}-{:.2e}) | {:.0} | {} | {:.1e} | {:.2e} | {} |",
+            r.method,
+            r.relmse,
+            r.relmse_min,
+            r.relmse_max,
+            r.passes,
+            reach,
+            r.spikes,
+            r.relmse_of_mean,
+            bias
+        );
+    }
+    out
+}
