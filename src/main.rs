@@ -504,7 +504,28 @@ fn run_render(args: RenderArgs) -> Result<()> {
         let json = output.with_extension("report.json");
         wisp::convergence::write_csv(&out.curve, &csv)?;
         wisp::convergence::write_report(&config, &out, &json)?;
-        say!("wrote {} and {}", csv.display(), json.display());
+        let curve = wisp::report::plot::Curve {
+            label: method.name().into(),
+            points: out
+                .curve
+                .iter()
+                .filter_map(|r| r.reference.map(|e| (r.seconds, e.relmse)))
+                .collect(),
+            band: None,
+        };
+        let (png, svg) = (
+            output.with_extension("convergence.png"),
+            output.with_extension("convergence.svg"),
+        );
+        let title = format!("{}: {} relMSE against time", scene.name, method.name());
+        wisp::report::plot::plot_relmse(&[curve], &title, &png, &svg)?;
+        say!(
+            "wrote {}, {}, {} and {}",
+            csv.display(),
+            json.display(),
+            png.display(),
+            svg.display()
+        );
     }
     write_stats(&args, &mut out, t_out)
 }

@@ -123,6 +123,12 @@ fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    for f in ["a.convergence.png", "a.convergence.svg"] {
+        assert!(
+            std::fs::metadata(dir.path().join(f)).unwrap().len() > 0,
+            "{f}"
+        );
+    }
     let csv = std::fs::read_to_string(dir.path().join("a.convergence.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4);
     let report: serde_json::Value =
@@ -154,7 +160,10 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let mut scene = load_scene(&root.join("scenes/cornell-box")).unwrap();
     scene.camera = scene.camera.with_resolution(32, 32).unwrap();
-    let reference = downsample(&Image::read_exr(&root.join("scenes/cornell-box/reference.exr")).unwrap(), 32);
+    let reference = downsample(
+        &Image::read_exr(&root.join("scenes/cornell-box/reference.exr")).unwrap(),
+        32,
+    );
     let dir = tempfile::tempdir().unwrap();
     let config = wisp::compare::CompareConfig {
         methods: vec![Method::Pt, Method::WisPath],
@@ -171,8 +180,17 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
         target: None,
     };
     let summary = wisp::compare::compare(&scene, &reference, &config, dir.path()).unwrap();
-    for f in ["convergence.png", "convergence.svg", "images.png", "summary.md", "summary.json"] {
-        assert!(std::fs::metadata(dir.path().join(f)).unwrap().len() > 0, "{f}");
+    for f in [
+        "convergence.png",
+        "convergence.svg",
+        "images.png",
+        "summary.md",
+        "summary.json",
+    ] {
+        assert!(
+            std::fs::metadata(dir.path().join(f)).unwrap().len() > 0,
+            "{f}"
+        );
     }
     let (pt, wis) = (&summary.rows[0], &summary.rows[1]);
     // Unbiased: averaging seeds removes most of the error. Biased (unnormalised full-path WIS
