@@ -30,6 +30,28 @@ impl Image {
         self.pixels[(y * self.width + x) as usize]
     }
 
+    /// The image box-filtered down by an integer factor to `width x height` (which must divide
+    /// the image's size): the same as rendering at that raster with a box pixel filter.
+    pub fn box_downsample(&self, width: u32, height: u32) -> Option<Image> {
+        if width == 0 || height == 0 || self.width % width != 0 || self.height % height != 0 {
+            return None;
+        }
+        let (fx, fy) = (self.width / width, self.height / height);
+        let mut out = Image::new(width, height);
+        for y in 0..height {
+            for x in 0..width {
+                let mut sum = Vec3::ZERO;
+                for j in 0..fy {
+                    for i in 0..fx {
+                        sum += self.get(x * fx + i, y * fy + j);
+                    }
+                }
+                out.pixels[(y * width + x) as usize] = sum / (fx * fy) as f32;
+            }
+        }
+        Some(out)
+    }
+
     /// Mean over pixels, per channel, summed in f64.
     pub fn mean(&self) -> [f64; 3] {
         let mut sum = [0.0f64; 3];
@@ -165,6 +187,18 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn box_downsample_averages_blocks() {
+        let mut img = Image::new(4, 2);
+        for (i, p) in img.pixels.iter_mut().enumerate() {
+            *p = Vec3::splat(i as f32);
+        }
+        let small = img.box_downsample(2, 1).unwrap();
+        // Blocks {0, 1, 4, 5} and {2, 3, 6, 7}.
+        assert_eq!(small.pixels, vec![Vec3::splat(2.5), Vec3::splat(4.5)]);
+        assert!(img.box_downsample(3, 1).is_none());
+    }
 
     #[test]
     fn srgb_end_points() {

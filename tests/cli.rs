@@ -148,3 +148,88 @@ fn output_equal_to_reference_is_refused_and_the_reference_survives() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("overwrite the reference"));
     assert_eq!(std::fs::read(&reference).unwrap(), before);
 }
+
+#[test]
+fn bench_prints_the_figures_scripts_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = wisp(
+        dir.path(),
+        &[
+            "bench",
+            "--grid",
+            "8",
+            "--repeats",
+            "1",
+            "--light-paths",
+            "64",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    for key in [
+        "raw_occluded_rays_per_s",
+        "gather_shadow_rays_per_s",
+        "gather_to_raw_ratio",
+    ] {
+        let line = text
+            .lines()
+            .find(|l| l.starts_with(&format!("{key}=")))
+            .unwrap_or_else(|| panic!("no {key} in {text}"));
+        let value: f64 = line.split('=').nth(1).unwrap().parse().unwrap();
+        assert!(value > 0.0, "{line}");
+    }
+}
+
+#[test]
+fn shards_merge_from_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene("cornell-empty");
+    for i in ["0/2", "1/2"] {
+        let out = wisp(
+            dir.path(),
+            &[
+                "render", &scene, "--method", "pt", "--passes", "4", "--shard", i, "--quiet",
+            ],
+        );
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let out = wisp(
+        dir.path(),
+        &[
+            "merge",
+            "cornell-empty.part-0-of-2.exr",
+            "cornell-empty.part-1-of-2.exr",
+            "-o",
+            "m.exr",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("4 passes"));
+    let whole = wisp(
+        dir.path(),
+        &[
+            "render", &scene, "--method", "pt", "--passes", "4", "-o", "w.exr", "--quiet",
+        ],
+    );
+    assert!(whole.status.success());
+    let (m, w) = (
+        wisp::film::Image::read_exr(&dir.path().join("m.exr")).unwrap(),
+        wisp::film::Image::read_exr(&dir.path().join("w.exr")).unwrap(),
+    );
+    assert!(
+        m.pixels == w.pixels,
+        "merged shards differ from the whole render"
+    );
+}

@@ -7,20 +7,7 @@ use wisp::render::{render, Method, RenderConfig};
 use wisp::scene::load_scene;
 
 fn downsample(full: &Image, size: u32) -> Image {
-    let f = full.width / size;
-    let mut out = Image::new(size, size);
-    for y in 0..size {
-        for x in 0..size {
-            let mut sum = glam::Vec3::ZERO;
-            for j in 0..f {
-                for i in 0..f {
-                    sum += full.get(x * f + i, y * f + j);
-                }
-            }
-            out.pixels[(y * size + x) as usize] = sum / (f * f) as f32;
-        }
-    }
-    out
+    full.box_downsample(size, size).unwrap()
 }
 
 /// Least-squares slope of `ln y` against `ln x`.

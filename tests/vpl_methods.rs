@@ -34,21 +34,10 @@ fn reference_info(name: &str) -> ReferenceInfo {
 
 /// The reference box-filtered to `size x size`.
 fn reference_image(name: &str, size: u32) -> Image {
-    let full = Image::read_exr(&scene_dir(name).join("reference.exr")).unwrap();
-    let f = full.width / size;
-    let mut out = Image::new(size, size);
-    for y in 0..size {
-        for x in 0..size {
-            let mut sum = glam::Vec3::ZERO;
-            for j in 0..f {
-                for i in 0..f {
-                    sum += full.get(x * f + i, y * f + j);
-                }
-            }
-            out.pixels[(y * size + x) as usize] = sum / (f * f) as f32;
-        }
-    }
-    out
+    Image::read_exr(&scene_dir(name).join("reference.exr"))
+        .unwrap()
+        .box_downsample(size, size)
+        .unwrap()
 }
 
 fn run(

@@ -5,8 +5,11 @@
 //! written atomically.
 //!
 //! Log axes cannot show zero or negative values: such points (and non-finite ones) are skipped,
-//! and the axis ranges are chosen from the points that remain, with a margin. Input with nothing
-//! drawable still gives a chart with empty axes, so a report never fails for lack of data.
+//! and the axis ranges are chosen from the points that remain, with a margin. Values beyond
+//! [`VALUE_LIMITS`] are drawn at those limits. Ticks are chosen here (`log_ticks`) rather than
+//! by plotters, whose log axes crowd labels on short ranges and do not finish on very long ones.
+//! Input with nothing drawable still gives a chart with empty axes, so a report never fails for
+//! lack of data.
 
 use super::{plot_error, register_font, FONT};
 use crate::film::write_atomically;
@@ -48,6 +51,10 @@ fn colour(i: usize) -> RGBColor {
     PALETTE[i % PALETTE.len()]
 }
 
+/// Values are clamped to this range before drawing, on both axes; the axes never extend more
+/// than a factor 10 beyond it.
+pub const VALUE_LIMITS: (f64, f64) = (1e-15, 1e15);
+
 /// Curves with at most this many drawable points also get a marker at each point, so that a
 /// curve of one point is visible at all and a sparse one can be read.
 const MARKER_LIMIT: usize = 20;
@@ -55,10 +62,12 @@ const MARKER_LIMIT: usize = 20;
 /// Draws `curves` as relMSE against seconds on log-log axes, titled `title`, and writes the chart
 /// as a PNG to `png` and as an SVG to `svg`.
 ///
-/// Non-positive and non-finite values are skipped; a band point is skipped unless its seconds,
-/// low and high are all positive and finite. Empty input gives empty axes. Errors come only from
-/// drawing or writing the files (e.g. a missing directory); on error neither destination is
-/// replaced by a partial file.
+/// Non-positive and non-finite values are skipped, and values beyond [`VALUE_LIMITS`] clamped to
+/// them; a band point is skipped unless its seconds, low and high are all positive and finite.
+/// Empty input gives empty axes. Errors come only from drawing or writing the files (e.g. a
+/// missing directory). Each file is written atomically, so an error never leaves a partial file;
+/// both are drawn before either is written, but the PNG is already in place if writing the SVG
+/// then fails.
 pub fn plot_relmse(curves: &[Curve], title: &str, png: &Path, svg: &Path) -> Result<()> {
     register_font()?;
     let prepared = prepare(curves);
@@ -106,6 +115,11 @@ fn loggable(v: f64) -> bool {
     v.is_finite() && v > 0.0
 }
 
+/// `v` within [`VALUE_LIMITS`].
+fn limit(v: f64) -> f64 {
+    v.clamp(VALUE_LIMITS.0, VALUE_LIMITS.1)
+}
+
 fn prepare(curves: &[Curve]) -> Vec<Prepared<'_>> {
     curves
         .iter()
@@ -115,6 +129,7 @@ fn prepare(curves: &[Curve]) -> Vec<Prepared<'_>> {
                 .iter()
                 .copied()
                 .filter(|&(x, y)| loggable(x) && loggable(y))
+                .map(|(x, y)| (limit(x), limit(y)))
                 .collect();
             let mut band: Vec<(f64, f64, f64)> = c
                 .band
@@ -122,7 +137,7 @@ fn prepare(curves: &[Curve]) -> Vec<Prepared<'_>> {
                 .flatten()
                 .copied()
                 .filter(|&(x, lo, hi)| loggable(x) && loggable(lo) && loggable(hi))
-                .map(|(x, lo, hi)| (x, lo.min(hi), lo.max(hi)))
+                .map(|(x, lo, hi)| (limit(x), limit(lo.min(hi)), limit(lo.max(hi))))
                 .collect();
             band.sort_by(|a, b| a.0.total_cmp(&b.0));
             Prepared {
@@ -152,7 +167,7 @@ fn ranges(curves: &[Prepared]) -> (Range<f64>, Range<f64>) {
     (log_range(&xs, (0.1, 10.0)), log_range(&ys, (1e-3, 1.0)))
 }
 
-/// A range for a log axis over positive finite `values`: their extent widened by 5% of its width
+/// A range for a log axis over `values` (positive, within [`VALUE_LIMITS`]): their extent widened by 5% of its width
 /// in log space (at least a factor 1.1) on each side, and widened to at least one decade around
 /// its geometric centre so that the axis has labelled ticks. `empty` is used when there are no
 /// values.
@@ -172,8 +187,7 @@ fn log_range(values: &[f64], empty: (f64, f64)) -> Range<f64> {
         lo = centre / 10f64.sqrt();
         hi = centre * 10f64.sqrt();
     }
-    // Stay within the normal range of f64 even for extreme inputs.
-    lo.max(f64::MIN_POSITIVE)..hi.min(f64::MAX).max(lo.max(f64::MIN_POSITIVE) * 10.0)
+    lo.max(VALUE_LIMITS.0 / 10.0)..hi.min(VALUE_LIMITS.1 * 10.0)
 }
 
 /// A tick label: plain decimals between 0.01 and 10^4 ("0.05", "2", "300"), otherwise a
@@ -203,6 +217,43 @@ fn tick_label(v: f64) -> String {
     }
 }
 
+/// Tick positions for a log axis over `range` (which spans at least a decade): `(labelled,
+/// light)`. Up to 2.5 decades, labels at 1, 2 and 5 times powers of ten; up to 10 decades, at
+/// powers of ten; beyond, at every n-th power of ten so that there are at most 8 or so. Light
+/// grid lines mark 1 to 9 times powers of ten, or the unlabelled powers of ten on wide axes.
+fn log_ticks(range: &Range<f64>) -> (Vec<f64>, Vec<f64>) {
+    let (lo, hi) = (range.start, range.end);
+    let inside = |v: f64| v >= lo * (1.0 - 1e-9) && v <= hi * (1.0 + 1e-9);
+    let decades = (hi / lo).log10();
+    let (first, last) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+    let (mut bold, mut light) = (Vec::new(), Vec::new());
+    for k in first..=last {
+        let p = 10f64.powi(k);
+        if decades <= 10.0 {
+            let labelled: &[u32] = if decades <= 2.5 { &[1, 2, 5] } else { &[1] };
+            for m in 1..=9u32 {
+                let v = f64::from(m) * p;
+                if !inside(v) {
+                    continue;
+                }
+                if labelled.contains(&m) {
+                    bold.push(v);
+                } else {
+                    light.push(v);
+                }
+            }
+        } else if inside(p) {
+            let step = (decades / 8.0).ceil() as i32;
+            if k.rem_euclid(step) == 0 {
+                bold.push(p);
+            } else {
+                light.push(p);
+            }
+        }
+    }
+    (bold, light)
+}
+
 /// Draws the whole chart on `root`; shared by the PNG and SVG outputs.
 fn draw_chart<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
@@ -212,12 +263,22 @@ fn draw_chart<DB: DrawingBackend>(
     y_range: Range<f64>,
 ) -> Result<()> {
     root.fill(&WHITE).map_err(plot_error)?;
+    let (x_bold, x_light) = log_ticks(&x_range);
+    let (y_bold, y_light) = log_ticks(&y_range);
+    let x_axis = x_range
+        .log_scale()
+        .with_key_points(x_bold)
+        .with_light_points(x_light);
+    let y_axis = y_range
+        .log_scale()
+        .with_key_points(y_bold)
+        .with_light_points(y_light);
     let mut chart = ChartBuilder::on(root)
         .caption(title, (FONT, 24))
         .margin(16)
         .x_label_area_size(48)
         .y_label_area_size(72)
-        .build_cartesian_2d(x_range.log_scale(), y_range.log_scale())
+        .build_cartesian_2d(x_axis, y_axis)
         .map_err(plot_error)?;
 
     chart
@@ -371,7 +432,7 @@ mod tests {
                 vec![(f64::NAN, 1.0), (1.0, f64::INFINITY), (2.0, 0.5)],
             )],
             vec![curve("flat", vec![(1.0, 0.1), (1.0, 0.1), (1.0, 0.1)])],
-            vec![curve("tiny", vec![(1e-12, 1e-12), (1e12, 1e12)])],
+            vec![curve("huge span", vec![(1e-300, 1e-300), (1e300, 1e300)])],
             vec![Curve {
                 label: "bad band".into(),
                 points: vec![(1.0, 0.1), (2.0, 0.05)],
@@ -384,10 +445,12 @@ mod tests {
             }],
         ];
         for curves in cases {
-            eprintln!("CASE {:?}", curves.first().map(|c: &Curve| c.label.clone()));
             let (png, _) = plot(&curves, "");
             assert_eq!(png.dimensions(), PLOT_SIZE);
         }
+        // Markup in labels is escaped in the SVG.
+        let (_, svg) = plot(&[curve("a < b & c", vec![(1.0, 0.1)])], "<title>");
+        assert!(svg.contains("a &lt; b &amp; c") && svg.contains("&lt;title&gt;"));
     }
 
     #[test]
@@ -416,6 +479,25 @@ mod tests {
     }
 
     #[test]
+    fn ticks_are_readable_and_inside_the_range() {
+        let (bold, light) = log_ticks(&(0.18..13.0));
+        let labels: Vec<String> = bold.iter().map(|&v| tick_label(v)).collect();
+        assert_eq!(labels, ["0.2", "0.5", "1", "2", "5", "10"]);
+        assert_eq!(light.len(), 12);
+        let (bold, _) = log_ticks(&(1e-7..1e-2));
+        assert_eq!(bold.len(), 6);
+        let (bold, light) = log_ticks(&(1e-16..1e16));
+        assert!(bold.len() <= 9 && bold.len() + light.len() == 33);
+        for range in [0.18..13.0, 1e-7..1e-2, 1e-16..1e16, 3.3..33.0] {
+            let (bold, light) = log_ticks(&range);
+            assert!(!bold.is_empty());
+            for v in bold.into_iter().chain(light) {
+                assert!(v >= range.start * 0.999 && v <= range.end * 1.001);
+            }
+        }
+    }
+
+    #[test]
     fn tick_labels_are_short() {
         assert_eq!(tick_label(1.0), "1");
         assert_eq!(tick_label(0.05), "0.05");
@@ -423,28 +505,5 @@ mod tests {
         assert_eq!(tick_label(1e-5), "1e-5");
         assert_eq!(tick_label(2.5e6), "2.5e6");
         assert_eq!(tick_label(0.000_999_999_9), "1e-3");
-    }
-}
-#[cfg(test)]
-mod scratch {
-    use plotters::prelude::*;
-    #[test]
-    fn scratch_keypoints() {
-        for (lo, hi) in [
-            (1e-30, 1e30),
-            (1e-100, 1e100),
-            (1e-200, 1e200),
-            (1e-300, 1e300),
-            (2.2e-308, 1.7e308),
-        ] {
-            let c: plotters::coord::types::RangedCoordf64 = (0.0..1.0).into();
-            let _ = c;
-            let lc: LogCoord<f64> = (lo..hi).log_scale().into();
-            for n in [0usize, 1, 5, 10, 100, 1000] {
-                let t = std::time::Instant::now();
-                let k = lc.key_points(n);
-                eprintln!("{lo:e} {hi:e} n={n} -> {} pts {:?}", k.len(), t.elapsed());
-            }
-        }
     }
 }
