@@ -245,7 +245,7 @@ struct RenderArgs {
     #[arg(long)]
     passes: Option<u32>,
     /// Time budget in seconds (stops after the pass that exceeds it).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     time: Option<f64>,
     /// Light paths per pass (VPL methods).
     #[arg(long)]
@@ -255,7 +255,7 @@ struct RenderArgs {
     #[arg(long)]
     reference: Option<PathBuf>,
     /// Stop once the relMSE estimated from the even and odd half buffers falls below this.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     target_error: Option<f64>,
     /// Write statistics as JSON.
     #[arg(long)]
@@ -280,7 +280,7 @@ struct RenderArgs {
 #[derive(Args, Clone)]
 struct VplArgs {
     /// vpl: clamp |x-y| to at least this fraction of the scene diagonal (biased baseline).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     clamp: Option<f32>,
     /// wis-step: neighbours of the kNN VPL density.
     #[arg(long, default_value_t = 16)]

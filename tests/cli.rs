@@ -233,3 +233,16 @@ fn shards_merge_from_the_command_line() {
         "merged shards differ from the whole render"
     );
 }
+
+#[test]
+fn impossible_settings_fail_cleanly() {
+    assert_fails_cleanly(&["render", "--method", "wis-step", "--knn", "0"], "--knn");
+    assert_fails_cleanly(
+        &["render", "--method", "vpl", "--light-paths", "0"],
+        "--light-paths",
+    );
+    assert_fails_cleanly(&["render", "--time", "-1"], "--time");
+    assert_fails_cleanly(&["render", "--target-error", "0"], "--target-error");
+    assert_fails_cleanly(&["render", "--shard", "3/3"], "shard");
+    assert_fails_cleanly(&["merge", "missing.exr", "-o", "out.exr"], "missing.exr");
+}

@@ -229,3 +229,14 @@ fn zero_area_triangles_are_skipped_and_counted() {
     assert_eq!(scene.skipped_degenerate, 1);
     assert_eq!(scene.triangle_count(), 32);
 }
+
+#[test]
+fn zero_resolution_is_refused() {
+    let f = Fixture::new();
+    f.edit("scene.toml", |t| t.replace("height = 256", "height = 0"));
+    let err = f.error();
+    assert!(
+        err.contains("scene.toml") && err.contains("resolution"),
+        "{err}"
+    );
+}
