@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use wisp::accel::BackendKind;
-use wisp::film::{preview_path, write_atomically, Image};
+use wisp::film::{preview_path, write_atomically};
 use wisp::render::{render, Method, Normalize, RenderConfig, VplOptions};
 use wisp::scene::{builtin_cornell_box, load_scene, Scene};
 use wisp::transport::path_ratio::GatherModel;
@@ -80,14 +80,7 @@ struct CompareArgs {
 
 fn run_compare(args: CompareArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
-    let dir = if args.scene.is_dir() {
-        args.scene.clone()
-    } else {
-        args.scene
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default()
-    };
+    let dir = scene_directory(&args.scene);
     let reference_path = args
         .reference
         .clone()
@@ -99,18 +92,7 @@ fn run_compare(args: CompareArgs) -> Result<()> {
             args.scene.display()
         );
     }
-    let reference = Image::read_exr(&reference_path)?;
-    if (reference.width, reference.height) != (scene.camera.width, scene.camera.height) {
-        bail!(
-            "{}: the reference is {} x {} but the scene renders {} x {}",
-            reference_path.display(),
-            reference.width,
-            reference.height,
-            scene.camera.width,
-            scene.camera.height
-        );
-    }
-    wisp::reference::check_matches(&reference_path, &scene)?;
+    let reference = wisp::reference::load_for(&reference_path, &scene)?;
     if !(args.time.is_finite() && args.time > 0.0) {
         bail!(
             "--time must be a positive number of seconds, got {}",
@@ -349,6 +331,15 @@ fn load(scene: Option<&Path>) -> Result<Scene> {
     }
 }
 
+/// The directory of a scene given as a directory or as its `scene.toml`.
+fn scene_directory(scene: &Path) -> PathBuf {
+    if scene.is_dir() {
+        scene.to_path_buf()
+    } else {
+        scene.parent().map(Path::to_path_buf).unwrap_or_default()
+    }
+}
+
 /// Fails early, before any rendering, when an output cannot be written.
 fn check_writable(path: &Path, what: &str) -> Result<()> {
     let dir = match path.parent() {
@@ -400,19 +391,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
                     r.display()
                 );
             }
-            let image = Image::read_exr(r)?;
-            if (image.width, image.height) != (scene.camera.width, scene.camera.height) {
-                bail!(
-                    "{}: the reference is {} x {} but the scene renders {} x {}",
-                    r.display(),
-                    image.width,
-                    image.height,
-                    scene.camera.width,
-                    scene.camera.height
-                );
-            }
-            wisp::reference::check_matches(r, &scene)?;
-            Some(std::sync::Arc::new(image))
+            Some(std::sync::Arc::new(wisp::reference::load_for(r, &scene)?))
         }
         None => None,
     };
@@ -548,14 +527,7 @@ fn write_stats(
 
 fn run_reference(args: ReferenceArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
-    let dir = if args.scene.is_dir() {
-        args.scene.clone()
-    } else {
-        args.scene
-            .parent()
-            .map(Path::to_path_buf)
-            .unwrap_or_default()
-    };
+    let dir = scene_directory(&args.scene);
     let config = RenderConfig {
         method: Method::Pt,
         passes: args.passes,

@@ -1,7 +1,6 @@
 //! Image error metrics against a reference (DESIGN.md section 8).
 
 use crate::film::Image;
-use anyhow::{bail, Result};
 
 /// Errors of an image against a reference, over pixels and channels.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
@@ -13,20 +12,6 @@ pub struct Errors {
     pub mape: f64,
     /// Fraction of pixels whose mean over channels exceeds ten times the reference's.
     pub spikes: f64,
-}
-
-/// Fails unless the two images have the same resolution.
-pub fn check_same_size(image: &Image, reference: &Image) -> Result<()> {
-    if (image.width, image.height) != (reference.width, reference.height) {
-        bail!(
-            "the reference is {} x {} but the image is {} x {}",
-            reference.width,
-            reference.height,
-            image.width,
-            image.height
-        );
-    }
-    Ok(())
 }
 
 /// All metrics of `image` against `reference` (same size).

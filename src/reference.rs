@@ -34,6 +34,25 @@ pub struct ReferenceInfo {
     pub pixel_rms_standard_error: f64,
 }
 
+/// Reads the reference `exr` for `scene`, refusing one of another resolution, or of another
+/// camera where its `reference.json` says so ([`check_matches`]).
+pub fn load_for(exr: &Path, scene: &Scene) -> Result<Image> {
+    let image = Image::read_exr(exr)?;
+    let c = &scene.camera;
+    if (image.width, image.height) != (c.width, c.height) {
+        anyhow::bail!(
+            "{}: the reference is {} x {} but the scene renders {} x {}",
+            exr.display(),
+            image.width,
+            image.height,
+            c.width,
+            c.height
+        );
+    }
+    check_matches(exr, scene)?;
+    Ok(image)
+}
+
 /// Refuses a reference whose `reference.json` (beside the EXR, same stem) records another
 /// resolution or camera than `scene` has. A reference without that file is only checked for
 /// its resolution (by the caller, from the EXR).
