@@ -424,7 +424,9 @@ pub fn render_with(
         seed: config.seed,
         threads,
         triangles: scene.triangle_count(),
-        skipped_degenerate_triangles: scene.skipped_degenerate,
+        skipped_degenerate_triangles: scene.skipped.degenerate,
+        skipped_sliver_triangles: scene.skipped.sliver,
+        skipped_duplicate_triangles: scene.skipped.duplicate,
         light_paths: if config.method.uses_vpls() {
             config.light_paths
         } else {
@@ -433,6 +435,20 @@ pub fn render_with(
         plan: Some(plan(scene, config.method, &config.vpl)),
         ..Stats::default()
     };
+
+    let skipped = scene.skipped;
+    for (count, what) in [
+        (skipped.degenerate, "zero-area"),
+        (skipped.sliver, "sliver"),
+        (skipped.duplicate, "duplicate"),
+    ] {
+        if count > 0 {
+            stats.warnings.push(format!(
+                "{}: {count} {what} triangles were dropped at load time",
+                scene.name
+            ));
+        }
+    }
 
     let t_build = Instant::now();
     let accel = accel::build(config.backend, &scene.soup(), threads)?;
@@ -560,6 +576,7 @@ pub fn render_with(
     stats.depth_cap_hits = counters.depth_cap;
     stats.dirac_cap_hits = counters.dirac_cap;
     stats.nonfinite_samples = counters.nonfinite;
+    stats.guards = counters.guards;
     if config.method.uses_vpls() {
         let t = threads as f64;
         stats

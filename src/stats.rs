@@ -52,6 +52,38 @@ impl AddAssign for RayCounts {
     }
 }
 
+/// Internal guards that fired: places where a formula would have produced 0/0, a zero pdf or a
+/// non-finite number, and the renderer took its defined fallback instead (DESIGN.md section 9).
+/// On the shipped and stiff scenes these stay small; a regression shows up here first.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct Guards {
+    /// BSDF samples dropped because their pdf was not positive: a direction on a sharp Phong
+    /// lobe whose `cos^n` underflowed, or one that rounding put on the horizon.
+    pub zero_pdf: u64,
+    /// BSDF samples dropped because their weight `f cos / pdf` was not finite.
+    pub nonfinite_weight: u64,
+    /// Weighted gather points with a VPL contribution but `D = 0` (nothing to normalise by).
+    pub zero_denominator: u64,
+    /// Path ratios `r_y` that were not finite (an overflow of the recurrence), stored as 0.
+    pub nonfinite_ratio: u64,
+}
+
+impl Guards {
+    /// All guards that fired.
+    pub fn total(&self) -> u64 {
+        self.zero_pdf + self.nonfinite_weight + self.zero_denominator + self.nonfinite_ratio
+    }
+}
+
+impl AddAssign for Guards {
+    fn add_assign(&mut self, o: Guards) {
+        self.zero_pdf += o.zero_pdf;
+        self.nonfinite_weight += o.nonfinite_weight;
+        self.zero_denominator += o.zero_denominator;
+        self.nonfinite_ratio += o.nonfinite_ratio;
+    }
+}
+
 /// Per-thread counters, summed after each pass (in a fixed order, so sums are deterministic).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct Counters {
@@ -62,6 +94,8 @@ pub struct Counters {
     pub dirac_cap: u64,
     /// Samples whose value was not finite and was dropped (should stay 0).
     pub nonfinite: u64,
+    /// Internal guards that fired.
+    pub guards: Guards,
     /// VPLs shot, over all passes.
     pub vpls: u64,
     /// Shading points that gathered with a denominator, and the sums of `D` and of the escaped
@@ -84,6 +118,7 @@ impl AddAssign for Counters {
         self.depth_cap += o.depth_cap;
         self.dirac_cap += o.dirac_cap;
         self.nonfinite += o.nonfinite;
+        self.guards += o.guards;
         self.vpls += o.vpls;
         self.gather_points += o.gather_points;
         self.density_sum += o.density_sum;
@@ -109,6 +144,10 @@ pub struct Stats {
     pub threads: usize,
     pub triangles: usize,
     pub skipped_degenerate_triangles: usize,
+    /// Sliver triangles (height below `scene::SLIVER_RATIO` of the longest edge) dropped at load time.
+    pub skipped_sliver_triangles: usize,
+    /// Exact duplicates of another triangle (same three vertices) dropped at load time.
+    pub skipped_duplicate_triangles: usize,
     /// Seconds per phase (load, build, render, output, ...).
     pub phases: BTreeMap<String, f64>,
     pub rays: RayCounts,
@@ -116,6 +155,8 @@ pub struct Stats {
     pub depth_cap_hits: u64,
     pub dirac_cap_hits: u64,
     pub nonfinite_samples: u64,
+    /// Internal guards that fired (zero pdfs, zero denominators, non-finite ratios).
+    pub guards: Guards,
     /// Mean of the image per channel.
     pub image_mean: [f64; 3],
     /// Warnings worth a user's attention (no emitters, ...).

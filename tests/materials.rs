@@ -37,6 +37,7 @@ use glam::{DVec3, Vec2, Vec3};
 use rayon::prelude::*;
 use wisp::material::{BsdfSample, Dielectric, Lambert, Material, Mirror, Phong};
 use wisp::sampling::{uniform_sphere, Purpose, Rng};
+use wisp::stats::Guards;
 
 /// Standard errors allowed in every Monte Carlo comparison.
 const Z: f64 = 5.0;
@@ -436,7 +437,8 @@ impl Case {
     fn sample(&self, rng: &mut Rng) -> Option<BsdfSample> {
         let u = rng.uniform2();
         let u_lobe = rng.uniform();
-        self.mat.sample(self.n_arg, self.wo, u, u_lobe)
+        self.mat
+            .sample(self.n_arg, self.wo, u, u_lobe, &mut Guards::default())
     }
 }
 
@@ -994,8 +996,8 @@ fn materials_are_two_sided() {
             if i % 100 == 0 {
                 assert_eq!(mat.albedo(ng, wo), mat.albedo(-ng, wo), "{mat:?}");
             }
-            let a = mat.sample(ng, wo, u, u_lobe);
-            let b = mat.sample(-ng, wo, u, u_lobe);
+            let a = mat.sample(ng, wo, u, u_lobe, &mut Guards::default());
+            let b = mat.sample(-ng, wo, u, u_lobe, &mut Guards::default());
             match (a, b) {
                 (None, None) => {}
                 (Some(a), Some(b)) => {
@@ -1338,7 +1340,7 @@ fn mirror_reflects_about_the_normal_with_weight_ks() {
         let wo = uniform_sphere(rng.uniform2());
         let (u, u_lobe) = (rng.uniform2(), rng.uniform());
         let s = mat
-            .sample(n, wo, u, u_lobe)
+            .sample(n, wo, u, u_lobe, &mut Guards::default())
             .expect("a mirror always reflects");
         let expected = mirror(unit64(wo), unit64(n));
         assert!(
@@ -1388,14 +1390,16 @@ fn dielectric_fresnel_at_normal_incidence() {
     assert!(glass.is_dirac());
     // ((1.5 - 1) / (1.5 + 1))^2 = 0.04 from both sides.
     for wo in [ng, -ng] {
-        let r = glass.sample(ng, wo, Vec2::ZERO, 0.0).expect("reflection");
+        let r = glass
+            .sample(ng, wo, Vec2::ZERO, 0.0, &mut Guards::default())
+            .expect("reflection");
         assert!((r.pdf - 0.04).abs() < 1e-6, "{r:?}");
         assert!((r.wi - wo).length() < 1e-6, "{r:?}");
         assert!(glass
-            .sample(ng, wo, Vec2::ZERO, 0.0399)
+            .sample(ng, wo, Vec2::ZERO, 0.0399, &mut Guards::default())
             .is_some_and(|s| (s.wi - wo).length() < 1e-6));
         let t = glass
-            .sample(ng, wo, Vec2::ZERO, 0.0401)
+            .sample(ng, wo, Vec2::ZERO, 0.0401, &mut Guards::default())
             .expect("refraction");
         assert!((t.wi + wo).length() < 1e-6, "straight through: {t:?}");
         assert!((t.pdf - 0.96).abs() < 1e-6, "{t:?}");
@@ -1412,8 +1416,12 @@ fn dielectric_probabilities_sum_to_one_and_match_fresnel() {
             let (wo, eta_i, eta_t) = glass_setup(n64, theta, inside);
             let cos_i = n64.dot(unit64(wo)).abs();
             let f_ref = fresnel_ref(cos_i, eta_i, eta_t);
-            let r = glass.sample(ng, wo, Vec2::ZERO, 0.0).expect("reflection");
-            let t = glass.sample(ng, wo, Vec2::ZERO, U_MAX).expect("a sample");
+            let r = glass
+                .sample(ng, wo, Vec2::ZERO, 0.0, &mut Guards::default())
+                .expect("reflection");
+            let t = glass
+                .sample(ng, wo, Vec2::ZERO, U_MAX, &mut Guards::default())
+                .expect("a sample");
             let label = format!("theta {theta} inside {inside}");
             assert!(
                 (r.pdf as f64 - f_ref).abs() < 1e-5,
@@ -1435,12 +1443,12 @@ fn dielectric_probabilities_sum_to_one_and_match_fresnel() {
                 );
                 // The branch switches exactly at u_lobe = F.
                 let below = glass
-                    .sample(ng, wo, Vec2::ZERO, r.pdf * 0.999)
+                    .sample(ng, wo, Vec2::ZERO, r.pdf * 0.999, &mut Guards::default())
                     .expect("sample");
                 assert!(below.wi.dot(ng) * wo.dot(ng) > 0.0, "{label}");
                 if r.pdf * 1.001 < 1.0 {
                     let above = glass
-                        .sample(ng, wo, Vec2::ZERO, r.pdf * 1.001)
+                        .sample(ng, wo, Vec2::ZERO, r.pdf * 1.001, &mut Guards::default())
                         .expect("sample");
                     assert!(above.wi.dot(ng) * wo.dot(ng) < 0.0, "{label}");
                 }
@@ -1462,7 +1470,7 @@ fn dielectric_total_internal_reflection() {
         for k in 0..=1000 {
             let u_lobe = (k as f32 / 1000.0).min(U_MAX);
             let s = glass
-                .sample(ng, wo, Vec2::ZERO, u_lobe)
+                .sample(ng, wo, Vec2::ZERO, u_lobe, &mut Guards::default())
                 .expect("reflection");
             assert!(
                 s.pdf == 1.0 && s.weight == Vec3::ONE,
@@ -1476,7 +1484,9 @@ fn dielectric_total_internal_reflection() {
     }
     // Just below the critical angle light gets out.
     let (wo, _, _) = glass_setup(n64, critical - 0.5, true);
-    let s = glass.sample(ng, wo, Vec2::ZERO, U_MAX).expect("refraction");
+    let s = glass
+        .sample(ng, wo, Vec2::ZERO, U_MAX, &mut Guards::default())
+        .expect("refraction");
     assert!(s.wi.dot(ng) > 0.0 && s.pdf > 0.0 && s.pdf < 1.0, "{s:?}");
 }
 
@@ -1492,7 +1502,9 @@ fn dielectric_refraction_obeys_snell() {
                 continue;
             }
             let (wo, eta_i, eta_t) = glass_setup(n64, theta, inside);
-            let s = glass.sample(ng, wo, Vec2::ZERO, U_MAX).expect("refraction");
+            let s = glass
+                .sample(ng, wo, Vec2::ZERO, U_MAX, &mut Guards::default())
+                .expect("refraction");
             let (wo64, wi64) = (unit64(wo), s.wi.as_dvec3());
             let label = format!("theta {theta} inside {inside}: {s:?}");
             assert!((wi64.length() - 1.0).abs() < 1e-5, "{label}");
@@ -1518,7 +1530,7 @@ fn dielectric_refraction_obeys_snell() {
             );
             // Reversibility: seen from wi, the refracted direction is wo again.
             let back = glass
-                .sample(ng, s.wi, Vec2::ZERO, U_MAX)
+                .sample(ng, s.wi, Vec2::ZERO, U_MAX, &mut Guards::default())
                 .expect("refraction back");
             assert!((back.wi - wo).length() < 1e-4, "{label}: back {back:?}");
         }
@@ -1541,7 +1553,13 @@ fn dielectric_expected_weight_is_one() {
                 let (mut t, mut r) = (Moments::default(), Moments::default());
                 for _ in 0..count {
                     let s = glass
-                        .sample(ng, wo, rng.uniform2(), rng.uniform())
+                        .sample(
+                            ng,
+                            wo,
+                            rng.uniform2(),
+                            rng.uniform(),
+                            &mut Guards::default(),
+                        )
                         .expect("glass always scatters");
                     let w = s.weight.as_dvec3();
                     t.add(w);

@@ -25,7 +25,7 @@ fn cornell_box_counts_and_light_normal() {
         assert!((scene.normals[t] - Vec3::new(0.0, -1.0, 0.0)).length() < 1e-6);
     }
     assert_eq!(scene.camera.width, 256);
-    assert_eq!(scene.skipped_degenerate, 0);
+    assert_eq!(scene.skipped.degenerate, 0);
 }
 
 #[test]
@@ -226,7 +226,7 @@ fn zero_area_triangles_are_skipped_and_counted() {
         format!("{t}\nv 1 1 1\nv 2 2 2\nv 3 3 3\nf -1 -2 -3\n")
     });
     let scene = load_scene(f.dir.path()).unwrap();
-    assert_eq!(scene.skipped_degenerate, 1);
+    assert_eq!(scene.skipped.degenerate, 1);
     assert_eq!(scene.triangle_count(), 32);
 }
 

@@ -34,7 +34,7 @@ impl Bsdf for Lambert {
         let local = cosine_hemisphere(u);
         let wi = Frame::from_z(n).to_world(local);
         let pdf = local.z * FRAC_1_PI;
-        (pdf > 0.0 && n.dot(wi) > 0.0).then_some(BsdfSample {
+        (n.dot(wi) > 0.0).then_some(BsdfSample {
             wi,
             weight: self.kd,
             pdf,

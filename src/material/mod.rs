@@ -17,6 +17,7 @@ pub use lambert::Lambert;
 pub use mirror::Mirror;
 pub use phong::Phong;
 
+use crate::stats::Guards;
 use glam::{Vec2, Vec3};
 
 /// A direction sampled from a material.
@@ -39,6 +40,8 @@ pub trait Bsdf {
     /// Solid-angle density with which `sample` produces `wi` given `wo`.
     fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32;
     /// Importance-samples `f cos` given `wo`; `u` drives the direction, `u_lobe` the lobe choice.
+    /// `None` when the direction falls below the surface; the pdf and weight are checked by
+    /// [`Material::sample`], which counts the failures.
     fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample>;
     /// Directional albedo `integral f(wi, wo) cos(wi) dwi` per channel.
     fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3;
@@ -109,10 +112,28 @@ impl Material {
         }
     }
 
-    /// Samples `f cos` given `wo`.
+    /// Samples `f cos` given `wo`. A sample whose pdf is not positive (a sharp Phong lobe's
+    /// `cos^n` underflowed) or whose weight is not finite is dropped and counted in `guards`:
+    /// the path ends there, as it would for a sample below the surface.
     #[inline]
-    pub fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
-        self.as_bsdf().sample(n, wo, u, u_lobe)
+    pub fn sample(
+        &self,
+        n: Vec3,
+        wo: Vec3,
+        u: Vec2,
+        u_lobe: f32,
+        guards: &mut Guards,
+    ) -> Option<BsdfSample> {
+        let s = self.as_bsdf().sample(n, wo, u, u_lobe)?;
+        if !(s.pdf > 0.0 && s.pdf.is_finite()) {
+            guards.zero_pdf += 1;
+            return None;
+        }
+        if !s.weight.is_finite() {
+            guards.nonfinite_weight += 1;
+            return None;
+        }
+        Some(s)
     }
 
     /// Directional albedo given `wo`.

@@ -145,9 +145,6 @@ impl Bsdf for Phong {
             return None;
         }
         let pdf = self.pdf(n, wi, wo);
-        if !(pdf > 0.0) {
-            return None;
-        }
         let f = self.eval(n, wi, wo);
         Some(BsdfSample {
             wi,

@@ -14,7 +14,7 @@
 //! non-finite numbers.
 
 use super::procedural::Procedural;
-use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial};
+use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial, SkippedTriangles};
 use crate::material::{Dielectric, Lambert, Material, Mirror, Phong};
 use anyhow::{anyhow, bail, Context, Result};
 use glam::Vec3;
@@ -198,6 +198,7 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
             &indices,
         );
     }
+    scene.drop_duplicate_triangles();
     scene.camera = camera;
     scene.point_lights = file.point_lights;
     scene.defaults = file.render;
@@ -451,7 +452,7 @@ fn load_obj(
         defaults: RenderDefaults::default(),
         bounds_min: Vec3::splat(f32::INFINITY),
         bounds_max: Vec3::splat(f32::NEG_INFINITY),
-        skipped_degenerate: 0,
+        skipped: SkippedTriangles::default(),
     };
     for model in &models {
         let mesh = &model.mesh;

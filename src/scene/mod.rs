@@ -82,25 +82,87 @@ pub struct Scene {
     pub defaults: RenderDefaults,
     pub bounds_min: Vec3,
     pub bounds_max: Vec3,
-    /// Zero-area (or non-finite-area) triangles dropped at load time.
-    pub skipped_degenerate: usize,
+    /// Triangles dropped at load time, by reason.
+    pub skipped: SkippedTriangles,
 }
 
+/// Triangles the loader dropped, by reason. Each would otherwise give a normal that rounding
+/// decides, or hits that the backend breaks arbitrarily.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct SkippedTriangles {
+    /// Zero or non-finite area.
+    pub degenerate: usize,
+    /// Slivers: height below [`SLIVER_RATIO`] of the longest edge.
+    pub sliver: usize,
+    /// Exact duplicates of an earlier triangle (the same three vertex positions).
+    pub duplicate: usize,
+}
+
+/// Keeps the elements of `v` whose flag in `keep` is set.
+fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
+    let mut flags = keep.iter();
+    v.retain(|_| *flags.next().expect("one flag per element"));
+}
+
+/// A triangle whose height is below this fraction of its longest edge is a sliver: f32 vertex
+/// rounding (6e-8 relative) then moves its normal by more than a degree, and its area is nil.
+pub const SLIVER_RATIO: f64 = 1e-5;
+
 impl Scene {
-    /// Adds a triangle of existing vertices, or counts it as skipped if its area is zero.
+    /// Adds a triangle of existing vertices, or counts it as skipped if it is degenerate or a
+    /// sliver. The normal and area are computed in f64, so tiny but well-shaped triangles keep
+    /// a unit normal.
     pub(crate) fn push_triangle(&mut self, idx: [u32; 3], material: u32, object: u32) {
-        let [a, b, c] = idx.map(|i| self.positions[i as usize]);
+        let [a, b, c] = idx.map(|i| self.positions[i as usize].as_dvec3());
         let cross = (b - a).cross(c - a);
-        let area = 0.5 * cross.length();
+        let twice_area = cross.length();
+        let area = (0.5 * twice_area) as f32;
         if !(area > 0.0 && area.is_finite()) {
-            self.skipped_degenerate += 1;
+            self.skipped.degenerate += 1;
+            return;
+        }
+        let longest2 = (b - a)
+            .length_squared()
+            .max((c - b).length_squared())
+            .max((a - c).length_squared());
+        // height / longest edge = 2 area / longest^2.
+        if twice_area < SLIVER_RATIO * longest2 {
+            self.skipped.sliver += 1;
             return;
         }
         self.indices.push(idx);
-        self.normals.push(cross.normalize());
+        self.normals.push((cross / twice_area).as_vec3());
         self.areas.push(area);
         self.tri_material.push(material);
         self.tri_object.push(object);
+    }
+
+    /// Drops every triangle whose three vertex positions (in any order) repeat an earlier
+    /// triangle's: coincident copies make the backend pick a hit arbitrarily and would count
+    /// an emitter twice in light sampling while a ray sees it once.
+    pub(crate) fn drop_duplicate_triangles(&mut self) {
+        let mut seen = std::collections::HashSet::with_capacity(self.indices.len());
+        let mut keep = Vec::with_capacity(self.indices.len());
+        for idx in &self.indices {
+            // (+ 0.0 makes -0.0 and 0.0 one key.)
+            let mut key = idx.map(|i| {
+                self.positions[i as usize]
+                    .to_array()
+                    .map(|x| (x + 0.0).to_bits())
+            });
+            key.sort_unstable();
+            keep.push(seen.insert(key));
+        }
+        let dropped = keep.iter().filter(|k| !**k).count();
+        if dropped == 0 {
+            return;
+        }
+        self.skipped.duplicate += dropped;
+        retain_flagged(&mut self.indices, &keep);
+        retain_flagged(&mut self.normals, &keep);
+        retain_flagged(&mut self.areas, &keep);
+        retain_flagged(&mut self.tri_material, &keep);
+        retain_flagged(&mut self.tri_object, &keep);
     }
 
     /// Appends a mesh as a new object with one material.

@@ -89,7 +89,7 @@ pub fn first_vertex(
             break;
         }
         let u_lobe = rng.uniform();
-        let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe) else {
+        let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe, &mut counters.guards) else {
             break;
         };
         beta *= s.weight;
@@ -125,7 +125,7 @@ pub fn gather_classes(
         ..Classes::default()
     };
     let u_lobe = rng.uniform();
-    let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe) else {
+    let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe, &mut counters.guards) else {
         return out;
     };
     let q = bsdf.continuation();
@@ -162,7 +162,8 @@ pub fn gather_classes(
             return out;
         }
         let u_lobe = rng.uniform();
-        let Some(sd) = bsdf_y.sample(y.n, wo_y, rng.uniform2(), u_lobe) else {
+        let Some(sd) = bsdf_y.sample(y.n, wo_y, rng.uniform2(), u_lobe, &mut counters.guards)
+        else {
             return out;
         };
         beta *= sd.weight;

@@ -26,8 +26,12 @@ use glam::Vec3;
 /// Longest chain of Dirac bounces followed from the camera (or from a gathering sample).
 pub const MAX_DIRAC_CHAIN: u32 = 16;
 
-/// Safety cap on path length in the path tracer (hits are counted and reported).
-pub const MAX_PATH_LENGTH: u32 = 1024;
+/// Safety cap on path length, for camera, light and normalisation walks (hits are counted and
+/// reported). Roulette continues with `q` = albedo, so in a closed scene of albedo `a` a path
+/// outlives `L` bounces with probability `a^L`: 65536 truncates a white furnace of albedo 0.999
+/// by e^-65 (1024 would cut 36% of its paths) and one of 0.9999 by 0.14%. Only scenes whose
+/// radiance is infinite (albedo 1, closed) hit the cap routinely.
+pub const MAX_PATH_LENGTH: u32 = 1 << 16;
 
 /// End of a shadow segment's parametric interval: its direction spans the whole (offset)
 /// segment, so `[0, 1)` less a sliver keeps the target surface out.

@@ -33,7 +33,10 @@ pub fn escaped_share(
     let mut escaped = 0u32;
     for _ in 0..rays {
         let u_lobe = rng.uniform();
-        match x.bsdf.sample(x.n, x.wo, rng.uniform2(), u_lobe) {
+        match x
+            .bsdf
+            .sample(x.n, x.wo, rng.uniform2(), u_lobe, &mut counters.guards)
+        {
             None => escaped += 1,
             Some(s) => {
                 counters.rays.normalize += 1;
@@ -156,7 +159,7 @@ fn walk(
     let mut bsdf = &ctx.scene.material(x).bsdf;
     for _ in 0..MAX_PATH_LENGTH {
         let u_lobe = rng.uniform();
-        let Some(s) = bsdf.sample(at.n, wo, rng.uniform2(), u_lobe) else {
+        let Some(s) = bsdf.sample(at.n, wo, rng.uniform2(), u_lobe, &mut counters.guards) else {
             return false;
         };
         counters.rays.normalize += 1;

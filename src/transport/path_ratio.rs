@@ -107,8 +107,9 @@ impl PathRatio {
     /// Arrives at the stored vertex `z_j` (`j` = [`PathRatio::bounce`]): `cos_here` is the cosine
     /// at `z_j` of the arriving segment, `dist2` its squared length (used for `j = 1` only),
     /// `q` and `v` the vertex's roulette probability and light visibility. Returns the value
-    /// to store: `r_y(x) / (t_k * pdf_rev(zk))`.
-    pub fn arrive(&mut self, cos_here: f64, dist2: f64, q: f64, v: f64) -> f64 {
+    /// to store: `r_y(x) / (t_k * pdf_rev(zk))`, or `None` if it is not finite (the ratio is
+    /// then 0 from here on, and the caller counts the guard).
+    pub fn arrive(&mut self, cos_here: f64, dist2: f64, q: f64, v: f64) -> Option<f64> {
         let value = if !(cos_here > 0.0) {
             0.0
         } else if self.bounce == 1 {
@@ -136,7 +137,7 @@ impl PathRatio {
             self.prefix * qg * self.depart_cos / (self.depart_q * self.depart_pdf * cos_here)
         };
         self.last = if value.is_finite() { value } else { 0.0 };
-        self.last
+        value.is_finite().then_some(value)
     }
 
     /// Leaves the last stored vertex with a BSDF sample: `pdf_fwd` of the new direction given
@@ -179,7 +180,7 @@ mod tests {
         let mut r = PathRatio::new(GatherModel::RrConnect, start);
         let (cos1, d2) = (0.6, 4.0);
         let q = [0.7, 0.5, 0.9, 0.3];
-        let v1 = r.arrive(cos1, d2, q[0], 1.0);
+        let v1 = r.arrive(cos1, d2, q[0], 1.0).unwrap();
         let s1 = start.pdf_direction * cos1 / d2;
         assert!((v1 - (1.0 - q[0]) / s1).abs() < 1e-12 * v1);
         let mut cos_in = cos1;
@@ -188,7 +189,7 @@ mod tests {
             let cos_out = 0.3 + 0.1 * j as f64;
             r.depart(cos_out / PI, cos_out, q[j - 1], cos_in / PI);
             cos_in = 0.45 + 0.05 * j as f64;
-            let v = r.arrive(cos_in, 1e6, q[j], 1.0);
+            let v = r.arrive(cos_in, 1e6, q[j], 1.0).unwrap();
             // Folding pdf_rev(zk) = cos_in/pi, the product is the end terms times q(zk)/q(z1).
             let expected = (1.0 - q[0]) / s1 * q[j] / q[0] / cos_in * PI;
             assert!(
@@ -207,9 +208,9 @@ mod tests {
         };
         let mut r = PathRatio::new(GatherModel::RrConnect, start);
         r.pass_dirac();
-        assert_eq!(r.arrive(0.5, 1.0, 0.5, 1.0), 0.0);
+        assert_eq!(r.arrive(0.5, 1.0, 0.5, 1.0).unwrap(), 0.0);
         r.depart(0.5 / PI, 0.5, 0.5, 0.5 / PI);
-        assert_eq!(r.arrive(0.5, 1.0, 0.5, 1.0), 0.0);
+        assert_eq!(r.arrive(0.5, 1.0, 0.5, 1.0).unwrap(), 0.0);
     }
 
     #[test]
@@ -222,12 +223,18 @@ mod tests {
         let (q, v) = (0.6, 0.25);
         let mut a = PathRatio::new(GatherModel::RrConnect, start);
         let mut b = PathRatio::new(GatherModel::ContinueOccluded, start);
-        let (va, vb) = (a.arrive(0.5, 2.0, q, v), b.arrive(0.5, 2.0, q, v));
+        let (va, vb) = (
+            a.arrive(0.5, 2.0, q, v).unwrap(),
+            b.arrive(0.5, 2.0, q, v).unwrap(),
+        );
         // Termination (1 - q) becomes (1 - q) v.
         assert!((vb - va * v).abs() < 1e-12);
         a.depart(0.5 / PI, 0.5, q, 0.5 / PI);
         b.depart(0.5 / PI, 0.5, q, 0.5 / PI);
-        let (wa, wb) = (a.arrive(0.5, 2.0, q, v), b.arrive(0.5, 2.0, q, v));
+        let (wa, wb) = (
+            a.arrive(0.5, 2.0, q, v).unwrap(),
+            b.arrive(0.5, 2.0, q, v).unwrap(),
+        );
         // Continuation q becomes q + (1 - q)(1 - v) at the new vertex.
         let ratio = (q + (1.0 - q) * (1.0 - v)) / q;
         assert!((wb / wa - v * ratio).abs() < 1e-12);

@@ -93,7 +93,7 @@ pub fn radiance(
         }
         let u_lobe = rng.uniform();
         let u = rng.uniform2();
-        let Some(s) = bsdf.sample(x.n, wo, u, u_lobe) else {
+        let Some(s) = bsdf.sample(x.n, wo, u, u_lobe, &mut counters.guards) else {
             break;
         };
         let q = bsdf.continuation();

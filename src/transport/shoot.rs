@@ -135,7 +135,12 @@ fn shoot_path(
                     1.0
                 };
                 let dist2 = (z.p - from).length_squared() as f64;
-                let mut value = ratio.arrive(cos_here as f64, dist2, q as f64, v);
+                let mut value = ratio
+                    .arrive(cos_here as f64, dist2, q as f64, v)
+                    .unwrap_or_else(|| {
+                        counters.guards.nonfinite_ratio += 1;
+                        0.0
+                    });
                 // Lambert: pdf_rev(zk) = cos(w_in)/pi does not depend on x; fold it in now.
                 if settings.model.needs_reverse_pdf(bounce) && !bsdf.is_glossy() {
                     value *= (cos_here / std::f32::consts::PI) as f64;
@@ -154,7 +159,7 @@ fn shoot_path(
             }
         }
         let u_lobe = rng.uniform();
-        let Some(s) = bsdf.sample(z.n, w_in, rng.uniform2(), u_lobe) else {
+        let Some(s) = bsdf.sample(z.n, w_in, rng.uniform2(), u_lobe, &mut counters.guards) else {
             return;
         };
         if !(rng.uniform() < q) {

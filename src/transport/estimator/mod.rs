@@ -224,6 +224,9 @@ impl PixelEstimator for VplPass<'_> {
                 density /= p_obj;
             }
         }
+        if density == 0.0 && g.sum != Vec3::ZERO {
+            counters.guards.zero_denominator += 1;
+        }
         PixelSample {
             direct: plain,
             indirect: beta * g.sum,
