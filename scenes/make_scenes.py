@@ -615,8 +615,10 @@ AJAR_CAMERA = dict(position=(100.0, 300.0, 40.0), look_at=(300.0, 130.0, 610.0),
 
 
 class Scene:
-    def __init__(self, name, comment, purpose, camera, closed=False):
+    def __init__(self, name, comment, purpose, camera, closed=False, subdir=None):
         self.name = name
+        self.dir = f"{subdir}/{name}" if subdir else name  # relative to scenes/
+        self.skipped = {"degenerate": 0, "sliver": 0, "duplicate": 0}  # the loader must drop
         self.comment = comment  # one line, top of scene.toml
         self.purpose = purpose  # for the README
         self.camera = camera
@@ -734,9 +736,9 @@ class Scene:
 
     def files(self):
         return {
-            f"{self.name}/scene.toml": self.scene_toml(),
-            f"{self.name}/{self.name}.obj": self.obj(),
-            f"{self.name}/{self.name}.mtl": self.mtl(),
+            f"{self.dir}/scene.toml": self.scene_toml(),
+            f"{self.dir}/{self.name}.obj": self.obj(),
+            f"{self.dir}/{self.name}.mtl": self.mtl(),
         }
 
 
@@ -890,22 +892,7 @@ def make_scenes():
     scenes.append(s)
 
     for name, a in [("furnace", 0.5), ("furnace-0.9", 0.9)]:
-        expected = 1.0 / (1.0 - a)
-        s = Scene(name,
-                  f"White furnace: closed cube of side 2, every face Le = 1 and Lambert albedo "
-                  f"{a:g}; every pixel must be {expected:g}.",
-                  f"Closed cube (side 2, centred at the origin, camera at its centre), every face "
-                  f"emitting Le = 1 inward with Lambert albedo {a:g}: the radiance is "
-                  f"Le / (1 - a) = {expected:g} in every pixel and channel.",
-                  FURNACE_CAMERA, closed=True)
-        s.material("furnace", emitter((a, a, a), (1.0, 1.0, 1.0)))
-        for axis, label in enumerate("xyz"):
-            for sign in (1.0, -1.0):
-                face = cube_face(axis, sign)
-                inward = tuple(-sign if i == axis else 0.0 for i in range(3))
-                check_exact_normal(f"{name} face {label}", face, inward)
-                s.add(f"{'p' if sign > 0 else 'n'}{label}", "furnace", [face])
-        scenes.append(s)
+        scenes.append(furnace(name, a))
 
     s = Scene("ajar-door",
               "Two rooms joined by a doorway whose door stands 6 degrees ajar; the only light "
@@ -931,7 +918,198 @@ def make_scenes():
                 (370.0, 494.0, 990.0)]
     s.check = check_ajar_door
     scenes.append(s)
+    return scenes + make_stiff_scenes()
+
+
+def quad_area(face):
+    return sum(0.5 * length(cross(sub(t[1], t[0]), sub(t[2], t[0]))) for t in triangles_of(face))
+
+
+def ceiling_light(centre, side, y=548.7):
+    """A square light of the given side centred at (centre[0], y, centre[1]), facing down."""
+    (cx, cz), h = centre, side / 2.0
+    face = [(cx + h, y, cz - h), (cx + h, y, cz + h), (cx - h, y, cz + h), (cx - h, y, cz - h)]
+    check_facing("light", face, (0, -1, 0), min_cos=1.0 - 1e-12)
+    return face
+
+
+def make_stiff_scenes():
+    """The stiff set of DESIGN.md section 9, under scenes/stiff/. Cases that are transformations
+    of another scene (Le x 1e-10 and 1e10, geometry x 1e-3 and 1e4, no emitter) are generated
+    in tests/stiff.rs instead."""
+    scenes = []
+    stiff = "stiff"
+
+    s = Scene("crease",
+              "Crease: two perpendicular planes meeting along the x axis, lit by a small light "
+              "above; metres.",
+              "Two perpendicular Lambert planes (albedo 0.8, 2 m x 2 m) meeting in a crease along "
+              "the x axis, a 0.2 m light 1.5 m above the floor facing down, the camera looking "
+              "into the crease: VPLs arbitrarily close to receivers on the other plane "
+              "(corner spikes, DESIGN.md 6.1).",
+              dict(position=(0.0, 0.6, 2.5), look_at=(0.0, 0.2, 0.0), up=(0.0, 1.0, 0.0),
+                   fov=50.0, width=64, height=64), subdir=stiff)
+    s.material("white", lambert((0.8, 0.8, 0.8)))
+    s.material("light", emitter(BLACK, (10.0, 10.0, 10.0)))
+    floor = [(-1.0, 0.0, 0.0), (-1.0, 0.0, 2.0), (1.0, 0.0, 2.0), (1.0, 0.0, 0.0)]
+    wall = [(-1.0, 0.0, 0.0), (1.0, 0.0, 0.0), (1.0, 2.0, 0.0), (-1.0, 2.0, 0.0)]
+    check_exact_normal("crease floor", floor, (0.0, 1.0, 0.0))
+    check_exact_normal("crease wall", wall, (0.0, 0.0, 1.0))
+    s.add("floor", "white", [floor])
+    s.add("wall", "white", [wall])
+    light = [(0.1, 1.5, 0.9), (0.1, 1.5, 1.1), (-0.1, 1.5, 1.1), (-0.1, 1.5, 0.9)]
+    check_exact_normal("crease light", light, (0.0, -1.0, 0.0))
+    s.add("light", "light", [light])
+    scenes.append(s)
+
+    # The Cornell box's five walls, for the tiny light's "1e-6 of the box's area".
+    box_area = sum(quad_area(f) for f in (FLOOR, CEILING, BACK, RIGHT, LEFT))
+    side = math.sqrt(1e-6 * box_area)
+    ke = clean(scale(LIGHT_KE, quad_area(LIGHT) / (side * side)), 6)
+    s = Scene("tiny-light",
+              f"Cornell box whose light is a {side:.2f} mm square (1e-6 of the box's area) of "
+              f"the same power.",
+              f"The Cornell box with its light shrunk to a {side:.3f} mm square, 1e-6 of the "
+              f"walls' area, with Ke scaled by {quad_area(LIGHT) / side ** 2:.4g} so that its "
+              f"power is unchanged: a nearly point-like area light, Le ~ {ke[0]:.3g}.",
+              CORNELL_CAMERA, subdir=stiff)
+    cornell_base(s, area_light=False)
+    s.material("light", emitter(BLACK, ke))
+    s.add("light", "light", [ceiling_light((278.0, 279.5), side)])
+    scenes.append(s)
+
+    big = 1e5
+    s = Scene("huge-light",
+              "Cornell box without a ceiling under a 100 m x 100 m light (Le 1) just above the "
+              "walls.",
+              "The Cornell box without its ceiling and its small light, under a square light of "
+              "side 100 m (Le = 1) 1 mm above the walls, facing down: almost every light path "
+              "starts far from the box and never reaches it; NEE samples a light 3e4 times the "
+              "box's size.",
+              CORNELL_CAMERA, subdir=stiff)
+    s.material("white", lambert(WHITE))
+    s.material("red", lambert(RED))
+    s.material("green", lambert(GREEN))
+    s.material("sky", emitter(BLACK, (1.0, 1.0, 1.0)))
+    s.add("floor", "white", [FLOOR])
+    s.add("back", "white", [BACK])
+    s.add("right", "green", [RIGHT])
+    s.add("left", "red", [LEFT])
+    s.add("short_block", "white", BLOCKS["short_block"])
+    s.add("tall_block", "white", BLOCKS["tall_block"])
+    s.add("sky", "sky", [ceiling_light((278.0, 279.6), big, y=549.8)])
+    scenes.append(s)
+
+    s = Scene("light-away",
+              "Cornell box whose light hangs below the floor, facing down: no light reaches "
+              "anything.",
+              "The Cornell box with its light 10 mm below the floor, facing down and away from "
+              "everything: every light path escapes, no VPL is stored, and every pixel must be "
+              "exactly 0 (the light's back is black).",
+              CORNELL_CAMERA, subdir=stiff)
+    cornell_base(s, area_light=False)
+    s.material("light", emitter(BLACK, LIGHT_KE))
+    s.add("light", "light", [ceiling_light((278.0, 279.5), 100.0, y=-10.0)])
+    scenes.append(s)
+
+    s = Scene("black",
+              "Cornell box with albedo 0 everywhere: only the light itself is visible.",
+              "The Cornell box with Kd = 0 on every surface: no light is reflected, so every "
+              "pixel that does not see the light is exactly 0; VPLs carry power but reflect none.",
+              CORNELL_CAMERA, subdir=stiff)
+    s.material("black", lambert(BLACK))
+    s.material("light", emitter(BLACK, LIGHT_KE))
+    for obj, face in [("floor", FLOOR), ("ceiling", CEILING), ("back", BACK),
+                      ("right", RIGHT), ("left", LEFT)]:
+        s.add(obj, "black", [face])
+    s.add("light", "light", [LIGHT])
+    s.add("short_block", "black", BLOCKS["short_block"])
+    s.add("tall_block", "black", BLOCKS["tall_block"])
+    scenes.append(s)
+
+    s = Scene("grazing",
+              "Empty Cornell box seen by a camera 0.01 mm above the floor, looking along it.",
+              "The empty Cornell box seen from 0.01 mm above the floor, looking along it: the "
+              "floor is hit at angles down to 1e-5 rad. It is lit directly everywhere, so a "
+              "black floor pixel is self-intersection (acne).",
+              dict(position=(278.0, 0.01, 20.0), look_at=(278.0, 0.01, 559.2),
+                   up=(0.0, 1.0, 0.0), fov=60.0, width=64, height=64), subdir=stiff)
+    cornell_base(s, blocks=False)
+    scenes.append(s)
+
+    s = Scene("degenerate",
+              "Empty Cornell box plus triangles the loader must drop: zero-area, slivers and "
+              "duplicates.",
+              "The empty Cornell box followed by an object of triangles the loader drops and "
+              "counts: 3 of zero area (repeated or collinear vertices), 2 slivers (height 3.3e-6 "
+              "of the longest edge) and 4 duplicates of the floor (same and reversed winding). "
+              "It must render exactly like `cornell-empty`.",
+              CORNELL_CAMERA, subdir=stiff)
+    cornell_base(s, blocks=False)
+    a, b, c = (100.0, 100.0, 100.0), (400.0, 100.0, 300.0), (250.0, 100.0, 200.0)
+    # Heights of 2^-10 mm over a 300 mm edge (ratio 3.3e-6), exact in f32 and in decimal.
+    e, f = (100.0, 100.0, 100.0), (400.0, 100.0, 100.0)
+    faces = [
+        [a, a, b],  # repeated vertex
+        [a, b, (250.0, 100.0, 200.0)],  # collinear: c is the midpoint of a-b
+        [(10.0, 10.0, 10.0), (20.0, 20.0, 20.0), (30.0, 30.0, 30.0)],
+        [e, (250.0, 100.0 + 2.0 ** -10, 100.0), f],
+        [f, (250.0, 100.0 - 2.0 ** -10, 100.0), e],
+    ]
+    assert c == (250.0, 100.0, 200.0)
+    floor_tris = triangles_of(FLOOR)
+    faces += [list(t) for t in floor_tris]
+    faces += [list(reversed(t)) for t in floor_tris]
+    s.add("dropped", "white", faces)
+    s.skipped = {"degenerate": 3, "sliver": 2, "duplicate": 4}
+    scenes.append(s)
+
+    s = Scene("phong-extremes",
+              "Cornell box with modified Phong exponents 1 (short block), 1e4 (tall block) and "
+              "1e6 (back wall).",
+              "The Cornell box with modified Phong blocks and back wall: Ns = 1 on the short "
+              "block (Kd 0.3, Ks 0.6), 1e4 on the tall block and 1e6 on the back wall (Kd 0.1, "
+              "Ks 0.85): cos^n from smooth to nearly mirror, glossy VPLs and their pdfs.",
+              CORNELL_CAMERA, subdir=stiff)
+    s.material("white", lambert(WHITE))
+    s.material("red", lambert(RED))
+    s.material("green", lambert(GREEN))
+    s.material("light", emitter(BLACK, LIGHT_KE))
+    s.material("phong1", phong((0.3, 0.3, 0.3), (0.6, 0.6, 0.6), 1.0))
+    s.material("phong1e4", phong((0.1, 0.1, 0.1), (0.85, 0.85, 0.85), 1e4))
+    s.material("phong1e6", phong((0.1, 0.1, 0.1), (0.85, 0.85, 0.85), 1e6))
+    for obj, mat, face in [("floor", "white", FLOOR), ("ceiling", "white", CEILING),
+                           ("back", "phong1e6", BACK), ("right", "green", RIGHT),
+                           ("left", "red", LEFT), ("light", "light", LIGHT)]:
+        s.add(obj, mat, [face])
+    s.add("short_block", "phong1", BLOCKS["short_block"])
+    s.add("tall_block", "phong1e4", BLOCKS["tall_block"])
+    scenes.append(s)
+
+    for name, a in [("furnace-0.999", 0.999), ("furnace-black", 0.0)]:
+        scenes.append(furnace(name, a, subdir=stiff))
     return scenes
+
+
+def furnace(name, a, subdir=None):
+    """White furnace: the closed cube [-1, 1]^3, every face emitting Le = 1 inward with Lambert
+    albedo `a`, the camera at the centre."""
+    expected = 1.0 / (1.0 - a)
+    s = Scene(name,
+              f"White furnace: closed cube of side 2, every face Le = 1 and Lambert albedo "
+              f"{a:g}; every pixel must be {expected:g}.",
+              f"Closed cube (side 2, centred at the origin, camera at its centre), every face "
+              f"emitting Le = 1 inward with Lambert albedo {a:g}: the radiance is "
+              f"Le / (1 - a) = {expected:g} in every pixel and channel.",
+              FURNACE_CAMERA, closed=True, subdir=subdir)
+    s.material("furnace", emitter((a, a, a), (1.0, 1.0, 1.0)))
+    for axis, label in enumerate("xyz"):
+        for sign in (1.0, -1.0):
+            face = cube_face(axis, sign)
+            inward = tuple(-sign if i == axis else 0.0 for i in range(3))
+            check_exact_normal(f"{name} face {label}", face, inward)
+            s.add(f"{'p' if sign > 0 else 'n'}{label}", "furnace", [face])
+    return s
 
 
 def cube_face(axis, sign):
@@ -959,7 +1137,7 @@ MTL_KEYS = {"newmtl", "Kd", "Ks", "Ns", "Ni", "Ke", "illum"}
 
 def parse_back(scene, files):
     """Parses the generated text and returns (triangles with material, materials)."""
-    toml = tomllib.loads(files[f"{scene.name}/scene.toml"])
+    toml = tomllib.loads(files[f"{scene.dir}/scene.toml"])
     assert set(toml) <= TOML_TOP and {"mesh", "camera"} <= set(toml), toml.keys()
     assert set(toml["camera"]) == TOML_CAMERA
     for pl in toml.get("point_light", []):
@@ -967,7 +1145,7 @@ def parse_back(scene, files):
     assert toml["mesh"] == f"{scene.name}.obj"
 
     materials, current = {}, None
-    for line in files[f"{scene.name}/{scene.name}.mtl"].splitlines():
+    for line in files[f"{scene.dir}/{scene.name}.mtl"].splitlines():
         if not line:
             continue
         key, *args = line.split()
@@ -994,7 +1172,8 @@ def parse_back(scene, files):
             assert "Ks" in m, name
 
     verts, tris, mat = [], [], None
-    lines = files[f"{scene.name}/{scene.name}.obj"].splitlines()
+    seen, skipped = set(), {"degenerate": 0, "sliver": 0, "duplicate": 0}
+    lines = files[f"{scene.dir}/{scene.name}.obj"].splitlines()
     assert lines[0] == f"mtllib {scene.name}.mtl"
     for line in lines:
         if not line:
@@ -1011,10 +1190,33 @@ def parse_back(scene, files):
             idx = [int(a) for a in args]
             assert len(idx) in (3, 4) and all(1 <= i <= len(verts) for i in idx), line
             for t in triangles_of([verts[i - 1] for i in idx]):
-                area = 0.5 * length(cross(sub(t[1], t[0]), sub(t[2], t[0])))
-                assert area > 0.0, f"degenerate triangle in {scene.name}: {t}"
-                tris.append((mat, t))
+                reason = skip_reason(t, seen)
+                if reason is None:
+                    tris.append((mat, t))
+                else:
+                    skipped[reason] += 1
+    assert skipped == scene.skipped, f"{scene.name}: the loader will drop {skipped}, " \
+        f"expected {scene.skipped}"
     return toml, tris, materials
+
+
+SLIVER_RATIO = 1e-5  # as scene::SLIVER_RATIO in the renderer
+
+
+def skip_reason(t, seen):
+    """Why the loader drops triangle `t` (None: it keeps it), mirroring Scene::push_triangle
+    and drop_duplicate_triangles; `seen` holds the kept triangles' vertex sets."""
+    twice_area = length(cross(sub(t[1], t[0]), sub(t[2], t[0])))
+    if twice_area == 0.0:
+        return "degenerate"
+    longest2 = max(dot(e, e) for e in (sub(t[1], t[0]), sub(t[2], t[1]), sub(t[0], t[2])))
+    if twice_area < SLIVER_RATIO * longest2:
+        return "sliver"
+    key = tuple(sorted(t))
+    if key in seen:
+        return "duplicate"
+    seen.add(key)
+    return None
 
 
 def ray_triangle(o, d, t):
@@ -1192,7 +1394,7 @@ def readme(scenes, counts):
     ]
     for s in scenes:
         tris, emissive = counts[s.name]
-        lines.append(f"| `{s.name}` | {tris} | {emissive} | {len(s.point_lights)} | {s.purpose} |")
+        lines.append(f"| `{s.dir}` | {tris} | {emissive} | {len(s.point_lights)} | {s.purpose} |")
     lines += [
         "",
         "## Geometry notes",

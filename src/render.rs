@@ -482,6 +482,7 @@ pub fn render_with(
     let t_render = Instant::now();
     pool.install(|| {
         for pass in (0..config.passes).filter(|&p| owned(p)) {
+            let vpls_before = counters.vpls;
             let pixel_estimator = estimator.begin_pass(&ctx, config.seed, pass, &mut counters);
             let results: Vec<(Vec<PixelSample>, Counters)> = tiles
                 .par_iter()
@@ -529,7 +530,10 @@ pub fn render_with(
                 }
             }
             acc.add_pass(pass, &pass_samples);
-            stats.pass_means.push(pass_mean(&pass_samples));
+            stats.pass_means.push(PassMeans {
+                vpls: counters.vpls - vpls_before,
+                ..pass_mean(&pass_samples)
+            });
             let points = counters.gather_points - before.gather_points;
             if points > 0 {
                 stats

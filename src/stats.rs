@@ -187,6 +187,8 @@ pub struct PassMeans {
     pub plain: [f64; 3],
     /// The weighted part, each pixel divided by its own denominator of the pass.
     pub weighted: [f64; 3],
+    /// VPLs the pass stored (0 for methods without VPLs).
+    pub vpls: u64,
 }
 
 impl PassMeans {
