@@ -462,6 +462,18 @@ pub fn render_with(
         ));
     }
 
+    if config.method == Method::WisPath
+        && config.vpl.gather_model == GatherModel::NoRr
+        && !scene.point_lights.is_empty()
+    {
+        stats.warnings.push(format!(
+            "{}: wis-path --gather-model no-rr cannot weight light from point lights (a \
+             BSDF-sampled walk never hits one): that indirect light gets D = 0 and is lost \
+             (counted as zero_denominator); use rr-connect",
+            scene.name
+        ));
+    }
+
     let ctx = Context {
         scene,
         accel: accel.as_ref() as &dyn Accel,

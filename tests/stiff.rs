@@ -1,10 +1,14 @@
-//! Stiff cases of DESIGN.md section 9 (part of them): linearity in the emission, invariance
-//! under scaling of the geometry, and a scene without emitters.
+//! Stiff cases of DESIGN.md section 9: every method finite on every scene (the stiff scenes of
+//! `scenes/stiff/` included), linearity in the emission, invariance under scaling of the
+//! geometry, a scene without emitters, and one check per stiff scene of what it must give.
+//! The furnaces are in `tests/furnace.rs`; VPLs 1e-6 from receivers at a crease in
+//! `tests/weights.rs`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use wisp::metrics::errors;
-use wisp::render::{render, Method, RenderConfig, RenderOutput};
+use wisp::render::{render, Method, Normalize, RenderConfig, RenderOutput, VplOptions};
 use wisp::scene::{load_scene, Scene};
+use wisp::transport::path_ratio::GatherModel;
 
 const METHODS: [Method; 4] = [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath];
 
@@ -121,5 +125,310 @@ fn a_scene_without_emitters_is_black_with_a_warning() {
             method.name(),
             out.stats.warnings
         );
+    }
+}
+
+fn scenes_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+}
+
+fn stiff(name: &str, size: u32) -> Scene {
+    let mut scene = load_scene(&scenes_root().join("stiff").join(name)).unwrap();
+    scene.camera = scene.camera.with_resolution(size, size).unwrap();
+    scene
+}
+
+/// Every scene directory under `scenes/` and `scenes/stiff/`.
+fn every_scene() -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    for root in [scenes_root(), scenes_root().join("stiff")] {
+        for entry in std::fs::read_dir(root).unwrap() {
+            let path = entry.unwrap().path();
+            if path.join("scene.toml").exists() {
+                dirs.push(path);
+            }
+        }
+    }
+    dirs.sort();
+    dirs
+}
+
+/// Every method and every option that changes the arithmetic.
+fn every_configuration() -> Vec<(String, Method, VplOptions)> {
+    let base = VplOptions::default();
+    let mut out = vec![
+        ("pt".to_string(), Method::Pt, base.clone()),
+        ("ao".into(), Method::Ao, base.clone()),
+        ("normals".into(), Method::Normals, base.clone()),
+        ("vpl".into(), Method::Vpl, base.clone()),
+        (
+            "vpl --clamp 0.01".into(),
+            Method::Vpl,
+            VplOptions {
+                clamp: Some(0.01),
+                ..base.clone()
+            },
+        ),
+    ];
+    for normalize in [Normalize::None, Normalize::Escape, Normalize::Object] {
+        out.push((
+            format!("wis-step --normalize {normalize:?}"),
+            Method::WisStep,
+            VplOptions {
+                normalize,
+                ..base.clone()
+            },
+        ));
+    }
+    out.push((
+        "wis-step --boundary-probes 0".into(),
+        Method::WisStep,
+        VplOptions {
+            boundary_probes: 0,
+            ..base.clone()
+        },
+    ));
+    for model in [
+        GatherModel::RrConnect,
+        GatherModel::ContinueOccluded,
+        GatherModel::NoRr,
+    ] {
+        for normalize in [Normalize::Escape, Normalize::Object] {
+            out.push((
+                format!("wis-path --gather-model {model:?} --normalize {normalize:?}"),
+                Method::WisPath,
+                VplOptions {
+                    gather_model: model,
+                    normalize,
+                    ..base.clone()
+                },
+            ));
+        }
+    }
+    out
+}
+
+#[test]
+fn every_method_is_finite_on_every_scene() {
+    let configurations = every_configuration();
+    let mut renders = 0;
+    for dir in every_scene() {
+        let mut scene = load_scene(&dir).unwrap();
+        scene.camera = scene.camera.with_resolution(8, 8).unwrap();
+        for (label, method, vpl) in &configurations {
+            let config = RenderConfig {
+                method: *method,
+                passes: 1,
+                light_paths: 32,
+                seed: 3,
+                vpl: vpl.clone(),
+                ..RenderConfig::default()
+            };
+            let out = render(&scene, &config).unwrap();
+            let what = format!("{} with {label}", dir.display());
+            assert!(
+                out.image
+                    .pixels
+                    .iter()
+                    .all(|p| p.is_finite() && p.min_element() >= 0.0),
+                "{what}: a pixel is negative or not finite"
+            );
+            let s = &out.stats;
+            assert_eq!(s.nonfinite_samples, 0, "{what}: non-finite samples");
+            // Guards that would mean lost precision, not a legitimate edge case.
+            assert_eq!(s.guards.nonfinite_weight, 0, "{what}: {:?}", s.guards);
+            assert_eq!(s.guards.nonfinite_ratio, 0, "{what}: {:?}", s.guards);
+            if s.guards.total() > 0 {
+                println!("{what}: guards {:?}", s.guards);
+            }
+            renders += 1;
+        }
+    }
+    println!("{renders} renders, all finite");
+}
+
+fn quick(scene: &Scene, method: Method, seed: u64) -> RenderOutput {
+    let config = RenderConfig {
+        method,
+        passes: 2,
+        light_paths: 64,
+        seed,
+        ..RenderConfig::default()
+    };
+    render(scene, &config).unwrap()
+}
+
+#[test]
+fn a_light_facing_away_from_everything_gives_a_black_image() {
+    let scene = stiff("light-away", 16);
+    for method in METHODS {
+        let out = quick(&scene, method, 2);
+        assert!(
+            out.image.pixels.iter().all(|p| *p == glam::Vec3::ZERO),
+            "{}",
+            method.name()
+        );
+        if method.uses_vpls() {
+            assert_eq!(out.stats.vpls_per_pass, 0.0, "{}", method.name());
+        }
+    }
+}
+
+#[test]
+fn albedo_zero_reflects_nothing() {
+    // Every pixel that does not see the light is exactly 0; the light's pixels are the same
+    // for every method (the same camera jitter, emission only).
+    let scene = stiff("black", 32);
+    let images: Vec<_> = METHODS.iter().map(|&m| quick(&scene, m, 5).image).collect();
+    let lit = images[0]
+        .pixels
+        .iter()
+        .filter(|p| **p != glam::Vec3::ZERO)
+        .count();
+    assert!(
+        lit > 0 && lit < images[0].pixels.len() / 10,
+        "{lit} pixels see the light"
+    );
+    for (method, image) in METHODS.iter().zip(&images) {
+        assert!(
+            image.pixels == images[0].pixels,
+            "{} differs from pt on a scene that reflects nothing",
+            method.name()
+        );
+    }
+    // A black furnace: emission only, exactly Le in every pixel.
+    let furnace = stiff("furnace-black", 8);
+    for method in METHODS {
+        let out = quick(&furnace, method, 5);
+        assert!(
+            out.image.pixels.iter().all(|p| *p == glam::Vec3::ONE),
+            "{}: a black furnace must be exactly Le",
+            method.name()
+        );
+    }
+}
+
+#[test]
+fn degenerate_triangles_are_dropped_counted_and_change_nothing() {
+    let scene = stiff("degenerate", 32);
+    assert_eq!(
+        (
+            scene.skipped.degenerate,
+            scene.skipped.sliver,
+            scene.skipped.duplicate
+        ),
+        (3, 2, 4)
+    );
+    let mut clean = load_scene(&scenes_root().join("cornell-empty")).unwrap();
+    clean.camera = scene.camera.clone();
+    assert_eq!(scene.triangle_count(), clean.triangle_count());
+    for method in METHODS {
+        let a = quick(&scene, method, 9);
+        let b = quick(&clean, method, 9);
+        assert!(
+            a.image.pixels == b.image.pixels,
+            "{}: dropped triangles changed the image",
+            method.name()
+        );
+        assert_eq!(a.stats.skipped_sliver_triangles, 2);
+        assert_eq!(a.stats.skipped_duplicate_triangles, 4);
+        assert!(
+            a.stats.warnings.iter().any(|w| w.contains("sliver")),
+            "{:?}",
+            a.stats.warnings
+        );
+    }
+}
+
+#[test]
+fn grazing_cameras_show_no_acne() {
+    // 0.01 mm above the floor, looking along it: the floor is lit directly everywhere, so a
+    // floor pixel that is exactly black would be a shadow ray stopped by its own surface.
+    let scene = stiff("grazing", 32);
+    for method in METHODS {
+        let out = quick(&scene, method, 4);
+        let w = out.image.width as usize;
+        let floor_rows = out.image.pixels.len() / w / 2 + 2;
+        let black = out.image.pixels[floor_rows * w..]
+            .iter()
+            .filter(|p| p.max_element() == 0.0)
+            .count();
+        assert_eq!(black, 0, "{}: {black} black floor pixels", method.name());
+    }
+    // Exactly in the plane of the floor, and looking straight down onto it from 1e-4 mm.
+    use glam::Vec3;
+    for (position, look_at, up) in [
+        (
+            Vec3::new(278.0, 0.0, 20.0),
+            Vec3::new(278.0, 0.0, 559.2),
+            Vec3::Y,
+        ),
+        (
+            Vec3::new(278.0, 1e-4, 280.0),
+            Vec3::new(278.0, 0.0, 280.0),
+            Vec3::Z,
+        ),
+    ] {
+        let mut s = scene.clone();
+        s.camera = wisp::scene::Camera::new(position, look_at, up, 60.0, 16, 16).unwrap();
+        for method in METHODS {
+            let out = quick(&s, method, 4);
+            assert!(out.image.pixels.iter().all(|p| p.is_finite()));
+            assert_eq!(out.stats.nonfinite_samples, 0);
+        }
+    }
+}
+
+/// The mean of the rows below the middle (floor and blocks, away from the light).
+fn lower_half_mean(image: &wisp::film::Image) -> [f64; 3] {
+    let w = image.width as usize;
+    let rows = &image.pixels[image.pixels.len() / w / 2 * w..];
+    let mut sum = [0.0f64; 3];
+    for p in rows {
+        for c in 0..3 {
+            sum[c] += p[c] as f64;
+        }
+    }
+    sum.map(|x| x / rows.len() as f64)
+}
+
+#[test]
+fn a_tiny_light_of_the_same_power_lights_the_room_alike() {
+    // 1e-6 of the box's area, Le ~ 1.6e5: the floor and blocks receive (almost) what the full
+    // light gives them; only penumbrae differ. `pt` is compared with the Cornell box's
+    // reference, `wis-step` with itself on the Cornell box (its missing-mass bias is the
+    // box's, not the light's).
+    let size = 32;
+    let reference = wisp::film::Image::read_exr(&scenes_root().join("cornell-box/reference.exr"))
+        .unwrap()
+        .box_downsample(size, size)
+        .unwrap();
+    let mut cornell = load_scene(&scenes_root().join("cornell-box")).unwrap();
+    cornell.camera = cornell.camera.with_resolution(size, size).unwrap();
+    let scene = stiff("tiny-light", size);
+    for method in [Method::Pt, Method::WisStep] {
+        let config = RenderConfig {
+            method,
+            passes: 64,
+            light_paths: 256,
+            seed: 12,
+            ..RenderConfig::default()
+        };
+        let expected = match method {
+            Method::Pt => lower_half_mean(&reference),
+            _ => lower_half_mean(&render(&cornell, &config).unwrap().image),
+        };
+        let got = lower_half_mean(&render(&scene, &config).unwrap().image);
+        for c in 0..3 {
+            let rel = (got[c] - expected[c]) / expected[c];
+            println!("{} channel {c}: {:+.2}%", method.name(), 100.0 * rel);
+            assert!(
+                rel.abs() < 0.03,
+                "{} channel {c}: lower half {} against {}",
+                method.name(),
+                got[c],
+                expected[c]
+            );
+        }
     }
 }

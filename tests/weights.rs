@@ -241,3 +241,124 @@ fn single_step_weighting_is_bounded_however_close_the_vpls() {
         }
     }
 }
+
+/// The crease of `scenes/stiff/crease` (floor `y = 0` facing +y, wall `z = 0` facing +z, both
+/// Lambert 0.8): a receiver on the wall and one VPL on the floor, each `delta / sqrt 2` from
+/// the crease line, so `|x - y| = delta` and both cosines are `1/sqrt 2`. From `delta = 1e-6` to
+/// `0.1` the shadow ray must not be stopped by either plane, the unweighted contribution must
+/// follow `1/delta^2` (and the clamped one its clamped formula), and both WIS estimates must
+/// not depend on `delta` at all: `c_y / D` is distance-free (DESIGN.md 6.1).
+#[test]
+fn vpls_a_micron_from_the_receiver_across_a_crease() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/stiff/crease");
+    let mut scene = load_scene(&dir).unwrap();
+    // Rotated off the axes, so that points on the planes are not exactly representable and an
+    // origin without its offset lies on either side of its own surface.
+    let rotation = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.3, 0.7, 0.2);
+    for p in &mut scene.positions {
+        *p = rotation * *p;
+    }
+    for n in &mut scene.normals {
+        *n = rotation * *n;
+    }
+    scene.bounds_min = scene.positions.iter().fold(Vec3::MAX, |a, &p| a.min(p));
+    scene.bounds_max = scene.positions.iter().fold(Vec3::MIN, |a, &p| a.max(p));
+    let scene = scene;
+    let accel = wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap();
+    let lights = Lights::new(&scene);
+    let ctx = Context {
+        scene: &scene,
+        accel: accel.as_ref(),
+        lights: &lights,
+    };
+    let white = scene
+        .materials
+        .iter()
+        .position(|m| m.name == "white")
+        .unwrap();
+    let bsdf = scene.materials[white].bsdf.clone();
+    let Material::Lambert(lambert) = &bsdf else {
+        unreachable!()
+    };
+    let kd = lambert.kd.x;
+    let f = kd / PI;
+    let diag = (scene.bounds_max - scene.bounds_min).length();
+    let clamp = 0.01f32;
+    let clamp2 = wisp::transport::estimator::vpl::clamp_distance2(Some(clamp), diag);
+    let (phi, area_over_k, ratio, light_paths) = (Vec3::new(1.0, 2.0, 0.5), 1e-3f32, 0.25, 7);
+    let mut scratch = Scratch::default();
+    let mut counters = wisp::stats::Counters::default();
+    let mut step_estimates = Vec::new();
+    let mut path_estimates = Vec::new();
+    for e in 0..=5 {
+        let delta = 10f32.powi(-6 + e);
+        let h = delta / 2f32.sqrt();
+        let x = Receiver {
+            p: rotation * Vec3::new(0.1, h, 0.0),
+            n: rotation * Vec3::Z,
+            wo: rotation * Vec3::new(0.0, 0.3, 1.0).normalize(),
+            bsdf: &bsdf,
+        };
+        let n_y = rotation * Vec3::Y;
+        let mut set = vpl_set(
+            &[rotation * Vec3::new(0.1, 0.0, h)],
+            &[n_y],
+            &[phi],
+            &[area_over_k],
+            &[ratio],
+        );
+        set.material = vec![white as u32];
+        set.light_paths = light_paths;
+        let run = |denominator, clamp2, scratch: &mut Scratch, counters: &mut _| {
+            gather(&ctx, &set, &x, denominator, clamp2, scratch, counters)
+        };
+        let plain = run(Denominator::None, 0.0, &mut scratch, &mut counters);
+        // The geometry as the f32 points give it (rotation rounds them by ~1e-8, which is 1%
+        // of delta = 1e-6).
+        let d = set.position[0] - x.p;
+        let dist2 = d.length_squared();
+        let w = d / dist2.sqrt();
+        let cosines = x.n.dot(w) * -n_y.dot(w);
+        assert_eq!(plain.rays, 1, "delta {delta}: culled");
+        let expected = f * f * phi * cosines / dist2;
+        assert!(
+            ((plain.sum - expected) / expected).abs().max_element() < 1e-4,
+            "delta {delta}: unweighted {} against 1/d^2's {expected} (occluded by the crease?)",
+            plain.sum
+        );
+        let clamped = run(Denominator::None, clamp2, &mut scratch, &mut counters);
+        let expected_clamped = f * f * phi * cosines / dist2.max(clamp2);
+        assert!(
+            ((clamped.sum - expected_clamped) / expected_clamped)
+                .abs()
+                .max_element()
+                < 1e-4,
+            "delta {delta}: clamped {} against {expected_clamped}",
+            clamped.sum
+        );
+        let step = run(Denominator::Step, 0.0, &mut scratch, &mut counters);
+        step_estimates.push(step.sum / step.density as f32);
+        let path = run(
+            Denominator::Path(GatherModel::RrConnect),
+            0.0,
+            &mut scratch,
+            &mut counters,
+        );
+        path_estimates.push(path.sum / path.density as f32);
+    }
+    // c_y / (pdf_x J A/k) = kd_x f_y Phi / (A/k), and c_y / (t_k r / N_L) = kd_x f_y Phi N_L / r.
+    let step_expected = kd * f * phi / area_over_k;
+    let path_expected = kd * f * phi * light_paths as f32 / ratio as f32;
+    for (estimates, expected, name) in [
+        (&step_estimates, step_expected, "wis-step"),
+        (&path_estimates, path_expected, "wis-path"),
+    ] {
+        for (e, v) in estimates.iter().enumerate() {
+            assert!(
+                ((*v - expected) / expected).abs().max_element() < 1e-4,
+                "{name} at delta 1e{}: {v} against the distance-free {expected}",
+                e as i32 - 6
+            );
+        }
+    }
+}
