@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 use wisp::accel::BackendKind;
 use wisp::film::{preview_path, write_atomically};
-use wisp::render::{render, Method, Normalize, RenderConfig, VplOptions};
+use wisp::render::{render, Method, Normalize, RenderConfig, TileOrder, VplOptions};
 use wisp::scene::{builtin_cornell_box, load_scene, Scene};
 use wisp::transport::path_ratio::GatherModel;
 
@@ -110,6 +110,7 @@ fn run_compare(args: CompareArgs) -> Result<()> {
             seed: args.common.seed,
             threads: args.common.threads,
             backend: args.common.backend,
+            tile_order: args.common.tile_order,
             progress: !args.common.quiet,
             vpl: args.vpl.options(),
             ..RenderConfig::default()
@@ -211,6 +212,9 @@ struct CommonArgs {
     /// Ray-tracing backend.
     #[arg(long, default_value = "embree")]
     backend: BackendKind,
+    /// Order in which tiles are handed to the threads (the image does not depend on it).
+    #[arg(long, value_enum, default_value = "scanline")]
+    tile_order: TileOrder,
     /// Do not show a progress bar.
     #[arg(long)]
     quiet: bool,
@@ -419,6 +423,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
         seed: args.common.seed,
         threads: args.common.threads,
         backend: args.common.backend,
+        tile_order: args.common.tile_order,
         progress: !args.common.quiet,
         vpl: args.vpl.options(),
         shard: args.shard,
@@ -536,6 +541,7 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
         seed: args.common.seed,
         threads: args.common.threads,
         backend: args.common.backend,
+        tile_order: args.common.tile_order,
         progress: !args.common.quiet,
         vpl: VplOptions::default(),
         shard: None,

@@ -63,6 +63,46 @@ impl Method {
     }
 }
 
+/// The order in which tiles are handed to the worker threads (`--tile-order`). Every pixel's
+/// random numbers depend only on the seed, the pass and the pixel, and per-pass sums are formed
+/// per pixel, so the image is bit-identical for every order (tested); the order only changes
+/// which part of the image finishes first.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TileOrder {
+    /// Rows of tiles from the top.
+    #[default]
+    Scanline,
+    /// Nearest the image centre first.
+    CenterOut,
+    /// A random permutation drawn from the seed.
+    Shuffled,
+}
+
+impl TileOrder {
+    /// Reorders `tiles` (top-left corners, in scanline order) for an image of `w x h`.
+    pub fn arrange(self, tiles: &mut [(u32, u32)], w: u32, h: u32, seed: u64) {
+        match self {
+            TileOrder::Scanline => {}
+            TileOrder::CenterOut => {
+                let centre = |&(x, y): &(u32, u32)| {
+                    let dx = (2 * x + TILE) as i64 - w as i64;
+                    let dy = (2 * y + TILE) as i64 - h as i64;
+                    dx * dx + dy * dy
+                };
+                tiles.sort_by_key(centre);
+            }
+            TileOrder::Shuffled => {
+                let mut rng = Rng::new(seed, 0, 0, Purpose::Tiles);
+                for i in (1..tiles.len()).rev() {
+                    let j = (rng.next_u32() as usize) % (i + 1);
+                    tiles.swap(i, j);
+                }
+            }
+        }
+    }
+}
+
 /// Missing-mass normalisation of the WIS methods (`--normalize`, DESIGN.md 6.2a and 6.3).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
 #[serde(rename_all = "kebab-case")]
@@ -147,6 +187,8 @@ pub struct RenderConfig {
     /// Worker threads (0: all cores).
     pub threads: usize,
     pub backend: BackendKind,
+    /// Order of the tiles (does not change the image).
+    pub tile_order: TileOrder,
     /// Show a progress bar on renders that take longer than a second.
     pub progress: bool,
     pub vpl: VplOptions,
@@ -170,6 +212,7 @@ impl Default for RenderConfig {
             seed: 0,
             threads: 0,
             backend: BackendKind::Embree,
+            tile_order: TileOrder::Scanline,
             progress: false,
             vpl: VplOptions::default(),
             shard: None,
@@ -480,9 +523,10 @@ pub fn render_with(
         lights: &lights,
     };
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
+    let mut tiles: Vec<(u32, u32)> = (0..h.div_ceil(TILE))
         .flat_map(|ty| (0..w.div_ceil(TILE)).map(move |tx| (tx * TILE, ty * TILE)))
         .collect();
+    config.tile_order.arrange(&mut tiles, w, h, config.seed);
     let mut acc = Accumulator::new(w, h);
     let mut counters = Counters::default();
     let mut pass_samples = vec![PixelSample::default(); w as usize * h as usize];

@@ -15,6 +15,7 @@ pub enum Purpose {
     Normalize = 3,
     Visibility = 4,
     Test = 5,
+    Tiles = 6,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.

@@ -1,30 +1,39 @@
-//! Renders are bit-identical for any thread count; different seeds give different noise.
+//! Renders are bit-identical for any thread count and any tile order; different seeds give
+//! independent noise.
 
 use std::path::Path;
-use wisp::render::{render, Method, RenderConfig};
-use wisp::scene::load_scene;
+use wisp::film::Image;
+use wisp::render::{render, Method, RenderConfig, TileOrder};
+use wisp::scene::{load_scene, Scene};
 
-fn config(threads: usize, seed: u64) -> RenderConfig {
+fn config(method: Method, threads: usize, seed: u64) -> RenderConfig {
     RenderConfig {
-        method: Method::Pt,
+        method,
         passes: 2,
+        light_paths: 64,
         seed,
         threads,
         ..RenderConfig::default()
     }
 }
 
+fn cornell(size: u32) -> Scene {
+    let mut scene =
+        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box")).unwrap();
+    scene.camera = scene.camera.with_resolution(size, size).unwrap();
+    scene
+}
+
 #[test]
 fn one_two_and_four_threads_are_bit_identical() {
-    let scene =
-        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box")).unwrap();
-    let a = render(&scene, &config(1, 7)).unwrap();
-    let b = render(&scene, &config(2, 7)).unwrap();
-    let c = render(&scene, &config(4, 7)).unwrap();
+    let scene = cornell(256);
+    let a = render(&scene, &config(Method::Pt, 1, 7)).unwrap();
+    let b = render(&scene, &config(Method::Pt, 2, 7)).unwrap();
+    let c = render(&scene, &config(Method::Pt, 4, 7)).unwrap();
     assert!(a.image.pixels == b.image.pixels, "1 and 2 threads differ");
     assert!(a.image.pixels == c.image.pixels, "1 and 4 threads differ");
     assert_eq!(a.stats.rays, b.stats.rays);
-    let other = render(&scene, &config(2, 8)).unwrap();
+    let other = render(&scene, &config(Method::Pt, 2, 8)).unwrap();
     let differing = a
         .image
         .pixels
@@ -36,4 +45,121 @@ fn one_two_and_four_threads_are_bit_identical() {
         differing > a.image.pixels.len() / 2,
         "seeds 7 and 8 agree on too many pixels"
     );
+}
+
+#[test]
+fn every_tile_order_gives_the_same_image() {
+    // 72 x 40 pixels: partial tiles at the right and bottom edges.
+    let mut scene = cornell(8);
+    scene.camera = scene.camera.with_resolution(72, 40).unwrap();
+    for method in [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath] {
+        let base = render(&scene, &config(method, 3, 5)).unwrap();
+        for order in [TileOrder::CenterOut, TileOrder::Shuffled] {
+            let out = render(
+                &scene,
+                &RenderConfig {
+                    tile_order: order,
+                    ..config(method, 3, 5)
+                },
+            )
+            .unwrap();
+            assert!(
+                out.image.pixels == base.image.pixels,
+                "{} with tiles {order:?} differs from scanline order",
+                method.name()
+            );
+        }
+    }
+}
+
+#[test]
+fn tile_orders_are_permutations() {
+    let (w, h) = (72, 40);
+    let scanline: Vec<(u32, u32)> = (0..h / 16 + 1)
+        .flat_map(|ty| (0..w / 16 + 1).map(move |tx| (tx * 16, ty * 16)))
+        .collect();
+    for order in [TileOrder::CenterOut, TileOrder::Shuffled] {
+        let mut tiles = scanline.clone();
+        order.arrange(&mut tiles, w, h, 3);
+        assert_ne!(tiles, scanline, "{order:?} left the order unchanged");
+        tiles.sort_by_key(|&(x, y)| (y, x));
+        assert_eq!(tiles, scanline, "{order:?} is not a permutation");
+    }
+}
+
+/// Ranks of `v` (0-based, ties averaged).
+fn ranks(v: &[f64]) -> Vec<f64> {
+    let mut order: Vec<usize> = (0..v.len()).collect();
+    order.sort_by(|&i, &j| v[i].total_cmp(&v[j]));
+    let mut r = vec![0.0; v.len()];
+    let mut i = 0;
+    while i < order.len() {
+        let mut j = i;
+        while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+            j += 1;
+        }
+        for &k in &order[i..=j] {
+            r[k] = (i + j) as f64 / 2.0;
+        }
+        i = j + 1;
+    }
+    r
+}
+
+/// Spearman rank correlation of the two images' errors against `reference` (channel 0), over
+/// the pixels where either differs from it. Ranks, because path-traced errors are heavy-tailed:
+/// one firefly would dominate a Pearson correlation.
+fn error_correlation(a: &Image, b: &Image, reference: &Image) -> f64 {
+    let (ea, eb): (Vec<f64>, Vec<f64>) = a
+        .pixels
+        .iter()
+        .zip(&b.pixels)
+        .zip(&reference.pixels)
+        .map(|((p, q), r)| ((p.x - r.x) as f64, (q.x - r.x) as f64))
+        .filter(|&(x, y)| x != 0.0 || y != 0.0)
+        .unzip();
+    let (ra, rb) = (ranks(&ea), ranks(&eb));
+    let n = ra.len() as f64;
+    let m = (n - 1.0) / 2.0;
+    let cov: f64 = ra.iter().zip(&rb).map(|(x, y)| (x - m) * (y - m)).sum();
+    let va: f64 = ra.iter().map(|x| (x - m).powi(2)).sum();
+    let vb: f64 = rb.iter().map(|y| (y - m).powi(2)).sum();
+    cov / (va * vb).sqrt()
+}
+
+#[test]
+fn different_seeds_give_independent_noise() {
+    // Errors against the (much less noisy) reference: independent noise has a rank
+    // correlation of 0 +- 1/sqrt(pixels) = 0.03 over 32 x 32 pixels. Seeds whose streams overlapped (seed
+    // s's pass 1 equal to seed s+1's pass 0, say) would share half their samples: 0.5.
+    let size = 32;
+    let scene = cornell(size);
+    let reference = Image::read_exr(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box/reference.exr"),
+    )
+    .unwrap()
+    .box_downsample(size, size)
+    .unwrap();
+    let run = |seed| render(&scene, &config(Method::Pt, 0, seed)).unwrap().image;
+    let bound = 4.0 / (size as f64);
+    for (s1, s2) in [(1, 2), (0, 1 << 32), (7, 7 + (1 << 20))] {
+        let rho = error_correlation(&run(s1), &run(s2), &reference);
+        println!("seeds {s1} and {s2}: error correlation {rho:.4}");
+        assert!(
+            rho.abs() < bound,
+            "seeds {s1} and {s2}: errors correlate by {rho}"
+        );
+    }
+    // The check itself sees shared samples: one pass in common gives about 0.5.
+    let one = render(
+        &scene,
+        &RenderConfig {
+            passes: 1,
+            ..config(Method::Pt, 0, 1)
+        },
+    )
+    .unwrap()
+    .image;
+    let rho = error_correlation(&one, &run(1), &reference);
+    assert!(rho > 0.5, "a shared pass shows as {rho}");
 }
