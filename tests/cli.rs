@@ -246,3 +246,40 @@ fn impossible_settings_fail_cleanly() {
     assert_fails_cleanly(&["render", "--shard", "3/3"], "shard");
     assert_fails_cleanly(&["merge", "missing.exr", "-o", "out.exr"], "missing.exr");
 }
+
+#[test]
+fn a_failed_render_leaves_existing_outputs_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    let ok = wisp(
+        dir.path(),
+        &["render", "--passes", "1", "-o", "out.exr", "--quiet"],
+    );
+    assert!(ok.status.success());
+    let read = |f: &str| std::fs::read(dir.path().join(f)).unwrap();
+    let (exr, png) = (read("out.exr"), read("out.png"));
+    // A broken scene, then impossible settings: both fail after the output path is known.
+    let broken = dir.path().join("broken");
+    std::fs::create_dir(&broken).unwrap();
+    std::fs::write(broken.join("scene.toml"), "mesh = \"m.obj\"\n[camera]\n").unwrap();
+    for args in [
+        vec!["render", "broken", "-o", "out.exr"],
+        vec![
+            "render", "--knn", "0", "--method", "wis-step", "-o", "out.exr",
+        ],
+    ] {
+        let out = wisp(dir.path(), &args);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert_eq!(read("out.exr"), exr, "{args:?} changed out.exr");
+        assert_eq!(read("out.png"), png, "{args:?} changed out.png");
+    }
+    let mut names: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(
+        names,
+        ["broken", "out.exr", "out.png"],
+        "temporary files left"
+    );
+}

@@ -432,3 +432,57 @@ fn a_tiny_light_of_the_same_power_lights_the_room_alike() {
         }
     }
 }
+
+#[test]
+fn material_guards_count_what_they_drop() {
+    use glam::{Vec2, Vec3};
+    use wisp::material::{Lambert, Material, Phong};
+    use wisp::stats::Guards;
+    let mut guards = Guards::default();
+    let phong = |exponent| {
+        Material::Phong(Phong {
+            kd: Vec3::splat(0.1),
+            ks: Vec3::splat(0.85),
+            exponent,
+        })
+    };
+    // A direction that is not finite (what a degenerate frame upstream would hand over) gives
+    // no sample, and the guard says so; a Lambert sample does not depend on `wo` at all, and a
+    // non-finite normal gives none.
+    assert!(phong(1e6)
+        .sample(Vec3::Z, Vec3::NAN, Vec2::new(0.3, 0.6), 0.9, &mut guards)
+        .is_none());
+    assert_eq!(guards.zero_pdf, 1, "{guards:?}");
+    let lambert = Material::Lambert(Lambert {
+        kd: Vec3::splat(0.5),
+    });
+    assert!(lambert
+        .sample(Vec3::NAN, Vec3::Z, Vec2::new(0.3, 0.6), 0.2, &mut guards)
+        .is_none());
+    // Exponents from 1 to beyond 1e6, grazing to normal incidence, random numbers at their
+    // extremes: every sample is finite, or dropped and counted.
+    let largest_below_one = 1.0 - f32::EPSILON / 2.0;
+    let mut samples = 0;
+    for exponent in [1.0, 50.0, 1e4, 1e6, 1e12, 1e30] {
+        for cos_o in [1.0f32, 0.5, 1e-3, 1e-7, 0.0] {
+            let wo = Vec3::new((1.0 - cos_o * cos_o).sqrt(), 0.0, cos_o);
+            for ux in [0.0, 0.5, largest_below_one] {
+                for uy in [0.0, 0.25, largest_below_one] {
+                    for u_lobe in [0.0, 0.3, largest_below_one] {
+                        let m = phong(exponent);
+                        if let Some(s) =
+                            m.sample(Vec3::Z, wo, Vec2::new(ux, uy), u_lobe, &mut guards)
+                        {
+                            assert!(s.wi.is_finite() && s.weight.is_finite() && s.pdf > 0.0);
+                            let (f, pdf) = (m.eval(Vec3::Z, s.wi, wo), m.pdf(Vec3::Z, s.wi, wo));
+                            assert!(f.is_finite() && pdf.is_finite(), "n {exponent}: {f} {pdf}");
+                            samples += 1;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    println!("{samples} finite samples, guards {guards:?}");
+    assert!(samples > 500);
+}
