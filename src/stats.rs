@@ -66,12 +66,19 @@ pub struct Guards {
     pub zero_denominator: u64,
     /// Path ratios `r_y` that were not finite (an overflow of the recurrence), stored as 0.
     pub nonfinite_ratio: u64,
+    /// VPLs without a single-step density (no neighbour of agreeing normal), left out of
+    /// `wis-step`'s numerator and denominator.
+    pub no_density: u64,
 }
 
 impl Guards {
     /// All guards that fired.
     pub fn total(&self) -> u64 {
-        self.zero_pdf + self.nonfinite_weight + self.zero_denominator + self.nonfinite_ratio
+        self.zero_pdf
+            + self.nonfinite_weight
+            + self.zero_denominator
+            + self.nonfinite_ratio
+            + self.no_density
     }
 }
 
@@ -81,6 +88,7 @@ impl AddAssign for Guards {
         self.nonfinite_weight += o.nonfinite_weight;
         self.zero_denominator += o.zero_denominator;
         self.nonfinite_ratio += o.nonfinite_ratio;
+        self.no_density += o.no_density;
     }
 }
 

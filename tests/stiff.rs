@@ -238,6 +238,16 @@ fn every_method_is_finite_on_every_scene() {
             // Guards that would mean lost precision, not a legitimate edge case.
             assert_eq!(s.guards.nonfinite_weight, 0, "{what}: {:?}", s.guards);
             assert_eq!(s.guards.nonfinite_ratio, 0, "{what}: {:?}", s.guards);
+            // D = 0 under VPL light happens only where the method cannot weight the light at
+            // all, and the render says so: no-rr walks never reach a point light.
+            let unweightable = vpl.gather_model == GatherModel::NoRr
+                && *method == Method::WisPath
+                && !scene.point_lights.is_empty();
+            if unweightable {
+                assert!(s.warnings.iter().any(|w| w.contains("no-rr")), "{what}");
+            } else {
+                assert_eq!(s.guards.zero_denominator, 0, "{what}: {:?}", s.guards);
+            }
             if s.guards.total() > 0 {
                 println!("{what}: guards {:?}", s.guards);
             }

@@ -128,6 +128,12 @@ fn evaluate(
             continue;
         }
         let i = i as usize;
+        // A VPL without a density estimate (no neighbour of agreeing normal: A_y = 0) is no
+        // sample of single-step weighting: leave it out of numerator and denominator alike,
+        // rather than add its light with no weight against it.
+        if denominator == Denominator::Step && vpls.area[i] == 0.0 {
+            continue;
+        }
         let vpl_bsdf = &materials[vpls.material[i] as usize].bsdf;
         let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, w, x.wo));
         let pdf_x = || match lambert_x {

@@ -110,6 +110,7 @@ impl Estimator for VplMethod {
                 self.options.boundary_probes,
                 salt,
             );
+            counters.guards.no_density += vpls.area.iter().filter(|&&a| a == 0.0).count() as u64;
             counters.seconds_density += t.elapsed().as_secs_f64();
         }
         let coverage = if self.plan.object_walks {
