@@ -656,6 +656,16 @@ pub fn render_with(
             .phases
             .insert("gather".into(), counters.seconds_gather / t);
         stats.vpls_per_pass = counters.vpls as f64 / acc.passes.max(1) as f64;
+        // Fewer VPLs than light paths: most light paths never reach the scene (a light far
+        // larger than the scene, or one facing away from it).
+        if !lights.is_empty() && stats.vpls_per_pass < 0.1 * config.light_paths as f64 {
+            stats.warnings.push(format!(
+                "{}: only {:.1} VPLs per pass of {} light paths: most of the light never \
+                 reaches the scene, so the VPL methods have little to gather; pt does not \
+                 depend on it",
+                scene.name, stats.vpls_per_pass, config.light_paths
+            ));
+        }
     }
     if counters.gather_points > 0 {
         stats.mean_density = Some(counters.density_sum / counters.gather_points as f64);

@@ -280,6 +280,14 @@ fn a_light_facing_away_from_everything_gives_a_black_image() {
         );
         if method.uses_vpls() {
             assert_eq!(out.stats.vpls_per_pass, 0.0, "{}", method.name());
+            assert!(
+                out.stats
+                    .warnings
+                    .iter()
+                    .any(|w| w.contains("VPLs per pass")),
+                "{:?}",
+                out.stats.warnings
+            );
         }
     }
 }
