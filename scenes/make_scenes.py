@@ -758,12 +758,16 @@ FINDINGS.append(
 AJAR_GEOMETRY = ajar_door_geometry()
 
 
-def cornell_base(scene, blocks=True, light=LIGHT, front=False, area_light=True, glossy=None):
-    """Walls (+ light, blocks, front wall) of the Cornell box. `glossy`: material name used for
-    the back wall and the blocks."""
+def cornell_materials(scene):
     scene.material("white", lambert(WHITE))
     scene.material("red", lambert(RED))
     scene.material("green", lambert(GREEN))
+
+
+def cornell_base(scene, blocks=True, light=LIGHT, front=False, area_light=True, glossy=None):
+    """Walls (+ light, blocks, front wall) of the Cornell box. `glossy`: material name used for
+    the back wall and the blocks."""
+    cornell_materials(scene)
     if area_light:
         scene.material("light", emitter(BLACK, LIGHT_KE))
     scene.add("floor", "white", [FLOOR])
@@ -987,9 +991,7 @@ def make_stiff_scenes():
               "starts far from the box and never reaches it; NEE samples a light 3e4 times the "
               "box's size.",
               CORNELL_CAMERA, subdir=stiff)
-    s.material("white", lambert(WHITE))
-    s.material("red", lambert(RED))
-    s.material("green", lambert(GREEN))
+    cornell_materials(s)
     s.material("sky", emitter(BLACK, (1.0, 1.0, 1.0)))
     s.add("floor", "white", [FLOOR])
     s.add("back", "white", [BACK])
@@ -1071,9 +1073,7 @@ def make_stiff_scenes():
               "block (Kd 0.3, Ks 0.6), 1e4 on the tall block and 1e6 on the back wall (Kd 0.1, "
               "Ks 0.85): cos^n from smooth to nearly mirror, glossy VPLs and their pdfs.",
               CORNELL_CAMERA, subdir=stiff)
-    s.material("white", lambert(WHITE))
-    s.material("red", lambert(RED))
-    s.material("green", lambert(GREEN))
+    cornell_materials(s)
     s.material("light", emitter(BLACK, LIGHT_KE))
     s.material("phong1", phong((0.3, 0.3, 0.3), (0.6, 0.6, 0.6), 1.0))
     s.material("phong1e4", phong((0.1, 0.1, 0.1), (0.85, 0.85, 0.85), 1e4))

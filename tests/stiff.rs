@@ -257,22 +257,11 @@ fn every_method_is_finite_on_every_scene() {
     println!("{renders} renders, all finite");
 }
 
-fn quick(scene: &Scene, method: Method, seed: u64) -> RenderOutput {
-    let config = RenderConfig {
-        method,
-        passes: 2,
-        light_paths: 64,
-        seed,
-        ..RenderConfig::default()
-    };
-    render(scene, &config).unwrap()
-}
-
 #[test]
 fn a_light_facing_away_from_everything_gives_a_black_image() {
     let scene = stiff("light-away", 16);
     for method in METHODS {
-        let out = quick(&scene, method, 2);
+        let out = run(&scene, method, 2);
         assert!(
             out.image.pixels.iter().all(|p| *p == glam::Vec3::ZERO),
             "{}",
@@ -297,7 +286,7 @@ fn albedo_zero_reflects_nothing() {
     // Every pixel that does not see the light is exactly 0; the light's pixels are the same
     // for every method (the same camera jitter, emission only).
     let scene = stiff("black", 32);
-    let images: Vec<_> = METHODS.iter().map(|&m| quick(&scene, m, 5).image).collect();
+    let images: Vec<_> = METHODS.iter().map(|&m| run(&scene, m, 5).image).collect();
     let lit = images[0]
         .pixels
         .iter()
@@ -317,7 +306,7 @@ fn albedo_zero_reflects_nothing() {
     // A black furnace: emission only, exactly Le in every pixel.
     let furnace = stiff("furnace-black", 8);
     for method in METHODS {
-        let out = quick(&furnace, method, 5);
+        let out = run(&furnace, method, 5);
         assert!(
             out.image.pixels.iter().all(|p| *p == glam::Vec3::ONE),
             "{}: a black furnace must be exactly Le",
@@ -341,8 +330,8 @@ fn degenerate_triangles_are_dropped_counted_and_change_nothing() {
     clean.camera = scene.camera.clone();
     assert_eq!(scene.triangle_count(), clean.triangle_count());
     for method in METHODS {
-        let a = quick(&scene, method, 9);
-        let b = quick(&clean, method, 9);
+        let a = run(&scene, method, 9);
+        let b = run(&clean, method, 9);
         assert!(
             a.image.pixels == b.image.pixels,
             "{}: dropped triangles changed the image",
@@ -364,7 +353,7 @@ fn grazing_cameras_show_no_acne() {
     // floor pixel that is exactly black would be a shadow ray stopped by its own surface.
     let scene = stiff("grazing", 32);
     for method in METHODS {
-        let out = quick(&scene, method, 4);
+        let out = run(&scene, method, 4);
         let w = out.image.width as usize;
         let floor_rows = out.image.pixels.len() / w / 2 + 2;
         let black = out.image.pixels[floor_rows * w..]
@@ -390,7 +379,7 @@ fn grazing_cameras_show_no_acne() {
         let mut s = scene.clone();
         s.camera = wisp::scene::Camera::new(position, look_at, up, 60.0, 16, 16).unwrap();
         for method in METHODS {
-            let out = quick(&s, method, 4);
+            let out = run(&s, method, 4);
             assert!(out.image.pixels.iter().all(|p| p.is_finite()));
             assert_eq!(out.stats.nonfinite_samples, 0);
         }
