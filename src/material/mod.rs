@@ -4,8 +4,9 @@
 //! towards the eye side; `n` is the unit geometric normal. Every material is two-sided: the
 //! side of `wo` is the front. Non-Dirac materials reflect only (`wi` on the side of `wo`) and
 //! provide `eval`, `pdf` (solid angle, normalised over the whole sphere: samples that fall below
-//! the surface are rejected, not renormalised), `sample` and `albedo`. Dirac materials only
-//! `sample`.
+//! the surface are rejected, not renormalised), `sample` and `albedo`. A `wo` exactly in the
+//! tangent plane (`n.dot(wo) == 0`) is on neither side: there `eval` and `pdf` are zero and
+//! `sample` gives `None`. Dirac materials only `sample`.
 
 pub mod dielectric;
 pub mod lambert;

@@ -13,6 +13,17 @@
 
 use glam::{Vec2, Vec3};
 
+/// `v / |v|`, or zero if `v` is zero or not finite. `v` is first scaled by its largest component:
+/// `normalize_or_zero` squares the components, which leaves a non-unit vector when the squared
+/// length is subnormal (|v| below about 1e-19) and zero when it overflows (above about 1e19).
+fn unit_or_zero(v: Vec3) -> Vec3 {
+    let m = v.abs().max_element();
+    if !(m > 0.0 && m.is_finite()) {
+        return Vec3::ZERO;
+    }
+    (v / m).normalize_or_zero()
+}
+
 /// A pinhole camera with its raster.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
@@ -37,11 +48,11 @@ impl Camera {
         width: u32,
         height: u32,
     ) -> Result<Camera, String> {
-        let forward = (look_at - position).normalize_or_zero();
+        let forward = unit_or_zero(look_at - position);
         if forward == Vec3::ZERO {
             return Err("camera look_at equals its position".into());
         }
-        let right = forward.cross(up).normalize_or_zero();
+        let right = unit_or_zero(forward.cross(up));
         if right == Vec3::ZERO {
             return Err("camera up is parallel to the viewing direction".into());
         }

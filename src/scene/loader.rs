@@ -174,7 +174,10 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
     check_render_defaults(&file.render, &label)?;
 
     let obj_rel = toml_rel.parent().unwrap_or(Path::new("")).join(&file.mesh);
-    let (obj_text, obj_label) = files.read(&obj_rel)?;
+    // The referencing file is named too: the path alone may be the scene directory (`mesh = ""`).
+    let (obj_text, obj_label) = files
+        .read(&obj_rel)
+        .with_context(|| format!("{label}: mesh \"{}\"", file.mesh))?;
     let mut scene = load_obj(name, &obj_text, &obj_label, &obj_rel, files)?;
     for (i, shape) in file.procedural.iter().enumerate() {
         shape
@@ -191,6 +194,10 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
                 )
             })?;
         let (positions, indices) = shape.triangles();
+        // Finite center and radius can still overflow f32 (center 3e38, radius 3e38).
+        if !positions.iter().all(|p| p.is_finite()) {
+            bail!("{label}: procedural {i}: the shape's vertices overflow f32");
+        }
         scene.append_mesh(
             &format!("procedural-{i}"),
             material as u32,
@@ -227,18 +234,42 @@ fn check_render_defaults(r: &RenderDefaults, label: &str) -> Result<()> {
 
 /// Checks the numbers of every `v` and `f` line, so that errors carry line numbers.
 fn check_obj_lines(text: &str, label: &str) -> Result<()> {
+    // Face indices are checked against the file's positions, texture coordinates and normals
+    // (relative ones against those before the face), so that errors carry lines, and because
+    // tobj's own range checks overflow on indices near i64::MAX (a panic where overflow is
+    // checked). tobj reads texture and normal indices only if the file has any such lines.
+    const KINDS: [(&str, &str); 3] = [
+        ("v", "vertex"),
+        ("vt", "texture coordinate"),
+        ("vn", "normal"),
+    ];
+    let count = |key: &str| {
+        text.lines()
+            .filter(|l| l.split_whitespace().next() == Some(key))
+            .count() as i64
+    };
+    let totals = KINDS.map(|(key, _)| count(key));
+    let mut before = [0i64; 3];
     for (i, line) in text.lines().enumerate() {
         let mut words = line.split_whitespace();
         let line_no = i + 1;
-        match words.next() {
+        let key = words.next();
+        if let Some(k) = KINDS.iter().position(|&(name, _)| Some(name) == key) {
+            before[k] += 1;
+        }
+        match key {
             Some("v") => {
                 let coords: Vec<&str> = words.collect();
                 if coords.len() < 3 {
                     bail!("{label}:{line_no}: vertex needs three coordinates: '{line}'");
                 }
-                for w in &coords[..3] {
+                // A fourth number is a weight w that tobj divides x, y and z by (six are x y z
+                // and a colour, which wisp ignores).
+                let n = if coords.len() == 4 { 4 } else { 3 };
+                let mut values = [1.0f32; 4];
+                for (w, value) in coords[..n].iter().zip(&mut values) {
                     match w.parse::<f32>() {
-                        Ok(x) if x.is_finite() => {}
+                        Ok(x) if x.is_finite() => *value = x,
                         Ok(_) => {
                             bail!("{label}:{line_no}: vertex has a non-finite coordinate '{w}'")
                         }
@@ -247,6 +278,10 @@ fn check_obj_lines(text: &str, label: &str) -> Result<()> {
                         }
                     }
                 }
+                let [x, y, z, w] = values;
+                if !(w != 0.0 && [x / w, y / w, z / w].iter().all(|c| c.is_finite())) {
+                    bail!("{label}:{line_no}: vertex weight w = {w} makes the position non-finite");
+                }
             }
             Some("f") => {
                 let corners: Vec<&str> = words.collect();
@@ -254,10 +289,20 @@ fn check_obj_lines(text: &str, label: &str) -> Result<()> {
                     bail!("{label}:{line_no}: face needs at least three vertices: '{line}'");
                 }
                 for w in corners {
-                    let index = w.split('/').next().unwrap_or("");
-                    match index.parse::<i64>() {
-                        Ok(k) if k != 0 => {}
-                        _ => bail!("{label}:{line_no}: face vertex '{w}' is not a valid index"),
+                    for (k, index) in w.split('/').enumerate() {
+                        // `v//vn` and `v/vt` leave parts out; a fourth part is tobj's error.
+                        if k > 2 || (k > 0 && (index.is_empty() || totals[k] == 0)) {
+                            continue;
+                        }
+                        let in_range = match index.parse::<i64>() {
+                            Ok(j) if j > 0 => j <= totals[k],
+                            Ok(j) if j < 0 => j >= -before[k],
+                            _ => false,
+                        };
+                        if !in_range {
+                            let (_, kind) = KINDS[k];
+                            bail!("{label}:{line_no}: face vertex '{w}' has no {kind} '{index}'");
+                        }
                     }
                 }
             }
@@ -401,7 +446,11 @@ fn load_obj(
     };
     let loaded = tobj::load_obj_buf(&mut BufReader::new(obj_text.as_bytes()), &options, |mtl| {
         let rel = obj_dir.join(mtl);
-        let result = files.read(&rel).and_then(|(text, label)| {
+        // As for the mesh: an `mtllib` without a name asks for the OBJ's directory.
+        let read = files
+            .read(&rel)
+            .with_context(|| format!("{obj_label}: mtllib \"{}\"", mtl.display()));
+        let result = read.and_then(|(text, label)| {
             *mtl_lines.borrow_mut() = check_mtl_lines(&text, &label)?;
             *mtl_label.borrow_mut() = label;
             Ok(text)

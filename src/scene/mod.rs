@@ -35,6 +35,7 @@ impl SceneMaterial {
 
 /// An isotropic point light (DESIGN.md section 3): `intensity` in W/sr.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PointLight {
     pub position: [f32; 3],
     pub intensity: [f32; 3],
@@ -90,14 +91,17 @@ impl Scene {
     /// Adds a triangle of existing vertices, or counts it as skipped if its area is zero.
     pub(crate) fn push_triangle(&mut self, idx: [u32; 3], material: u32, object: u32) {
         let [a, b, c] = idx.map(|i| self.positions[i as usize]);
-        let cross = (b - a).cross(c - a);
-        let area = 0.5 * cross.length();
+        // In f64: the f32 squared length of a cross product below about 1e-19 is subnormal, and
+        // normalising by it gives a normal that is not unit.
+        let cross = (b - a).as_dvec3().cross((c - a).as_dvec3());
+        let length = cross.length();
+        let area = (0.5 * length) as f32;
         if !(area > 0.0 && area.is_finite()) {
             self.skipped_degenerate += 1;
             return;
         }
         self.indices.push(idx);
-        self.normals.push(cross.normalize());
+        self.normals.push((cross / length).as_vec3());
         self.areas.push(area);
         self.tri_material.push(material);
         self.tri_object.push(object);
