@@ -35,6 +35,7 @@ impl SceneMaterial {
 
 /// An isotropic point light (DESIGN.md section 3): `intensity` in W/sr.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub struct PointLight {
     pub position: [f32; 3],
     pub intensity: [f32; 3],
