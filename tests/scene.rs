@@ -240,3 +240,39 @@ fn zero_resolution_is_refused() {
         "{err}"
     );
 }
+
+#[test]
+fn phong_exponents_above_1e6_are_refused() {
+    let f = Fixture::new();
+    f.edit("cornell-box.mtl", |t| {
+        t.replacen(
+            "Kd 0.725 0.71 0.68\nillum 1",
+            "Kd 0.3 0.3 0.3\nKs 0.5 0.5 0.5\nNs 2e6\nillum 2",
+            1,
+        )
+    });
+    let err = f.error();
+    assert!(
+        err.contains("cornell-box.mtl") && err.contains("Ns"),
+        "{err}"
+    );
+}
+
+#[test]
+fn scenes_beyond_the_f32_range_and_subnormal_triangles_are_handled() {
+    // Coordinates near f32::MAX on both sides: the extent itself overflows.
+    let f = Fixture::new();
+    f.edit("cornell-box.obj", |t| {
+        format!("{t}\nv 3e38 0 0\nv -3e38 0 0\nv 0 3e38 0\nf -1 -2 -3\n")
+    });
+    let err = f.error();
+    assert!(err.contains("overflows"), "{err}");
+    // A triangle of area 1e-40 (subnormal): dropped as degenerate, not kept with 1/area = inf.
+    let f = Fixture::new();
+    f.edit("cornell-box.obj", |t| {
+        format!("{t}\nv 1 1 1\nv 1 1 1\nv 0 0 0\nv 1e-20 0 0\nv 0 1e-20 0\nf -1 -2 -3\n")
+    });
+    let scene = load_scene(f.dir.path()).unwrap();
+    assert_eq!(scene.skipped.degenerate, 1);
+    assert!(scene.areas.iter().all(|a| (1.0 / a).is_finite()));
+}

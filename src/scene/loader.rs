@@ -215,8 +215,26 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
         scene.bounds_min = scene.bounds_min.min(p);
         scene.bounds_max = scene.bounds_max.max(p);
     }
+    // Procedural shapes and point lights extend the bounds too.
+    check_extent(&scene, &scene.source)?;
     Ok(scene)
 }
+
+/// Refuses a scene whose bounding box diagonal overflows f32 (clamping and ray offsets use it).
+fn check_extent(scene: &Scene, label: &str) -> Result<()> {
+    if !(scene.bounds_max - scene.bounds_min).length().is_finite() {
+        bail!(
+            "{label}: the scene's extent overflows f32 (bounding box {} to {})",
+            scene.bounds_min,
+            scene.bounds_max
+        );
+    }
+    Ok(())
+}
+
+/// The sharpest modified Phong lobe accepted (DESIGN.md section 9 tests up to here): its
+/// angular width, about `1/sqrt(n)` = 1e-3 rad, is still far above f32 direction rounding.
+pub const MAX_PHONG_EXPONENT: f32 = 1e6;
 
 fn check_render_defaults(r: &RenderDefaults, label: &str) -> Result<()> {
     if r.passes == Some(0) {
@@ -415,6 +433,12 @@ fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Res
             if !(exponent >= 0.0) {
                 bail!("{at}: Ns {exponent} must not be negative");
             }
+            if exponent > MAX_PHONG_EXPONENT {
+                bail!(
+                    "{at}: Ns {exponent} is above {MAX_PHONG_EXPONENT:e}: f32 directions cannot \
+                     resolve so sharp a lobe; use illum 3 for a mirror"
+                );
+            }
             Material::Phong(Phong { kd, ks, exponent })
         }
         0..=2 => Material::Lambert(Lambert { kd }),
@@ -529,5 +553,6 @@ fn load_obj(
     if scene.indices.is_empty() {
         bail!("{obj_label}: the mesh has no (non-degenerate) triangles");
     }
+    check_extent(&scene, &obj_label)?;
     Ok(scene)
 }

@@ -118,7 +118,8 @@ impl Scene {
         let cross = (b - a).cross(c - a);
         let twice_area = cross.length();
         let area = (0.5 * twice_area) as f32;
-        if !(area > 0.0 && area.is_finite()) {
+        // Subnormal areas count as zero: their reciprocal (a light's area pdf) overflows.
+        if !(area >= f32::MIN_POSITIVE && area.is_finite()) {
             self.skipped.degenerate += 1;
             return;
         }
