@@ -553,6 +553,6 @@ fn load_obj(
     if scene.indices.is_empty() {
         bail!("{obj_label}: the mesh has no (non-degenerate) triangles");
     }
-    check_extent(&scene, &obj_label)?;
+    check_extent(&scene, obj_label)?;
     Ok(scene)
 }
