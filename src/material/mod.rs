@@ -113,9 +113,9 @@ impl Material {
         }
     }
 
-    /// Samples `f cos` given `wo`. A sample whose pdf is not positive (a sharp Phong lobe's
-    /// `cos^n` underflowed) or whose weight is not finite is dropped and counted in `guards`:
-    /// the path ends there, as it would for a sample below the surface.
+    /// Samples `f cos` given `wo`. A sample whose pdf is not positive and finite (a direction
+    /// that is not finite, or a lobe whose `cos^n` underflowed) or whose weight is not finite is
+    /// dropped and counted in `guards`: the path ends there, as it would below the surface.
     #[inline]
     pub fn sample(
         &self,
