@@ -471,40 +471,13 @@ struct Span {
     end: usize,
 }
 
-/// Maximal runs of word characters (`[0-9A-Za-z.+-]`) that parse as a number, by line.
-fn numbers(lines: &[String]) -> Vec<Span> {
-    let is_word = |c: char| c.is_ascii_alphanumeric() || matches!(c, '.' | '+' | '-');
+/// Maximal runs of characters for which `inside` holds, by line.
+fn runs(lines: &[String], inside: impl Fn(char) -> bool) -> Vec<Span> {
     let mut out = Vec::new();
     for (line, text) in lines.iter().enumerate() {
         let mut start = None;
         for (i, c) in text.char_indices().chain([(text.len(), ' ')]) {
-            match (start, is_word(c) && i < text.len()) {
-                (None, true) => start = Some(i),
-                (Some(s), false) => {
-                    if text[s..i].parse::<f64>().is_ok() {
-                        out.push(Span {
-                            line,
-                            start: s,
-                            end: i,
-                        });
-                    }
-                    start = None;
-                }
-                _ => {}
-            }
-        }
-    }
-    out
-}
-
-/// Words: runs of characters other than white space and `[],="`, by line.
-fn words(lines: &[String]) -> Vec<Span> {
-    let is_sep = |c: char| c.is_whitespace() || matches!(c, '[' | ']' | ',' | '=' | '"');
-    let mut out = Vec::new();
-    for (line, text) in lines.iter().enumerate() {
-        let mut start = None;
-        for (i, c) in text.char_indices().chain([(text.len(), ' ')]) {
-            match (start, !is_sep(c) && i < text.len()) {
+            match (start, inside(c) && i < text.len()) {
                 (None, true) => start = Some(i),
                 (Some(s), false) => {
                     out.push(Span {
@@ -519,6 +492,23 @@ fn words(lines: &[String]) -> Vec<Span> {
         }
     }
     out
+}
+
+/// Maximal runs of word characters (`[0-9A-Za-z.+-]`) that parse as a number, by line.
+fn numbers(lines: &[String]) -> Vec<Span> {
+    runs(lines, |c| {
+        c.is_ascii_alphanumeric() || matches!(c, '.' | '+' | '-')
+    })
+    .into_iter()
+    .filter(|s| lines[s.line][s.start..s.end].parse::<f64>().is_ok())
+    .collect()
+}
+
+/// Words: runs of characters other than white space and `[],="`, by line.
+fn words(lines: &[String]) -> Vec<Span> {
+    runs(lines, |c| {
+        !(c.is_whitespace() || matches!(c, '[' | ']' | ',' | '=' | '"'))
+    })
 }
 
 fn first_word(line: &str) -> &str {
