@@ -61,7 +61,10 @@ fn mean_and_error(values: &[f64]) -> (f64, f64) {
 /// property), so the VPL part's expectation given the pass's VPL count `K` is proportional to
 /// `K`, and `E[K] = N_L / (1 - a)` exactly. Scaling each pass's VPL part by `E[K] / K` removes the
 /// noise of the path lengths (a geometric number of VPLs per light path, relative spread ~1)
-/// and keeps every error the methods could make in their weights, densities or truncation. The
+/// and keeps every error the methods could make in their weights and densities. It would also
+/// make up for paths cut short (fewer VPLs, scaled up), so truncation is left to the raw mean
+/// and the cap counter: with the old cap of 1024 the 0.999 furnace fails both (38 and 246
+/// standard errors for `vpl` and `pt`, measured). The
 /// conditioned standard error must be below a quarter of the tolerance, so a bias of the
 /// tolerance's size would be four standard errors and could not hide in the noise.
 fn check(label: &str, out: &RenderOutput, albedo: f64, light_paths: u32, tolerance: f64) {
