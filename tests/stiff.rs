@@ -12,9 +12,88 @@ use wisp::transport::path_ratio::GatherModel;
 
 const METHODS: [Method; 4] = [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath];
 
+fn scenes_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+}
+
+fn stiff(name: &str, size: u32) -> Scene {
+    let mut scene = load_scene(&scenes_root().join("stiff").join(name)).unwrap();
+    scene.camera = scene.camera.with_resolution(size, size).unwrap();
+    scene
+}
+
+/// Every scene directory under `scenes/` and `scenes/stiff/`.
+fn every_scene() -> Vec<PathBuf> {
+    let mut dirs = Vec::new();
+    for root in [scenes_root(), scenes_root().join("stiff")] {
+        for entry in std::fs::read_dir(root).unwrap() {
+            let path = entry.unwrap().path();
+            if path.join("scene.toml").exists() {
+                dirs.push(path);
+            }
+        }
+    }
+    dirs.sort();
+    dirs
+}
+
+/// Every method and every option that changes the arithmetic.
+fn every_configuration() -> Vec<(String, Method, VplOptions)> {
+    let base = VplOptions::default();
+    let mut out = vec![
+        ("pt".to_string(), Method::Pt, base.clone()),
+        ("ao".into(), Method::Ao, base.clone()),
+        ("normals".into(), Method::Normals, base.clone()),
+        ("vpl".into(), Method::Vpl, base.clone()),
+        (
+            "vpl --clamp 0.01".into(),
+            Method::Vpl,
+            VplOptions {
+                clamp: Some(0.01),
+                ..base.clone()
+            },
+        ),
+    ];
+    for normalize in [Normalize::None, Normalize::Escape, Normalize::Object] {
+        out.push((
+            format!("wis-step --normalize {normalize:?}"),
+            Method::WisStep,
+            VplOptions {
+                normalize,
+                ..base.clone()
+            },
+        ));
+    }
+    out.push((
+        "wis-step --boundary-probes 0".into(),
+        Method::WisStep,
+        VplOptions {
+            boundary_probes: 0,
+            ..base.clone()
+        },
+    ));
+    for model in [
+        GatherModel::RrConnect,
+        GatherModel::ContinueOccluded,
+        GatherModel::NoRr,
+    ] {
+        for normalize in [Normalize::Escape, Normalize::Object] {
+            out.push((
+                format!("wis-path --gather-model {model:?} --normalize {normalize:?}"),
+                Method::WisPath,
+                VplOptions {
+                    gather_model: model,
+                    normalize,
+                    ..base.clone()
+                },
+            ));
+        }
+    }
+    out
+}
+
 fn cornell(size: u32) -> Scene {
-    let mut scene =
-        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box")).unwrap();
+    let mut scene = load_scene(&scenes_root().join("cornell-box")).unwrap();
     scene.camera = scene.camera.with_resolution(size, size).unwrap();
     scene
 }
@@ -126,86 +205,6 @@ fn a_scene_without_emitters_is_black_with_a_warning() {
             out.stats.warnings
         );
     }
-}
-
-fn scenes_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
-}
-
-fn stiff(name: &str, size: u32) -> Scene {
-    let mut scene = load_scene(&scenes_root().join("stiff").join(name)).unwrap();
-    scene.camera = scene.camera.with_resolution(size, size).unwrap();
-    scene
-}
-
-/// Every scene directory under `scenes/` and `scenes/stiff/`.
-fn every_scene() -> Vec<PathBuf> {
-    let mut dirs = Vec::new();
-    for root in [scenes_root(), scenes_root().join("stiff")] {
-        for entry in std::fs::read_dir(root).unwrap() {
-            let path = entry.unwrap().path();
-            if path.join("scene.toml").exists() {
-                dirs.push(path);
-            }
-        }
-    }
-    dirs.sort();
-    dirs
-}
-
-/// Every method and every option that changes the arithmetic.
-fn every_configuration() -> Vec<(String, Method, VplOptions)> {
-    let base = VplOptions::default();
-    let mut out = vec![
-        ("pt".to_string(), Method::Pt, base.clone()),
-        ("ao".into(), Method::Ao, base.clone()),
-        ("normals".into(), Method::Normals, base.clone()),
-        ("vpl".into(), Method::Vpl, base.clone()),
-        (
-            "vpl --clamp 0.01".into(),
-            Method::Vpl,
-            VplOptions {
-                clamp: Some(0.01),
-                ..base.clone()
-            },
-        ),
-    ];
-    for normalize in [Normalize::None, Normalize::Escape, Normalize::Object] {
-        out.push((
-            format!("wis-step --normalize {normalize:?}"),
-            Method::WisStep,
-            VplOptions {
-                normalize,
-                ..base.clone()
-            },
-        ));
-    }
-    out.push((
-        "wis-step --boundary-probes 0".into(),
-        Method::WisStep,
-        VplOptions {
-            boundary_probes: 0,
-            ..base.clone()
-        },
-    ));
-    for model in [
-        GatherModel::RrConnect,
-        GatherModel::ContinueOccluded,
-        GatherModel::NoRr,
-    ] {
-        for normalize in [Normalize::Escape, Normalize::Object] {
-            out.push((
-                format!("wis-path --gather-model {model:?} --normalize {normalize:?}"),
-                Method::WisPath,
-                VplOptions {
-                    gather_model: model,
-                    normalize,
-                    ..base.clone()
-                },
-            ));
-        }
-    }
-    out
 }
 
 #[test]
