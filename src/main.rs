@@ -236,6 +236,9 @@ struct RenderArgs {
     /// Light paths per pass (VPL methods).
     #[arg(long)]
     light_paths: Option<u32>,
+    /// Render at WxH instead of the scene camera's resolution (same camera and field of view).
+    #[arg(long, value_name = "WxH")]
+    resolution: Option<wisp::scene::camera::Resolution>,
     /// Reference image to measure the error against after every pass (writes
     /// OUT.convergence.csv and OUT.report.json).
     #[arg(long)]
@@ -372,7 +375,13 @@ fn same_file(a: &Path, b: &Path) -> bool {
 
 fn run_render(args: RenderArgs) -> Result<()> {
     let t_load = Instant::now();
-    let scene = load(args.scene.as_deref())?;
+    let mut scene = load(args.scene.as_deref())?;
+    if let Some(r) = args.resolution {
+        scene.camera = scene
+            .camera
+            .with_resolution(r.width, r.height)
+            .map_err(anyhow::Error::msg)?;
+    }
     let load_seconds = t_load.elapsed().as_secs_f64();
     let output = args.output.clone().unwrap_or_else(|| match args.shard {
         Some(s) => PathBuf::from(format!(

@@ -283,3 +283,31 @@ fn a_failed_render_leaves_existing_outputs_untouched() {
         "temporary files left"
     );
 }
+
+#[test]
+fn resolution_overrides_the_scene_camera() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            "--resolution",
+            "40x24",
+            "--passes",
+            "1",
+            "-o",
+            "small.exr",
+            "--quiet",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let image = wisp::film::Image::read_exr(&dir.path().join("small.exr")).unwrap();
+    assert_eq!((image.width, image.height), (40, 24));
+    assert_fails_cleanly(&["render", "--resolution", "0x5"], "positive");
+    assert_fails_cleanly(&["render", "--resolution", "100000x100000"], "exceeds");
+    assert_fails_cleanly(&["render", "--resolution", "640*480"], "WxH");
+}

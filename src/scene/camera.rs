@@ -24,6 +24,50 @@ fn unit_or_zero(v: Vec3) -> Vec3 {
     (v / m).normalize_or_zero()
 }
 
+/// The largest raster accepted (64 Mpixel): the film keeps about 150 bytes per pixel, so this
+/// bounds it at about 10 GB, and a typo in a resolution fails with a message, not an allocation.
+pub const MAX_PIXELS: u64 = 1 << 26;
+
+/// A raster size `W x H` (`--resolution`), parsed from `WxH`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Resolution {
+    pub width: u32,
+    pub height: u32,
+}
+
+impl std::str::FromStr for Resolution {
+    type Err = String;
+    /// Parses `WxH`, e.g. `640x480`.
+    fn from_str(s: &str) -> Result<Resolution, String> {
+        let (w, h) = s
+            .split_once(['x', 'X'])
+            .ok_or_else(|| format!("resolution '{s}' is not of the form WxH"))?;
+        let parse = |t: &str| {
+            t.trim()
+                .parse::<u32>()
+                .map_err(|_| format!("resolution '{s}': '{t}' is not a whole number"))
+        };
+        let (width, height) = (parse(w)?, parse(h)?);
+        check_resolution(width, height)?;
+        Ok(Resolution { width, height })
+    }
+}
+
+/// Refuses an empty raster or one above [`MAX_PIXELS`].
+pub fn check_resolution(width: u32, height: u32) -> Result<(), String> {
+    if width == 0 || height == 0 {
+        return Err(format!(
+            "camera resolution must be positive, got {width} x {height}"
+        ));
+    }
+    if width as u64 * height as u64 > MAX_PIXELS {
+        return Err(format!(
+            "camera resolution {width} x {height} exceeds the limit of {MAX_PIXELS} pixels"
+        ));
+    }
+    Ok(())
+}
+
 /// A pinhole camera with its raster.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Camera {
@@ -61,11 +105,7 @@ impl Camera {
                 "camera fov must be in (0, 180) degrees, got {fov_degrees}"
             ));
         }
-        if width == 0 || height == 0 {
-            return Err(format!(
-                "camera resolution must be positive, got {width} x {height}"
-            ));
-        }
+        check_resolution(width, height)?;
         Ok(Camera {
             position,
             forward,

@@ -142,14 +142,6 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
     let file: SceneFile = toml::from_str(&text).map_err(|e| anyhow!("{label}: {e}"))?;
 
     let c = &file.camera;
-    const MAX_PIXELS: u64 = 1 << 26;
-    if c.width as u64 * c.height as u64 > MAX_PIXELS {
-        bail!(
-            "{label}: camera resolution {} x {} exceeds the limit of {MAX_PIXELS} pixels",
-            c.width,
-            c.height
-        );
-    }
     let camera = Camera::new(
         finite3(c.position, "camera position", &label)?,
         finite3(c.look_at, "camera look_at", &label)?,
