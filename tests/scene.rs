@@ -276,3 +276,43 @@ fn scenes_beyond_the_f32_range_and_subnormal_triangles_are_handled() {
     assert_eq!(scene.skipped.degenerate, 1);
     assert!(scene.areas.iter().all(|a| (1.0 / a).is_finite()));
 }
+
+#[test]
+fn truncated_and_malformed_files_name_the_file_and_line() {
+    // (file, edit, what the message must contain besides the file name)
+    type Edit = fn(String) -> String;
+    let cases: [(&str, Edit, &str); 5] = [
+        // scene.toml cut inside the camera table: `width` is missing.
+        (
+            "scene.toml",
+            |t| t[..t.find("width").unwrap()].to_string(),
+            "width",
+        ),
+        // The MTL cut in the middle of a Kd line.
+        (
+            "cornell-box.mtl",
+            |t| t[..t.find("Kd").unwrap() + 6].to_string(),
+            ":2",
+        ),
+        (
+            "cornell-box.mtl",
+            |t| t.replacen("Kd 0.725", "Kd zero", 1),
+            ":2",
+        ),
+        (
+            "cornell-box.obj",
+            |t| t.replacen("\nv ", "\nv 1.0 2.0 x\nv ", 1),
+            ":5:",
+        ),
+        ("scene.toml", |t| t.replace("[camera]", "[camera"), "line"),
+    ];
+    for (file, edit, needle) in cases {
+        let f = Fixture::new();
+        f.edit(file, edit);
+        let err = f.error();
+        assert!(
+            err.contains(file) && err.contains(needle),
+            "{file}: expected '{needle}' in: {err}"
+        );
+    }
+}
