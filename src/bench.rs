@@ -245,8 +245,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         let mut v = Vec::with_capacity(16);
         for y in y0..(y0 + 4).min(h) {
             for x in x0..(x0 + 4).min(w) {
-                let d = camera.pixel_direction(x, y, glam::Vec2::splat(0.5));
-                v.push(Ray::new(camera.position, d, f32::INFINITY));
+                v.push(camera.ray(x, y, glam::Vec2::splat(0.5)));
             }
         }
         v

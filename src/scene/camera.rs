@@ -11,6 +11,7 @@
 //! height = 256
 //! ```
 
+use crate::accel::Ray;
 use glam::{Vec2, Vec3};
 
 /// `v / |v|`, or zero if `v` is zero or not finite. `v` is first scaled by its largest component:
@@ -150,6 +151,16 @@ impl Camera {
     #[inline]
     pub fn pixel_direction(&self, px: u32, py: u32, u: Vec2) -> Vec3 {
         self.direction(Vec2::new(px as f32 + u.x, py as f32 + u.y))
+    }
+
+    /// The camera ray through pixel `(px, py)`, jittered by `u`.
+    #[inline]
+    pub fn ray(&self, px: u32, py: u32, u: Vec2) -> Ray {
+        Ray::new(
+            self.position,
+            self.pixel_direction(px, py, u),
+            f32::INFINITY,
+        )
     }
 }
 

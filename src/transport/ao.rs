@@ -1,7 +1,6 @@
 //! `--method ao` (ambient occlusion) and `--method normals`: debug views that need no lights.
 
 use super::{Context, PixelEstimator, PixelSample, Scratch};
-use crate::accel::Ray;
 use crate::sampling::{cosine_hemisphere, Frame, Rng};
 use crate::stats::Counters;
 use glam::Vec3;
@@ -23,12 +22,16 @@ impl PixelEstimator for AmbientOcclusion {
         counters: &mut Counters,
     ) -> PixelSample {
         let camera = &ctx.scene.camera;
-        let dir = camera.pixel_direction(px, py, rng.uniform2());
+        let ray = camera.ray(px, py, rng.uniform2());
         counters.rays.camera += 1;
-        let Some((_, x)) = ctx.trace(&Ray::new(camera.position, dir, f32::INFINITY)) else {
+        let Some((_, x)) = ctx.trace(&ray) else {
             return PixelSample::plain(Vec3::ZERO);
         };
-        let n = if x.n.dot(dir) > 0.0 { -x.n } else { x.n };
+        let n = if x.n.dot(ray.direction()) > 0.0 {
+            -x.n
+        } else {
+            x.n
+        };
         let wi = Frame::from_z(n).to_world(cosine_hemisphere(rng.uniform2()));
         let target = x.p + wi * self.radius;
         counters.rays.shadow_direct += 1;
@@ -51,11 +54,15 @@ impl PixelEstimator for Normals {
         counters: &mut Counters,
     ) -> PixelSample {
         let camera = &ctx.scene.camera;
-        let dir = camera.pixel_direction(px, py, rng.uniform2());
+        let ray = camera.ray(px, py, rng.uniform2());
         counters.rays.camera += 1;
-        let value = match ctx.trace(&Ray::new(camera.position, dir, f32::INFINITY)) {
+        let value = match ctx.trace(&ray) {
             Some((_, x)) => {
-                let n = if x.n.dot(dir) > 0.0 { -x.n } else { x.n };
+                let n = if x.n.dot(ray.direction()) > 0.0 {
+                    -x.n
+                } else {
+                    x.n
+                };
                 0.5 * (n + Vec3::ONE)
             }
             None => Vec3::ZERO,

@@ -182,14 +182,8 @@ pub fn sample_classes(
     rng: &mut Rng,
     counters: &mut Counters,
 ) -> Classes {
-    let camera = &ctx.scene.camera;
-    let dir = camera.pixel_direction(px, py, rng.uniform2());
-    let first = first_vertex(
-        ctx,
-        Ray::new(camera.position, dir, f32::INFINITY),
-        rng,
-        counters,
-    );
+    let ray = ctx.scene.camera.ray(px, py, rng.uniform2());
+    let first = first_vertex(ctx, ray, rng, counters);
     let mut classes = match first.vertex {
         Some((x, wo, beta)) => {
             let c = gather_classes(ctx, &x, wo, Indirect::PathTraced, rng, counters);

@@ -127,13 +127,11 @@ impl PixelEstimator for PathTracer {
         _scratch: &mut Scratch,
         counters: &mut Counters,
     ) -> PixelSample {
-        let camera = &ctx.scene.camera;
-        let dir = camera.pixel_direction(px, py, rng.uniform2());
-        let ray = Ray::new(camera.position, dir, f32::INFINITY);
+        let ray = ctx.scene.camera.ray(px, py, rng.uniform2());
         let l = radiance(
             ctx,
             ray,
-            PathState::camera(camera.position),
+            PathState::camera(ctx.scene.camera.position),
             None,
             false,
             rng,

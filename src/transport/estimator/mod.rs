@@ -17,7 +17,6 @@ use super::normalize::{escaped_share, object_coverage, visible_points, VisiblePo
 use super::shoot::{shoot, ShootSettings};
 use super::vpl::VplSet;
 use super::{Context, PixelEstimator, PixelSample, Scratch};
-use crate::accel::Ray;
 use crate::plan::Plan;
 use crate::render::{Estimator, Method, Normalize, VplOptions};
 use crate::sampling::Rng;
@@ -155,14 +154,8 @@ impl PixelEstimator for VplPass<'_> {
         counters: &mut Counters,
     ) -> PixelSample {
         let m = self.method;
-        let camera = &ctx.scene.camera;
-        let dir = camera.pixel_direction(px, py, rng.uniform2());
-        let first = first_vertex(
-            ctx,
-            Ray::new(camera.position, dir, f32::INFINITY),
-            rng,
-            counters,
-        );
+        let ray = ctx.scene.camera.ray(px, py, rng.uniform2());
+        let first = first_vertex(ctx, ray, rng, counters);
         let weighted = m.method.is_weighted();
         let Some((x, wo, beta)) = first.vertex else {
             return PixelSample {
