@@ -322,19 +322,8 @@ impl CommittedScene {
         let mut packet: ffi::RTCRayHit16 = unsafe { std::mem::zeroed() };
         // SAFETY: a pure function of the shim.
         let invalid = unsafe { ffi::wisp_invalid_geometry_id() };
-        for (i, r) in rays.iter().enumerate() {
-            valid.0[i] = -1;
-            let p = &mut packet.ray;
-            p.org_x[i] = r.org[0];
-            p.org_y[i] = r.org[1];
-            p.org_z[i] = r.org[2];
-            p.tnear[i] = r.tnear;
-            p.dir_x[i] = r.dir[0];
-            p.dir_y[i] = r.dir[1];
-            p.dir_z[i] = r.dir[2];
-            p.time[i] = r.time;
-            p.tfar[i] = r.tfar;
-            p.mask[i] = r.mask;
+        pack16(rays, &mut valid, &mut packet.ray);
+        for i in 0..rays.len() {
             packet.hit.geomID[i] = invalid;
             packet.hit.instID[0][i] = invalid;
         }
@@ -358,21 +347,7 @@ impl CommittedScene {
         let mut valid = Valid16([0; 16]);
         // SAFETY: RTCRay16 is plain old data; all-zero is a valid (inactive) packet.
         let mut packet: ffi::RTCRay16 = unsafe { std::mem::zeroed() };
-        for (i, r) in rays.iter().enumerate() {
-            valid.0[i] = -1;
-            packet.org_x[i] = r.org[0];
-            packet.org_y[i] = r.org[1];
-            packet.org_z[i] = r.org[2];
-            packet.tnear[i] = r.tnear;
-            packet.dir_x[i] = r.dir[0];
-            packet.dir_y[i] = r.dir[1];
-            packet.dir_z[i] = r.dir[2];
-            packet.time[i] = r.time;
-            packet.tfar[i] = r.tfar;
-            packet.mask[i] = r.mask;
-            packet.id[i] = r.id;
-            packet.flags[i] = r.flags;
-        }
+        pack16(rays, &mut valid, &mut packet);
         // SAFETY: `valid` is 64-byte aligned, `packet` is a properly aligned RTCRay16 (bindgen
         // emits its 64-byte alignment) and the scene is committed.
         unsafe { ffi::wisp_occluded16(valid.0.as_ptr(), self.raw, &mut packet) };
@@ -394,6 +369,25 @@ impl CommittedScene {
                 )
             };
         }
+    }
+}
+
+/// Writes up to 16 rays into the lanes of a packet and marks those lanes valid.
+fn pack16(rays: &[Ray], valid: &mut Valid16, p: &mut ffi::RTCRay16) {
+    for (i, r) in rays.iter().enumerate() {
+        valid.0[i] = -1;
+        p.org_x[i] = r.org[0];
+        p.org_y[i] = r.org[1];
+        p.org_z[i] = r.org[2];
+        p.tnear[i] = r.tnear;
+        p.dir_x[i] = r.dir[0];
+        p.dir_y[i] = r.dir[1];
+        p.dir_z[i] = r.dir[2];
+        p.time[i] = r.time;
+        p.tfar[i] = r.tfar;
+        p.mask[i] = r.mask;
+        p.id[i] = r.id;
+        p.flags[i] = r.flags;
     }
 }
 
