@@ -107,13 +107,8 @@ fn run_compare(args: CompareArgs) -> Result<()> {
         methods: args.methods.clone(),
         base: RenderConfig {
             light_paths: args.light_paths,
-            seed: args.common.seed,
-            threads: args.common.threads,
-            backend: args.common.backend,
-            tile_order: args.common.tile_order,
-            progress: !args.common.quiet,
             vpl: args.vpl.options(),
-            ..RenderConfig::default()
+            ..args.common.config()
         },
         seconds: args.time,
         seeds: args.seeds,
@@ -218,6 +213,20 @@ struct CommonArgs {
     /// Do not show a progress bar.
     #[arg(long)]
     quiet: bool,
+}
+
+impl CommonArgs {
+    /// The render settings these options set; the rest are defaults.
+    fn config(&self) -> RenderConfig {
+        RenderConfig {
+            seed: self.seed,
+            threads: self.threads,
+            backend: self.backend,
+            tile_order: self.tile_order,
+            progress: !self.quiet,
+            ..RenderConfig::default()
+        }
+    }
 }
 
 #[derive(Args, Clone)]
@@ -429,16 +438,12 @@ fn run_render(args: RenderArgs) -> Result<()> {
             .light_paths
             .or(scene.defaults.light_paths)
             .unwrap_or(1024),
-        seed: args.common.seed,
-        threads: args.common.threads,
-        backend: args.common.backend,
-        tile_order: args.common.tile_order,
-        progress: !args.common.quiet,
         vpl: args.vpl.options(),
         shard: args.shard,
         reference: reference.clone(),
         target_error: args.target_error,
         setup_seconds: load_seconds,
+        ..args.common.config()
     };
     if let Some(t) = config.time {
         if !(t.is_finite() && t > 0.0) {
@@ -547,16 +552,7 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
         passes: args.passes,
         time: args.time,
         light_paths: 0,
-        seed: args.common.seed,
-        threads: args.common.threads,
-        backend: args.common.backend,
-        tile_order: args.common.tile_order,
-        progress: !args.common.quiet,
-        vpl: VplOptions::default(),
-        shard: None,
-        reference: None,
-        target_error: None,
-        setup_seconds: 0.0,
+        ..args.common.config()
     };
     let summary = wisp::reference::render_reference(&scene, &config, &dir)
         .with_context(|| format!("reference for {}", scene.source))?;
