@@ -33,6 +33,29 @@ fn open_scene() -> (tempfile::TempDir, Scene) {
     (dir, scene)
 }
 
+/// What a [`Context`] borrows: the scene's Embree BVH and its lights.
+struct Built {
+    accel: Box<dyn wisp::accel::Accel>,
+    lights: Lights,
+}
+
+impl Built {
+    fn new(scene: &Scene) -> Built {
+        Built {
+            accel: wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap(),
+            lights: Lights::new(scene),
+        }
+    }
+
+    fn context<'a>(&'a self, scene: &'a Scene) -> Context<'a> {
+        Context {
+            scene,
+            accel: self.accel.as_ref(),
+            lights: &self.lights,
+        }
+    }
+}
+
 fn vpl_set(
     positions: &[Vec3],
     normals: &[Vec3],
@@ -66,13 +89,8 @@ fn vpl_set(
 #[test]
 fn two_vpls_by_hand() {
     let (_dir, scene) = open_scene();
-    let accel = wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap();
-    let lights = Lights::new(&scene);
-    let ctx = Context {
-        scene: &scene,
-        accel: accel.as_ref(),
-        lights: &lights,
-    };
+    let built = Built::new(&scene);
+    let ctx = built.context(&scene);
     // x at the origin facing +z; a right above it, b at (1, 0, 1); both facing x.
     let (phi_a, phi_b) = (Vec3::new(1.0, 2.0, 3.0), Vec3::new(0.5, 0.5, 0.5));
     let (area_a, area_b) = (0.3f32, 0.7f32);
@@ -174,13 +192,8 @@ fn two_vpls_by_hand() {
 #[test]
 fn single_step_weighting_is_bounded_however_close_the_vpls() {
     let (_dir, scene) = open_scene();
-    let accel = wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap();
-    let lights = Lights::new(&scene);
-    let ctx = Context {
-        scene: &scene,
-        accel: accel.as_ref(),
-        lights: &lights,
-    };
+    let built = Built::new(&scene);
+    let ctx = built.context(&scene);
     let bsdf = scene.materials[0].bsdf.clone();
     let Material::Lambert(receiver) = &bsdf else {
         unreachable!()
@@ -264,13 +277,8 @@ fn vpls_a_micron_from_the_receiver_across_a_crease() {
     scene.bounds_min = scene.positions.iter().fold(Vec3::MAX, |a, &p| a.min(p));
     scene.bounds_max = scene.positions.iter().fold(Vec3::MIN, |a, &p| a.max(p));
     let scene = scene;
-    let accel = wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap();
-    let lights = Lights::new(&scene);
-    let ctx = Context {
-        scene: &scene,
-        accel: accel.as_ref(),
-        lights: &lights,
-    };
+    let built = Built::new(&scene);
+    let ctx = built.context(&scene);
     let white = scene
         .materials
         .iter()
