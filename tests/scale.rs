@@ -2,35 +2,49 @@
 //! method; the statistics report the BVH build time and the memory.
 
 use std::path::Path;
-use wisp::render::{render, Method, RenderConfig};
+use wisp::render::{render, Method, RenderConfig, RenderOutput};
 use wisp::scene::load_scene;
+
+/// The scene `name` at `size x size`, and one pass of each rendering method on it; every
+/// image has a finite, positive mean and no sample was dropped.
+fn render_every_method(name: &str, size: u32, min_triangles: usize) -> Vec<(Method, RenderOutput)> {
+    let mut scene = load_scene(
+        &Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("scenes")
+            .join(name),
+    )
+    .unwrap();
+    assert!(
+        scene.triangle_count() > min_triangles,
+        "{name}: {} triangles",
+        scene.triangle_count()
+    );
+    scene.camera = scene.camera.with_resolution(size, size).unwrap();
+    [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath]
+        .into_iter()
+        .map(|method| {
+            let config = RenderConfig {
+                method,
+                passes: 1,
+                light_paths: 64,
+                ..RenderConfig::default()
+            };
+            let out = render(&scene, &config).unwrap();
+            let mean = out.image.mean();
+            assert!(
+                mean.iter().all(|m| m.is_finite() && *m > 0.0),
+                "{name} {}: {mean:?}",
+                method.name()
+            );
+            assert_eq!(out.stats.nonfinite_samples, 0);
+            (method, out)
+        })
+        .collect()
+}
 
 #[test]
 fn a_million_triangles_render_with_every_method() {
-    let mut scene =
-        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-sphere-1m"))
-            .unwrap();
-    assert!(
-        scene.triangle_count() > 1_000_000,
-        "{}",
-        scene.triangle_count()
-    );
-    scene.camera = scene.camera.with_resolution(16, 16).unwrap();
-    for method in [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath] {
-        let config = RenderConfig {
-            method,
-            passes: 1,
-            light_paths: 64,
-            ..RenderConfig::default()
-        };
-        let out = render(&scene, &config).unwrap();
-        let mean = out.image.mean();
-        assert!(
-            mean.iter().all(|m| m.is_finite() && *m > 0.0),
-            "{}: {mean:?}",
-            method.name()
-        );
-        assert_eq!(out.stats.nonfinite_samples, 0);
+    for (method, out) in render_every_method("cornell-sphere-1m", 16, 1_000_000) {
         assert!(out.stats.phases["build"] > 0.0);
         assert!(
             out.stats.peak_memory_bytes.is_some_and(|b| b > 50 << 20),
@@ -47,25 +61,7 @@ fn a_million_triangles_render_with_every_method() {
 
 #[test]
 fn the_bunny_renders_with_every_method() {
-    let mut scene =
-        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-bunny")).unwrap();
-    assert!(scene.triangle_count() > 27_000);
-    scene.camera = scene.camera.with_resolution(24, 24).unwrap();
-    for method in [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath] {
-        let config = RenderConfig {
-            method,
-            passes: 1,
-            light_paths: 64,
-            ..RenderConfig::default()
-        };
-        let out = render(&scene, &config).unwrap();
-        assert!(
-            out.image.mean().iter().all(|m| m.is_finite() && *m > 0.0),
-            "{}",
-            method.name()
-        );
-        assert_eq!(out.stats.nonfinite_samples, 0);
-    }
+    render_every_method("cornell-bunny", 24, 27_000);
 }
 
 #[test]
