@@ -21,10 +21,6 @@ impl Bsdf for Lambert {
     }
 
     fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
-        if n.dot(wo) == 0.0 {
-            // A wo in the tangent plane has no front side: eval is zero and sample gives None.
-            return 0.0;
-        }
         let cos_i = facing(n, wo).dot(wi);
         if cos_i > 0.0 {
             cos_i * FRAC_1_PI
@@ -34,10 +30,6 @@ impl Bsdf for Lambert {
     }
 
     fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, _u_lobe: f32) -> Option<BsdfSample> {
-        if n.dot(wo) == 0.0 {
-            // wo in the tangent plane is on neither side, and eval is zero for it.
-            return None;
-        }
         let n = facing(n, wo);
         let local = cosine_hemisphere(u);
         let wi = Frame::from_z(n).to_world(local);

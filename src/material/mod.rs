@@ -106,6 +106,9 @@ impl Material {
     /// Solid-angle pdf of sampling `wi` from `wo`; zero for Dirac materials.
     #[inline]
     pub fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
+        if in_tangent_plane(n, wo) {
+            return 0.0;
+        }
         match self {
             Material::Lambert(m) => m.pdf(n, wi, wo),
             Material::Phong(m) => m.pdf(n, wi, wo),
@@ -125,6 +128,9 @@ impl Material {
         u_lobe: f32,
         guards: &mut Guards,
     ) -> Option<BsdfSample> {
+        if !self.is_dirac() && in_tangent_plane(n, wo) {
+            return None;
+        }
         let s = self.as_bsdf().sample(n, wo, u, u_lobe)?;
         if !(s.pdf > 0.0 && s.pdf.is_finite()) {
             guards.zero_pdf += 1;
@@ -141,6 +147,13 @@ impl Material {
     pub fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3 {
         self.as_bsdf().albedo(n, wo)
     }
+}
+
+/// Whether `wo` lies exactly in the tangent plane: on neither side, so a non-Dirac material has
+/// no front there (`eval` is zero, and so are `pdf` and `sample`).
+#[inline]
+fn in_tangent_plane(n: Vec3, wo: Vec3) -> bool {
+    n.dot(wo) == 0.0
 }
 
 /// The normal flipped to the side of `w` (materials are two-sided).

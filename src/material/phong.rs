@@ -112,10 +112,6 @@ impl Bsdf for Phong {
     }
 
     fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
-        if n.dot(wo) == 0.0 {
-            // A wo in the tangent plane has no front side: eval is zero and sample gives None.
-            return 0.0;
-        }
         let n = facing(n, wo);
         let cos_i = n.dot(wi);
         if cos_i <= 0.0 {
@@ -128,10 +124,6 @@ impl Bsdf for Phong {
     }
 
     fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
-        if n.dot(wo) == 0.0 {
-            // wo in the tangent plane is on neither side, and eval is zero for it.
-            return None;
-        }
         let n = facing(n, wo);
         let wi = if u_lobe < self.diffuse_probability() {
             Frame::from_z(n).to_world(cosine_hemisphere(u))
