@@ -889,7 +889,7 @@ def make_scenes():
               "triangles.",
               "The closed Cornell box without blocks and without the area light, lit by a point "
               "light of 1e5 W/sr at the centre: m(x) = 1 everywhere, so full-path WIS must "
-              "converge to `pt` here (DESIGN.md 6.2a).",
+              "converge to `pt` here (docs/design.md 6.2a).",
               CLOSED_CAMERA, closed=True)
     cornell_base(s, blocks=False, front=True, area_light=False)
     s.point_lights.append(((278.0, 274.4, 279.6), (100000.0, 100000.0, 100000.0)))
@@ -938,7 +938,7 @@ def ceiling_light(centre, side, y=548.7):
 
 
 def make_stiff_scenes():
-    """The stiff set of DESIGN.md section 9, under scenes/stiff/. Cases that are transformations
+    """The stiff set of docs/design.md section 9, under scenes/stiff/. Cases that are transformations
     of another scene (Le x 1e-10 and 1e10, geometry x 1e-3 and 1e4, no emitter) are generated
     in tests/stiff.rs instead."""
     scenes = []
@@ -950,7 +950,7 @@ def make_stiff_scenes():
               "Two perpendicular Lambert planes (albedo 0.8, 2 m x 2 m) meeting in a crease along "
               "the x axis, a 0.2 m light 1.5 m above the floor facing down, the camera looking "
               "into the crease: VPLs arbitrarily close to receivers on the other plane "
-              "(corner spikes, DESIGN.md 6.1).",
+              "(corner spikes, docs/design.md 6.1).",
               dict(position=(0.0, 0.6, 2.5), look_at=(0.0, 0.2, 0.0), up=(0.0, 1.0, 0.0),
                    fov=50.0, width=64, height=64), subdir=stiff)
     s.material("white", lambert((0.8, 0.8, 0.8)))

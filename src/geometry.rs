@@ -11,7 +11,7 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3, dir: Vec3) -> Vec3 {
     const ORIGIN: f32 = 1.0 / 32.0;
     const FLOAT_SCALE: f32 = 1.0 / 65536.0;
     const INT_SCALE: f32 = 256.0;
-    let n = if n.dot(dir) < 0.0 { -n } else { n };
+    let n = facing(n, dir);
     let of_i = [
         (INT_SCALE * n.x) as i32,
         (INT_SCALE * n.y) as i32,
@@ -38,6 +38,17 @@ pub fn offset_ray_origin(p: Vec3, n: Vec3, dir: Vec3) -> Vec3 {
         pick(p.y, p_i[1], n.y),
         pick(p.z, p_i[2], n.z),
     )
+}
+
+/// The normal `n` flipped to the side of `w` (every surface but an emitter's front is
+/// two-sided, so shading uses the side the light or the eye is on).
+#[inline]
+pub fn facing(n: Vec3, w: Vec3) -> Vec3 {
+    if n.dot(w) < 0.0 {
+        -n
+    } else {
+        n
+    }
 }
 
 /// Reflection of `w` (pointing away from the surface) about the unit normal `n`.

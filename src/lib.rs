@@ -1,25 +1,31 @@
 //! wisp: indirect photon mapping with weighted importance sampling (Szirmay-Kalos and Szécsi,
-//! 2003) on Embree. See `README.md` for the tour and `DESIGN.md`-style contract.
+//! 2003) on Embree. `README.md` is the tour; `docs/design.md` the contract (conventions,
+//! materials, every estimator's formulas), cited by section throughout.
+//!
+//! The modules form layers; each imports only from the layers below it:
+//!
+//! | layer | modules | what it holds |
+//! | --- | --- | --- |
+//! | foundation | [`geometry`], [`sampling`], [`stats`], [`options`], [`film`] | ray offsets and frames; counter-based random streams and warps; counters; what a render is asked to do; pixel sums and images |
+//! | ray tracing | [`accel`] | the `Accel` trait, Embree (the only `unsafe`) and obvhs |
+//! | scene | [`scene`], [`material`] | TOML/OBJ/MTL loading, camera, emitters; one file per material |
+//! | transport | [`transport`] | shooting, the path classes, the path tracer, one file per VPL estimator, the planner |
+//! | render | [`render`] | configuration, passes over tiles, progress, statistics, shards |
+//! | report | [`report`] | metrics, convergence records, references, comparisons, plots, output files, benchmarks |
+//! | CLI | `main.rs` | clap structs and one short function per command |
 
 #![deny(unsafe_code)]
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN, which `x <= 0.0` would let through.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
-pub mod bench;
-pub mod compare;
-pub mod convergence;
 pub mod film;
 pub mod geometry;
 pub mod material;
-pub mod metrics;
-pub mod plan;
-pub mod progress;
-pub mod reference;
+pub mod options;
 pub mod render;
 pub mod report;
 pub mod sampling;
 pub mod scene;
-pub mod shard;
 pub mod stats;
 pub mod transport;

@@ -1,6 +1,6 @@
 //! Random streams, warps from the unit square, discrete distributions and MIS heuristics.
 //!
-//! Every stream is seeded from `(seed, pass, index, purpose)` by a hash (DESIGN.md section 2), so
+//! Every stream is seeded from `(seed, pass, index, purpose)` by a hash (docs/design.md section 2), so
 //! the samples a pixel or light path sees never depend on which thread drew them.
 
 use glam::{Vec2, Vec3};

@@ -1,7 +1,8 @@
-//! Counters gathered while rendering, and the statistics report.
+//! Counters gathered while rendering: rays by kind, guards that fired, phase timings, and the
+//! process's peak memory. A leaf module, so materials and light transport can count without
+//! importing the render loop; `render::statistics` turns the counters into the report.
 
 use serde::Serialize;
-use std::collections::BTreeMap;
 use std::ops::AddAssign;
 
 /// Rays traced, by kind.
@@ -53,7 +54,8 @@ impl AddAssign for RayCounts {
 }
 
 /// Internal guards that fired: places where a formula would have produced 0/0, a zero pdf or a
-/// non-finite number, and the renderer took its defined fallback instead (DESIGN.md section 9).
+/// non-finite number, and the renderer took its defined fallback instead (docs/design.md
+/// section 9).
 /// On the shipped and stiff scenes these stay small; a regression shows up here first.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 pub struct Guards {
@@ -139,69 +141,10 @@ impl AddAssign for Counters {
     }
 }
 
-/// What a render reports (`--stats FILE.json`).
-#[derive(Clone, Debug, Default, Serialize)]
-pub struct Stats {
-    pub scene: String,
-    pub method: String,
-    pub backend: String,
-    pub width: u32,
-    pub height: u32,
-    pub passes: u32,
-    pub seed: u64,
-    pub threads: usize,
-    pub triangles: usize,
-    pub skipped_degenerate_triangles: usize,
-    /// Sliver triangles (height below `scene::SLIVER_RATIO` of the longest edge) dropped at load time.
-    pub skipped_sliver_triangles: usize,
-    /// Exact duplicates of another triangle (same three vertices) dropped at load time.
-    pub skipped_duplicate_triangles: usize,
-    /// Seconds per phase (load, build, render, output, ...).
-    pub phases: BTreeMap<String, f64>,
-    pub rays: RayCounts,
-    pub rays_per_second: f64,
-    pub depth_cap_hits: u64,
-    pub dirac_cap_hits: u64,
-    pub nonfinite_samples: u64,
-    /// Internal guards that fired (zero pdfs, zero denominators, non-finite ratios).
-    pub guards: Guards,
-    /// Mean of the image per channel.
-    pub image_mean: [f64; 3],
-    /// Warnings worth a user's attention (no emitters, ...).
-    pub warnings: Vec<String>,
-    /// What the planner decided, and what it left out.
-    pub plan: Option<crate::plan::Plan>,
-    /// Light paths per pass and VPLs stored per pass (mean).
-    pub light_paths: u32,
-    pub vpls_per_pass: f64,
-    /// Image mean of the denominator `D` (before normalisation) over shading points (WIS).
-    pub mean_density: Option<f64>,
-    /// Mean share of gathering samples that escape the scene (WIS).
-    pub escaped_share: Option<f64>,
-    /// Mean of `D` over the shading points of each pass (WIS), for noise estimates.
-    pub pass_density: Vec<f64>,
-    /// Image means of each pass's samples (for unweighted methods: independent estimates).
-    pub pass_means: Vec<PassMeans>,
-    /// Peak resident memory of the process when the render finished (Linux), bytes.
-    pub peak_memory_bytes: Option<u64>,
-    /// Bytes per VPL with the fields the plan keeps (VPL methods).
-    pub vpl_bytes: Option<usize>,
-}
-
-/// Image means of one pass.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
-pub struct PassMeans {
-    /// The plainly averaged part (emission, direct light, caustics).
-    pub plain: [f64; 3],
-    /// The weighted part, each pixel divided by its own denominator of the pass.
-    pub weighted: [f64; 3],
-    /// VPLs the pass stored (0 for methods without VPLs).
-    pub vpls: u64,
-}
-
-impl PassMeans {
-    /// The whole image mean.
-    pub fn total(&self) -> [f64; 3] {
-        [0, 1, 2].map(|c| self.plain[c] + self.weighted[c])
-    }
+/// Peak resident memory of the process in bytes (Linux), if known.
+pub fn peak_memory() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
 }

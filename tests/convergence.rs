@@ -1,14 +1,12 @@
 //! Error against time: per-pass records, the half-buffer estimate, and the reference checks.
 
-use std::path::Path;
-use std::sync::Arc;
-use wisp::film::Image;
-use wisp::render::{render, Method, RenderConfig};
-use wisp::scene::load_scene;
+mod common;
 
-fn downsample(full: &Image, size: u32) -> Image {
-    full.box_downsample(size, size).unwrap()
-}
+use common::{reference_image, scene_at, scene_dir};
+use wisp::options::{Method, Normalize, VplOptions};
+use wisp::render::{render, render_observed, RenderConfig};
+use wisp::report::compare::{compare, CompareConfig, Row};
+use wisp::report::convergence::Recorder;
 
 /// Least-squares slope of `ln y` against `ln x`.
 fn log_log_slope(points: &[(f64, f64)]) -> f64 {
@@ -22,65 +20,64 @@ fn log_log_slope(points: &[(f64, f64)]) -> f64 {
 
 #[test]
 fn path_tracer_relmse_falls_as_one_over_time() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut scene = load_scene(&root.join("scenes/cornell-box")).unwrap();
-    scene.camera = scene.camera.with_resolution(64, 64).unwrap();
-    let reference = downsample(
-        &Image::read_exr(&root.join("scenes/cornell-box/reference.exr")).unwrap(),
-        64,
-    );
+    let scene = scene_at("cornell-box", 64);
+    let reference = reference_image("cornell-box", 64);
     let config = RenderConfig {
         method: Method::Pt,
         passes: 160,
         seed: 2,
-        reference: Some(Arc::new(reference)),
         ..RenderConfig::default()
     };
-    let out = render(&scene, &config).unwrap();
-    assert_eq!(out.curve.len(), 160);
+    let mut recorder = Recorder::new(Some(&reference));
+    render_observed(&scene, &config, &mut recorder).unwrap();
+    let curve = &recorder.records;
+    assert_eq!(curve.len(), 160);
     // A decade of passes, 16 to 160; time is proportional to passes at a fixed cost per pass
     // (wall-clock seconds on a shared machine are too noisy for a slope).
-    let points: Vec<(f64, f64)> = out.curve[15..]
+    let points: Vec<(f64, f64)> = curve[15..]
         .iter()
         .map(|r| (r.passes as f64, r.reference.unwrap().relmse))
         .collect();
     let slope = log_log_slope(&points);
     assert!((-1.2..=-0.8).contains(&slope), "log-log slope {slope}");
     // The half-buffer estimate agrees with the true relMSE for an unbiased method (factor 2).
-    let last = out.curve.last().unwrap();
+    let last = curve.last().unwrap();
     let ratio = last.relmse_estimate / last.reference.unwrap().relmse;
     assert!(
         (0.5..2.0).contains(&ratio),
         "estimate / true relMSE = {ratio}"
     );
     // Records are in order of passes and time.
-    assert!(out
-        .curve
+    assert!(curve
         .windows(2)
         .all(|w| w[0].passes < w[1].passes && w[0].seconds <= w[1].seconds));
 }
 
 #[test]
 fn target_error_stops_the_render() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut scene = load_scene(&root.join("scenes/cornell-box")).unwrap();
-    scene.camera = scene.camera.with_resolution(32, 32).unwrap();
+    let scene = scene_at("cornell-box", 32);
     let config = RenderConfig {
         method: Method::Pt,
         passes: 10_000,
         target_error: Some(0.02),
         ..RenderConfig::default()
     };
-    let out = render(&scene, &config).unwrap();
-    let last = out.curve.last().unwrap();
+    let mut recorder = Recorder::new(None);
+    let out = render_observed(&scene, &config, &mut recorder).unwrap();
+    let curve = &recorder.records;
+    let last = curve.last().unwrap();
     assert!(last.relmse_estimate < 0.02);
     assert!(out.stats.passes < 10_000);
-    assert!(out.curve[out.curve.len() - 2].relmse_estimate >= 0.02);
+    assert!(curve[curve.len() - 2].relmse_estimate >= 0.02);
+    // Without an observer the loop stops at the same pass.
+    assert_eq!(
+        render(&scene, &config).unwrap().stats.passes,
+        out.stats.passes
+    );
 }
 
 #[test]
 fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     let dir = tempfile::tempdir().unwrap();
     let wisp = |args: &[&str]| {
         std::process::Command::new(env!("CARGO_BIN_EXE_wisp"))
@@ -89,8 +86,8 @@ fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
             .output()
             .unwrap()
     };
-    let box_ref = root
-        .join("scenes/cornell-box/reference.exr")
+    let box_ref = scene_dir("cornell-box")
+        .join("reference.exr")
         .display()
         .to_string();
     let out = wisp(&[
@@ -124,8 +121,8 @@ fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
     assert_eq!(report["curve"].as_array().unwrap().len(), 3);
     assert!(report["curve"][2]["reference"]["relmse"].as_f64().unwrap() > 0.0);
     // The closed box's reference has the same resolution but another camera: refused.
-    let closed = root
-        .join("scenes/cornell-closed/reference.exr")
+    let closed = scene_dir("cornell-closed")
+        .join("reference.exr")
         .display()
         .to_string();
     let out = wisp(&[
@@ -144,20 +141,15 @@ fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
 
 #[test]
 fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    let mut scene = load_scene(&root.join("scenes/cornell-box")).unwrap();
-    scene.camera = scene.camera.with_resolution(32, 32).unwrap();
-    let reference = downsample(
-        &Image::read_exr(&root.join("scenes/cornell-box/reference.exr")).unwrap(),
-        32,
-    );
+    let scene = scene_at("cornell-box", 32);
+    let reference = reference_image("cornell-box", 32);
     let dir = tempfile::tempdir().unwrap();
-    let config = wisp::compare::CompareConfig {
+    let config = CompareConfig {
         methods: vec![Method::Pt, Method::WisPath],
         base: RenderConfig {
             light_paths: 128,
-            vpl: wisp::render::VplOptions {
-                normalize: wisp::render::Normalize::None,
+            vpl: VplOptions {
+                normalize: Normalize::None,
                 ..Default::default()
             },
             ..RenderConfig::default()
@@ -166,7 +158,7 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
         seeds: 3,
         target: None,
     };
-    let summary = wisp::compare::compare(&scene, &reference, &config, dir.path()).unwrap();
+    let summary = compare(&scene, &reference, &config, dir.path()).unwrap();
     for f in [
         "convergence.png",
         "convergence.svg",
@@ -182,7 +174,7 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
     let (pt, wis) = (&summary.rows[0], &summary.rows[1]);
     // Unbiased: averaging seeds removes most of the error. Biased (unnormalised full-path WIS
     // on an open scene, +37%): it does not.
-    let share = |r: &wisp::compare::Row| r.bias_estimate.unwrap() / r.relmse_of_mean;
+    let share = |r: &Row| r.bias_estimate.unwrap() / r.relmse_of_mean;
     assert!(share(pt) < 0.3, "pt bias share {}", share(pt));
     assert!(share(wis) > 0.5, "wis-path bias share {}", share(wis));
 }

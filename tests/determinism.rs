@@ -1,10 +1,14 @@
 //! Renders are bit-identical for any thread count and any tile order; different seeds give
 //! independent noise.
 
-use std::path::Path;
+mod common;
+
+use common::{reference_image, scene_at};
 use wisp::film::Image;
-use wisp::render::{render, Method, RenderConfig, TileOrder};
-use wisp::scene::{load_scene, Scene};
+use wisp::options::{Method, TileOrder};
+use wisp::render::tiles::tiles;
+use wisp::render::{render, RenderConfig};
+use wisp::scene::Scene;
 
 fn config(method: Method, threads: usize, seed: u64) -> RenderConfig {
     RenderConfig {
@@ -18,10 +22,7 @@ fn config(method: Method, threads: usize, seed: u64) -> RenderConfig {
 }
 
 fn cornell(size: u32) -> Scene {
-    let mut scene =
-        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box")).unwrap();
-    scene.camera = scene.camera.with_resolution(size, size).unwrap();
-    scene
+    scene_at("cornell-box", size)
 }
 
 #[test]
@@ -45,6 +46,23 @@ fn one_two_and_four_threads_are_bit_identical() {
         differing > a.image.pixels.len() / 2,
         "seeds 7 and 8 agree on too many pixels"
     );
+}
+
+#[test]
+fn every_method_is_bit_identical_for_one_two_and_four_threads() {
+    let scene = cornell(48);
+    for method in [Method::Vpl, Method::WisStep, Method::WisPath, Method::Ao] {
+        let a = render(&scene, &config(method, 1, 3)).unwrap();
+        for threads in [2, 4] {
+            let b = render(&scene, &config(method, threads, 3)).unwrap();
+            assert!(
+                a.image.pixels == b.image.pixels,
+                "{}: 1 and {threads} threads differ",
+                method.name()
+            );
+            assert_eq!(a.stats.rays, b.stats.rays, "{}", method.name());
+        }
+    }
 }
 
 #[test]
@@ -78,9 +96,9 @@ fn tile_orders_are_permutations() {
     let scanline: Vec<(u32, u32)> = (0..h / 16 + 1)
         .flat_map(|ty| (0..w / 16 + 1).map(move |tx| (tx * 16, ty * 16)))
         .collect();
+    assert_eq!(tiles(TileOrder::Scanline, w, h, 3), scanline);
     for order in [TileOrder::CenterOut, TileOrder::Shuffled] {
-        let mut tiles = scanline.clone();
-        order.arrange(&mut tiles, w, h, 3);
+        let mut tiles = tiles(order, w, h, 3);
         assert_ne!(tiles, scanline, "{order:?} left the order unchanged");
         tiles.sort_by_key(|&(x, y)| (y, x));
         assert_eq!(tiles, scanline, "{order:?} is not a permutation");
@@ -134,12 +152,7 @@ fn different_seeds_give_independent_noise() {
     // s's pass 1 equal to seed s+1's pass 0, say) would share half their samples: 0.5.
     let size = 32;
     let scene = cornell(size);
-    let reference = Image::read_exr(
-        &Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box/reference.exr"),
-    )
-    .unwrap()
-    .box_downsample(size, size)
-    .unwrap();
+    let reference = reference_image("cornell-box", size);
     let run = |seed| render(&scene, &config(Method::Pt, 0, seed)).unwrap().image;
     let bound = 4.0 / (size as f64);
     for (s1, s2) in [(1, 2), (0, 1 << 32), (7, 7 + (1 << 20))] {

@@ -1,4 +1,4 @@
-//! White furnaces (DESIGN.md section 9): a closed cube whose every face emits `Le = 1` and has
+//! White furnaces (docs/design.md section 9): a closed cube whose every face emits `Le = 1` and has
 //! Lambert albedo `a`, so every pixel equals `Le / (1 - a)`. Roulette continues with `q = a`,
 //! so the 0.999 furnace has paths of 1000 bounces on average: it fails if the path cap
 //! truncates them (the old cap of 1024 lost 36% of its light).
@@ -8,20 +8,11 @@
 //! every estimate comes from the spread of its independent passes, and each test asserts that
 //! this noise is small enough for the tolerance to mean something.
 
-use std::path::Path;
-use wisp::render::{render, Method, Normalize, RenderConfig, RenderOutput, VplOptions};
-use wisp::scene::{load_scene, Scene};
+mod common;
 
-fn furnace(dir: &str, size: u32) -> Scene {
-    let mut scene = load_scene(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenes")
-            .join(dir),
-    )
-    .expect("furnace scene");
-    scene.camera = scene.camera.with_resolution(size, size).unwrap();
-    scene
-}
+use common::{mean_and_standard_error as mean_and_error, scene_at, Run};
+use wisp::options::{Method, Normalize, VplOptions};
+use wisp::render::RenderOutput;
 
 struct Budget {
     size: u32,
@@ -30,26 +21,14 @@ struct Budget {
 }
 
 fn run(dir: &str, method: Method, normalize: Normalize, budget: &Budget) -> RenderOutput {
-    let config = RenderConfig {
-        method,
-        passes: budget.passes,
-        light_paths: budget.light_paths,
-        seed: 2026,
-        vpl: VplOptions {
-            normalize,
-            ..VplOptions::default()
-        },
-        ..RenderConfig::default()
+    let vpl = VplOptions {
+        normalize,
+        ..VplOptions::default()
     };
-    render(&furnace(dir, budget.size), &config).unwrap()
-}
-
-/// Mean and standard error of independent per-pass estimates.
-fn mean_and_error(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    let var = values.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
+    Run::new(method, budget.passes, budget.light_paths)
+        .seed(2026)
+        .vpl(vpl)
+        .render(&scene_at(dir, budget.size))
 }
 
 /// Checks `out` against `Le / (1 - a)` (channel 0: the furnace is grey).
@@ -169,7 +148,7 @@ fn vpl_part(out: &RenderOutput, albedo: f64, light_paths: u32) -> (f64, f64) {
 }
 
 /// Full-path weighting misses the mass of gathering walks whose light connection lands on the
-/// face of their last vertex (coplanar: no shooting path makes it, DESIGN.md 6.2a), so
+/// face of their last vertex (coplanar: no shooting path makes it, docs/design.md 6.2a), so
 /// `E[D2] = m < 1` and the VPL part is too bright by `1/m`. The test predicts that bias from the
 /// measured mean of `D2` and checks it, then checks that `--normalize object` removes most of it.
 #[test]

@@ -1,4 +1,4 @@
-//! Integration tests of the materials in `src/material` (DESIGN.md section 3).
+//! Integration tests of the materials in `src/material` (docs/design.md section 3).
 //!
 //! Conventions under test: directions point away from the surface, `wi` is on the light side and
 //! `wo` on the eye side, materials are two-sided (the side of `wo` is the front), `pdf` is a

@@ -23,9 +23,11 @@
 //! the backends would have skipped. For the same triangle at distances or points further apart,
 //! only a near-tangent crossing may explain it, within the same rounding bound.
 
+mod common;
+
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Instant;
 use wisp::accel::obvhs::ObvhsAccel;
 use wisp::accel::{build, Accel, BackendKind, Hit, Ray, TriangleSoup};
@@ -56,7 +58,6 @@ fn two_triangles() -> TriangleSoup {
 fn both_backends(soup: &TriangleSoup) -> (Box<dyn Accel>, Box<dyn Accel>) {
     let embree = build(BackendKind::Embree, soup, 1).unwrap();
     let obvhs = build(BackendKind::Obvhs, soup, 1).unwrap();
-    assert_eq!(obvhs.name(), "obvhs");
     (embree, obvhs)
 }
 
@@ -74,8 +75,7 @@ fn assert_hit(hit: Option<Hit>, t: f32, prim: u32, u: f32, v: f32) {
 fn small_soup_matches_hand_computed_hits() {
     let soup = two_triangles();
     let (embree, obvhs) = both_backends(&soup);
-    for accel in [&embree, &obvhs] {
-        let name = accel.name();
+    for (accel, name) in [(&embree, "embree"), (&obvhs, "obvhs")] {
         // (0.25, 0.5) = (1-u-v) v0 + u v1 + v v2 with v1 = (1,0), v2 = (0,1).
         let ray = Ray::new(Vec3::new(0.25, 0.5, 0.0), Vec3::Z, f32::INFINITY);
         assert_hit(accel.intersect(&ray), 1.0, 0, 0.25, 0.5);
@@ -197,8 +197,8 @@ fn blockers_near_the_origin_of_long_segments() {
     };
     let (embree, obvhs) = both_backends(&soup);
     let ray = Ray::new(Vec3::new(0.25, 0.5, 0.0), Vec3::new(0.0, 0.0, 1000.0), 1.0);
-    for accel in [&embree, &obvhs] {
-        assert!(accel.occluded(&ray), "{}", accel.name());
+    for (accel, name) in [(&embree, "embree"), (&obvhs, "obvhs")] {
+        assert!(accel.occluded(&ray), "{name}");
         let hit = accel.intersect(&ray).expect("the near blocker");
         assert_eq!(hit.prim, 0);
         assert!((hit.t - 5e-5).abs() < 1e-10, "{hit:?}");
@@ -847,7 +847,7 @@ fn sci<T: Copy + Into<f64>>(values: &[T]) -> String {
 const MAX_SCAN_TRIANGLES: usize = 100_000;
 
 fn scene_dirs() -> Vec<PathBuf> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let root = common::scenes_root();
     let mut dirs: Vec<PathBuf> = std::fs::read_dir(&root)
         .unwrap()
         .map(|e| e.unwrap().path())
@@ -967,7 +967,8 @@ fn obvhs_agrees_with_embree_on_every_scene() {
 /// bit-identical, and a rare edge tie moves a few pixels by one path's worth at most.
 #[test]
 fn renders_agree_between_backends() {
-    use wisp::render::{render, Method, RenderConfig};
+    use wisp::options::Method;
+    use wisp::render::{render, RenderConfig};
     let mut scene =
         wisp::scene::load_scene(&scene_dirs()[0].parent().unwrap().join("cornell-box")).unwrap();
     scene.camera = scene.camera.with_resolution(64, 64).unwrap();
@@ -989,7 +990,7 @@ fn renders_agree_between_backends() {
             .zip(&b.image.pixels)
             .filter(|(x, y)| x == y)
             .count();
-        let rel = wisp::metrics::errors(&b.image, &a.image).relmse;
+        let rel = wisp::report::metrics::errors(&b.image, &a.image).relmse;
         println!(
             "{}: {identical} of {} pixels bit-identical, relMSE between backends {rel:.2e}",
             method.name(),

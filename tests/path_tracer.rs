@@ -1,21 +1,15 @@
 //! The reference path tracer against analytic answers and an independent renderer, and the
-//! path classes of DESIGN.md section 4 against the path tracer.
+//! path classes of docs/design.md section 4 against the path tracer.
 
-use std::path::Path;
+mod common;
+
+use common::scene;
 use wisp::film::Image;
-use wisp::reference::noise_from_halves;
-use wisp::render::{render, render_with, Method, RenderConfig, RenderOutput, Stateless};
-use wisp::scene::{load_scene, Scene};
+use wisp::options::Method;
+use wisp::render::{render, render_with, RenderConfig, RenderOutput};
+use wisp::scene::Scene;
 use wisp::transport::classes::{ClassEstimator, PathClass};
-
-fn scene(name: &str) -> Scene {
-    load_scene(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenes")
-            .join(name),
-    )
-    .unwrap()
-}
+use wisp::transport::estimator::Stateless;
 
 fn pt(scene: &Scene, passes: u32, seed: u64) -> RenderOutput {
     let config = RenderConfig {
@@ -29,8 +23,7 @@ fn pt(scene: &Scene, passes: u32, seed: u64) -> RenderOutput {
 
 /// Image mean and its standard error per channel, from the render's two halves.
 fn mean_and_error(out: &RenderOutput) -> ([f64; 3], [f64; 3]) {
-    let (a, b) = out.accumulator.halves();
-    let (se, _, _) = noise_from_halves(&out.image, &a, &b);
+    let se = out.accumulator.noise().unwrap().mean_standard_error;
     (out.image.mean(), se)
 }
 

@@ -1,35 +1,26 @@
 //! A scene of over a million triangles (procedural, made at load time) renders with every
 //! method; the statistics report the BVH build time and the memory.
 
-use std::path::Path;
-use wisp::render::{render, Method, RenderConfig, RenderOutput};
+mod common;
+
+use common::{scene_at, scene_dir, Run};
+use wisp::options::Method;
+use wisp::render::RenderOutput;
 use wisp::scene::load_scene;
 
 /// The scene `name` at `size x size`, and one pass of each rendering method on it; every
 /// image has a finite, positive mean and no sample was dropped.
 fn render_every_method(name: &str, size: u32, min_triangles: usize) -> Vec<(Method, RenderOutput)> {
-    let mut scene = load_scene(
-        &Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("scenes")
-            .join(name),
-    )
-    .unwrap();
+    let scene = scene_at(name, size);
     assert!(
         scene.triangle_count() > min_triangles,
         "{name}: {} triangles",
         scene.triangle_count()
     );
-    scene.camera = scene.camera.with_resolution(size, size).unwrap();
     [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath]
         .into_iter()
         .map(|method| {
-            let config = RenderConfig {
-                method,
-                passes: 1,
-                light_paths: 64,
-                ..RenderConfig::default()
-            };
-            let out = render(&scene, &config).unwrap();
+            let out = Run::new(method, 1, 64).render(&scene);
             let mean = out.image.mean();
             assert!(
                 mean.iter().all(|m| m.is_finite() && *m > 0.0),
@@ -67,13 +58,13 @@ fn the_bunny_renders_with_every_method() {
 #[test]
 fn procedural_shapes_are_validated() {
     let dir = tempfile::tempdir().unwrap();
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-sphere-1m/scene.toml");
+    let src = scene_dir("cornell-sphere-1m").join("scene.toml");
     let text = std::fs::read_to_string(src).unwrap().replace(
         "mesh = \"../cornell-empty/cornell-empty.obj\"",
         &format!(
             "mesh = \"{}\"",
-            Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join("scenes/cornell-empty/cornell-empty.obj")
+            scene_dir("cornell-empty")
+                .join("cornell-empty.obj")
                 .display()
         ),
     );

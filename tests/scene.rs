@@ -1,11 +1,13 @@
 //! The scene loader on the shipped scenes, and its errors on bad input.
 
+mod common;
+
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 use wisp::scene::{builtin_cornell_box, load_scene};
 
 fn scenes_dir() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
+    common::scenes_root()
 }
 
 fn emissive_triangles(scene: &wisp::scene::Scene) -> Vec<usize> {

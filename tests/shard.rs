@@ -1,14 +1,14 @@
 //! Sharded rendering: merging N shards is bit-identical to one render of the same passes.
 
-use std::path::Path;
-use wisp::render::{render, Method, RenderConfig};
-use wisp::scene::load_scene;
-use wisp::shard::{merge, write_partial, Shard};
+mod common;
+
+use wisp::options::{Method, Shard};
+use wisp::render::shard::{merge, write_partial};
+use wisp::render::{render, RenderConfig};
 
 #[test]
 fn merged_shards_equal_a_single_render() {
-    let mut scene =
-        load_scene(&Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/cornell-box")).unwrap();
+    let mut scene = common::scene("cornell-box");
     scene.camera = scene.camera.with_resolution(48, 40).unwrap();
     for method in [Method::WisStep, Method::Pt] {
         let config = |shard| RenderConfig {
@@ -30,7 +30,7 @@ fn merged_shards_equal_a_single_render() {
             parts.push(path);
         }
         let merged = merge(&parts).unwrap();
-        assert_eq!(merged.passes, 7);
+        assert_eq!(merged.passes(), 7);
         assert!(
             merged.image().pixels == single.image.pixels,
             "{}: merged image differs",

@@ -1,25 +1,22 @@
-//! Stiff cases of DESIGN.md section 9: every method finite on every scene (the stiff scenes of
+//! Stiff cases of docs/design.md section 9: every method finite on every scene (the stiff scenes of
 //! `scenes/stiff/` included), linearity in the emission, invariance under scaling of the
 //! geometry, a scene without emitters, and one check per stiff scene of what it must give.
 //! The furnaces are in `tests/furnace.rs`; VPLs 1e-6 from receivers at a crease in
 //! `tests/weights.rs`.
 
-use std::path::{Path, PathBuf};
-use wisp::metrics::errors;
-use wisp::render::{render, Method, Normalize, RenderConfig, RenderOutput, VplOptions};
+mod common;
+
+use common::{scene_at, scenes_root, Run};
+use std::path::PathBuf;
+use wisp::options::{GatherModel, Method, Normalize, VplOptions};
+use wisp::render::{render, RenderConfig, RenderOutput};
+use wisp::report::metrics::errors;
 use wisp::scene::{load_scene, Scene};
-use wisp::transport::path_ratio::GatherModel;
 
 const METHODS: [Method; 4] = [Method::Pt, Method::Vpl, Method::WisStep, Method::WisPath];
 
-fn scenes_root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
-}
-
 fn stiff(name: &str, size: u32) -> Scene {
-    let mut scene = load_scene(&scenes_root().join("stiff").join(name)).unwrap();
-    scene.camera = scene.camera.with_resolution(size, size).unwrap();
-    scene
+    scene_at(&format!("stiff/{name}"), size)
 }
 
 /// Every scene directory under `scenes/` and `scenes/stiff/`.
@@ -93,20 +90,11 @@ fn every_configuration() -> Vec<(String, Method, VplOptions)> {
 }
 
 fn cornell(size: u32) -> Scene {
-    let mut scene = load_scene(&scenes_root().join("cornell-box")).unwrap();
-    scene.camera = scene.camera.with_resolution(size, size).unwrap();
-    scene
+    scene_at("cornell-box", size)
 }
 
 fn run(scene: &Scene, method: Method, seed: u64) -> RenderOutput {
-    let config = RenderConfig {
-        method,
-        passes: 2,
-        light_paths: 128,
-        seed,
-        ..RenderConfig::default()
-    };
-    render(scene, &config).unwrap()
+    Run::new(method, 2, 128).seed(seed).render(scene)
 }
 
 #[test]
@@ -325,7 +313,7 @@ fn degenerate_triangles_are_dropped_counted_and_change_nothing() {
         ),
         (3, 2, 4)
     );
-    let mut clean = load_scene(&scenes_root().join("cornell-empty")).unwrap();
+    let mut clean = common::scene("cornell-empty");
     clean.camera = scene.camera.clone();
     assert_eq!(scene.triangle_count(), clean.triangle_count());
     for method in METHODS {
@@ -405,12 +393,8 @@ fn a_tiny_light_of_the_same_power_lights_the_room_alike() {
     // reference, `wis-step` with itself on the Cornell box (its missing-mass bias is the
     // box's, not the light's).
     let size = 32;
-    let reference = wisp::film::Image::read_exr(&scenes_root().join("cornell-box/reference.exr"))
-        .unwrap()
-        .box_downsample(size, size)
-        .unwrap();
-    let mut cornell = load_scene(&scenes_root().join("cornell-box")).unwrap();
-    cornell.camera = cornell.camera.with_resolution(size, size).unwrap();
+    let reference = common::reference_image("cornell-box", size);
+    let cornell = scene_at("cornell-box", size);
     let scene = stiff("tiny-light", size);
     for method in [Method::Pt, Method::WisStep] {
         let config = RenderConfig {

@@ -1,44 +1,20 @@
-//! The VPL methods where theory makes promises (DESIGN.md 6.2a), their corner spikes and their
+//! The VPL methods where theory makes promises (docs/design.md 6.2a), their corner spikes and their
 //! glossy behaviour, against the path-traced references in `scenes/`.
 //!
 //! Renders run at reduced resolution: the image mean is an integral over the image plane and
 //! does not depend on the raster, and per-pixel comparisons use the reference box-filtered down
 //! to the same raster.
 
-use std::path::Path;
+mod common;
+
+use common::{mean_and_standard_error, reference_image, reference_info, scene_at, Run};
 use wisp::film::Image;
-use wisp::metrics::errors;
-use wisp::reference::ReferenceInfo;
-use wisp::render::{
-    render, render_with, Method, Normalize, RenderConfig, RenderOutput, Stateless, VplOptions,
-};
-use wisp::scene::{load_scene, Scene};
+use wisp::options::{Method, Normalize, VplOptions};
+use wisp::render::{render_with, RenderConfig, RenderOutput};
+use wisp::report::metrics::errors;
+use wisp::scene::Scene;
 use wisp::transport::classes::{ClassEstimator, PathClass};
-
-fn scene_dir(name: &str) -> std::path::PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
-}
-
-fn scene_at(name: &str, size: u32) -> Scene {
-    let mut scene = load_scene(&scene_dir(name)).unwrap();
-    scene.camera = scene.camera.with_resolution(size, size).unwrap();
-    scene
-}
-
-fn reference_info(name: &str) -> ReferenceInfo {
-    let text = std::fs::read_to_string(scene_dir(name).join("reference.json")).unwrap();
-    serde_json::from_str(&text).unwrap()
-}
-
-/// The reference box-filtered to `size x size`.
-fn reference_image(name: &str, size: u32) -> Image {
-    Image::read_exr(&scene_dir(name).join("reference.exr"))
-        .unwrap()
-        .box_downsample(size, size)
-        .unwrap()
-}
+use wisp::transport::estimator::Stateless;
 
 fn run(
     scene: &Scene,
@@ -47,15 +23,10 @@ fn run(
     light_paths: u32,
     vpl: VplOptions,
 ) -> RenderOutput {
-    let config = RenderConfig {
-        method,
-        passes,
-        light_paths,
-        seed: 17,
-        vpl,
-        ..RenderConfig::default()
-    };
-    render(scene, &config).unwrap()
+    Run::new(method, passes, light_paths)
+        .seed(17)
+        .vpl(vpl)
+        .render(scene)
 }
 
 /// The path-traced mean of the indirect class (paths with at least one bounce between the
@@ -81,13 +52,6 @@ fn pt_indirect_mean(scene: &Scene, passes: u32) -> [f64; 3] {
 fn indirect_error(out: &RenderOutput, expected: [f64; 3]) -> [f64; 3] {
     let m = out.accumulator.indirect_image().mean();
     [0, 1, 2].map(|c| (m[c] - expected[c]) / expected[c])
-}
-
-fn mean_and_standard_error(values: &[f64]) -> (f64, f64) {
-    let n = values.len() as f64;
-    let mean = values.iter().sum::<f64>() / n;
-    let var = values.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1.0);
-    (mean, (var / n).sqrt())
 }
 
 #[test]
@@ -172,25 +136,21 @@ fn indirect_spikes(out: &RenderOutput, reference: &Image) -> f64 {
 
 #[test]
 fn weighting_removes_corner_spikes() {
-    let scene = load_scene(&scene_dir("cornell-box")).unwrap();
-    let reference = Image::read_exr(&scene_dir("cornell-box").join("reference.exr")).unwrap();
+    let scene = common::scene("cornell-box");
+    let reference = reference_image("cornell-box", scene.camera.width);
     // One pass each with eight seeds, fractions averaged: single renders have too few spikes
     // to compare.
     let spikes = |method, normalize| {
         let mut sums = (0.0, 0.0);
         for seed in 0..8 {
-            let config = RenderConfig {
-                method,
-                passes: 1,
-                light_paths: 64,
-                seed: 1000 + seed,
-                vpl: VplOptions {
-                    normalize,
-                    ..VplOptions::default()
-                },
-                ..RenderConfig::default()
+            let vpl = VplOptions {
+                normalize,
+                ..VplOptions::default()
             };
-            let out = render(&scene, &config).unwrap();
+            let out = Run::new(method, 1, 64)
+                .seed(1000 + seed)
+                .vpl(vpl)
+                .render(&scene);
             sums.0 += errors(&out.image, &reference).spikes / 8.0;
             sums.1 += indirect_spikes(&out, &reference) / 8.0;
         }

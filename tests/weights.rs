@@ -1,14 +1,30 @@
-//! The WIS weights of DESIGN.md section 6 against hand-computed cases, and the boundedness of
+//! The WIS weights of docs/design.md section 6 against hand-computed cases, and the boundedness of
 //! single-step weighting (section 6.1).
+
+mod common;
 
 use glam::Vec3;
 use std::f32::consts::PI;
 use wisp::material::Material;
+use wisp::options::GatherModel;
 use wisp::scene::{load_scene, Lights, Scene};
-use wisp::transport::estimator::gather::{gather, Denominator, Receiver};
-use wisp::transport::path_ratio::GatherModel;
-use wisp::transport::vpl::{VplFields, VplSet};
-use wisp::transport::{Context, Scratch};
+use wisp::transport::estimator::gather::{gather, Receiver, Scratch};
+use wisp::transport::estimator::vpl::{clamp_distance2, Unweighted};
+use wisp::transport::estimator::wis_path::FullPath;
+use wisp::transport::estimator::wis_step::SingleStep;
+use wisp::transport::estimator::Weighting;
+use wisp::transport::vpl_set::{VplFields, VplSet};
+use wisp::transport::Context;
+
+/// Single-step weighting; its kNN settings matter only when it prepares a VPL set.
+const STEP: SingleStep = SingleStep {
+    knn: 16,
+    boundary_probes: 0,
+};
+const PATH: FullPath = FullPath {
+    model: GatherModel::RrConnect,
+};
+const PLAIN: Unweighted = Unweighted { clamp2: 0.0 };
 
 /// A scene with one far-away triangle (nothing occludes near the origin) and two Lambert
 /// materials: 0 with albedo 0.5 (the receiver), 1 with albedo 0.8 (the VPLs).
@@ -120,15 +136,7 @@ fn two_vpls_by_hand() {
     // D2 terms: t_k * rho / N_L with t_k = pdf_x J: a: 1/pi, b: 1/(4 pi); N_L = 7.
     let expected_d2 = (rho_a / std::f64::consts::PI + rho_b / (4.0 * std::f64::consts::PI)) / 7.0;
 
-    let step = gather(
-        &ctx,
-        &set,
-        &x,
-        Denominator::Step,
-        0.0,
-        &mut scratch,
-        &mut counters,
-    );
+    let step = gather(&ctx, &set, &x, &STEP, &mut scratch, &mut counters);
     assert!(
         (step.sum - expected_sum).abs().max_element() < 1e-6,
         "{} vs {expected_sum}",
@@ -140,15 +148,7 @@ fn two_vpls_by_hand() {
         step.density
     );
     assert_eq!(step.rays, 2);
-    let path = gather(
-        &ctx,
-        &set,
-        &x,
-        Denominator::Path(GatherModel::RrConnect),
-        0.0,
-        &mut scratch,
-        &mut counters,
-    );
+    let path = gather(&ctx, &set, &x, &PATH, &mut scratch, &mut counters);
     assert!(
         (path.density - expected_d2).abs() < 1e-6 * expected_d2,
         "{} vs {expected_d2}",
@@ -161,8 +161,7 @@ fn two_vpls_by_hand() {
         &ctx,
         &set,
         &x,
-        Denominator::None,
-        2.25,
+        &Unweighted { clamp2: 2.25 },
         &mut scratch,
         &mut counters,
     );
@@ -177,15 +176,7 @@ fn two_vpls_by_hand() {
         &[1.0, 1.0],
         &[1.0, 1.0],
     );
-    let g = gather(
-        &ctx,
-        &culled,
-        &x,
-        Denominator::Step,
-        0.0,
-        &mut scratch,
-        &mut counters,
-    );
+    let g = gather(&ctx, &culled, &x, &STEP, &mut scratch, &mut counters);
     assert_eq!((g.rays, g.sum, g.density), (0, Vec3::ZERO, 0.0));
 }
 
@@ -228,15 +219,7 @@ fn single_step_weighting_is_bounded_however_close_the_vpls() {
             areas.push(10f32.powf(-3.0 + 4.0 * rng.uniform()));
         }
         let set = vpl_set(&positions, &normals, &powers, &areas, &vec![1.0; n]);
-        let g = gather(
-            &ctx,
-            &set,
-            &x,
-            Denominator::Step,
-            0.0,
-            &mut scratch,
-            &mut counters,
-        );
+        let g = gather(&ctx, &set, &x, &STEP, &mut scratch, &mut counters);
         assert!(g.density > 0.0);
         let estimate = g.sum / g.density as f32;
         // c_y / (g1 A_y / k) = Kd_x * f_y Phi_y k / A_y: the estimate is a convex combination.
@@ -260,11 +243,10 @@ fn single_step_weighting_is_bounded_however_close_the_vpls() {
 /// the crease line, so `|x - y| = delta` and both cosines are `1/sqrt 2`. From `delta = 1e-6` to
 /// `0.1` the shadow ray must not be stopped by either plane, the unweighted contribution must
 /// follow `1/delta^2` (and the clamped one its clamped formula), and both WIS estimates must
-/// not depend on `delta` at all: `c_y / D` is distance-free (DESIGN.md 6.1).
+/// not depend on `delta` at all: `c_y / D` is distance-free (docs/design.md 6.1).
 #[test]
 fn vpls_a_micron_from_the_receiver_across_a_crease() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/stiff/crease");
-    let mut scene = load_scene(&dir).unwrap();
+    let mut scene = common::scene("stiff/crease");
     // Rotated off the axes, so that points on the planes are not exactly representable and an
     // origin without its offset lies on either side of its own surface.
     let rotation = glam::Quat::from_euler(glam::EulerRot::XYZ, 0.3, 0.7, 0.2);
@@ -292,7 +274,7 @@ fn vpls_a_micron_from_the_receiver_across_a_crease() {
     let f = kd / PI;
     let diag = (scene.bounds_max - scene.bounds_min).length();
     let clamp = 0.01f32;
-    let clamp2 = wisp::transport::estimator::vpl::clamp_distance2(Some(clamp), diag);
+    let clamp2 = clamp_distance2(Some(clamp), diag);
     let (phi, area_over_k, ratio, light_paths) = (Vec3::new(1.0, 2.0, 0.5), 1e-3f32, 0.25, 7);
     let mut scratch = Scratch::default();
     let mut counters = wisp::stats::Counters::default();
@@ -317,10 +299,10 @@ fn vpls_a_micron_from_the_receiver_across_a_crease() {
         );
         set.material = vec![white as u32];
         set.light_paths = light_paths;
-        let run = |denominator, clamp2, scratch: &mut Scratch, counters: &mut _| {
-            gather(&ctx, &set, &x, denominator, clamp2, scratch, counters)
+        let run = |weighting: &dyn Weighting, scratch: &mut Scratch, counters: &mut _| {
+            gather(&ctx, &set, &x, weighting, scratch, counters)
         };
-        let plain = run(Denominator::None, 0.0, &mut scratch, &mut counters);
+        let plain = run(&PLAIN, &mut scratch, &mut counters);
         // The geometry as the f32 points give it (rotation rounds them by ~1e-8, which is 1%
         // of delta = 1e-6).
         let d = set.position[0] - x.p;
@@ -334,7 +316,7 @@ fn vpls_a_micron_from_the_receiver_across_a_crease() {
             "delta {delta}: unweighted {} against 1/d^2's {expected} (occluded by the crease?)",
             plain.sum
         );
-        let clamped = run(Denominator::None, clamp2, &mut scratch, &mut counters);
+        let clamped = run(&Unweighted { clamp2 }, &mut scratch, &mut counters);
         let expected_clamped = f * f * phi * cosines / dist2.max(clamp2);
         assert!(
             ((clamped.sum - expected_clamped) / expected_clamped)
@@ -344,14 +326,9 @@ fn vpls_a_micron_from_the_receiver_across_a_crease() {
             "delta {delta}: clamped {} against {expected_clamped}",
             clamped.sum
         );
-        let step = run(Denominator::Step, 0.0, &mut scratch, &mut counters);
+        let step = run(&STEP, &mut scratch, &mut counters);
         step_estimates.push(step.sum / step.density as f32);
-        let path = run(
-            Denominator::Path(GatherModel::RrConnect),
-            0.0,
-            &mut scratch,
-            &mut counters,
-        );
+        let path = run(&PATH, &mut scratch, &mut counters);
         path_estimates.push(path.sum / path.density as f32);
     }
     // c_y / (pdf_x J A/k) = kd_x f_y Phi / (A/k), and c_y / (t_k r / N_L) = kd_x f_y Phi N_L / r.

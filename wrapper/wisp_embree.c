@@ -1,6 +1,5 @@
 #include "wisp_embree.h"
 
-int wisp_embree_major_version(void) { return RTC_VERSION_MAJOR; }
 
 unsigned int wisp_invalid_geometry_id(void) { return RTC_INVALID_GEOMETRY_ID; }
 

@@ -14,9 +14,6 @@
 extern "C" {
 #endif
 
-/* Major version of the Embree headers the shim was compiled against (3 or 4). */
-int wisp_embree_major_version(void);
-
 /* RTC_INVALID_GEOMETRY_ID, a macro with a cast that bindgen does not emit. */
 unsigned int wisp_invalid_geometry_id(void);
 

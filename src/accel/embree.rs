@@ -116,12 +116,6 @@ impl Device {
         })
     }
 
-    /// The major version of the Embree library linked in (3 or 4).
-    pub fn embree_major_version() -> i32 {
-        // SAFETY: a pure function of the shim.
-        unsafe { ffi::wisp_embree_major_version() }
-    }
-
     /// Starts a new scene.
     pub fn new_scene(&self) -> Result<SceneBuilder, EmbreeError> {
         // SAFETY: the device is alive (we hold an Arc to it).
@@ -285,7 +279,7 @@ impl CommittedScene {
     }
 
     /// Closest hit with Embree's geometric normal, normalised; it follows the winding like
-    /// DESIGN.md's `normalize((v1 - v0) x (v2 - v0))` (checked by a test).
+    /// docs/design.md's `normalize((v1 - v0) x (v2 - v0))` (checked by a test).
     pub fn closest_hit(&self, ray: &Ray) -> Option<EmbreeHit> {
         // SAFETY: RTCRayHit is plain old data; all-zero is valid before we fill it.
         let mut rayhit: ffi::RTCRayHit = unsafe { std::mem::zeroed() };
@@ -392,10 +386,6 @@ fn pack16(rays: &[Ray], valid: &mut Valid16, p: &mut ffi::RTCRay16) {
 }
 
 impl Accel for CommittedScene {
-    fn name(&self) -> &'static str {
-        "embree"
-    }
-
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
         self.closest_hit(ray).map(|h| h.hit)
     }

@@ -82,9 +82,6 @@ pub struct Hit {
 /// What light transport needs of a ray tracer. Implementations are immutable once built and
 /// safe to query from many threads.
 pub trait Accel: Send + Sync {
-    /// A short name for statistics ("embree", "obvhs").
-    fn name(&self) -> &'static str;
-
     /// The closest hit of `ray` in `[tnear, tfar]`, if any.
     fn intersect(&self, ray: &Ray) -> Option<Hit>;
 
@@ -123,6 +120,15 @@ impl std::str::FromStr for BackendKind {
     }
 }
 
+/// Builds an Embree scene over `soup` on a new device whose commit uses at most `threads`
+/// threads (0: all). The benchmark uses the concrete type for its packet and stream calls.
+pub fn build_embree(soup: &TriangleSoup, threads: usize) -> anyhow::Result<embree::CommittedScene> {
+    let device = embree::Device::new(&format!("threads={threads}"))?;
+    let mut builder = device.new_scene()?;
+    builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
+    Ok(builder.commit()?)
+}
+
 /// Builds the chosen backend over `soup`. `threads` bounds the threads Embree's build uses.
 pub fn build(
     kind: BackendKind,
@@ -130,12 +136,7 @@ pub fn build(
     threads: usize,
 ) -> anyhow::Result<Box<dyn Accel>> {
     match kind {
-        BackendKind::Embree => {
-            let device = embree::Device::new(&format!("threads={threads}"))?;
-            let mut builder = device.new_scene()?;
-            builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
-            Ok(Box::new(builder.commit()?))
-        }
+        BackendKind::Embree => Ok(Box::new(build_embree(soup, threads)?)),
         #[cfg(feature = "obvhs")]
         BackendKind::Obvhs => Ok(Box::new(obvhs::ObvhsAccel::new(soup)?)),
         #[cfg(not(feature = "obvhs"))]

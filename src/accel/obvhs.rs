@@ -1,5 +1,5 @@
 //! Pure-Rust backend on the `obvhs` 0.4 crate, for parity tests against Embree and comparison
-//! runs (DESIGN.md section 10).
+//! runs (docs/design.md section 10).
 //!
 //! Builder: `cwbvh::builder::build_cwbvh_from_tris` with `BvhBuildParams::medium_build()`, a
 //! compressed 8-wide BVH (CWBVH) whose traversal tests four children at a time with SIMD. It is
@@ -269,10 +269,6 @@ impl ObvhsAccel {
 }
 
 impl Accel for ObvhsAccel {
-    fn name(&self) -> &'static str {
-        "obvhs"
-    }
-
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let q = Query::new(ray, self.bvh_dir_length)?;

@@ -1,6 +1,7 @@
 //! Lambertian reflection, `f = Kd / pi` (MTL `Kd`).
 
-use super::{facing, Bsdf, BsdfSample};
+use super::{Bsdf, BsdfSample};
+use crate::geometry::facing;
 use crate::sampling::{cosine_hemisphere, Frame};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;

@@ -1,7 +1,7 @@
 //! Ideal mirror with reflectance `Ks` (MTL `illum 3` or `5`). A Dirac distribution.
 
-use super::{facing, Bsdf, BsdfSample};
-use crate::geometry::reflect;
+use super::{Bsdf, BsdfSample};
+use crate::geometry::{facing, reflect};
 use glam::{Vec2, Vec3};
 
 /// An ideal specular reflector.

@@ -1,4 +1,4 @@
-//! Materials of DESIGN.md section 3, one file each, behind one enum.
+//! Materials of docs/design.md section 3, one file each, behind one enum.
 //!
 //! Conventions: directions point away from the surface; `wi` is towards the light side, `wo`
 //! towards the eye side; `n` is the unit geometric normal. Every material is two-sided: the
@@ -73,7 +73,7 @@ impl Material {
 
     /// Russian-roulette continuation probability `q`: the largest albedo over channels at normal
     /// incidence, clamped to `[0, 1]`. A function of the material only (not of directions), so
-    /// shooting and gathering use the same `q` at a vertex, as DESIGN.md section 5 requires.
+    /// shooting and gathering use the same `q` at a vertex, as docs/design.md section 5 requires.
     pub fn continuation(&self) -> f32 {
         let max = |c: Vec3| c.max_element().clamp(0.0, 1.0);
         match self {
@@ -154,14 +154,4 @@ impl Material {
 #[inline]
 fn in_tangent_plane(n: Vec3, wo: Vec3) -> bool {
     n.dot(wo) == 0.0
-}
-
-/// The normal flipped to the side of `w` (materials are two-sided).
-#[inline]
-pub(crate) fn facing(n: Vec3, w: Vec3) -> Vec3 {
-    if n.dot(w) < 0.0 {
-        -n
-    } else {
-        n
-    }
 }

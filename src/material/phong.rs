@@ -5,8 +5,8 @@
 //! handled: `cos^n` is evaluated as `exp(n ln(1 - d))` with `d = 1 - cos(alpha)` computed from
 //! the chord `|wi - r|^2 / 2`, which keeps its relative precision where `cos` rounds to 1.
 
-use super::{facing, Bsdf, BsdfSample};
-use crate::geometry::reflect;
+use super::{Bsdf, BsdfSample};
+use crate::geometry::{facing, reflect};
 use crate::sampling::{cosine_hemisphere, Frame};
 use glam::{Vec2, Vec3};
 use std::f32::consts::FRAC_1_PI;

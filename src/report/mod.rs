@@ -1,5 +1,12 @@
-//! Error-against-time reports (DESIGN.md section 8): pictures, not numbers.
+//! What a render is measured against and how it is reported (docs/design.md section 8): the
+//! layer above the render loop, below the CLI.
 //!
+//! - [`metrics`]: RMSE, relMSE, MAPE and spikes of an image against a reference;
+//! - [`convergence`]: a record after every pass (error against time), CSV and JSON;
+//! - [`reference`]: converged path-traced references beside each scene, and their checks;
+//! - [`compare`]: several methods on one scene at one time budget each;
+//! - [`output`]: the files a render writes, named and written in one place;
+//! - [`bench`]: throughput on the same rays, and scaling tables;
 //! - [`plot`] draws relMSE against seconds on log-log axes, one line per method (with an optional
 //!   shaded band for the spread over seeds), as PNG and SVG.
 //! - [`montage`] puts rendered images side by side with their false-colour relative error maps
@@ -11,8 +18,14 @@
 //! buffer and encoded with the crate's `image` dependency; every file is written atomically with
 //! [`crate::film::write_atomically`].
 
+pub mod bench;
+pub mod compare;
+pub mod convergence;
+pub mod metrics;
 pub mod montage;
+pub mod output;
 pub mod plot;
+pub mod reference;
 
 use anyhow::{anyhow, Result};
 use std::sync::OnceLock;

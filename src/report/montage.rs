@@ -5,7 +5,7 @@
 //! [`false_colour`]. A colour bar at the bottom gives the scale.
 
 use super::{plot_error, register_font, FONT};
-use crate::film::{encode_srgb, write_atomically, Image};
+use crate::film::{encode_srgb, write_atomically, Image, RELMSE_EPSILON};
 use anyhow::{anyhow, bail, Result};
 use plotters::backend::RGBPixel;
 use plotters::prelude::*;
@@ -60,7 +60,7 @@ pub fn false_colour(value: f32, max: f32) -> [u8; 3] {
 /// channels. A negative reference value counts as 0, so the denominator is at least 0.01.
 pub fn relative_error(x: glam::Vec3, r: glam::Vec3) -> f32 {
     let r = r.max(glam::Vec3::ZERO);
-    ((x - r).abs() / (r + 0.01)).element_sum() / 3.0
+    ((x - r).abs() / (r + RELMSE_EPSILON as f32)).element_sum() / 3.0
 }
 
 /// The map of [`relative_error`] of `image` against `reference`, each pixel coloured by
@@ -192,7 +192,7 @@ pub fn montage(
             (
                 HPos::Center,
                 (bar_left + bar_width / 2) as i32,
-                "|x - r| / (r + 0.01)".to_string(),
+                format!("|x - r| / (r + {RELMSE_EPSILON})"),
             ),
             (
                 HPos::Right,

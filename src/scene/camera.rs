@@ -1,4 +1,4 @@
-//! Pinhole camera (DESIGN.md section 2): screen right is `normalize(cross(forward, up))`, raster
+//! Pinhole camera (docs/design.md section 2): screen right is `normalize(cross(forward, up))`, raster
 //! row 0 is the top row, one uniform point per pixel per sample (box filter).
 //!
 //! ```toml

@@ -224,7 +224,7 @@ fn check_extent(scene: &Scene, label: &str) -> Result<()> {
     Ok(())
 }
 
-/// The sharpest modified Phong lobe accepted (DESIGN.md section 9 tests up to here): its
+/// The sharpest modified Phong lobe accepted (docs/design.md section 9 tests up to here): its
 /// angular width, about `1/sqrt(n)` = 1e-3 rad, is still far above f32 direction rounding.
 pub const MAX_PHONG_EXPONENT: f32 = 1e6;
 

@@ -14,6 +14,7 @@ pub use loader::{builtin_cornell_box, load_scene};
 
 use crate::accel::{Hit, TriangleSoup};
 use crate::material::Material;
+use crate::options::Method;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -33,7 +34,7 @@ impl SceneMaterial {
     }
 }
 
-/// An isotropic point light (DESIGN.md section 3): `intensity` in W/sr.
+/// An isotropic point light (docs/design.md section 3): `intensity` in W/sr.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PointLight {
@@ -45,7 +46,8 @@ pub struct PointLight {
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RenderDefaults {
-    pub method: Option<String>,
+    /// Parsed where the scene is loaded, so a misspelt method is a load error naming the file.
+    pub method: Option<Method>,
     pub passes: Option<u32>,
     pub light_paths: Option<u32>,
     pub time: Option<f64>,

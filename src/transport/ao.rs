@@ -1,8 +1,9 @@
 //! `--method ao` (ambient occlusion) and `--method normals`: debug views that need no lights.
 
-use super::{Context, PixelEstimator, PixelSample, Scratch};
-use crate::sampling::{cosine_hemisphere, Frame, Rng};
-use crate::stats::Counters;
+use super::{Context, PixelEstimator, Worker};
+use crate::film::PixelSample;
+use crate::geometry::facing;
+use crate::sampling::{cosine_hemisphere, Frame};
 use glam::Vec3;
 
 /// Ambient occlusion: the cosine-weighted share of the hemisphere unblocked within `radius`.
@@ -12,26 +13,15 @@ pub struct AmbientOcclusion {
 }
 
 impl PixelEstimator for AmbientOcclusion {
-    fn sample(
-        &self,
-        ctx: &Context,
-        px: u32,
-        py: u32,
-        rng: &mut Rng,
-        _scratch: &mut Scratch,
-        counters: &mut Counters,
-    ) -> PixelSample {
+    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+        let Worker { rng, counters, .. } = worker;
         let camera = &ctx.scene.camera;
         let ray = camera.ray(px, py, rng.uniform2());
         counters.rays.camera += 1;
         let Some((_, x)) = ctx.trace(&ray) else {
             return PixelSample::plain(Vec3::ZERO);
         };
-        let n = if x.n.dot(ray.direction()) > 0.0 {
-            -x.n
-        } else {
-            x.n
-        };
+        let n = facing(x.n, -ray.direction());
         let wi = Frame::from_z(n).to_world(cosine_hemisphere(rng.uniform2()));
         let target = x.p + wi * self.radius;
         counters.rays.shadow_direct += 1;
@@ -44,27 +34,13 @@ impl PixelEstimator for AmbientOcclusion {
 pub struct Normals;
 
 impl PixelEstimator for Normals {
-    fn sample(
-        &self,
-        ctx: &Context,
-        px: u32,
-        py: u32,
-        rng: &mut Rng,
-        _scratch: &mut Scratch,
-        counters: &mut Counters,
-    ) -> PixelSample {
+    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+        let Worker { rng, counters, .. } = worker;
         let camera = &ctx.scene.camera;
         let ray = camera.ray(px, py, rng.uniform2());
         counters.rays.camera += 1;
         let value = match ctx.trace(&ray) {
-            Some((_, x)) => {
-                let n = if x.n.dot(ray.direction()) > 0.0 {
-                    -x.n
-                } else {
-                    x.n
-                };
-                0.5 * (n + Vec3::ONE)
-            }
+            Some((_, x)) => 0.5 * (facing(x.n, -ray.direction()) + Vec3::ONE),
             None => Vec3::ZERO,
         };
         PixelSample::plain(value)

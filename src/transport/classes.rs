@@ -1,4 +1,4 @@
-//! The four path classes of DESIGN.md section 4, computed separately at the first non-Dirac
+//! The four path classes of docs/design.md section 4, computed separately at the first non-Dirac
 //! vertex `x` reached from the camera:
 //!
 //! `L(x -> eye) = Le(x) + L_direct(x) + L_indirect(x) + L_caustic(x)`.
@@ -11,15 +11,13 @@
 
 use super::direct::{emission_mis_weight, emitted, sample_light};
 use super::pt::{radiance, PathState};
-use super::{Context, PixelEstimator, PixelSample, Scratch, MAX_DIRAC_CHAIN};
+use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_DIRAC_CHAIN};
 use crate::accel::Ray;
-use crate::geometry::offset_ray_origin;
-use crate::sampling::Rng;
+use crate::film::PixelSample;
 use crate::scene::SurfacePoint;
-use crate::stats::Counters;
 use glam::Vec3;
 
-/// A path class of DESIGN.md section 4.
+/// A path class of docs/design.md section 4.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum PathClass {
     Emission,
@@ -64,16 +62,11 @@ pub struct FirstVertex {
 }
 
 /// Follows `ray` through up to [`MAX_DIRAC_CHAIN`] Dirac bounces to the first non-Dirac vertex.
-pub fn first_vertex(
-    ctx: &Context,
-    mut ray: Ray,
-    rng: &mut Rng,
-    counters: &mut Counters,
-) -> FirstVertex {
+pub fn first_vertex(ctx: &Context, mut ray: Ray, worker: &mut Worker) -> FirstVertex {
     let mut beta = Vec3::ONE;
     let mut emission = Vec3::ZERO;
     for bounce in 0..=MAX_DIRAC_CHAIN {
-        counters.rays.camera += 1;
+        worker.counters.rays.camera += 1;
         let Some((_, x)) = ctx.trace(&ray) else { break };
         let wo = -ray.direction().normalize();
         emission += beta * emitted(ctx, &x, wo);
@@ -85,15 +78,14 @@ pub fn first_vertex(
             };
         }
         if bounce == MAX_DIRAC_CHAIN {
-            counters.dirac_cap += 1;
+            worker.counters.dirac_cap += 1;
             break;
         }
-        let u_lobe = rng.uniform();
-        let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe, &mut counters.guards) else {
+        let Some(s) = worker.sample_bsdf(bsdf, x.n, wo) else {
             break;
         };
         beta *= s.weight;
-        ray = Ray::new(offset_ray_origin(x.p, x.n, s.wi), s.wi, f32::INFINITY);
+        ray = spawn_ray(x.p, x.n, s.wi);
     }
     FirstVertex {
         emission,
@@ -116,25 +108,23 @@ pub fn gather_classes(
     x: &SurfacePoint,
     wo: Vec3,
     indirect: Indirect,
-    rng: &mut Rng,
-    counters: &mut Counters,
+    worker: &mut Worker,
 ) -> Classes {
     let bsdf = &ctx.scene.material(x).bsdf;
     let mut out = Classes {
-        direct: sample_light(ctx, x, bsdf, wo, rng, counters),
+        direct: sample_light(ctx, x, bsdf, wo, worker),
         ..Classes::default()
     };
-    let u_lobe = rng.uniform();
-    let Some(s) = bsdf.sample(x.n, wo, rng.uniform2(), u_lobe, &mut counters.guards) else {
+    let Some(s) = worker.sample_bsdf(bsdf, x.n, wo) else {
         return out;
     };
     let q = bsdf.continuation();
-    let continues = rng.uniform() < q;
+    let continues = worker.rng.uniform() < q;
     let mut beta = s.weight;
-    let mut ray = Ray::new(offset_ray_origin(x.p, x.n, s.wi), s.wi, f32::INFINITY);
+    let mut ray = spawn_ray(x.p, x.n, s.wi);
     let mut through_dirac = false;
     for _ in 0..=MAX_DIRAC_CHAIN {
-        counters.rays.bounce += 1;
+        worker.counters.rays.bounce += 1;
         let found = ctx.trace(&ray);
         let Some((hit, y)) = found else { return out };
         let wo_y = -ray.direction().normalize();
@@ -155,38 +145,29 @@ pub fn gather_classes(
                     prev_p: x.p,
                     depth: 1,
                 };
-                let reflected =
-                    radiance(ctx, ray, state, Some(Some((hit, y))), true, rng, counters);
+                let reflected = radiance(ctx, ray, state, Some(Some((hit, y))), true, worker);
                 out.indirect += beta / q * reflected;
             }
             return out;
         }
-        let u_lobe = rng.uniform();
-        let Some(sd) = bsdf_y.sample(y.n, wo_y, rng.uniform2(), u_lobe, &mut counters.guards)
-        else {
+        let Some(sd) = worker.sample_bsdf(bsdf_y, y.n, wo_y) else {
             return out;
         };
         beta *= sd.weight;
         through_dirac = true;
-        ray = Ray::new(offset_ray_origin(y.p, y.n, sd.wi), sd.wi, f32::INFINITY);
+        ray = spawn_ray(y.p, y.n, sd.wi);
     }
-    counters.dirac_cap += 1;
+    worker.counters.dirac_cap += 1;
     out
 }
 
 /// All four classes of one pixel sample.
-pub fn sample_classes(
-    ctx: &Context,
-    px: u32,
-    py: u32,
-    rng: &mut Rng,
-    counters: &mut Counters,
-) -> Classes {
-    let ray = ctx.scene.camera.ray(px, py, rng.uniform2());
-    let first = first_vertex(ctx, ray, rng, counters);
+pub fn sample_classes(ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> Classes {
+    let ray = ctx.scene.camera.ray(px, py, worker.rng.uniform2());
+    let first = first_vertex(ctx, ray, worker);
     let mut classes = match first.vertex {
         Some((x, wo, beta)) => {
-            let c = gather_classes(ctx, &x, wo, Indirect::PathTraced, rng, counters);
+            let c = gather_classes(ctx, &x, wo, Indirect::PathTraced, worker);
             Classes {
                 emission: Vec3::ZERO,
                 direct: beta * c.direct,
@@ -206,16 +187,8 @@ pub struct ClassEstimator {
 }
 
 impl PixelEstimator for ClassEstimator {
-    fn sample(
-        &self,
-        ctx: &Context,
-        px: u32,
-        py: u32,
-        rng: &mut Rng,
-        _scratch: &mut Scratch,
-        counters: &mut Counters,
-    ) -> PixelSample {
-        let c = sample_classes(ctx, px, py, rng, counters);
+    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+        let c = sample_classes(ctx, px, py, worker);
         PixelSample::plain(match self.only {
             Some(class) => c.get(class),
             None => c.total(),

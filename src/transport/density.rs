@@ -1,4 +1,4 @@
-//! The VPL density of single-step weighting (DESIGN.md section 6.1): for every VPL `y`, the
+//! The VPL density of single-step weighting (docs/design.md section 6.1): for every VPL `y`, the
 //! distance `r_k` to its `k`-th nearest VPL of the same pass whose normal agrees
 //! (`n_y . n_y' > 0.9`), found with a kd-tree; `A_y = pi r_k^2` and `p1(y) = k / (A_y N)`.
 //! The set stores `A_y / k`, the factor the denominator `D1` needs.
@@ -11,7 +11,7 @@
 //! disk for the surface, and `A_y` is scaled by the covered share. The probes cost a few rays
 //! per VPL, nothing against the gather's rays per pixel.
 
-use super::vpl::VplSet;
+use super::vpl_set::VplSet;
 use super::Context;
 use crate::accel::Ray;
 use crate::sampling::{mix64, Frame};

@@ -1,11 +1,10 @@
 //! Direct light at a non-Dirac vertex: light sampling combined with BSDF sampling by the power
-//! heuristic (DESIGN.md section 4). Shared by the path tracer and the VPL methods.
+//! heuristic (docs/design.md section 4). Shared by the path tracer and the VPL methods.
 
-use super::Context;
+use super::{Context, Worker};
 use crate::material::Material;
-use crate::sampling::{power_heuristic, Rng};
+use crate::sampling::power_heuristic;
 use crate::scene::SurfacePoint;
-use crate::stats::Counters;
 use glam::Vec3;
 
 /// The light-sampling half of direct lighting at `x`: one emitter point, one shadow ray, weighted
@@ -15,11 +14,10 @@ pub fn sample_light(
     x: &SurfacePoint,
     bsdf: &Material,
     wo: Vec3,
-    rng: &mut Rng,
-    counters: &mut Counters,
+    worker: &mut Worker,
 ) -> Vec3 {
-    let u_pick = rng.uniform();
-    let u_pos = rng.uniform2();
+    let u_pick = worker.rng.uniform();
+    let u_pos = worker.rng.uniform2();
     let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, u_pos) else {
         return Vec3::ZERO;
     };
@@ -51,7 +49,7 @@ pub fn sample_light(
         // A point light is Dirac in position: BSDF sampling never finds it.
         None => (ls.emission * f * (cos_x / (dist2 * ls.pdf)), 1.0),
     };
-    counters.rays.shadow_direct += 1;
+    worker.counters.rays.shadow_direct += 1;
     if ctx.visible(x.p, x.n, ls.position, ls.normal) {
         contribution * mis
     } else {

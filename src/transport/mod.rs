@@ -1,9 +1,19 @@
-//! Light transport. It sees the ray-tracing core only through [`crate::accel::Accel`].
+//! Light transport. It sees the ray-tracing core only through [`crate::accel::Accel`], and
+//! knows nothing of the render loop: an [`estimator::Estimator`] is asked for one pass at a
+//! time, and its [`PixelEstimator`] for one sample of one pixel.
 //!
 //! Every estimator produces, per pixel and pass, a [`PixelSample`]: a plainly averaged part
 //! (emission, direct light, caustics, or everything for the path tracer) and a weighted part
 //! `indirect / weight` whose numerator and denominator are accumulated separately over passes
-//! (DESIGN.md section 6.4). Unweighted estimators use `weight = 1`.
+//! (docs/design.md section 6.4). Unweighted estimators use `weight = 1`.
+//!
+//! - the pixel structure: [`classes`] (the four path classes), [`direct`] (light sampling with
+//!   MIS), [`pt`] (the reference path tracer), [`ao`] (debug views);
+//! - the VPL side: [`shoot`] (photon shooting into a [`vpl_set::VplSet`]), [`path_ratio`]
+//!   (the full-path weights' recurrence), [`density`] (single-step kNN densities),
+//!   [`normalize`] (missing mass);
+//! - [`estimator`]: one file per VPL method behind one trait, and the registration of every
+//!   method; [`plan`]: what a method needs on a scene, and what it leaves out.
 
 pub mod ao;
 pub mod classes;
@@ -12,12 +22,16 @@ pub mod direct;
 pub mod estimator;
 pub mod normalize;
 pub mod path_ratio;
+pub mod plan;
 pub mod pt;
 pub mod shoot;
-pub mod vpl;
+pub mod vpl_set;
 
+use self::estimator::gather::Scratch;
 use crate::accel::{Accel, Hit, Ray};
+use crate::film::PixelSample;
 use crate::geometry::offset_ray_origin;
+use crate::material::{BsdfSample, Material};
 use crate::sampling::Rng;
 use crate::scene::{Lights, Scene, SurfacePoint};
 use crate::stats::Counters;
@@ -37,28 +51,6 @@ pub const MAX_PATH_LENGTH: u32 = 1 << 16;
 /// segment, so `[0, 1)` less a sliver keeps the target surface out.
 pub const SHADOW_TFAR: f32 = 1.0 - 1e-5;
 
-/// What one pixel sample contributes to the film.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PixelSample {
-    /// Averaged over passes.
-    pub direct: Vec3,
-    /// Weighted part: accumulated as numerator ...
-    pub indirect: Vec3,
-    /// ... and denominator (1 for unweighted methods).
-    pub weight: f64,
-}
-
-impl PixelSample {
-    /// An unweighted sample.
-    pub fn plain(value: Vec3) -> PixelSample {
-        PixelSample {
-            direct: value,
-            indirect: Vec3::ZERO,
-            weight: 1.0,
-        }
-    }
-}
-
 /// Everything an estimator reads while rendering.
 pub struct Context<'a> {
     pub scene: &'a Scene,
@@ -70,7 +62,7 @@ impl Context<'_> {
     /// The closest surface along `dir` from `p` (offset off the surface with normal `n`).
     #[inline]
     pub fn trace_from(&self, p: Vec3, n: Vec3, dir: Vec3) -> Option<(Hit, SurfacePoint)> {
-        self.trace(&Ray::new(offset_ray_origin(p, n, dir), dir, f32::INFINITY))
+        self.trace(&spawn_ray(p, n, dir))
     }
 
     /// The closest surface along a ray.
@@ -99,25 +91,45 @@ impl Context<'_> {
     }
 }
 
-/// Per-thread buffers reused from pixel to pixel, so the gather loop allocates nothing.
-#[derive(Default)]
-pub struct Scratch {
-    /// Shadow rays of one batch.
-    pub rays: Vec<Ray>,
-    /// Per ray: VPL index, unit direction, squared distance, cosines at x and y.
-    pub candidates: Vec<(u32, Vec3, f32, f32, f32)>,
+/// An unbounded ray leaving the surface point `p` (geometric normal `n`) in direction `dir`,
+/// its origin offset off the surface to the side of `dir`.
+#[inline]
+pub fn spawn_ray(p: Vec3, n: Vec3, dir: Vec3) -> Ray {
+    Ray::new(offset_ray_origin(p, n, dir), dir, f32::INFINITY)
+}
+
+/// The state one worker thread carries from sample to sample: the current random stream, its
+/// reusable buffers and its counters (summed after each pass in a fixed order).
+pub struct Worker {
+    /// The stream of the pixel (or light path) being sampled.
+    pub rng: Rng,
+    pub scratch: Scratch,
+    pub counters: Counters,
+}
+
+impl Worker {
+    /// A worker starting on the stream `rng`, with empty buffers and zero counters.
+    pub fn new(rng: Rng) -> Worker {
+        Worker {
+            rng,
+            scratch: Scratch::default(),
+            counters: Counters::default(),
+        }
+    }
+
+    /// Samples `f cos` of `bsdf` at a point with normal `n` seen from `wo`, drawing the lobe
+    /// choice and then the direction from the worker's stream; `None` (counted in the guards)
+    /// where no finite sample exists.
+    #[inline]
+    pub fn sample_bsdf(&mut self, bsdf: &Material, n: Vec3, wo: Vec3) -> Option<BsdfSample> {
+        let u_lobe = self.rng.uniform();
+        let u = self.rng.uniform2();
+        bsdf.sample(n, wo, u, u_lobe, &mut self.counters.guards)
+    }
 }
 
 /// The per-pass part of an estimator: gives the sample of one pixel.
 pub trait PixelEstimator: Sync {
-    /// One sample of pixel `(px, py)`; `rng` is the pixel's stream for this pass.
-    fn sample(
-        &self,
-        ctx: &Context,
-        px: u32,
-        py: u32,
-        rng: &mut Rng,
-        scratch: &mut Scratch,
-        counters: &mut Counters,
-    ) -> PixelSample;
+    /// One sample of pixel `(px, py)`; `worker.rng` is the pixel's stream for this pass.
+    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample;
 }

@@ -1,4 +1,4 @@
-//! Measuring and reducing missing mass (DESIGN.md sections 6.2a and 6.3).
+//! Measuring and reducing missing mass (docs/design.md sections 6.2a and 6.3).
 //!
 //! - Escape samples: `--norm-rays` samples of `f cos` at `x`; the share that leaves the scene
 //!   (or whose direction falls below the surface, or meets a mirror or glass first: mass no VPL
@@ -10,10 +10,10 @@
 
 use super::classes::first_vertex;
 use super::estimator::gather::Receiver;
-use super::path_ratio::GatherModel;
-use super::{Context, MAX_PATH_LENGTH};
+use super::{spawn_ray, Context, Worker, MAX_PATH_LENGTH};
 use crate::accel::Ray;
-use crate::geometry::offset_ray_origin;
+use crate::geometry::facing;
+use crate::options::GatherModel;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::SurfacePoint;
 use crate::stats::Counters;
@@ -27,20 +27,15 @@ pub fn escaped_share(
     x: &Receiver,
     rays: u32,
     dirac: bool,
-    rng: &mut Rng,
-    counters: &mut Counters,
+    worker: &mut Worker,
 ) -> f64 {
     let mut escaped = 0u32;
     for _ in 0..rays {
-        let u_lobe = rng.uniform();
-        match x
-            .bsdf
-            .sample(x.n, x.wo, rng.uniform2(), u_lobe, &mut counters.guards)
-        {
+        match worker.sample_bsdf(x.bsdf, x.n, x.wo) {
             None => escaped += 1,
             Some(s) => {
-                counters.rays.normalize += 1;
-                let ray = Ray::new(offset_ray_origin(x.p, x.n, s.wi), s.wi, f32::INFINITY);
+                worker.counters.rays.normalize += 1;
+                let ray = spawn_ray(x.p, x.n, s.wi);
                 let uncovered = if dirac {
                     ctx.trace(&ray)
                         .is_none_or(|(_, z)| ctx.scene.material(&z).bsdf.is_dirac())
@@ -62,20 +57,23 @@ pub struct VisiblePoints {
     pub per_object: Vec<Vec<(SurfacePoint, Vec3)>>,
 }
 
+/// The raster of camera rays whose first vertices sample the visible objects:
+/// `VISIBLE_GRID x VISIBLE_GRID` rays, jittered.
+pub const VISIBLE_GRID: u32 = 64;
+
 /// Collects visible points through a `grid x grid` raster of camera rays.
 pub fn visible_points(ctx: &Context, grid: u32, seed: u64) -> VisiblePoints {
     let mut per_object = vec![Vec::new(); ctx.scene.objects.len()];
     let camera = &ctx.scene.camera;
-    let mut rng = Rng::new(seed, u64::MAX, 0, Purpose::Normalize);
-    let mut counters = Counters::default();
+    let mut worker = Worker::new(Rng::new(seed, u64::MAX, 0, Purpose::Normalize));
     for j in 0..grid {
         for i in 0..grid {
             let raster = Vec2::new(
-                (i as f32 + rng.uniform()) / grid as f32 * camera.width as f32,
-                (j as f32 + rng.uniform()) / grid as f32 * camera.height as f32,
+                (i as f32 + worker.rng.uniform()) / grid as f32 * camera.width as f32,
+                (j as f32 + worker.rng.uniform()) / grid as f32 * camera.height as f32,
             );
             let ray = Ray::new(camera.position, camera.direction(raster), f32::INFINITY);
-            if let Some((x, wo, _)) = first_vertex(ctx, ray, &mut rng, &mut counters).vertex {
+            if let Some((x, wo, _)) = first_vertex(ctx, ray, &mut worker).vertex {
                 per_object[ctx.scene.tri_object[x.prim as usize] as usize].push((x, wo));
             }
         }
@@ -110,30 +108,31 @@ pub fn object_coverage(
             if pts.is_empty() || walks == 0 {
                 return 1.0;
             }
-            let mut rng = Rng::new(seed, pass as u64, object as u64, Purpose::Normalize);
+            let mut worker = Worker::new(Rng::new(
+                seed,
+                pass as u64,
+                object as u64,
+                Purpose::Normalize,
+            ));
             let mut covered = 0u32;
             for _ in 0..walks {
-                let k = ((rng.uniform() * pts.len() as f32) as usize).min(pts.len() - 1);
+                let u = worker.rng.uniform();
+                let k = ((u * pts.len() as f32) as usize).min(pts.len() - 1);
                 let (x, wo) = pts[k];
-                if walk(ctx, &x, wo, model, &mut rng, counters) {
+                if walk(ctx, &x, wo, model, &mut worker) {
                     covered += 1;
                 }
             }
+            *counters += worker.counters;
             covered as f64 / walks as f64
         })
         .collect()
 }
 
 /// Whether a light point sampled by `pL` connects to `z` (seen from the side of `n`).
-fn connects(
-    ctx: &Context,
-    z: &SurfacePoint,
-    n: Vec3,
-    rng: &mut Rng,
-    counters: &mut Counters,
-) -> bool {
-    let u_pick = rng.uniform();
-    let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, rng.uniform2()) else {
+fn connects(ctx: &Context, z: &SurfacePoint, n: Vec3, worker: &mut Worker) -> bool {
+    let u_pick = worker.rng.uniform();
+    let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, worker.rng.uniform2()) else {
         return false;
     };
     let to_light = ls.position - z.p;
@@ -141,34 +140,26 @@ fn connects(
     if !faces || n.dot(to_light) <= 0.0 {
         return false;
     }
-    counters.rays.normalize += 1;
+    worker.counters.rays.normalize += 1;
     ctx.visible(z.p, n, ls.position, ls.normal)
 }
 
 /// One gathering walk from `x`; true when it ends the way shooting could have produced.
-fn walk(
-    ctx: &Context,
-    x: &SurfacePoint,
-    wo: Vec3,
-    model: WalkModel,
-    rng: &mut Rng,
-    counters: &mut Counters,
-) -> bool {
+fn walk(ctx: &Context, x: &SurfacePoint, wo: Vec3, model: WalkModel, worker: &mut Worker) -> bool {
     let mut at = *x;
     let mut wo = wo;
     let mut bsdf = &ctx.scene.material(x).bsdf;
     for _ in 0..MAX_PATH_LENGTH {
-        let u_lobe = rng.uniform();
-        let Some(s) = bsdf.sample(at.n, wo, rng.uniform2(), u_lobe, &mut counters.guards) else {
+        let Some(s) = worker.sample_bsdf(bsdf, at.n, wo) else {
             return false;
         };
-        counters.rays.normalize += 1;
+        worker.counters.rays.normalize += 1;
         let Some((_, z)) = ctx.trace_from(at.p, at.n, s.wi) else {
             return false;
         };
         let w_in = -s.wi;
         let material = ctx.scene.material(&z);
-        let n = if z.n.dot(w_in) < 0.0 { -z.n } else { z.n };
+        let n = facing(z.n, w_in);
         match model {
             WalkModel::Step { objects_with_vpls } => {
                 let object = ctx.scene.tri_object[z.prim as usize] as usize;
@@ -180,13 +171,13 @@ fn walk(
                 }
                 if !material.bsdf.is_dirac() {
                     let q = material.bsdf.continuation();
-                    let continues = rng.uniform() < q;
+                    let continues = worker.rng.uniform() < q;
                     match gm {
                         GatherModel::RrConnect if !continues => {
-                            return connects(ctx, &z, n, rng, counters)
+                            return connects(ctx, &z, n, worker)
                         }
                         GatherModel::ContinueOccluded
-                            if !continues && connects(ctx, &z, n, rng, counters) =>
+                            if !continues && connects(ctx, &z, n, worker) =>
                         {
                             return true;
                         }

@@ -1,4 +1,4 @@
-//! The path-ratio terms of full-path weighting (DESIGN.md section 6.2), updated by a recurrence
+//! The path-ratio terms of full-path weighting (docs/design.md section 6.2), updated by a recurrence
 //! along each light path, in the manner of SmallVCM's MIS state.
 //!
 //! For the VPL `y = z_k` ending the shooting path `z0 ... zk`,
@@ -15,21 +15,7 @@
 //! `x` besides `t_k` (the reverse pdf at `zk`, towards `z_{k-1}` given the direction to `x`) is
 //! left to the gather loop when the VPL's material is glossy and folded in here otherwise.
 
-use serde::Serialize;
-
-/// The gathering walk whose density full-path weighting divides by (`--gather-model`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum GatherModel {
-    /// The paper's: continue with `q`, on termination connect to a light point sampled by `pL`.
-    #[default]
-    RrConnect,
-    /// Terminate at `z` with `(1 - q) v(z)`, continue with `q + (1 - q)(1 - v(z))`; `v(z)` is the
-    /// visibility of the lights from `z`, estimated at shooting time.
-    ContinueOccluded,
-    /// Never terminate by roulette: the walk ends by hitting an emitter through BSDF sampling.
-    NoRr,
-}
+use crate::options::GatherModel;
 
 impl GatherModel {
     /// `qg(z)`: the gathering walk's continuation probability at a vertex with roulette

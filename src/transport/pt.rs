@@ -1,15 +1,14 @@
-//! `--method pt`: the reference path tracer (DESIGN.md section 4).
+//! `--method pt`: the reference path tracer (docs/design.md section 4).
 //!
 //! Next-event estimation and BSDF sampling combined by the power heuristic, Russian roulette with
 //! the material's `q`, emission after Dirac bounces counted in full, no depth limit but a safety
 //! cap of [`MAX_PATH_LENGTH`] bounces whose hits are counted.
 
 use super::direct::{emission_mis_weight, emitted, sample_light};
-use super::{Context, PixelEstimator, PixelSample, Scratch, MAX_PATH_LENGTH};
+use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_PATH_LENGTH};
 use crate::accel::{Hit, Ray};
-use crate::sampling::Rng;
+use crate::film::PixelSample;
 use crate::scene::SurfacePoint;
-use crate::stats::Counters;
 use glam::Vec3;
 
 /// The state of a path between two vertices.
@@ -50,23 +49,22 @@ pub fn radiance(
     mut state: PathState,
     mut first: Option<Option<(Hit, SurfacePoint)>>,
     skip_first_emission: bool,
-    rng: &mut Rng,
-    counters: &mut Counters,
+    worker: &mut Worker,
 ) -> Vec3 {
     let mut l = Vec3::ZERO;
     let mut skip_emission = skip_first_emission;
     loop {
         if state.depth >= MAX_PATH_LENGTH {
-            counters.depth_cap += 1;
+            worker.counters.depth_cap += 1;
             break;
         }
         let found = match first.take() {
             Some(found) => found,
             None => {
                 if state.depth == 0 {
-                    counters.rays.camera += 1;
+                    worker.counters.rays.camera += 1;
                 } else {
-                    counters.rays.bounce += 1;
+                    worker.counters.rays.bounce += 1;
                 }
                 ctx.trace(&ray)
             }
@@ -89,15 +87,13 @@ pub fn radiance(
 
         let bsdf = &material.bsdf;
         if !bsdf.is_dirac() {
-            l += state.beta * sample_light(ctx, &x, bsdf, wo, rng, counters);
+            l += state.beta * sample_light(ctx, &x, bsdf, wo, worker);
         }
-        let u_lobe = rng.uniform();
-        let u = rng.uniform2();
-        let Some(s) = bsdf.sample(x.n, wo, u, u_lobe, &mut counters.guards) else {
+        let Some(s) = worker.sample_bsdf(bsdf, x.n, wo) else {
             break;
         };
         let q = bsdf.continuation();
-        if !(rng.uniform() < q) {
+        if !(worker.rng.uniform() < q) {
             break;
         }
         state.beta *= s.weight / q;
@@ -105,11 +101,7 @@ pub fn radiance(
         state.prev_pdf = s.pdf;
         state.prev_p = x.p;
         state.depth += 1;
-        ray = Ray::new(
-            crate::geometry::offset_ray_origin(x.p, x.n, s.wi),
-            s.wi,
-            f32::INFINITY,
-        );
+        ray = spawn_ray(x.p, x.n, s.wi);
     }
     l
 }
@@ -118,25 +110,9 @@ pub fn radiance(
 pub struct PathTracer;
 
 impl PixelEstimator for PathTracer {
-    fn sample(
-        &self,
-        ctx: &Context,
-        px: u32,
-        py: u32,
-        rng: &mut Rng,
-        _scratch: &mut Scratch,
-        counters: &mut Counters,
-    ) -> PixelSample {
-        let ray = ctx.scene.camera.ray(px, py, rng.uniform2());
-        let l = radiance(
-            ctx,
-            ray,
-            PathState::camera(ctx.scene.camera.position),
-            None,
-            false,
-            rng,
-            counters,
-        );
-        PixelSample::plain(l)
+    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+        let ray = ctx.scene.camera.ray(px, py, worker.rng.uniform2());
+        let camera = PathState::camera(ctx.scene.camera.position);
+        PixelSample::plain(radiance(ctx, ray, camera, None, false, worker))
     }
 }

@@ -1,16 +1,17 @@
-//! Photon shooting (DESIGN.md section 5): light paths that leave VPLs at every non-Dirac hit.
+//! Photon shooting (docs/design.md section 5): light paths that leave VPLs at every non-Dirac hit.
 //!
 //! `z0` on an emitter (chosen by power, uniform on the triangle), direction cosine-distributed;
 //! `Phi = Le cos / (pL pdf(w) N_L)`. At every hit a non-Dirac vertex stores a VPL; the path goes
 //! on with Russian roulette `q(z)` (the same function the gathering side uses), sampling `f cos`:
 //! `Phi_{j+1} = Phi_j f cos / (pdf q)`. Dirac vertices are passed through.
 
-use super::path_ratio::{GatherModel, PathRatio, PathStart};
-use super::vpl::{VplFields, VplSet};
-use super::{Context, MAX_PATH_LENGTH};
+use super::path_ratio::{PathRatio, PathStart};
+use super::vpl_set::{VplFields, VplSet};
+use super::{Context, Worker, MAX_PATH_LENGTH};
 use crate::accel::Ray;
-use crate::geometry::offset_ray_origin;
+use crate::geometry::{facing, offset_ray_origin};
 use crate::material::Material;
+use crate::options::GatherModel;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::SurfacePoint;
 use crate::stats::Counters;
@@ -45,12 +46,12 @@ pub fn shoot(
         .map(|b| {
             let mut set = VplSet::new(settings.light_paths, settings.fields);
             set.objects_with_vpls = vec![false; ctx.scene.objects.len()];
-            let mut local = Counters::default();
+            let mut worker = Worker::new(Rng::new(seed, pass as u64, 0, Purpose::LightPath));
             for i in b * BLOCK..((b + 1) * BLOCK).min(settings.light_paths) {
-                let mut rng = Rng::new(seed, pass as u64, i as u64, Purpose::LightPath);
-                shoot_path(ctx, settings, &mut rng, &mut set, &mut local);
+                worker.rng = Rng::new(seed, pass as u64, i as u64, Purpose::LightPath);
+                shoot_path(ctx, settings, &mut worker, &mut set);
             }
-            (set, local)
+            (set, worker.counters)
         })
         .collect();
     let mut set = VplSet::new(settings.light_paths, settings.fields);
@@ -62,13 +63,8 @@ pub fn shoot(
 }
 
 /// `v(z)`: the share of `rays` light samples visible from `z` (section 6.3).
-fn light_visibility(
-    ctx: &Context,
-    z: &SurfacePoint,
-    rays: u32,
-    rng: &mut Rng,
-    counters: &mut Counters,
-) -> f64 {
+fn light_visibility(ctx: &Context, z: &SurfacePoint, rays: u32, worker: &mut Worker) -> f64 {
+    let Worker { rng, counters, .. } = worker;
     let mut visible = 0u32;
     for _ in 0..rays {
         let u_pick = rng.uniform();
@@ -84,18 +80,12 @@ fn light_visibility(
     visible as f64 / rays.max(1) as f64
 }
 
-fn shoot_path(
-    ctx: &Context,
-    settings: &ShootSettings,
-    rng: &mut Rng,
-    set: &mut VplSet,
-    counters: &mut Counters,
-) {
-    let u_pick = rng.uniform();
-    let u_pos = rng.uniform2();
+fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set: &mut VplSet) {
+    let u_pick = worker.rng.uniform();
+    let u_pos = worker.rng.uniform2();
     let Some(e) = ctx
         .lights
-        .sample_emission(ctx.scene, u_pick, u_pos, rng.uniform2())
+        .sample_emission(ctx.scene, u_pick, u_pos, worker.rng.uniform2())
     else {
         return;
     };
@@ -115,13 +105,13 @@ fn shoot_path(
     let mut from = e.position;
     let mut dir = e.direction;
     for _ in 0..MAX_PATH_LENGTH {
-        counters.rays.shoot += 1;
+        worker.counters.rays.shoot += 1;
         let Some((_, z)) = ctx.trace(&Ray::new(origin, dir, f32::INFINITY)) else {
             return;
         };
         let w_in = -dir;
         let bsdf: &Material = &ctx.scene.material(&z).bsdf;
-        let n = if z.n.dot(w_in) < 0.0 { -z.n } else { z.n };
+        let n = facing(z.n, w_in);
         let cos_here = n.dot(w_in);
         let q = bsdf.continuation();
         if bsdf.is_dirac() {
@@ -130,7 +120,7 @@ fn shoot_path(
             let bounce = ratio.bounce();
             if settings.fields.ratio {
                 let v = if settings.visibility_rays > 0 {
-                    light_visibility(ctx, &z, settings.visibility_rays, rng, counters)
+                    light_visibility(ctx, &z, settings.visibility_rays, worker)
                 } else {
                     1.0
                 };
@@ -138,7 +128,7 @@ fn shoot_path(
                 let mut value = ratio
                     .arrive(cos_here as f64, dist2, q as f64, v)
                     .unwrap_or_else(|| {
-                        counters.guards.nonfinite_ratio += 1;
+                        worker.counters.guards.nonfinite_ratio += 1;
                         0.0
                     });
                 // Lambert: pdf_rev(zk) = cos(w_in)/pi does not depend on x; fold it in now.
@@ -158,11 +148,10 @@ fn shoot_path(
                 set.w_in.push(w_in);
             }
         }
-        let u_lobe = rng.uniform();
-        let Some(s) = bsdf.sample(z.n, w_in, rng.uniform2(), u_lobe, &mut counters.guards) else {
+        let Some(s) = worker.sample_bsdf(bsdf, z.n, w_in) else {
             return;
         };
-        if !(rng.uniform() < q) {
+        if !(worker.rng.uniform() < q) {
             return;
         }
         power *= s.weight / q;
@@ -181,5 +170,5 @@ fn shoot_path(
         origin = offset_ray_origin(z.p, z.n, s.wi);
         dir = s.wi;
     }
-    counters.depth_cap += 1;
+    worker.counters.depth_cap += 1;
 }

@@ -1,31 +1,17 @@
 //! The VPL gather loop shared by every VPL method: one shadow ray per VPL, cosine-culled before
 //! the ray and cast as one batch through the backend, then the contribution
 //! `c_y = V f(x; w_xy, wo) G(x,y) f(y; w_in, w_yx) Phi_y` (paper eq. 3; eq. 2 for Lambert VPLs)
-//! and the method's denominator term.
+//! and the method's denominator term, both from the method's [`Weighting`].
 
-use super::vpl::g_distance2;
-use super::wis_path::path_term;
-use super::wis_step::step_term;
+use super::Weighting;
 use crate::accel::Ray;
 use crate::geometry::offset_ray_origin;
 use crate::material::Material;
 use crate::stats::Counters;
-use crate::transport::path_ratio::GatherModel;
-use crate::transport::vpl::VplSet;
-use crate::transport::{Context, Scratch, SHADOW_TFAR};
+use crate::transport::vpl_set::VplSet;
+use crate::transport::{Context, SHADOW_TFAR};
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
-
-/// The denominator a method accumulates.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Denominator {
-    /// Unweighted (`vpl`): no denominator.
-    None,
-    /// `D1` of single-step weighting.
-    Step,
-    /// `D2` of full-path weighting under a gathering model.
-    Path(GatherModel),
-}
 
 /// The receiving shading point `x`.
 #[derive(Clone, Copy)]
@@ -35,6 +21,43 @@ pub struct Receiver<'a> {
     pub n: Vec3,
     pub wo: Vec3,
     pub bsdf: &'a Material,
+}
+
+/// One connection `x -> y` that survived cosine culling.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Connection {
+    /// Index of the VPL `y` in its set.
+    pub vpl: u32,
+    /// Unit direction from `x` to `y`.
+    pub w: Vec3,
+    /// `|x - y|^2`, positive.
+    pub dist2: f32,
+    /// `cos_x(w)` and `cos_y(-w)`, both positive.
+    pub cos_x: f32,
+    pub cos_y: f32,
+}
+
+impl Connection {
+    /// The unclamped geometry term `G(x, y) = cos_x cos_y / |x - y|^2`.
+    #[inline]
+    pub fn g(&self) -> f32 {
+        self.cos_x * self.cos_y / self.dist2
+    }
+
+    /// `J(x -> y) = cos_y / |x - y|^2`, converting solid angle at `x` to area at `y`, in f64.
+    #[inline]
+    pub fn jacobian(&self) -> f64 {
+        self.cos_y as f64 / self.dist2 as f64
+    }
+}
+
+/// Buffers reused from pixel to pixel, so the gather loop allocates nothing.
+#[derive(Default)]
+pub struct Scratch {
+    /// Shadow rays of one batch.
+    pub rays: Vec<Ray>,
+    /// The connection of each ray.
+    pub connections: Vec<Connection>,
 }
 
 /// The sums of one gather: `sum c_y` and the denominator `D`.
@@ -51,7 +74,7 @@ pub struct Gathered {
 pub const BATCH: usize = 1024;
 
 /// Fills `scratch` with the shadow rays from `x` to the VPLs of `range` that survive cosine
-/// culling (and the per-ray geometry the evaluation needs). Returns the number of rays.
+/// culling (and their connections). Returns the number of rays.
 pub fn build_shadow_rays(
     vpls: &VplSet,
     range: std::ops::Range<usize>,
@@ -59,7 +82,7 @@ pub fn build_shadow_rays(
     scratch: &mut Scratch,
 ) -> usize {
     scratch.rays.clear();
-    scratch.candidates.clear();
+    scratch.connections.clear();
     // Every ray that survives culling leaves x on the side of x.n and reaches y on the side of
     // n_y, so both offsets are known without looking at the direction: x's once per pixel.
     let origin = offset_ray_origin(x.p, x.n, x.n);
@@ -80,18 +103,23 @@ pub fn build_shadow_rays(
         scratch
             .rays
             .push(Ray::new(origin, vpls.target[i] - origin, SHADOW_TFAR));
-        scratch.candidates.push((i as u32, w, dist2, cos_x, cos_y));
+        scratch.connections.push(Connection {
+            vpl: i as u32,
+            w,
+            dist2,
+            cos_x,
+            cos_y,
+        });
     }
     scratch.rays.len()
 }
 
-/// Gathers the VPLs of `vpls` at `x`.
-pub fn gather(
+/// Gathers the VPLs of `vpls` at `x` with the weights of `weighting`.
+pub fn gather<W: Weighting + ?Sized>(
     ctx: &Context,
     vpls: &VplSet,
     x: &Receiver,
-    denominator: Denominator,
-    clamp2: f32,
+    weighting: &W,
     scratch: &mut Scratch,
     counters: &mut Counters,
 ) -> Gathered {
@@ -101,19 +129,18 @@ pub fn gather(
         build_shadow_rays(vpls, range, x, scratch);
         ctx.accel.occluded_batch(&mut scratch.rays);
         out.rays += scratch.rays.len() as u64;
-        evaluate(ctx, vpls, x, denominator, clamp2, scratch, &mut out);
+        evaluate(ctx, vpls, x, weighting, scratch, &mut out);
     }
     counters.rays.shadow_vpl += out.rays;
     out
 }
 
 /// Adds the contributions and denominator terms of the unoccluded rays in `scratch`.
-fn evaluate(
+fn evaluate<W: Weighting + ?Sized>(
     ctx: &Context,
     vpls: &VplSet,
     x: &Receiver,
-    denominator: Denominator,
-    clamp2: f32,
+    weighting: &W,
     scratch: &Scratch,
     out: &mut Gathered,
 ) {
@@ -123,48 +150,29 @@ fn evaluate(
         Material::Lambert(l) => Some(l.kd * FRAC_1_PI),
         _ => None,
     };
-    for (ray, &(i, w, dist2, cos_x, cos_y)) in scratch.rays.iter().zip(&scratch.candidates) {
+    let weighted = weighting.is_weighted();
+    for (ray, c) in scratch.rays.iter().zip(&scratch.connections) {
         if ray.is_occluded() {
             continue;
         }
-        let i = i as usize;
-        // A VPL without a density estimate (no neighbour of agreeing normal: A_y = 0) is no
-        // sample of single-step weighting: leave it out of numerator and denominator alike,
-        // rather than add its light with no weight against it.
-        if denominator == Denominator::Step && vpls.area[i] == 0.0 {
+        let i = c.vpl as usize;
+        if !weighting.is_sample(vpls, i) {
             continue;
         }
         let vpl_bsdf = &materials[vpls.material[i] as usize].bsdf;
-        let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, w, x.wo));
-        let pdf_x = || match lambert_x {
-            Some(_) => cos_x * FRAC_1_PI,
-            None => x.bsdf.pdf(x.n, w, x.wo),
-        };
+        let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, c.w, x.wo));
         // Lambert VPLs need no w_in: f(y) = Kd / pi (eq. 2).
         let f_y = match vpl_bsdf {
             Material::Lambert(l) => l.kd * FRAC_1_PI,
-            other => other.eval(vpls.normal[i], vpls.w_in[i], -w),
+            other => other.eval(vpls.normal[i], vpls.w_in[i], -c.w),
         };
-        let g = cos_x * cos_y / g_distance2(dist2, clamp2);
-        out.sum += f_x * f_y * vpls.power[i] * g;
-        out.density += match denominator {
-            Denominator::None => 0.0,
-            Denominator::Step => step_term(pdf_x(), cos_y, dist2, vpls.area[i]),
-            Denominator::Path(model) => {
-                let pdf_rev = if vpl_bsdf.is_glossy() && model.needs_reverse_pdf(vpls.bounce[i]) {
-                    vpl_bsdf.pdf(vpls.normal[i], vpls.w_in[i], -w)
-                } else {
-                    1.0
-                };
-                path_term(
-                    pdf_x(),
-                    cos_y,
-                    dist2,
-                    vpls.ratio[i],
-                    pdf_rev,
-                    vpls.light_paths,
-                )
-            }
-        };
+        out.sum += f_x * f_y * vpls.power[i] * weighting.g(c);
+        if weighted {
+            let pdf_x = match lambert_x {
+                Some(_) => c.cos_x * FRAC_1_PI,
+                None => x.bsdf.pdf(x.n, c.w, x.wo),
+            };
+            out.density += weighting.density_term(vpls, c, pdf_x, vpl_bsdf);
+        }
     }
 }

@@ -1,230 +1,170 @@
-//! The VPL methods of DESIGN.md section 6: `vpl`, `vpl --clamp c`, `wis-step`, `wis-path`.
+//! Estimators: what the render loop asks for, one pass at a time, and the one place where a
+//! method becomes code ([`estimator_for`]).
 //!
-//! All share the same VPL sets, the same shadow rays and the same pixel structure; they differ
-//! only in the weights (one file each). Per pixel sample, from the first non-Dirac vertex `x`:
-//! the plainly averaged part `Le + L_direct + L_caustic` (plus paths behind a Dirac chain from
-//! `x`, path traced) and the VPL part `sum_y c_y` with its denominator `D(x)` (1 for `vpl`).
+//! The VPL methods of docs/design.md section 6 share the VPL sets, the shadow rays and the
+//! pixel structure ([`vpl_pass`]: shooting, the per-pixel classes, the gather of [`gather`],
+//! the missing-mass normalisations). They differ only in their [`Weighting`], one file each:
+//!
+//! | method | file | numerator term | denominator term |
+//! | --- | --- | --- | --- |
+//! | `vpl` | [`vpl`] | `c_y` (`G` clamped with `--clamp`) | none |
+//! | `wis-step` | [`wis_step`] | `c_y` of VPLs with a density | `pdf_x(w_xy) J(x->y) A_y / k` |
+//! | `wis-path` | [`wis_path`] | `c_y` | `t_k r_y / N_L` |
+//!
+//! Adding a VPL method is one new file with its [`Weighting`] and one line in
+//! [`estimator_for`].
 
 pub mod gather;
 pub mod vpl;
+pub mod vpl_pass;
 pub mod wis_path;
 pub mod wis_step;
 
-use self::gather::{gather, Denominator, Receiver};
-use super::classes::{first_vertex, gather_classes, Indirect};
-use super::density::estimate_areas;
-use super::normalize::{escaped_share, object_coverage, visible_points, VisiblePoints, WalkModel};
-use super::shoot::{shoot, ShootSettings};
-use super::vpl::VplSet;
-use super::{Context, PixelEstimator, PixelSample, Scratch};
-use crate::plan::Plan;
-use crate::render::{Estimator, Method, Normalize, VplOptions};
-use crate::sampling::Rng;
+use self::gather::Connection;
+use self::vpl_pass::VplEstimator;
+use super::ao::{AmbientOcclusion, Normals};
+use super::normalize::WalkModel;
+use super::plan::Plan;
+use super::pt::PathTracer;
+use super::vpl_set::VplSet;
+use super::{Context, PixelEstimator, Worker};
+use crate::film::PixelSample;
+use crate::material::Material;
+use crate::options::{Method, VplOptions};
+use crate::scene::Scene;
 use crate::stats::Counters;
-use glam::Vec3;
-use std::sync::OnceLock;
-use std::time::Instant;
 
-/// A VPL method with its options and plan.
-pub struct VplMethod {
-    pub method: Method,
-    pub options: VplOptions,
-    pub plan: Plan,
-    pub light_paths: u32,
-    /// `(c * diag)^2` for `--clamp`, else 0.
-    clamp2: f32,
-    visible: OnceLock<VisiblePoints>,
-}
-
-impl VplMethod {
-    /// The method `method` (one of the VPL methods) on a scene with bounding-box diagonal `diag`.
-    pub fn new(
-        method: Method,
-        options: VplOptions,
-        plan: Plan,
-        light_paths: u32,
-        diag: f32,
-    ) -> VplMethod {
-        VplMethod {
-            clamp2: vpl::clamp_distance2(options.clamp.filter(|_| method == Method::Vpl), diag),
-            method,
-            options,
-            plan,
-            light_paths,
-            visible: OnceLock::new(),
-        }
-    }
-
-    fn denominator(&self) -> Denominator {
-        match self.method {
-            Method::WisStep => Denominator::Step,
-            Method::WisPath => Denominator::Path(self.options.gather_model),
-            _ => Denominator::None,
-        }
-    }
-}
-
-/// The VPLs of one pass and what the pixels need of them.
-pub struct VplPass<'a> {
-    method: &'a VplMethod,
-    pub vpls: VplSet,
-    /// `P_obj` per object (`--normalize object`), else empty.
-    coverage: Vec<f64>,
-}
-
-impl Estimator for VplMethod {
+/// Supplies the pixel estimator of each pass (VPL methods shoot a new VPL set per pass).
+pub trait Estimator: Sync {
+    /// Prepares pass `pass` and returns its pixel estimator.
     fn begin_pass<'a>(
         &'a self,
         ctx: &Context,
         seed: u64,
         pass: u32,
         counters: &mut Counters,
+    ) -> Box<dyn PixelEstimator + 'a>;
+}
+
+/// An estimator without per-pass state.
+pub struct Stateless<E>(pub E);
+
+impl<E: PixelEstimator> Estimator for Stateless<E> {
+    fn begin_pass<'a>(
+        &'a self,
+        _ctx: &Context,
+        _seed: u64,
+        _pass: u32,
+        _counters: &mut Counters,
     ) -> Box<dyn PixelEstimator + 'a> {
-        let t = Instant::now();
-        let settings = ShootSettings {
-            light_paths: self.light_paths,
-            fields: self.plan.vpl_fields,
-            model: self.options.gather_model,
-            visibility_rays: if self.plan.visibility_rays {
-                self.options.visibility_rays
-            } else {
-                0
-            },
-        };
-        let mut vpls = shoot(ctx, &settings, seed, pass, counters);
-        counters.vpls += vpls.len() as u64;
-        counters.seconds_shoot += t.elapsed().as_secs_f64();
-        if self.plan.kd_tree {
-            let t = Instant::now();
-            let salt = crate::sampling::stream_hash(
-                seed,
-                pass as u64,
-                0,
-                crate::sampling::Purpose::Normalize,
-            );
-            counters.rays.density += estimate_areas(
-                Some(ctx),
-                &mut vpls,
-                self.options.knn,
-                self.options.boundary_probes,
-                salt,
-            );
-            counters.guards.no_density += vpls.area.iter().filter(|&&a| a == 0.0).count() as u64;
-            counters.seconds_density += t.elapsed().as_secs_f64();
-        }
-        let coverage = if self.plan.object_walks {
-            let t = Instant::now();
-            let points = self.visible.get_or_init(|| visible_points(ctx, 64, seed));
-            let model = match self.method {
-                Method::WisStep => WalkModel::Step {
-                    objects_with_vpls: &vpls.objects_with_vpls,
-                },
-                _ => WalkModel::Path(self.options.gather_model),
-            };
-            let c = object_coverage(
-                ctx,
-                points,
-                self.options.norm_walks,
-                model,
-                seed,
-                pass,
-                counters,
-            );
-            counters.seconds_normalize += t.elapsed().as_secs_f64();
-            c
-        } else {
-            Vec::new()
-        };
-        Box::new(VplPass {
-            method: self,
-            vpls,
-            coverage,
-        })
+        Box::new(Borrowed(&self.0))
     }
 }
 
-impl PixelEstimator for VplPass<'_> {
-    fn sample(
-        &self,
-        ctx: &Context,
-        px: u32,
-        py: u32,
-        rng: &mut Rng,
-        scratch: &mut Scratch,
-        counters: &mut Counters,
-    ) -> PixelSample {
-        let m = self.method;
-        let ray = ctx.scene.camera.ray(px, py, rng.uniform2());
-        let first = first_vertex(ctx, ray, rng, counters);
-        let weighted = m.method.is_weighted();
-        let Some((x, wo, beta)) = first.vertex else {
-            return PixelSample {
-                direct: first.emission,
-                indirect: Vec3::ZERO,
-                weight: if weighted { 0.0 } else { 1.0 },
-            };
-        };
-        let t = Instant::now();
-        let classes = gather_classes(ctx, &x, wo, Indirect::FromVpls, rng, counters);
-        let bsdf = &ctx.scene.material(&x).bsdf;
-        let receiver = Receiver {
-            p: x.p,
-            n: if x.n.dot(wo) < 0.0 { -x.n } else { x.n },
-            wo,
-            bsdf,
-        };
-        let t_gather = Instant::now();
-        counters.seconds_direct += (t_gather - t).as_secs_f64();
-        let g = gather(
-            ctx,
-            &self.vpls,
-            &receiver,
-            m.denominator(),
-            m.clamp2,
-            scratch,
-            counters,
-        );
-        counters.seconds_gather += t_gather.elapsed().as_secs_f64();
-        let plain = first.emission + beta * (classes.direct + classes.caustic + classes.indirect);
-        if !weighted {
-            return PixelSample {
-                direct: plain,
-                indirect: beta * g.sum,
-                weight: 1.0,
-            };
-        }
-        let mut density = g.density;
-        counters.density_sum += density;
-        counters.gather_points += 1;
-        if m.plan.escape_rays {
-            let escaped = escaped_share(
-                ctx,
-                &receiver,
-                m.options.norm_rays,
-                m.plan.dirac_chains,
-                rng,
-                counters,
-            );
-            counters.escaped_sum += escaped;
-            if m.options.normalize == Normalize::Escape {
-                density += escaped;
-            }
-        }
-        if let Some(&p_obj) = self
-            .coverage
-            .get(ctx.scene.tri_object[x.prim as usize] as usize)
-        {
-            if p_obj > 0.0 {
-                density /= p_obj;
-            }
-        }
-        if density == 0.0 && g.sum != Vec3::ZERO {
-            counters.guards.zero_denominator += 1;
-        }
-        PixelSample {
-            direct: plain,
-            indirect: beta * g.sum,
-            weight: density,
-        }
+struct Borrowed<'a, E>(&'a E);
+
+impl<E: PixelEstimator> PixelEstimator for Borrowed<'_, E> {
+    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+        self.0.sample(ctx, px, py, worker)
     }
+}
+
+/// What distinguishes one VPL method from another: the per-pass preparation of its VPL set,
+/// the geometry term of each contribution `c_y`, and the term each connection adds to the
+/// denominator `D(x)` (docs/design.md section 6).
+pub trait Weighting: Sync {
+    /// Whether the method divides by a denominator (weighted importance sampling).
+    fn is_weighted(&self) -> bool;
+
+    /// Prepares a freshly shot VPL set (`wis-step`: its kNN areas).
+    fn prepare(
+        &self,
+        _ctx: &Context,
+        _vpls: &mut VplSet,
+        _seed: u64,
+        _pass: u32,
+        _counters: &mut Counters,
+    ) {
+    }
+
+    /// Whether VPL `i` is a sample of the estimator (numerator and denominator alike).
+    #[inline]
+    fn is_sample(&self, _vpls: &VplSet, _i: usize) -> bool {
+        true
+    }
+
+    /// `G(x, y)` as the contribution uses it.
+    #[inline]
+    fn g(&self, c: &Connection) -> f32 {
+        c.g()
+    }
+
+    /// The connection's term of `D(x)`; `pdf_x = pdf_x(w_xy | wo)`, `vpl_bsdf` the VPL's
+    /// material. Called only for weighted methods.
+    #[inline]
+    fn density_term(
+        &self,
+        _vpls: &VplSet,
+        _c: &Connection,
+        _pdf_x: f32,
+        _vpl_bsdf: &Material,
+    ) -> f64 {
+        0.0
+    }
+
+    /// What a gathering walk of `--normalize object` must reach to count as covered (`None`
+    /// for an unweighted method, which has no denominator to normalise).
+    fn walk_model<'a>(&self, vpls: &'a VplSet) -> Option<WalkModel<'a>>;
+}
+
+/// The estimator of `method` on `scene`: the registration of every method. `plan` is the
+/// render's plan for this method ([`crate::transport::plan::plan`]).
+pub fn estimator_for(
+    method: Method,
+    options: &VplOptions,
+    light_paths: u32,
+    plan: &Plan,
+    scene: &Scene,
+) -> Box<dyn Estimator> {
+    match method {
+        Method::Pt => Box::new(Stateless(PathTracer)),
+        Method::Vpl => vpl_estimator(
+            vpl::Unweighted::new(options.clamp, scene.diagonal()),
+            options,
+            plan,
+            light_paths,
+        ),
+        Method::WisStep => vpl_estimator(
+            wis_step::SingleStep::new(options),
+            options,
+            plan,
+            light_paths,
+        ),
+        Method::WisPath => vpl_estimator(
+            wis_path::FullPath::new(options.gather_model),
+            options,
+            plan,
+            light_paths,
+        ),
+        Method::Ao => Box::new(Stateless(AmbientOcclusion {
+            radius: 0.1 * scene.diagonal(),
+        })),
+        Method::Normals => Box::new(Stateless(Normals)),
+    }
+}
+
+/// A VPL method with the weights of `weighting` (monomorphised, so the gather loop calls the
+/// weighting's terms without dynamic dispatch).
+fn vpl_estimator<W: Weighting + 'static>(
+    weighting: W,
+    options: &VplOptions,
+    plan: &Plan,
+    light_paths: u32,
+) -> Box<dyn Estimator> {
+    Box::new(VplEstimator::new(
+        weighting,
+        options.clone(),
+        plan.clone(),
+        light_paths,
+    ))
 }

@@ -1,11 +1,84 @@
-//! `wis-step`: single-step weighting (DESIGN.md section 6.1, paper section 3.1).
+//! `wis-step`: single-step weighting (docs/design.md section 6.1, paper section 3.1).
 //!
 //! `D1(x) = (1/N) sum_y g1(y) / p1(y) = sum_y V(x,y) pdf_x(w_xy | wo) J(x->y) A_y / k`, with
 //! `g1(y) = V pdf_x(w_xy | wo) J(x->y)` the gathering-step density and `p1(y) = k / (A_y N)`
-//! the kNN density of the VPLs. The sum runs over every visible VPL, also those whose `c_y` is 0.
+//! the kNN density of the VPLs ([`crate::transport::density`]). The sum runs over every
+//! visible VPL, also those whose `c_y` is 0.
 
-/// One VPL's term of `D1`: `pdf_x(w_xy | wo) * J(x->y) * A_y / k`, `J = cos_y / |x-y|^2`.
+use super::gather::Connection;
+use super::Weighting;
+use crate::material::Material;
+use crate::options::VplOptions;
+use crate::sampling::{stream_hash, Purpose};
+use crate::stats::Counters;
+use crate::transport::density::estimate_areas;
+use crate::transport::normalize::WalkModel;
+use crate::transport::vpl_set::VplSet;
+use crate::transport::Context;
+use std::time::Instant;
+
+/// Single-step weighting with kNN densities of `knn` neighbours, corrected at edges by
+/// `boundary_probes` probe rays per VPL.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SingleStep {
+    pub knn: usize,
+    pub boundary_probes: u32,
+}
+
+impl SingleStep {
+    /// The weighting of `--knn` and `--boundary-probes`.
+    pub fn new(options: &VplOptions) -> SingleStep {
+        SingleStep {
+            knn: options.knn,
+            boundary_probes: options.boundary_probes,
+        }
+    }
+}
+
+impl Weighting for SingleStep {
+    fn is_weighted(&self) -> bool {
+        true
+    }
+
+    /// Estimates `A_y / k` for every VPL of the pass.
+    fn prepare(
+        &self,
+        ctx: &Context,
+        vpls: &mut VplSet,
+        seed: u64,
+        pass: u32,
+        counters: &mut Counters,
+    ) {
+        let t = Instant::now();
+        let salt = stream_hash(seed, pass as u64, 0, Purpose::Normalize);
+        counters.rays.density +=
+            estimate_areas(Some(ctx), vpls, self.knn, self.boundary_probes, salt);
+        counters.guards.no_density += vpls.area.iter().filter(|&&a| a == 0.0).count() as u64;
+        counters.seconds_density += t.elapsed().as_secs_f64();
+    }
+
+    /// A VPL without a density estimate (no neighbour of agreeing normal: `A_y = 0`) is no
+    /// sample of single-step weighting: it is left out of numerator and denominator alike,
+    /// rather than adding its light with no weight against it.
+    #[inline]
+    fn is_sample(&self, vpls: &VplSet, i: usize) -> bool {
+        vpls.area[i] != 0.0
+    }
+
+    #[inline]
+    fn density_term(&self, vpls: &VplSet, c: &Connection, pdf_x: f32, _: &Material) -> f64 {
+        step_term(pdf_x, c, vpls.area[c.vpl as usize])
+    }
+
+    fn walk_model<'a>(&self, vpls: &'a VplSet) -> Option<WalkModel<'a>> {
+        Some(WalkModel::Step {
+            objects_with_vpls: &vpls.objects_with_vpls,
+        })
+    }
+}
+
+/// One VPL's term of `D1`: `pdf_x(w_xy | wo) * J(x->y) * A_y / k`.
 #[inline]
-pub fn step_term(pdf_x: f32, cos_y: f32, dist2: f32, area_over_k: f32) -> f64 {
-    pdf_x as f64 * (cos_y as f64 / dist2 as f64) * area_over_k as f64
+pub fn step_term(pdf_x: f32, c: &Connection, area_over_k: f32) -> f64 {
+    pdf_x as f64 * c.jacobian() * area_over_k as f64
 }

@@ -1,8 +1,8 @@
 //! The VPL set of one pass, stored as a structure of arrays laid out for the gather loop.
 //!
-//! Only the arrays the plan needs are filled (DESIGN.md section 7): `w_in` only where VPL
+//! Only the arrays the plan needs are filled (docs/design.md section 7): `w_in` only where VPL
 //! materials are glossy, `ratio` only for full-path weighting, `area` only for single-step
-//! weighting. [`VplSet::bytes_per_vpl`] reports what a VPL costs.
+//! weighting. [`VplSet::bytes_for`] reports what a VPL costs.
 
 use glam::Vec3;
 
@@ -62,11 +62,6 @@ impl VplSet {
     /// Whether the set is empty.
     pub fn is_empty(&self) -> bool {
         self.position.is_empty()
-    }
-
-    /// Bytes one VPL occupies with the fields of this set.
-    pub fn bytes_per_vpl(&self) -> usize {
-        Self::bytes_for(self.fields)
     }
 
     /// Bytes one VPL occupies with `fields`.

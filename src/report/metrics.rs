@@ -1,14 +1,15 @@
-//! Image error metrics against a reference (DESIGN.md section 8).
+//! Image error metrics against a reference (docs/design.md section 8).
 
 use crate::film::Image;
+pub use crate::film::RELMSE_EPSILON;
 
 /// Errors of an image against a reference, over pixels and channels.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Errors {
     pub rmse: f64,
-    /// `mean((x - r)^2 / (r^2 + 0.01))`.
+    /// `mean((x - r)^2 / (r^2 + eps))`, `eps` = [`RELMSE_EPSILON`].
     pub relmse: f64,
-    /// `mean(|x - r| / (r + 0.01))`.
+    /// `mean(|x - r| / (r + eps))`.
     pub mape: f64,
     /// Fraction of pixels whose mean over channels exceeds ten times the reference's.
     pub spikes: f64,
@@ -23,8 +24,8 @@ pub fn errors(image: &Image, reference: &Image) -> Errors {
             let (x, r) = (x[c] as f64, r[c] as f64);
             let d = x - r;
             e.rmse += d * d;
-            e.relmse += d * d / (r * r + 0.01);
-            e.mape += d.abs() / (r.abs() + 0.01);
+            e.relmse += d * d / (r * r + RELMSE_EPSILON);
+            e.mape += d.abs() / (r.abs() + RELMSE_EPSILON);
         }
         let (mx, mr) = (x.element_sum() as f64 / 3.0, r.element_sum() as f64 / 3.0);
         if mx > 10.0 * mr && mx > 0.0 {

@@ -34,6 +34,23 @@ pub struct ReferenceInfo {
     pub pixel_rms_standard_error: f64,
 }
 
+/// The reference of the scene at `scene_path` (a directory or its `scene.toml`): `explicit`
+/// if given, else `reference.exr` in the scene's directory, checked against `scene`
+/// ([`load_for`]).
+pub fn of_scene(scene_path: &Path, explicit: Option<&Path>, scene: &Scene) -> Result<Image> {
+    let path = explicit
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| super::output::scene_directory(scene_path).join("reference.exr"));
+    if !path.is_file() {
+        anyhow::bail!(
+            "{}: no reference (render one with `wisp reference {}` or pass --reference)",
+            path.display(),
+            scene_path.display()
+        );
+    }
+    load_for(&path, scene)
+}
+
 /// Reads the reference `exr` for `scene`, refusing one of another resolution, or of another
 /// camera where its `reference.json` says so ([`check_matches`]).
 pub fn load_for(exr: &Path, scene: &Scene) -> Result<Image> {
@@ -92,36 +109,18 @@ pub fn check_matches(exr: &Path, scene: &Scene) -> Result<()> {
     Ok(())
 }
 
-/// Noise of the full image estimated from its two halves: `(mean standard error per channel,
-/// relMSE estimate, RMS per-pixel standard error)`.
-pub fn noise_from_halves(full: &Image, a: &Image, b: &Image) -> ([f64; 3], f64, f64) {
-    let n = full.pixels.len() as f64;
-    let mut var_mean = [0.0f64; 3];
-    let mut relmse = 0.0;
-    let mut sq = 0.0;
-    for ((f, a), b) in full.pixels.iter().zip(&a.pixels).zip(&b.pixels) {
-        for c in 0..3 {
-            // Var of the full mean of two equal halves: (a - b)^2 / 4.
-            let v = ((a[c] - b[c]) as f64).powi(2) / 4.0;
-            var_mean[c] += v;
-            relmse += v / ((f[c] as f64).powi(2) + 0.01);
-            sq += v;
-        }
-    }
-    (
-        var_mean.map(|v| v.sqrt() / n),
-        relmse / (3.0 * n),
-        (sq / (3.0 * n)).sqrt(),
-    )
-}
-
 /// Renders a `pt` reference of `scene` into `dir` and returns a one-line summary.
 pub fn render_reference(scene: &Scene, config: &RenderConfig, dir: &Path) -> Result<String> {
     let exr = dir.join("reference.exr");
     let json = dir.join("reference.json");
+    if config.passes < 2 {
+        anyhow::bail!("a reference needs at least two passes (its noise comes from two halves)");
+    }
     let out = render(scene, config)?;
-    let (a, b) = out.accumulator.halves();
-    let (mean_se, relmse, pixel_se) = noise_from_halves(&out.image, &a, &b);
+    let noise = out.accumulator.noise().ok_or_else(|| {
+        anyhow::anyhow!("a reference needs at least two passes to measure its noise")
+    })?;
+    let (mean_se, relmse) = (noise.mean_standard_error, noise.relmse);
     let info = ReferenceInfo {
         scene: scene.name.clone(),
         method: config.method.name().into(),
@@ -136,7 +135,7 @@ pub fn render_reference(scene: &Scene, config: &RenderConfig, dir: &Path) -> Res
         mean: out.image.mean(),
         mean_standard_error: mean_se,
         relmse_estimate: relmse,
-        pixel_rms_standard_error: pixel_se,
+        pixel_rms_standard_error: noise.pixel_rms_standard_error,
     };
     out.image.write_exr(&exr)?;
     let text = serde_json::to_string_pretty(&info)?;

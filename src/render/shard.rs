@@ -6,47 +6,11 @@
 //! channels (`.hi`, `.lo`), for the even and the odd passes separately (`h0`, `h1`), which keeps
 //! the merge exact and the half-buffer noise estimates available.
 
-use crate::film::write_atomically;
-use crate::render::Accumulator;
+use crate::film::accumulator::HalfSums;
+use crate::film::{write_atomically, Accumulator};
 use anyhow::{anyhow, bail, Context, Result};
 use exr::prelude::*;
 use std::path::Path;
-
-/// A shard of a render: `index` in `0..count`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
-pub struct Shard {
-    pub index: u32,
-    pub count: u32,
-}
-
-impl std::str::FromStr for Shard {
-    type Err = String;
-    /// Parses `I/N`.
-    fn from_str(s: &str) -> Result<Shard, String> {
-        let (i, n) = s
-            .split_once('/')
-            .ok_or_else(|| format!("shard '{s}' is not of the form I/N"))?;
-        let index: u32 = i
-            .trim()
-            .parse()
-            .map_err(|_| format!("shard index '{i}' is not a number"))?;
-        let count: u32 = n
-            .trim()
-            .parse()
-            .map_err(|_| format!("shard count '{n}' is not a number"))?;
-        if count == 0 || index >= count {
-            return Err(format!("shard {index}/{count}: need 0 <= I < N"));
-        }
-        Ok(Shard { index, count })
-    }
-}
-
-impl Shard {
-    /// Whether pass `pass` belongs to this shard.
-    pub fn owns(&self, pass: u32) -> bool {
-        pass % self.count == self.index
-    }
-}
 
 const COLOURS: [&str; 3] = ["R", "G", "B"];
 
@@ -86,25 +50,26 @@ fn layer(
 
 /// Writes the sums of `acc` as a partial file.
 pub fn write_partial(acc: &Accumulator, path: &Path) -> Result<()> {
-    let size = (acc.width as usize, acc.height as usize);
+    let size = (acc.width() as usize, acc.height() as usize);
     let mut direct = Vec::new();
     let mut numerator = Vec::new();
     let mut denominator = Vec::new();
     for h in 0..2 {
+        let half = acc.half(h);
         for (c, colour) in COLOURS.iter().enumerate() {
             split(
-                acc.direct[h].iter().map(|v| v[c]),
+                half.direct.iter().map(|v| v[c]),
                 &format!("h{h}.{colour}"),
                 &mut direct,
             );
             split(
-                acc.numerator[h].iter().map(|v| v[c]),
+                half.numerator.iter().map(|v| v[c]),
                 &format!("h{h}.{colour}"),
                 &mut numerator,
             );
         }
         split(
-            acc.denominator[h].iter().copied(),
+            half.denominator.iter().copied(),
             &format!("h{h}.D"),
             &mut denominator,
         );
@@ -114,7 +79,7 @@ pub fn write_partial(acc: &Accumulator, path: &Path) -> Result<()> {
         .map(|h| {
             AnyChannel::new(
                 format!("h{h}").as_str(),
-                FlatSamples::U32(vec![acc.pass_count[h]; n]),
+                FlatSamples::U32(vec![acc.half(h).passes; n]),
             )
         })
         .collect();
@@ -145,7 +110,6 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
         .map_err(|e| anyhow!("{}: cannot read a partial render: {e}", path.display()))?;
     let size = image.attributes.display_window.size;
     let (w, h) = (size.width() as u32, size.height() as u32);
-    let mut acc = Accumulator::new(w, h);
     let find = |layer: &str, channel: &str| -> Result<&[u32]> {
         let l = image
             .layer_data
@@ -187,24 +151,30 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
             .map(|(&a, &b)| f64::from_bits(((a as u64) << 32) | b as u64))
             .collect())
     };
-    for half in 0..2 {
+    let n = (w * h) as usize;
+    let read_half = |half: usize| -> Result<HalfSums> {
+        let mut sums = HalfSums {
+            direct: vec![[0.0; 3]; n],
+            numerator: vec![[0.0; 3]; n],
+            denominator: join("denominator", &format!("h{half}.D"))?,
+            passes: find("passes", &format!("h{half}"))?
+                .first()
+                .copied()
+                .unwrap_or(0),
+        };
         for (c, colour) in COLOURS.iter().enumerate() {
             let name = format!("h{half}.{colour}");
             for (i, v) in join("direct", &name)?.into_iter().enumerate() {
-                acc.direct[half][i][c] = v;
+                sums.direct[i][c] = v;
             }
             for (i, v) in join("numerator", &name)?.into_iter().enumerate() {
-                acc.numerator[half][i][c] = v;
+                sums.numerator[i][c] = v;
             }
         }
-        acc.denominator[half] = join("denominator", &format!("h{half}.D"))?;
-        acc.pass_count[half] = find("passes", &format!("h{half}"))?
-            .first()
-            .copied()
-            .unwrap_or(0);
-    }
-    acc.passes = acc.pass_count[0] + acc.pass_count[1];
-    Ok(acc)
+        Ok(sums)
+    };
+    Accumulator::from_halves(w, h, [read_half(0)?, read_half(1)?])
+        .with_context(|| path.display().to_string())
 }
 
 /// Merges partial files into one accumulator.

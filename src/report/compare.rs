@@ -5,17 +5,18 @@
 //! estimate from the mean of the seeds (which only a biased method keeps away from the
 //! reference as seeds are added).
 
+use super::convergence::Recorder;
+use super::metrics::errors;
+use super::montage::montage;
+use super::plot::{plot_relmse, Curve};
 use crate::film::{write_atomically, Image};
-use crate::metrics::errors;
-use crate::render::{render, Method, RenderConfig};
-use crate::report::montage::montage;
-use crate::report::plot::{plot_relmse, Curve};
+use crate::options::Method;
+use crate::render::{render_observed, RenderConfig};
 use crate::scene::Scene;
 use anyhow::{bail, Result};
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
-use std::sync::Arc;
 
 /// One row of the summary.
 #[derive(Clone, Debug, Serialize)]
@@ -82,28 +83,27 @@ pub fn compare(
     if methods.is_empty() || seeds == 0 {
         bail!("compare needs at least one method and one seed");
     }
+    let run_config = |method: Method, seed: u32| RenderConfig {
+        method,
+        passes: u32::MAX / 2,
+        time: Some(seconds),
+        seed: base.seed + seed as u64,
+        ..base.clone()
+    };
+    // Every run's settings are checked before the first one renders.
+    for &method in methods {
+        run_config(method, 0).validate()?;
+    }
     if !dir.is_dir() {
         std::fs::create_dir_all(dir)?;
     }
-    let reference_arc = Arc::new(reference.clone());
     let mut runs: Vec<(Method, Vec<SeedRun>)> = Vec::new();
     for &method in methods.iter() {
         let mut per_seed = Vec::new();
         for seed in 0..seeds {
-            let config = RenderConfig {
-                method,
-                passes: u32::MAX / 2,
-                time: Some(seconds),
-                seed: base.seed + seed as u64,
-                reference: Some(reference_arc.clone()),
-                ..base.clone()
-            };
-            let out = render(scene, &config)?;
-            let curve = out
-                .curve
-                .iter()
-                .filter_map(|r| r.reference.map(|e| (r.seconds, e.relmse)))
-                .collect();
+            let mut recorder = Recorder::new(Some(reference));
+            let out = render_observed(scene, &run_config(method, seed), &mut recorder)?;
+            let curve = recorder.relmse_curve();
             let spikes = errors(&out.image, reference).spikes;
             per_seed.push(SeedRun {
                 curve,

@@ -7,20 +7,22 @@
 //! VPL and per pixel; with `scaling`, tables of render time against VPL count and resolution
 //! beside the prediction `pixels x VPLs x (1 - culled) / measured gather rate`.
 
-use crate::accel::embree::{CommittedScene, Device};
-use crate::accel::{Accel, Hit, Ray};
-use crate::plan::plan;
-use crate::render::{render, Method, RenderConfig, VplOptions};
+use crate::accel::{build_embree, Accel, Hit, Ray};
+use crate::film::{Accumulator, PixelSample};
+use crate::geometry::facing;
+use crate::options::{Method, VplOptions};
+use crate::render::{render, RenderConfig};
 use crate::sampling::{Purpose, Rng};
-use crate::scene::{Lights, Scene};
-use crate::stats::Counters;
+use crate::scene::{Lights, Scene, SurfacePoint};
+use crate::stats::{peak_memory, Counters};
 use crate::transport::classes::first_vertex;
 use crate::transport::density::estimate_areas;
-use crate::transport::estimator::gather::{
-    build_shadow_rays, gather, Denominator, Receiver, BATCH,
-};
+use crate::transport::estimator::gather::{build_shadow_rays, gather, Receiver, Scratch, BATCH};
+use crate::transport::estimator::wis_step::SingleStep;
+use crate::transport::estimator::Weighting;
+use crate::transport::plan::plan;
 use crate::transport::shoot::{shoot, ShootSettings};
-use crate::transport::{Context, Scratch};
+use crate::transport::{Context, Worker};
 use anyhow::Result;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -51,14 +53,6 @@ fn best_of<F: FnMut()>(repeats: u32, mut f: F) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
-/// Peak resident memory of the process in bytes (Linux), if known.
-pub fn peak_memory() -> Option<u64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb * 1024)
-}
-
 /// Runs the benchmark on `scene`.
 pub fn run(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
     let pool = rayon::ThreadPoolBuilder::new()
@@ -77,10 +71,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
 
     let soup = scene.soup();
     let t = Instant::now();
-    let device = Device::new(&format!("threads={threads}"))?;
-    let mut builder = device.new_scene()?;
-    builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
-    let embree: CommittedScene = builder.commit()?;
+    let embree = build_embree(&soup, threads)?;
     put(
         "embree_build_seconds",
         format!("{:.4}", t.elapsed().as_secs_f64()),
@@ -122,19 +113,14 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         "kdtree_knn_seconds_per_vpl",
         format!("{:.3e}", kd_s / n as f64),
     );
-    estimate_areas(
-        Some(&ctx),
-        &mut vpls,
-        options.knn,
-        options.boundary_probes,
-        0,
-    );
+    let weighting = SingleStep::new(&options);
+    weighting.prepare(&ctx, &mut vpls, 1, 0, &mut counters);
     put("vpl_bytes", p.vpl_bytes.to_string());
 
     // Receivers: first non-Dirac camera hits on a grid.
     let camera = &scene.camera;
     let mut receivers = Vec::new();
-    let mut rng = Rng::new(1, 0, 0, Purpose::Test);
+    let mut worker = Worker::new(Rng::new(1, 0, 0, Purpose::Test));
     for j in 0..config.grid {
         for i in 0..config.grid {
             let raster = glam::Vec2::new(
@@ -142,14 +128,14 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
                 (j as f32 + 0.5) / config.grid as f32 * camera.height as f32,
             );
             let ray = Ray::new(camera.position, camera.direction(raster), f32::INFINITY);
-            if let Some((x, wo, _)) = first_vertex(&ctx, ray, &mut rng, &mut counters).vertex {
+            if let Some((x, wo, _)) = first_vertex(&ctx, ray, &mut worker).vertex {
                 receivers.push((x, wo));
             }
         }
     }
-    let receiver = |(x, wo): &(crate::scene::SurfacePoint, glam::Vec3)| Receiver {
+    let receiver = |(x, wo): &(SurfacePoint, glam::Vec3)| Receiver {
         p: x.p,
-        n: if x.n.dot(*wo) < 0.0 { -x.n } else { x.n },
+        n: facing(x.n, *wo),
         wo: *wo,
         bsdf: &scene.materials[x.material as usize].bsdf,
     };
@@ -210,7 +196,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             || (Scratch::default(), Counters::default()),
             |(scratch, c), r| {
                 let x = receiver(r);
-                std::hint::black_box(gather(&ctx, &vpls, &x, Denominator::Step, 0.0, scratch, c));
+                std::hint::black_box(gather(&ctx, &vpls, &x, &weighting, scratch, c));
             },
         )
     };
@@ -315,8 +301,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
                         &ctx_o,
                         &vpls,
                         &receiver(r),
-                        Denominator::Step,
-                        0.0,
+                        &weighting,
                         scratch,
                         c,
                     ));
@@ -355,9 +340,9 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         }
     }
 
-    // Memory: the film keeps, per pixel, two halves of (plain RGB, numerator RGB, denominator)
-    // in f64 plus one pass buffer of samples.
-    let per_pixel = 2 * (3 + 3 + 1) * 8 + std::mem::size_of::<crate::transport::PixelSample>();
+    // Memory: the film's sums per pixel (two halves of plain RGB, numerator RGB and denominator
+    // in f64) plus one pass buffer of samples.
+    let per_pixel = Accumulator::bytes_per_pixel() + std::mem::size_of::<PixelSample>();
     put("film_bytes_per_pixel", per_pixel.to_string());
     if let Some(peak) = peak_memory() {
         put("peak_memory_bytes", peak.to_string());

@@ -1,12 +1,11 @@
-//! What a scene and method need, and what is left out (DESIGN.md section 7).
+//! What a scene and method need, and what is left out (docs/design.md section 7).
 //!
 //! The planner runs before rendering; the render's statistics list every part it left out and
 //! why, so a profile never shows work that the scene did not need.
 
-use crate::render::{Method, Normalize, VplOptions};
+use super::vpl_set::{VplFields, VplSet};
+use crate::options::{GatherModel, Method, Normalize, VplOptions};
 use crate::scene::Scene;
-use crate::transport::path_ratio::GatherModel;
-use crate::transport::vpl::{VplFields, VplSet};
 use serde::Serialize;
 
 /// A part of the renderer that a render does not use.

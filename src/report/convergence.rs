@@ -1,4 +1,5 @@
-//! Error against run time (DESIGN.md section 8): a record after every pass.
+//! Error against run time (docs/design.md section 8): a record after every pass, taken by a
+//! [`Recorder`] that watches the render loop.
 //!
 //! With a reference, each record holds RMSE, relMSE, MAPE and the spike fraction of the image
 //! so far. Without one (and with one, for comparison) it holds the relMSE estimated from the two
@@ -7,9 +8,10 @@
 //! For a biased method (the WIS ratio estimators, clamped VPLs) the halves share the bias, so the
 //! estimate measures only the noise, not the distance to the converged image.
 
+use super::metrics::{errors, Errors};
 use crate::film::{write_atomically, Image};
-use crate::metrics::{errors, Errors};
-use crate::render::Accumulator;
+use crate::options::VplOptions;
+use crate::render::{Observer, PassReport, RenderConfig, Stats};
 use crate::stats::RayCounts;
 use anyhow::Result;
 use serde::Serialize;
@@ -32,39 +34,50 @@ pub struct Record {
     pub relmse_estimate: f64,
 }
 
-/// relMSE of the two half images against each other, divided by four: the estimated relMSE
-/// of the full image for an unbiased method.
-pub fn halves_estimate(acc: &Accumulator) -> f64 {
-    if acc.passes < 2 {
-        return f64::INFINITY;
-    }
-    let (a, b) = acc.halves();
-    let mut sum = 0.0;
-    for (p, q) in a.pixels.iter().zip(&b.pixels) {
-        for c in 0..3 {
-            let m = 0.5 * (p[c] as f64 + q[c] as f64);
-            sum += (p[c] as f64 - q[c] as f64).powi(2) / (m * m + 0.01);
-        }
-    }
-    sum / (3 * a.pixels.len()).max(1) as f64 / 4.0
+/// Takes a [`Record`] after every pass of a render, against `reference` where there is one.
+#[derive(Clone, Debug, Default)]
+pub struct Recorder<'a> {
+    pub reference: Option<&'a Image>,
+    pub records: Vec<Record>,
 }
 
-/// The record of the image `image` after `passes` passes.
-pub fn record(
-    acc: &Accumulator,
-    image: &Image,
-    reference: Option<&Image>,
-    seconds_total: f64,
-    seconds: f64,
-    rays: RayCounts,
-) -> Record {
-    Record {
-        passes: acc.passes,
-        seconds_total,
-        seconds,
-        rays,
-        reference: reference.map(|r| errors(image, r)),
-        relmse_estimate: halves_estimate(acc),
+impl<'a> Recorder<'a> {
+    /// A recorder measuring against `reference` (if any).
+    pub fn new(reference: Option<&'a Image>) -> Recorder<'a> {
+        Recorder {
+            reference,
+            records: Vec::new(),
+        }
+    }
+
+    /// `(seconds, relMSE against the reference)` after every pass.
+    pub fn relmse_curve(&self) -> Vec<(f64, f64)> {
+        self.records
+            .iter()
+            .filter_map(|r| r.reference.map(|e| (r.seconds, e.relmse)))
+            .collect()
+    }
+}
+
+impl Observer for Recorder<'_> {
+    fn pass_done(&mut self, report: &PassReport) -> Option<String> {
+        let reference = self
+            .reference
+            .map(|r| errors(&report.accumulator.image(), r));
+        self.records.push(Record {
+            passes: report.accumulator.passes(),
+            seconds_total: report.seconds_total,
+            seconds: report.seconds,
+            rays: report.rays,
+            reference,
+            relmse_estimate: report.relmse_estimate,
+        });
+        reference.map(|e| {
+            format!(
+                "relMSE {:.2e} (estimate {:.2e})",
+                e.relmse, report.relmse_estimate
+            )
+        })
     }
 }
 
@@ -106,15 +119,16 @@ struct Report<'a> {
     seed: u64,
     threads: usize,
     backend: String,
-    vpl: &'a crate::render::VplOptions,
-    stats: &'a crate::stats::Stats,
+    vpl: &'a VplOptions,
+    stats: &'a Stats,
     curve: &'a [Record],
 }
 
-/// Writes the JSON report of a render to `path`.
+/// Writes the JSON report of a render (its settings, statistics and curve) to `path`.
 pub fn write_report(
-    config: &crate::render::RenderConfig,
-    out: &crate::render::RenderOutput,
+    config: &RenderConfig,
+    stats: &Stats,
+    curve: &[Record],
     path: &Path,
 ) -> Result<()> {
     let report = Report {
@@ -123,11 +137,11 @@ pub fn write_report(
         time: config.time,
         light_paths: config.light_paths,
         seed: config.seed,
-        threads: out.stats.threads,
-        backend: out.stats.backend.clone(),
+        threads: stats.threads,
+        backend: stats.backend.clone(),
         vpl: &config.vpl,
-        stats: &out.stats,
-        curve: &out.curve,
+        stats,
+        curve,
     };
     let text = serde_json::to_string_pretty(&report)?;
     write_atomically(path, |tmp| Ok(std::fs::write(tmp, text)?))
@@ -142,22 +156,6 @@ pub fn write_csv(curve: &[Record], path: &Path) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::transport::PixelSample;
-    use glam::Vec3;
-
-    #[test]
-    fn halves_estimate_by_hand() {
-        // One pixel; even passes give 1, odd passes 3: halves 1 and 3, mean 2:
-        // (1-3)^2 / (4 + 0.01) / 4 per channel.
-        let mut acc = Accumulator::new(1, 1);
-        for pass in 0..4 {
-            let v = if pass % 2 == 0 { 1.0 } else { 3.0 };
-            acc.add_pass(pass, &[PixelSample::plain(Vec3::splat(v))]);
-        }
-        let expected = 4.0 / 4.01 / 4.0;
-        assert!((halves_estimate(&acc) - expected).abs() < 1e-12);
-        assert_eq!(halves_estimate(&Accumulator::new(1, 1)), f64::INFINITY);
-    }
 
     #[test]
     fn csv_has_a_line_per_pass() {

@@ -1,4 +1,5 @@
-//! Images: accumulation of passes in linear RGB, EXR output and input, PNG previews.
+//! The film: accumulation of passes ([`accumulator`]), linear RGB images, EXR output and input,
+//! PNG previews.
 //!
 //! Every file is written to a temporary name beside its destination and renamed into place, so a
 //! failed or interrupted write never leaves a partial file and never destroys an existing one.
@@ -6,6 +7,14 @@
 use anyhow::{anyhow, bail, Context, Result};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
+
+pub mod accumulator;
+
+pub use accumulator::{Accumulator, PixelSample};
+
+/// The `eps` of relMSE, `mean((x - r)^2 / (r^2 + eps))`: keeps black reference pixels from
+/// dominating (docs/design.md section 8).
+pub const RELMSE_EPSILON: f64 = 0.01;
 
 /// A linear RGB image, row 0 at the top.
 #[derive(Clone, Debug, PartialEq)]

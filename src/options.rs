@@ -1,0 +1,250 @@
+//! What a render is asked to do: the method, its options, and their validation.
+//!
+//! A leaf module: it imports nothing from the rest of the crate, so every layer (the scene
+//! loader, light transport, the render loop, reports and the CLI) can name a method or an
+//! option without importing the layer that acts on it. The options' checks live with them
+//! ([`VplOptions::validate`]); `render::RenderConfig::validate` is the one entry point that
+//! checks a whole request, so the CLI, the library and `compare` refuse the same things.
+
+use anyhow::{bail, Result};
+use serde::{Deserialize, Serialize};
+
+/// A rendering method (`--method`, or `method` in a scene's `[render]` table).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// Reference path tracer (NEE + BSDF sampling with MIS).
+    Pt,
+    /// Plain VPL sum (optionally clamped with --clamp).
+    Vpl,
+    /// VPLs with single-step weighted importance sampling (kNN densities).
+    WisStep,
+    /// VPLs with full-path weighted importance sampling.
+    WisPath,
+    /// Ambient occlusion (debug view).
+    Ao,
+    /// Geometric normals (debug view).
+    Normals,
+}
+
+impl Method {
+    /// The name used on the command line and in scene files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Method::Pt => "pt",
+            Method::Vpl => "vpl",
+            Method::WisStep => "wis-step",
+            Method::WisPath => "wis-path",
+            Method::Ao => "ao",
+            Method::Normals => "normals",
+        }
+    }
+
+    /// The method called `name` (as on the command line).
+    pub fn from_name(name: &str) -> Option<Method> {
+        <Method as clap::ValueEnum>::from_str(name, false).ok()
+    }
+
+    /// Whether the method shoots photons and gathers from VPLs.
+    pub fn uses_vpls(&self) -> bool {
+        matches!(self, Method::Vpl | Method::WisStep | Method::WisPath)
+    }
+
+    /// Whether the method divides by a denominator (weighted importance sampling).
+    pub fn is_weighted(&self) -> bool {
+        matches!(self, Method::WisStep | Method::WisPath)
+    }
+
+    /// Whether the method is a debug view rather than an estimate of radiance.
+    pub fn is_debug_view(&self) -> bool {
+        matches!(self, Method::Ao | Method::Normals)
+    }
+}
+
+/// Missing-mass normalisation of the WIS methods (`--normalize`, docs/design.md 6.2a and 6.3).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Normalize {
+    /// The paper's estimators as they are: too bright by `1/m(x)` where mass is missing.
+    None,
+    /// Add the escaped share of gathering samples to the denominator (unbiased estimate).
+    #[default]
+    Escape,
+    /// Divide the denominator by the covered share of gathering walks per object (biased).
+    Object,
+}
+
+/// The gathering walk whose density full-path weighting divides by (`--gather-model`,
+/// docs/design.md 6.2 and 6.3). Its probabilities are in `transport::path_ratio`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GatherModel {
+    /// The paper's: continue with `q`, on termination connect to a light point sampled by `pL`.
+    #[default]
+    RrConnect,
+    /// Terminate at `z` with `(1 - q) v(z)`, continue with `q + (1 - q)(1 - v(z))`; `v(z)` is the
+    /// visibility of the lights from `z`, estimated at shooting time.
+    ContinueOccluded,
+    /// Never terminate by roulette: the walk ends by hitting an emitter through BSDF sampling.
+    NoRr,
+}
+
+/// The order in which tiles are handed to the worker threads (`--tile-order`). Every pixel's
+/// random numbers depend only on the seed, the pass and the pixel, and per-pass sums are formed
+/// per pixel, so the image is bit-identical for every order (tested); the order only changes
+/// which part of the image finishes first.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TileOrder {
+    /// Rows of tiles from the top.
+    #[default]
+    Scanline,
+    /// Nearest the image centre first.
+    CenterOut,
+    /// A random permutation drawn from the seed.
+    Shuffled,
+}
+
+/// Options of the VPL methods.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct VplOptions {
+    /// `--clamp c`: clamp `|x-y|` to at least `c` times the scene diagonal (`vpl` only).
+    pub clamp: Option<f32>,
+    /// `--knn k` of single-step weighting.
+    pub knn: usize,
+    /// `--gather-model` of full-path weighting.
+    pub gather_model: GatherModel,
+    /// `--normalize`: the missing-mass normalisation of the weighted methods.
+    pub normalize: Normalize,
+    /// `--norm-rays`: escape samples per shading point.
+    pub norm_rays: u32,
+    /// `--norm-walks`: gathering walks per visible object and pass.
+    pub norm_walks: u32,
+    /// `--visibility-rays`: light samples estimating `v(z)` per VPL (`continue-occluded`).
+    pub visibility_rays: u32,
+    /// `--boundary-probes`: probe rays per VPL correcting kNN areas at edges (`wis-step`; 0
+    /// gives the paper's plain `A_y = pi r_k^2`).
+    pub boundary_probes: u32,
+}
+
+impl Default for VplOptions {
+    fn default() -> Self {
+        VplOptions {
+            clamp: None,
+            knn: 16,
+            gather_model: GatherModel::RrConnect,
+            normalize: Normalize::Escape,
+            norm_rays: 4,
+            norm_walks: 64,
+            visibility_rays: 4,
+            boundary_probes: 16,
+        }
+    }
+}
+
+impl VplOptions {
+    /// Rejects impossible settings.
+    pub fn validate(&self) -> Result<()> {
+        if let Some(c) = self.clamp {
+            if !(c.is_finite() && c >= 0.0) {
+                bail!("--clamp must be a non-negative fraction of the scene diagonal, got {c}");
+            }
+        }
+        if self.knn == 0 {
+            bail!("--knn must be at least 1");
+        }
+        if self.norm_rays == 0 {
+            bail!("--norm-rays must be at least 1");
+        }
+        if self.visibility_rays == 0 {
+            bail!("--visibility-rays must be at least 1");
+        }
+        if self.normalize == Normalize::Object && self.norm_walks == 0 {
+            bail!("--normalize object needs --norm-walks of at least 1 (0 walks measure nothing)");
+        }
+        Ok(())
+    }
+}
+
+/// A shard of a render (`--shard I/N`): passes `index, index + count, ...`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl std::str::FromStr for Shard {
+    type Err = String;
+    /// Parses `I/N`.
+    fn from_str(s: &str) -> Result<Shard, String> {
+        let (i, n) = s
+            .split_once('/')
+            .ok_or_else(|| format!("shard '{s}' is not of the form I/N"))?;
+        let index: u32 = i
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard index '{i}' is not a number"))?;
+        let count: u32 = n
+            .trim()
+            .parse()
+            .map_err(|_| format!("shard count '{n}' is not a number"))?;
+        if count == 0 || index >= count {
+            return Err(format!("shard {index}/{count}: need 0 <= I < N"));
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl Shard {
+    /// Whether pass `pass` belongs to this shard.
+    pub fn owns(&self, pass: u32) -> bool {
+        pass % self.count == self.index
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn object_normalisation_without_walks_is_refused() {
+        let options = VplOptions {
+            normalize: Normalize::Object,
+            norm_walks: 0,
+            ..VplOptions::default()
+        };
+        let e = options.validate().unwrap_err().to_string();
+        assert!(e.contains("--norm-walks"), "{e}");
+        // Without object normalisation the walk count is unused and 0 is fine.
+        let escape = VplOptions {
+            norm_walks: 0,
+            ..VplOptions::default()
+        };
+        assert!(escape.validate().is_ok());
+    }
+
+    #[test]
+    fn shards_parse_and_own_their_passes() {
+        let s: Shard = "1/3".parse().unwrap();
+        assert_eq!(s, Shard { index: 1, count: 3 });
+        assert_eq!((0..7).filter(|&p| s.owns(p)).collect::<Vec<_>>(), [1, 4]);
+        for bad in ["3/3", "1", "a/2", "0/0"] {
+            assert!(bad.parse::<Shard>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn method_names_round_trip() {
+        for m in [
+            Method::Pt,
+            Method::Vpl,
+            Method::WisStep,
+            Method::WisPath,
+            Method::Ao,
+            Method::Normals,
+        ] {
+            assert_eq!(Method::from_name(m.name()), Some(m));
+        }
+        assert_eq!(Method::from_name("photon"), None);
+    }
+}

@@ -1,0 +1,217 @@
+//! What the render loop is asked to do: one [`RenderConfig`], built by the CLI (or a library
+//! caller) from the command line, the scene's `[render]` defaults and the built-in defaults, and
+//! checked in one place ([`RenderConfig::validate`]).
+
+use crate::accel::BackendKind;
+use crate::options::{Method, Shard, TileOrder, VplOptions};
+use crate::scene::RenderDefaults;
+use anyhow::Result;
+
+/// Passes when neither the command line nor the scene says.
+pub const DEFAULT_PASSES: u32 = 16;
+/// Light paths per pass when neither the command line nor the scene says.
+pub const DEFAULT_LIGHT_PATHS: u32 = 1024;
+
+/// Everything a render needs besides the scene.
+#[derive(Clone, Debug)]
+pub struct RenderConfig {
+    pub method: Method,
+    /// Number of passes (one sample per pixel each).
+    pub passes: u32,
+    /// Wall-clock budget in seconds; the render stops after the pass that exceeds it.
+    pub time: Option<f64>,
+    /// Light paths per pass (VPL methods).
+    pub light_paths: u32,
+    pub seed: u64,
+    /// Worker threads (0: all cores).
+    pub threads: usize,
+    pub backend: BackendKind,
+    /// Order of the tiles (does not change the image).
+    pub tile_order: TileOrder,
+    /// Show a progress bar on renders that take longer than a second.
+    pub progress: bool,
+    pub vpl: VplOptions,
+    /// Render only the passes of this shard (`--shard I/N`).
+    pub shard: Option<Shard>,
+    /// Stop once the half-buffer relMSE estimate falls below this (`--target-error`).
+    pub target_error: Option<f64>,
+    /// Seconds spent before the render started (load), counted in the records' total time.
+    pub setup_seconds: f64,
+}
+
+impl Default for RenderConfig {
+    fn default() -> Self {
+        RenderConfig {
+            method: Method::Pt,
+            passes: DEFAULT_PASSES,
+            time: None,
+            light_paths: DEFAULT_LIGHT_PATHS,
+            seed: 0,
+            threads: 0,
+            backend: BackendKind::Embree,
+            tile_order: TileOrder::Scanline,
+            progress: false,
+            vpl: VplOptions::default(),
+            shard: None,
+            target_error: None,
+            setup_seconds: 0.0,
+        }
+    }
+}
+
+/// The settings a user may leave to the scene: `None` means "the scene's, else the default".
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Requested {
+    pub method: Option<Method>,
+    pub passes: Option<u32>,
+    pub time: Option<f64>,
+    pub light_paths: Option<u32>,
+}
+
+impl RenderConfig {
+    /// `self` with what `requested` sets, else what the scene's `[render]` table sets, else
+    /// the built-in defaults (`pt`, [`DEFAULT_PASSES`], no time limit, [`DEFAULT_LIGHT_PATHS`]).
+    pub fn resolve(self, requested: Requested, scene: &RenderDefaults) -> RenderConfig {
+        RenderConfig {
+            method: requested.method.or(scene.method).unwrap_or(Method::Pt),
+            passes: requested.passes.or(scene.passes).unwrap_or(DEFAULT_PASSES),
+            time: requested.time.or(scene.time),
+            light_paths: requested
+                .light_paths
+                .or(scene.light_paths)
+                .unwrap_or(DEFAULT_LIGHT_PATHS),
+            ..self
+        }
+    }
+
+    /// Rejects impossible settings, naming the option: the one place every caller's request is
+    /// checked (the render loop calls it before it builds anything).
+    pub fn validate(&self) -> Result<()> {
+        if self.passes == 0 {
+            anyhow::bail!("--passes must be at least 1");
+        }
+        if let Some(t) = self.time {
+            if !(t.is_finite() && t > 0.0) {
+                anyhow::bail!("--time must be a positive number of seconds, got {t}");
+            }
+        }
+        if let Some(e) = self.target_error {
+            if !(e.is_finite() && e > 0.0) {
+                anyhow::bail!("--target-error must be a positive relMSE, got {e}");
+            }
+        }
+        if self.method.uses_vpls() && self.light_paths == 0 {
+            anyhow::bail!("--light-paths must be at least 1");
+        }
+        self.vpl.validate()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_impossible_setting_is_refused_by_name() {
+        let ok = RenderConfig {
+            method: Method::Vpl,
+            ..RenderConfig::default()
+        };
+        assert!(ok.validate().is_ok());
+        let bad = [
+            (
+                RenderConfig {
+                    passes: 0,
+                    ..ok.clone()
+                },
+                "--passes",
+            ),
+            (
+                RenderConfig {
+                    time: Some(0.0),
+                    ..ok.clone()
+                },
+                "--time",
+            ),
+            (
+                RenderConfig {
+                    time: Some(f64::NAN),
+                    ..ok.clone()
+                },
+                "--time",
+            ),
+            (
+                RenderConfig {
+                    target_error: Some(-1.0),
+                    ..ok.clone()
+                },
+                "--target-error",
+            ),
+            (
+                RenderConfig {
+                    light_paths: 0,
+                    ..ok.clone()
+                },
+                "--light-paths",
+            ),
+            (
+                RenderConfig {
+                    vpl: VplOptions {
+                        knn: 0,
+                        ..VplOptions::default()
+                    },
+                    ..ok.clone()
+                },
+                "--knn",
+            ),
+        ];
+        for (config, option) in bad {
+            let e = config.validate().unwrap_err().to_string();
+            assert!(e.contains(option), "{e}");
+        }
+        // The path tracer shoots no light paths: 0 is no error there.
+        let pt = RenderConfig {
+            method: Method::Pt,
+            light_paths: 0,
+            ..RenderConfig::default()
+        };
+        assert!(pt.validate().is_ok());
+    }
+
+    #[test]
+    fn the_command_line_overrides_the_scene_which_overrides_the_defaults() {
+        let scene = RenderDefaults {
+            method: Some(Method::WisStep),
+            passes: Some(64),
+            light_paths: Some(512),
+            time: Some(10.0),
+        };
+        let from_scene = RenderConfig::default().resolve(Requested::default(), &scene);
+        assert_eq!(
+            (
+                from_scene.method,
+                from_scene.passes,
+                from_scene.light_paths,
+                from_scene.time
+            ),
+            (Method::WisStep, 64, 512, Some(10.0))
+        );
+        let requested = Requested {
+            method: Some(Method::Vpl),
+            passes: Some(3),
+            time: Some(1.0),
+            light_paths: Some(7),
+        };
+        let given = RenderConfig::default().resolve(requested, &scene);
+        assert_eq!(
+            (given.method, given.passes, given.light_paths, given.time),
+            (Method::Vpl, 3, 7, Some(1.0))
+        );
+        let bare =
+            RenderConfig::default().resolve(Requested::default(), &RenderDefaults::default());
+        assert_eq!(
+            (bare.method, bare.passes, bare.light_paths, bare.time),
+            (Method::Pt, DEFAULT_PASSES, DEFAULT_LIGHT_PATHS, None)
+        );
+    }
+}

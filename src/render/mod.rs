@@ -1,0 +1,256 @@
+//! The render loop: passes over tiles in parallel, accumulation, budgets, progress.
+//!
+//! Determinism (docs/design.md section 2): a pixel's random stream is seeded from
+//! `(seed, pass, pixel)`, tiles are rendered in any order on any thread, and their samples are
+//! accumulated in pixel order, so a render is bit-identical for any thread count.
+//!
+//! The loop knows the film and the estimator's two traits, nothing of light transport's
+//! insides and nothing of references: an [`Observer`] sees the film after every pass (the
+//! report layer's error-against-time records are one).
+
+pub mod config;
+pub mod progress;
+pub mod shard;
+pub mod statistics;
+pub mod tiles;
+
+pub use config::{RenderConfig, Requested};
+pub use statistics::{PassMeans, Stats};
+
+use self::statistics::{assemble, Finished};
+use crate::accel::{self, Accel};
+use crate::film::{Accumulator, Image, PixelSample};
+use crate::sampling::{Purpose, Rng};
+use crate::scene::{Lights, Scene};
+use crate::stats::{Counters, RayCounts};
+use crate::transport::estimator::{estimator_for, Estimator};
+use crate::transport::plan::plan;
+use crate::transport::{Context, Worker};
+use anyhow::Result;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// The result of a render.
+pub struct RenderOutput {
+    pub image: Image,
+    pub accumulator: Accumulator,
+    pub stats: Stats,
+}
+
+/// The film after a pass, as an [`Observer`] sees it.
+pub struct PassReport<'a> {
+    pub accumulator: &'a Accumulator,
+    /// Wall time of the passes so far.
+    pub seconds: f64,
+    /// Wall time since the command started (load and BVH build included).
+    pub seconds_total: f64,
+    /// Rays traced so far.
+    pub rays: RayCounts,
+    /// The half-buffer relMSE estimate of the image so far.
+    pub relmse_estimate: f64,
+}
+
+/// Watches a render pass by pass.
+pub trait Observer: Send {
+    /// Called after every pass; may return a message for the progress bar.
+    fn pass_done(&mut self, report: &PassReport) -> Option<String>;
+}
+
+/// An observer that watches nothing.
+struct Unobserved;
+
+impl Observer for Unobserved {
+    fn pass_done(&mut self, _: &PassReport) -> Option<String> {
+        None
+    }
+}
+
+/// Renders `scene` with the estimator of its configured method.
+pub fn render(scene: &Scene, config: &RenderConfig) -> Result<RenderOutput> {
+    run(scene, config, None, &mut Unobserved)
+}
+
+/// Renders `scene` and shows `observer` the film after every pass.
+pub fn render_observed(
+    scene: &Scene,
+    config: &RenderConfig,
+    observer: &mut dyn Observer,
+) -> Result<RenderOutput> {
+    run(scene, config, None, observer)
+}
+
+/// Renders `scene` with a given estimator (the library's entry point for custom estimators;
+/// `config.method` still names the render in its statistics and plan).
+pub fn render_with(
+    scene: &Scene,
+    config: &RenderConfig,
+    estimator: &dyn Estimator,
+) -> Result<RenderOutput> {
+    run(scene, config, Some(estimator), &mut Unobserved)
+}
+
+fn run(
+    scene: &Scene,
+    config: &RenderConfig,
+    estimator: Option<&dyn Estimator>,
+    observer: &mut dyn Observer,
+) -> Result<RenderOutput> {
+    config.validate()?;
+    let plan = plan(scene, config.method, &config.vpl);
+    let own;
+    let estimator = match estimator {
+        Some(e) => e,
+        None => {
+            own = estimator_for(config.method, &config.vpl, config.light_paths, &plan, scene);
+            own.as_ref()
+        }
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(config.threads)
+        .build()?;
+    let threads = pool.current_num_threads();
+
+    let t_build = Instant::now();
+    let accel = accel::build(config.backend, &scene.soup(), threads)?;
+    let lights = Lights::new(scene);
+    let build_seconds = t_build.elapsed().as_secs_f64();
+    let ctx = Context {
+        scene,
+        accel: accel.as_ref() as &dyn Accel,
+        lights: &lights,
+    };
+    let passes = Passes::render(&ctx, config, estimator, build_seconds, &pool, observer);
+    Ok(RenderOutput {
+        image: passes.accumulator.image(),
+        stats: assemble(Finished {
+            scene,
+            config,
+            plan,
+            threads,
+            has_lights: !lights.is_empty(),
+            counters: passes.counters,
+            accumulator: &passes.accumulator,
+            pass_means: passes.pass_means,
+            pass_density: passes.pass_density,
+            build_seconds,
+            render_seconds: passes.seconds,
+        }),
+        accumulator: passes.accumulator,
+    })
+}
+
+/// What the pass loop leaves behind.
+struct Passes {
+    accumulator: Accumulator,
+    counters: Counters,
+    pass_means: Vec<PassMeans>,
+    /// Mean of `D` over the shading points of each pass (weighted methods).
+    pass_density: Vec<f64>,
+    seconds: f64,
+}
+
+impl Passes {
+    /// Renders the passes of `config` (those of its shard) until a budget runs out.
+    fn render(
+        ctx: &Context,
+        config: &RenderConfig,
+        estimator: &dyn Estimator,
+        build_seconds: f64,
+        pool: &rayon::ThreadPool,
+        observer: &mut dyn Observer,
+    ) -> Passes {
+        let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
+        let tiles = tiles::tiles(config.tile_order, w, h, config.seed);
+        let mut out = Passes {
+            accumulator: Accumulator::new(w, h),
+            counters: Counters::default(),
+            pass_means: Vec::new(),
+            pass_density: Vec::new(),
+            seconds: 0.0,
+        };
+        let mut samples = vec![PixelSample::default(); w as usize * h as usize];
+        let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
+        let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
+        let progress = progress::Progress::new(config.progress, total, "passes");
+        let t_render = Instant::now();
+        pool.install(|| {
+            for pass in (0..config.passes).filter(|&p| owned(p)) {
+                let before = out.counters;
+                let pixel_estimator =
+                    estimator.begin_pass(ctx, config.seed, pass, &mut out.counters);
+                let results: Vec<(Vec<PixelSample>, Counters)> = tiles
+                    .par_iter()
+                    .map(|&(x0, y0)| {
+                        render_tile(ctx, pixel_estimator.as_ref(), config, pass, x0, y0)
+                    })
+                    .collect();
+                for (&(x0, y0), (tile, local)) in tiles.iter().zip(results) {
+                    out.counters += local;
+                    for ((x, y), s) in tiles::pixels(x0, y0, w, h).zip(tile) {
+                        samples[(y * w + x) as usize] = s;
+                    }
+                }
+                out.accumulator.add_pass(pass, &samples);
+                let vpls = out.counters.vpls - before.vpls;
+                out.pass_means.push(PassMeans::of(&samples, vpls));
+                let points = out.counters.gather_points - before.gather_points;
+                if points > 0 {
+                    let density = out.counters.density_sum - before.density_sum;
+                    out.pass_density.push(density / points as f64);
+                }
+                let seconds = t_render.elapsed().as_secs_f64();
+                let relmse_estimate = out.accumulator.relmse_estimate();
+                let report = PassReport {
+                    accumulator: &out.accumulator,
+                    seconds,
+                    seconds_total: config.setup_seconds + build_seconds + seconds,
+                    rays: out.counters.rays,
+                    relmse_estimate,
+                };
+                let message = observer.pass_done(&report).or_else(|| {
+                    relmse_estimate
+                        .is_finite()
+                        .then(|| format!("relMSE estimate {relmse_estimate:.2e}"))
+                });
+                progress.message(message.unwrap_or_default());
+                progress.tick(seconds);
+                if config.time.is_some_and(|t| seconds >= t)
+                    || config.target_error.is_some_and(|e| relmse_estimate < e)
+                {
+                    break;
+                }
+            }
+        });
+        progress.finish();
+        out.seconds = t_render.elapsed().as_secs_f64();
+        out
+    }
+}
+
+/// The samples of one tile, in pixel order, and the counters they raised.
+fn render_tile(
+    ctx: &Context,
+    estimator: &dyn crate::transport::PixelEstimator,
+    config: &RenderConfig,
+    pass: u32,
+    x0: u32,
+    y0: u32,
+) -> (Vec<PixelSample>, Counters) {
+    let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
+    let mut worker = Worker::new(Rng::new(config.seed, pass as u64, 0, Purpose::Camera));
+    let mut out = Vec::with_capacity((tiles::TILE * tiles::TILE) as usize);
+    for (x, y) in tiles::pixels(x0, y0, w, h) {
+        let index = (y * w + x) as u64;
+        worker.rng = Rng::new(config.seed, pass as u64, index, Purpose::Camera);
+        let mut s = estimator.sample(ctx, x, y, &mut worker);
+        if !s.is_finite() {
+            worker.counters.nonfinite += 1;
+            s = PixelSample {
+                weight: 0.0,
+                ..PixelSample::default()
+            };
+        }
+        out.push(s);
+    }
+    (out, worker.counters)
+}

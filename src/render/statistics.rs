@@ -1,0 +1,220 @@
+//! The statistics report of a render (`--stats FILE.json`), assembled once, when the render
+//! ends, from the counters, the plan and the film ([`assemble`]).
+
+use super::config::RenderConfig;
+use crate::film::{Accumulator, PixelSample};
+use crate::options::{GatherModel, Method};
+use crate::scene::Scene;
+use crate::stats::{peak_memory, Counters, Guards, RayCounts};
+use crate::transport::plan::Plan;
+use serde::Serialize;
+use std::collections::BTreeMap;
+
+/// What a render reports (`--stats FILE.json`).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Stats {
+    pub scene: String,
+    pub method: String,
+    pub backend: String,
+    pub width: u32,
+    pub height: u32,
+    pub passes: u32,
+    pub seed: u64,
+    pub threads: usize,
+    pub triangles: usize,
+    pub skipped_degenerate_triangles: usize,
+    /// Sliver triangles (height below `scene::SLIVER_RATIO` of the longest edge) dropped at load time.
+    pub skipped_sliver_triangles: usize,
+    /// Exact duplicates of another triangle (same three vertices) dropped at load time.
+    pub skipped_duplicate_triangles: usize,
+    /// Seconds per phase (load, build, render, output, ...).
+    pub phases: BTreeMap<String, f64>,
+    pub rays: RayCounts,
+    pub rays_per_second: f64,
+    pub depth_cap_hits: u64,
+    pub dirac_cap_hits: u64,
+    pub nonfinite_samples: u64,
+    /// Internal guards that fired (zero pdfs, zero denominators, non-finite ratios).
+    pub guards: Guards,
+    /// Mean of the image per channel.
+    pub image_mean: [f64; 3],
+    /// Warnings worth a user's attention (no emitters, ...).
+    pub warnings: Vec<String>,
+    /// What the planner decided, and what it left out.
+    pub plan: Option<Plan>,
+    /// Light paths per pass and VPLs stored per pass (mean).
+    pub light_paths: u32,
+    pub vpls_per_pass: f64,
+    /// Image mean of the denominator `D` (before normalisation) over shading points (WIS).
+    pub mean_density: Option<f64>,
+    /// Mean share of gathering samples that escape the scene (WIS).
+    pub escaped_share: Option<f64>,
+    /// Mean of `D` over the shading points of each pass (WIS), for noise estimates.
+    pub pass_density: Vec<f64>,
+    /// Image means of each pass's samples (for unweighted methods: independent estimates).
+    pub pass_means: Vec<PassMeans>,
+    /// Peak resident memory of the process when the render finished (Linux), bytes.
+    pub peak_memory_bytes: Option<u64>,
+    /// Bytes per VPL with the fields the plan keeps (VPL methods).
+    pub vpl_bytes: Option<usize>,
+}
+
+/// Image means of one pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct PassMeans {
+    /// The plainly averaged part (emission, direct light, caustics).
+    pub plain: [f64; 3],
+    /// The weighted part, each pixel divided by its own denominator of the pass.
+    pub weighted: [f64; 3],
+    /// VPLs the pass stored (0 for methods without VPLs).
+    pub vpls: u64,
+}
+
+impl PassMeans {
+    /// The whole image mean.
+    pub fn total(&self) -> [f64; 3] {
+        [0, 1, 2].map(|c| self.plain[c] + self.weighted[c])
+    }
+}
+
+impl PassMeans {
+    /// Image means of one pass's samples (`direct` and `indirect / weight` per pixel).
+    pub fn of(samples: &[PixelSample], vpls: u64) -> PassMeans {
+        let mut m = PassMeans {
+            vpls,
+            ..PassMeans::default()
+        };
+        let n = samples.len().max(1) as f64;
+        for s in samples {
+            for c in 0..3 {
+                m.plain[c] += s.direct[c] as f64 / n;
+                if s.weight > 0.0 {
+                    m.weighted[c] += s.indirect[c] as f64 / s.weight / n;
+                }
+            }
+        }
+        m
+    }
+}
+
+/// Everything a finished render knows, for [`assemble`].
+pub struct Finished<'a> {
+    pub scene: &'a Scene,
+    pub config: &'a RenderConfig,
+    pub plan: Plan,
+    pub threads: usize,
+    /// Whether the scene has emitters (area or point lights).
+    pub has_lights: bool,
+    pub counters: Counters,
+    pub accumulator: &'a Accumulator,
+    pub pass_means: Vec<PassMeans>,
+    pub pass_density: Vec<f64>,
+    pub build_seconds: f64,
+    pub render_seconds: f64,
+}
+
+/// The statistics of a finished render, with its warnings.
+pub fn assemble(f: Finished) -> Stats {
+    let (scene, config, counters) = (f.scene, f.config, &f.counters);
+    let uses_vpls = config.method.uses_vpls();
+    let passes = f.accumulator.passes();
+    let mut phases = BTreeMap::new();
+    phases.insert("build".to_string(), f.build_seconds);
+    phases.insert("render".to_string(), f.render_seconds);
+    let vpls_per_pass = counters.vpls as f64 / passes.max(1) as f64;
+    if uses_vpls {
+        // Per-pixel phases are summed over threads; divide by the thread count for wall time.
+        let t = f.threads as f64;
+        for (name, seconds) in [
+            ("shooting", counters.seconds_shoot),
+            ("density", counters.seconds_density),
+            ("normalize", counters.seconds_normalize),
+            ("direct", counters.seconds_direct / t),
+            ("gather", counters.seconds_gather / t),
+        ] {
+            phases.insert(name.to_string(), seconds);
+        }
+    }
+    let measured =
+        |sum: f64| (counters.gather_points > 0).then(|| sum / counters.gather_points as f64);
+    Stats {
+        scene: scene.name.clone(),
+        method: config.method.name().into(),
+        backend: format!("{:?}", config.backend).to_lowercase(),
+        width: scene.camera.width,
+        height: scene.camera.height,
+        passes,
+        seed: config.seed,
+        threads: f.threads,
+        triangles: scene.triangle_count(),
+        skipped_degenerate_triangles: scene.skipped.degenerate,
+        skipped_sliver_triangles: scene.skipped.sliver,
+        skipped_duplicate_triangles: scene.skipped.duplicate,
+        phases,
+        rays: counters.rays,
+        rays_per_second: counters.rays.total() as f64 / f.render_seconds.max(1e-9),
+        depth_cap_hits: counters.depth_cap,
+        dirac_cap_hits: counters.dirac_cap,
+        nonfinite_samples: counters.nonfinite,
+        guards: counters.guards,
+        image_mean: f.accumulator.image().mean(),
+        warnings: warnings(&f, vpls_per_pass),
+        light_paths: if uses_vpls { config.light_paths } else { 0 },
+        vpls_per_pass: if uses_vpls { vpls_per_pass } else { 0.0 },
+        mean_density: measured(counters.density_sum),
+        escaped_share: measured(counters.escaped_sum),
+        pass_density: f.pass_density,
+        pass_means: f.pass_means,
+        peak_memory_bytes: peak_memory(),
+        vpl_bytes: uses_vpls.then_some(f.plan.vpl_bytes),
+        plan: Some(f.plan),
+    }
+}
+
+/// What a user should hear about this render.
+fn warnings(f: &Finished, vpls_per_pass: f64) -> Vec<String> {
+    let (scene, config) = (f.scene, f.config);
+    let mut out = Vec::new();
+    let skipped = scene.skipped;
+    for (count, what) in [
+        (skipped.degenerate, "zero-area"),
+        (skipped.sliver, "sliver"),
+        (skipped.duplicate, "duplicate"),
+    ] {
+        if count > 0 {
+            out.push(format!(
+                "{}: {count} {what} triangles were dropped at load time",
+                scene.name
+            ));
+        }
+    }
+    if !f.has_lights && !config.method.is_debug_view() {
+        out.push(format!(
+            "{}: the scene has no emitters: the image is black",
+            scene.name
+        ));
+    }
+    if config.method == Method::WisPath
+        && config.vpl.gather_model == GatherModel::NoRr
+        && !scene.point_lights.is_empty()
+    {
+        out.push(format!(
+            "{}: wis-path --gather-model no-rr cannot weight light from point lights (a \
+             BSDF-sampled walk never hits one): that indirect light gets D = 0 and is lost \
+             (counted as zero_denominator); use rr-connect",
+            scene.name
+        ));
+    }
+    // Fewer VPLs than light paths: most light paths never reach the scene (a light far larger
+    // than the scene, or one facing away from it).
+    if config.method.uses_vpls() && f.has_lights && vpls_per_pass < 0.1 * config.light_paths as f64
+    {
+        out.push(format!(
+            "{}: only {:.1} VPLs per pass of {} light paths: most of the light never \
+             reaches the scene, so the VPL methods have little to gather; pt does not \
+             depend on it",
+            scene.name, vpls_per_pass, config.light_paths
+        ));
+    }
+    out
+}

@@ -1,0 +1,279 @@
+//! The files a render writes, named and checked before it starts and written when it ends:
+//! the EXR and its PNG preview (or a partial file for `merge`), with a reference the
+//! convergence CSV, the JSON report and the relMSE plot, and the statistics JSON.
+//!
+//! Every file is written under a temporary name and renamed ([`write_atomically`]), and every
+//! destination is checked before anything renders, so a bad path fails in a second, not after
+//! the render, and never leaves a partial file.
+
+use super::convergence::{write_csv, write_report, Recorder};
+use super::metrics::errors;
+use super::plot::{plot_relmse, Curve};
+use crate::film::{preview_path, write_atomically, Image};
+use crate::options::Shard;
+use crate::render::shard::write_partial;
+use crate::render::{RenderConfig, RenderOutput};
+use crate::scene::Scene;
+use anyhow::{bail, Result};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Where one `wisp render` writes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderFiles {
+    /// The EXR (or the partial file of a shard).
+    pub image: PathBuf,
+    /// The PNG preview beside it (not written for a shard).
+    pub preview: PathBuf,
+    /// The statistics JSON (`--stats`).
+    pub stats: Option<PathBuf>,
+    /// The shard this render is, if any.
+    pub shard: Option<Shard>,
+}
+
+impl RenderFiles {
+    /// Names the outputs of a render of the scene `scene_name`: `output`, else
+    /// `<scene>.exr` (`<scene>.part-I-of-N.exr` for a shard) in the current directory. Fails
+    /// if a destination cannot be written, or if it would overwrite `reference`.
+    pub fn new(
+        scene_name: &str,
+        output: Option<&Path>,
+        shard: Option<Shard>,
+        stats: Option<&Path>,
+        reference: Option<&Path>,
+    ) -> Result<RenderFiles> {
+        let image = output
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| match shard {
+                Some(s) => {
+                    PathBuf::from(format!("{scene_name}.part-{}-of-{}.exr", s.index, s.count))
+                }
+                None => PathBuf::from(format!("{scene_name}.exr")),
+            });
+        check_writable(&image, "output")?;
+        let preview = preview_path(&image);
+        if let Some(stats) = stats {
+            check_writable(stats, "statistics file")?;
+        }
+        if let Some(r) = reference {
+            if same_file(r, &image) || same_file(r, &preview) {
+                bail!(
+                    "the output {} would overwrite the reference {}",
+                    image.display(),
+                    r.display()
+                );
+            }
+        }
+        Ok(RenderFiles {
+            image,
+            preview,
+            stats: stats.map(Path::to_path_buf),
+            shard,
+        })
+    }
+
+    /// The error-against-time files beside the image: CSV, JSON report, PNG and SVG plot.
+    pub fn convergence(&self) -> [PathBuf; 4] {
+        [
+            "convergence.csv",
+            "report.json",
+            "convergence.png",
+            "convergence.svg",
+        ]
+        .map(|ext| self.image.with_extension(ext))
+    }
+}
+
+/// Writes what a finished render produced and returns what to tell the user, line by line.
+/// `recorder` holds the per-pass records (against its reference, if it has one); `exposure` is
+/// the PNG preview's, in stops.
+pub fn write_render(
+    files: &RenderFiles,
+    scene: &Scene,
+    config: &RenderConfig,
+    out: &mut RenderOutput,
+    recorder: &Recorder,
+    exposure: f32,
+) -> Result<Vec<String>> {
+    let t_out = Instant::now();
+    let mut lines = Vec::new();
+    let render_seconds = out.stats.phases.get("render").copied().unwrap_or(0.0);
+    if let Some(shard) = files.shard {
+        write_partial(&out.accumulator, &files.image)?;
+        lines.push(format!(
+            "{}: shard {}/{}: {} passes in {render_seconds:.2} s; wrote the partial render {} \
+             (combine with wisp merge)",
+            scene.name,
+            shard.index,
+            shard.count,
+            out.stats.passes,
+            files.image.display()
+        ));
+    } else {
+        out.image.write_exr(&files.image)?;
+        out.image.write_png(&files.preview, exposure)?;
+        let mean = out.stats.image_mean;
+        lines.push(format!(
+            "{}: {} x {}, {}, {} passes in {render_seconds:.2} s ({:.1} M rays/s); mean RGB \
+             ({:.5}, {:.5}, {:.5})",
+            scene.name,
+            scene.camera.width,
+            scene.camera.height,
+            config.method.name(),
+            out.stats.passes,
+            out.stats.rays_per_second * 1e-6,
+            mean[0],
+            mean[1],
+            mean[2]
+        ));
+        if let Some(reference) = recorder.reference {
+            let e = errors(&out.image, reference);
+            lines.push(format!(
+                "against the reference: relMSE {:.3e}, RMSE {:.3e}, MAPE {:.3e}, spikes {:.2e}",
+                e.relmse, e.rmse, e.mape, e.spikes
+            ));
+        }
+        lines.push(format!(
+            "wrote {} and {}",
+            files.image.display(),
+            files.preview.display()
+        ));
+        if recorder.reference.is_some() {
+            let [csv, json, png, svg] = files.convergence();
+            write_csv(&recorder.records, &csv)?;
+            write_report(config, &out.stats, &recorder.records, &json)?;
+            let curve = Curve {
+                label: config.method.name().into(),
+                points: recorder.relmse_curve(),
+                band: None,
+            };
+            let title = format!(
+                "{}: {} relMSE against time",
+                scene.name,
+                config.method.name()
+            );
+            plot_relmse(&[curve], &title, &png, &svg)?;
+            lines.push(format!(
+                "wrote {}, {}, {} and {}",
+                csv.display(),
+                json.display(),
+                png.display(),
+                svg.display()
+            ));
+        }
+    }
+    out.stats
+        .phases
+        .insert("output".into(), t_out.elapsed().as_secs_f64());
+    if let Some(path) = &files.stats {
+        write_json(path, &out.stats)?;
+        lines.push(format!("wrote {}", path.display()));
+    }
+    Ok(lines)
+}
+
+/// Merges the partial renders `parts` into the image `output` (and its PNG preview at
+/// `exposure` stops) and returns what to tell the user.
+pub fn merge(parts: &[PathBuf], output: &Path, exposure: f32) -> Result<String> {
+    check_writable(output, "output")?;
+    if let Some(p) = parts.iter().find(|p| same_file(p, output)) {
+        bail!(
+            "the output {} would overwrite the partial file {}",
+            output.display(),
+            p.display()
+        );
+    }
+    let acc = crate::render::shard::merge(parts)?;
+    let image: Image = acc.image();
+    let preview = preview_path(output);
+    image.write_exr(output)?;
+    image.write_png(&preview, exposure)?;
+    Ok(format!(
+        "merged {} partial renders ({} passes); wrote {} and {}",
+        parts.len(),
+        acc.passes(),
+        output.display(),
+        preview.display()
+    ))
+}
+
+/// Writes `value` as pretty JSON to `path`, atomically.
+pub fn write_json(path: &Path, value: &impl serde::Serialize) -> Result<()> {
+    let json = serde_json::to_string_pretty(value)?;
+    write_atomically(path, |tmp| Ok(std::fs::write(tmp, json)?))
+}
+
+/// The directory of a scene given as a directory or as its `scene.toml`.
+pub fn scene_directory(scene: &Path) -> PathBuf {
+    if scene.is_dir() {
+        scene.to_path_buf()
+    } else {
+        scene.parent().map(Path::to_path_buf).unwrap_or_default()
+    }
+}
+
+/// Fails early, before any rendering, when an output cannot be written.
+pub fn check_writable(path: &Path, what: &str) -> Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "{what} {}: the directory {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    if path.is_dir() {
+        bail!("{what} {} is a directory", path.display());
+    }
+    Ok(())
+}
+
+/// Whether two paths name the same file (by their canonical paths where both exist).
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    match (a.canonicalize(), b.canonicalize()) {
+        (Ok(a), Ok(b)) => a == b,
+        _ => a == b,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn outputs_are_named_from_the_scene_and_shard() {
+        let plain = RenderFiles::new("box", None, None, None, None).unwrap();
+        assert_eq!(plain.image, PathBuf::from("box.exr"));
+        assert_eq!(plain.preview, PathBuf::from("box.png"));
+        let shard = Shard { index: 2, count: 5 };
+        let part = RenderFiles::new("box", None, Some(shard), None, None).unwrap();
+        assert_eq!(part.image, PathBuf::from("box.part-2-of-5.exr"));
+        let [csv, json, ..] = plain.convergence();
+        assert_eq!(
+            (csv, json),
+            ("box.convergence.csv".into(), "box.report.json".into())
+        );
+    }
+
+    #[test]
+    fn unwritable_destinations_and_the_reference_are_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let missing = dir.path().join("no/such/dir/out.exr");
+        let e = RenderFiles::new("box", Some(&missing), None, None, None).unwrap_err();
+        assert!(e.to_string().contains("does not exist"), "{e}");
+        let reference = dir.path().join("ref.exr");
+        std::fs::write(&reference, "x").unwrap();
+        let e =
+            RenderFiles::new("box", Some(&reference), None, None, Some(&reference)).unwrap_err();
+        assert!(
+            e.to_string().contains("would overwrite the reference"),
+            "{e}"
+        );
+        let stats_dir = dir.path().to_path_buf();
+        let e = RenderFiles::new("box", None, None, Some(&stats_dir), None).unwrap_err();
+        assert!(e.to_string().contains("is a directory"), "{e}");
+    }
+}
