@@ -4,7 +4,7 @@
 //! With a reference, each record holds RMSE, relMSE, MAPE and the spike fraction of the image
 //! so far. Without one (and with one, for comparison) it holds the relMSE estimated from the two
 //! half buffers of even and odd passes: for an unbiased method the halves are independent
-//! estimates with twice the variance of the full image, so `relMSE(full) ~ relMSE(a, b) / 4`.
+//! estimates with twice the variance of the full image ([`crate::film::Accumulator::noise`]).
 //! For a biased method (the WIS ratio estimators, clamped VPLs) the halves share the bias, so the
 //! estimate measures only the noise, not the distance to the converged image.
 
@@ -30,7 +30,7 @@ pub struct Record {
     pub rays: RayCounts,
     /// Errors against the reference, when there is one.
     pub reference: Option<Errors>,
-    /// `relMSE(a, b) / 4` of the half buffers (see the module doc).
+    /// The relMSE estimated from the half buffers (see the module doc).
     pub relmse_estimate: f64,
 }
 
