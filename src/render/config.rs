@@ -7,8 +7,10 @@ use crate::options::{Method, Shard, TileOrder, VplOptions};
 use crate::scene::RenderDefaults;
 use anyhow::Result;
 
-/// Passes when neither the command line nor the scene says.
+/// Passes when neither the command line nor the scene says, and no time budget is given.
 pub const DEFAULT_PASSES: u32 = 16;
+/// The pass limit of a render that a time budget ends.
+pub const UNLIMITED_PASSES: u32 = u32::MAX / 2;
 /// Light paths per pass when neither the command line nor the scene says.
 pub const DEFAULT_LIGHT_PATHS: u32 = 1024;
 
@@ -71,10 +73,21 @@ pub struct Requested {
 impl RenderConfig {
     /// `self` with what `requested` sets, else what the scene's `[render]` table sets, else
     /// the built-in defaults (`pt`, [`DEFAULT_PASSES`], no time limit, [`DEFAULT_LIGHT_PATHS`]).
+    ///
+    /// A requested time is a budget that no default pass count cuts short: `--time S` alone
+    /// renders for about `S` seconds whatever the scene's `passes` says; `--passes` and
+    /// `--time` together stop at whichever comes first.
     pub fn resolve(self, requested: Requested, scene: &RenderDefaults) -> RenderConfig {
+        let until_time = |time: Option<f64>| time.map(|_| UNLIMITED_PASSES);
+        let passes = requested
+            .passes
+            .or(until_time(requested.time))
+            .or(scene.passes)
+            .or(until_time(scene.time))
+            .unwrap_or(DEFAULT_PASSES);
         RenderConfig {
             method: requested.method.or(scene.method).unwrap_or(Method::Pt),
-            passes: requested.passes.or(scene.passes).unwrap_or(DEFAULT_PASSES),
+            passes,
             time: requested.time.or(scene.time),
             light_paths: requested
                 .light_paths
@@ -196,6 +209,15 @@ mod tests {
             ),
             (Method::WisStep, 64, 512, Some(10.0))
         );
+        // A time alone is not cut short by the scene's pass count.
+        let timed = Requested {
+            time: Some(30.0),
+            ..Requested::default()
+        };
+        let long = RenderConfig::default().resolve(timed, &scene);
+        assert_eq!((long.passes, long.time), (UNLIMITED_PASSES, Some(30.0)));
+        let bare_timed = RenderConfig::default().resolve(timed, &RenderDefaults::default());
+        assert_eq!(bare_timed.passes, UNLIMITED_PASSES);
         let requested = Requested {
             method: Some(Method::Vpl),
             passes: Some(3),

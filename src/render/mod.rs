@@ -171,10 +171,11 @@ impl Passes {
         let mut samples = vec![PixelSample::default(); w as usize * h as usize];
         let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
         let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
-        let progress = progress::Progress::new(config.progress, total, "passes");
+        let progress = progress::Progress::new(config.progress, total, config.time);
         let t_render = Instant::now();
         pool.install(|| {
             for pass in (0..config.passes).filter(|&p| owned(p)) {
+                let pass_start = t_render.elapsed().as_secs_f64();
                 let before = out.counters;
                 let pixel_estimator =
                     estimator.begin_pass(ctx, config.seed, pass, &mut out.counters);
@@ -212,9 +213,13 @@ impl Passes {
                         .is_finite()
                         .then(|| format!("relMSE estimate {relmse_estimate:.2e}"))
                 });
-                progress.message(message.unwrap_or_default());
+                let done = out.accumulator.passes();
+                progress.message(format!("{done} passes {}", message.unwrap_or_default()));
                 progress.tick(seconds);
-                if config.time.is_some_and(|t| seconds >= t)
+                let pass_seconds = seconds - pass_start;
+                if config
+                    .time
+                    .is_some_and(|t| out_of_time(seconds, pass_seconds, t))
                     || config.target_error.is_some_and(|e| relmse_estimate < e)
                 {
                     break;
@@ -225,6 +230,13 @@ impl Passes {
         out.seconds = t_render.elapsed().as_secs_f64();
         out
     }
+}
+
+/// Whether a render `seconds` into a budget of `budget` seconds, whose last pass took
+/// `pass_seconds`, should stop: when another pass like it would end more than half a pass past
+/// the budget. The render then ends within about half a pass of the budget, on either side.
+pub fn out_of_time(seconds: f64, pass_seconds: f64, budget: f64) -> bool {
+    seconds + 0.5 * pass_seconds >= budget
 }
 
 /// The samples of one tile, in pixel order, and the counters they raised.

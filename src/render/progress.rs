@@ -1,40 +1,66 @@
-//! A progress bar that appears only once a render has run for a second.
+//! A progress bar that appears only once a render has run for a second. Without a time budget
+//! it counts passes; with one it shows the share done, the larger of the time used and the
+//! passes done, since whichever runs out first ends the render.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::atomic::{AtomicBool, Ordering};
 
-/// Progress over a known number of steps.
+/// Steps of the bar of a timed render.
+const PER_MILLE: u64 = 1000;
+
+/// Progress of a render.
 pub struct Progress {
     bar: Option<ProgressBar>,
+    passes: u64,
+    time: Option<f64>,
+    done: std::sync::atomic::AtomicU64,
     shown: AtomicBool,
 }
 
 impl Progress {
-    /// A bar over `total` steps named `unit`; inert when `enabled` is false.
-    pub fn new(enabled: bool, total: u64, unit: &str) -> Progress {
+    /// A bar over `passes` passes and, if given, a budget of `time` seconds; inert when
+    /// `enabled` is false.
+    pub fn new(enabled: bool, passes: u64, time: Option<f64>) -> Progress {
         let bar = enabled.then(|| {
-            let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
-            let template = format!(
-                "{{bar:40}} {{pos}}/{{len}} {unit}, {{elapsed}} elapsed, ETA {{eta}} {{msg}}"
-            );
-            if let Ok(style) = ProgressStyle::with_template(&template) {
+            let (len, template) = match time {
+                Some(_) => (
+                    PER_MILLE,
+                    "{bar:40} {percent}% of the budget, {elapsed} elapsed {msg}",
+                ),
+                None => (
+                    passes,
+                    "{bar:40} {pos}/{len} passes, {elapsed} elapsed, ETA {eta} {msg}",
+                ),
+            };
+            let bar = ProgressBar::with_draw_target(Some(len), ProgressDrawTarget::hidden());
+            if let Ok(style) = ProgressStyle::with_template(template) {
                 bar.set_style(style);
             }
             bar
         });
         Progress {
             bar,
+            passes: passes.max(1),
+            time,
+            done: 0.into(),
             shown: AtomicBool::new(false),
         }
     }
 
-    /// One step done, `elapsed` seconds into the work.
+    /// One pass done, `elapsed` seconds into the work.
     pub fn tick(&self, elapsed: f64) {
+        let done = self.done.fetch_add(1, Ordering::Relaxed) + 1;
         if let Some(bar) = &self.bar {
             if elapsed > 1.0 && !self.shown.swap(true, Ordering::Relaxed) {
                 bar.set_draw_target(ProgressDrawTarget::stderr());
             }
-            bar.inc(1);
+            match self.time {
+                Some(t) => {
+                    let share = (elapsed / t).max(done as f64 / self.passes as f64);
+                    bar.set_position((share.min(1.0) * PER_MILLE as f64) as u64);
+                }
+                None => bar.inc(1),
+            }
         }
     }
 

@@ -11,6 +11,7 @@ use super::montage::montage;
 use super::plot::{plot_relmse, Curve};
 use crate::film::{write_atomically, Image};
 use crate::options::Method;
+use crate::render::config::UNLIMITED_PASSES;
 use crate::render::{render_observed, RenderConfig};
 use crate::scene::Scene;
 use anyhow::{bail, Result};
@@ -85,7 +86,7 @@ pub fn compare(
     }
     let run_config = |method: Method, seed: u32| RenderConfig {
         method,
-        passes: u32::MAX / 2,
+        passes: UNLIMITED_PASSES,
         time: Some(seconds),
         seed: base.seed + seed as u64,
         ..base.clone()
