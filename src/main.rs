@@ -61,6 +61,10 @@ struct RenderArgs {
     /// Light paths per pass, VPL methods (default: the scene's, else 1024).
     #[arg(long)]
     light_paths: Option<u32>,
+    /// Camera samples per pixel and pass; the VPL methods gather each from one interleaved
+    /// subset of the pass's VPLs.
+    #[arg(long, default_value_t = 1)]
+    samples_per_pass: u32,
     /// Render at WxH instead of the scene camera's resolution (same camera and field of view).
     #[arg(long, value_name = "WxH")]
     resolution: Option<wisp::scene::camera::Resolution>,
@@ -290,6 +294,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
     };
     let config = RenderConfig {
         vpl: args.vpl.options(),
+        samples: args.samples_per_pass,
         shard: args.shard,
         target_error: args.target_error,
         setup_seconds: t_load.elapsed().as_secs_f64(),

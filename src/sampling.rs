@@ -16,6 +16,8 @@ pub enum Purpose {
     Visibility = 4,
     Test = 5,
     Tiles = 6,
+    /// The shuffle of a pass's VPLs into interleaved subsets, and the per-pixel offsets.
+    Subsets = 7,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.

@@ -51,6 +51,13 @@ fn one_two_and_four_threads_are_bit_identical() {
 #[test]
 fn every_method_is_bit_identical_for_one_two_and_four_threads() {
     let scene = cornell(48);
+    let interleaved = |threads| RenderConfig {
+        samples: 4,
+        ..config(Method::WisStep, threads, 3)
+    };
+    let a = render(&scene, &interleaved(1)).unwrap();
+    let b = render(&scene, &interleaved(2)).unwrap();
+    assert!(a.image.pixels == b.image.pixels, "4 samples per pass");
     for method in [Method::Vpl, Method::WisStep, Method::WisPath, Method::Ao] {
         let a = render(&scene, &config(method, 1, 3)).unwrap();
         for threads in [2, 4] {

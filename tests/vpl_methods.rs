@@ -91,6 +91,37 @@ fn unclamped_vpl_converges_to_the_path_tracer() {
     );
 }
 
+/// Interleaved subsets (docs/design.md section 11): with `S` camera samples per pixel and pass,
+/// each gathering `1/S` of the pass's VPLs scaled by `S`, the unweighted sum stays unbiased and
+/// full-path weighting still converges where no mass is missing, to the same 1% as with one
+/// sample per pass.
+#[test]
+fn interleaved_subsets_keep_the_estimators_converging() {
+    let scene = scene_at("cornell-box", 32);
+    let expected = pt_indirect_mean(&scene, 4096);
+    let interleaved = |scene: &Scene, method, samples| {
+        let config = RenderConfig {
+            samples,
+            ..Run::new(method, 128, 1024).seed(23).config()
+        };
+        wisp::render::render(scene, &config).unwrap()
+    };
+    let vpl = interleaved(&scene, Method::Vpl, 8);
+    let rel = indirect_error(&vpl, expected);
+    assert!(
+        rel.iter().all(|r| r.abs() < 0.01),
+        "vpl with 8 samples per pass: indirect mean off by {rel:?}"
+    );
+    let closed = scene_at("cornell-closed-point", 32);
+    let expected = pt_indirect_mean(&closed, 4096);
+    let wis = interleaved(&closed, Method::WisPath, 4);
+    let rel = indirect_error(&wis, expected);
+    assert!(
+        rel.iter().all(|r| r.abs() < 0.01),
+        "wis-path with 4 samples per pass: indirect mean off by {rel:?}"
+    );
+}
+
 #[test]
 fn full_path_weighting_converges_where_no_mass_is_missing() {
     let scene = scene_at("cornell-closed-point", 32);

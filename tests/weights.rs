@@ -136,7 +136,15 @@ fn two_vpls_by_hand() {
     // D2 terms: t_k * rho / N_L with t_k = pdf_x J: a: 1/pi, b: 1/(4 pi); N_L = 7.
     let expected_d2 = (rho_a / std::f64::consts::PI + rho_b / (4.0 * std::f64::consts::PI)) / 7.0;
 
-    let step = gather(&ctx, &set, &x, &STEP, &mut scratch, &mut counters);
+    let step = gather(
+        &ctx,
+        &set,
+        0..set.len(),
+        &x,
+        &STEP,
+        &mut scratch,
+        &mut counters,
+    );
     assert!(
         (step.sum - expected_sum).abs().max_element() < 1e-6,
         "{} vs {expected_sum}",
@@ -148,7 +156,15 @@ fn two_vpls_by_hand() {
         step.density
     );
     assert_eq!(step.rays, 2);
-    let path = gather(&ctx, &set, &x, &PATH, &mut scratch, &mut counters);
+    let path = gather(
+        &ctx,
+        &set,
+        0..set.len(),
+        &x,
+        &PATH,
+        &mut scratch,
+        &mut counters,
+    );
     assert!(
         (path.density - expected_d2).abs() < 1e-6 * expected_d2,
         "{} vs {expected_d2}",
@@ -160,6 +176,7 @@ fn two_vpls_by_hand() {
     let clamped = gather(
         &ctx,
         &set,
+        0..set.len(),
         &x,
         &Unweighted { clamp2: 2.25 },
         &mut scratch,
@@ -176,7 +193,15 @@ fn two_vpls_by_hand() {
         &[1.0, 1.0],
         &[1.0, 1.0],
     );
-    let g = gather(&ctx, &culled, &x, &STEP, &mut scratch, &mut counters);
+    let g = gather(
+        &ctx,
+        &culled,
+        0..culled.len(),
+        &x,
+        &STEP,
+        &mut scratch,
+        &mut counters,
+    );
     assert_eq!((g.rays, g.sum, g.density), (0, Vec3::ZERO, 0.0));
 }
 
@@ -219,7 +244,15 @@ fn single_step_weighting_is_bounded_however_close_the_vpls() {
             areas.push(10f32.powf(-3.0 + 4.0 * rng.uniform()));
         }
         let set = vpl_set(&positions, &normals, &powers, &areas, &vec![1.0; n]);
-        let g = gather(&ctx, &set, &x, &STEP, &mut scratch, &mut counters);
+        let g = gather(
+            &ctx,
+            &set,
+            0..set.len(),
+            &x,
+            &STEP,
+            &mut scratch,
+            &mut counters,
+        );
         assert!(g.density > 0.0);
         let estimate = g.sum / g.density as f32;
         // c_y / (g1 A_y / k) = Kd_x * f_y Phi_y k / A_y: the estimate is a convex combination.
@@ -300,7 +333,7 @@ fn vpls_a_micron_from_the_receiver_across_a_crease() {
         set.material = vec![white as u32];
         set.light_paths = light_paths;
         let run = |weighting: &dyn Weighting, scratch: &mut Scratch, counters: &mut _| {
-            gather(&ctx, &set, &x, weighting, scratch, counters)
+            gather(&ctx, &set, 0..set.len(), &x, weighting, scratch, counters)
         };
         let plain = run(&PLAIN, &mut scratch, &mut counters);
         // The geometry as the f32 points give it (rotation rounds them by ~1e-8, which is 1%

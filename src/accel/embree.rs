@@ -219,6 +219,8 @@ impl SceneBuilder {
             device: self.device.clone(),
             raw: self.raw,
             prim_offsets: std::mem::take(&mut self.prim_offsets),
+            // SAFETY: a pure function of the shim.
+            invalid: unsafe { ffi::wisp_invalid_geometry_id() },
         };
         std::mem::forget(self);
         Ok(scene)
@@ -237,6 +239,8 @@ pub struct CommittedScene {
     device: Arc<DeviceInner>,
     raw: ffi::RTCScene,
     prim_offsets: Vec<u32>,
+    /// `RTC_INVALID_GEOMETRY_ID`, asked of the shim once.
+    invalid: u32,
 }
 
 // SAFETY: Embree allows concurrent queries on a committed scene, and CommittedScene exposes no
@@ -281,6 +285,29 @@ impl CommittedScene {
     /// Closest hit with Embree's geometric normal, normalised; it follows the winding like
     /// docs/design.md's `normalize((v1 - v0) x (v2 - v0))` (checked by a test).
     pub fn closest_hit(&self, ray: &Ray) -> Option<EmbreeHit> {
+        let rayhit = self.intersect1(ray)?;
+        let h = &rayhit.hit;
+        Some(EmbreeHit {
+            hit: self.hit(&rayhit),
+            ng: Vec3::new(h.Ng_x, h.Ng_y, h.Ng_z).normalize_or_zero(),
+        })
+    }
+
+    /// The minimal hit of a ray that hit something.
+    #[inline]
+    fn hit(&self, rayhit: &ffi::RTCRayHit) -> Hit {
+        let h = &rayhit.hit;
+        Hit {
+            t: rayhit.ray.tfar,
+            prim: self.prim_offsets[h.geomID as usize] + h.primID,
+            u: h.u,
+            v: h.v,
+        }
+    }
+
+    /// `rtcIntersect1` of `ray`: Embree's ray and hit record, if the ray hit anything.
+    #[inline]
+    fn intersect1(&self, ray: &Ray) -> Option<ffi::RTCRayHit> {
         // SAFETY: RTCRayHit is plain old data; all-zero is valid before we fill it.
         let mut rayhit: ffi::RTCRayHit = unsafe { std::mem::zeroed() };
         let r = &mut rayhit.ray;
@@ -290,22 +317,11 @@ impl CommittedScene {
         r.tfar = ray.tfar;
         r.mask = ray.mask;
         r.time = ray.time;
-        // SAFETY: a pure function of the shim.
-        let invalid = unsafe { ffi::wisp_invalid_geometry_id() };
-        rayhit.hit.geomID = invalid;
-        rayhit.hit.instID[0] = invalid;
+        rayhit.hit.geomID = self.invalid;
+        rayhit.hit.instID[0] = self.invalid;
         // SAFETY: `rayhit` is a valid, aligned RTCRayHit and the scene is committed.
         unsafe { ffi::wisp_intersect1(self.raw, &mut rayhit) };
-        let h = &rayhit.hit;
-        (h.geomID != invalid).then(|| EmbreeHit {
-            hit: Hit {
-                t: rayhit.ray.tfar,
-                prim: self.prim_offsets[h.geomID as usize] + h.primID,
-                u: h.u,
-                v: h.v,
-            },
-            ng: Vec3::new(h.Ng_x, h.Ng_y, h.Ng_z).normalize_or_zero(),
-        })
+        (rayhit.hit.geomID != self.invalid).then_some(rayhit)
     }
 
     /// Closest hits of up to 16 rays through `rtcIntersect16` (coherent camera rays gain most).
@@ -314,8 +330,7 @@ impl CommittedScene {
         let mut valid = Valid16([0; 16]);
         // SAFETY: RTCRayHit16 is plain old data; all-zero is a valid (inactive) packet.
         let mut packet: ffi::RTCRayHit16 = unsafe { std::mem::zeroed() };
-        // SAFETY: a pure function of the shim.
-        let invalid = unsafe { ffi::wisp_invalid_geometry_id() };
+        let invalid = self.invalid;
         pack16(rays, &mut valid, &mut packet.ray);
         for i in 0..rays.len() {
             packet.hit.geomID[i] = invalid;
@@ -387,7 +402,7 @@ fn pack16(rays: &[Ray], valid: &mut Valid16, p: &mut ffi::RTCRay16) {
 
 impl Accel for CommittedScene {
     fn intersect(&self, ray: &Ray) -> Option<Hit> {
-        self.closest_hit(ray).map(|h| h.hit)
+        self.intersect1(ray).map(|rayhit| self.hit(&rayhit))
     }
 
     fn occluded(&self, ray: &Ray) -> bool {

@@ -177,6 +177,29 @@ impl Accumulator {
         half.passes += 1;
     }
 
+    /// Pixel `i` of the image of the halves `halves` (`passes` passes between them).
+    #[inline]
+    fn pixel(&self, i: usize, halves: &[usize], passes: u32) -> Vec3 {
+        let mut direct = [0.0; 3];
+        let mut num = [0.0; 3];
+        let mut den = 0.0;
+        for &h in halves {
+            let half = &self.halves[h];
+            for c in 0..3 {
+                direct[c] += half.direct[i][c];
+                num[c] += half.numerator[i][c];
+            }
+            den += half.denominator[i];
+        }
+        // sum N / sum D (section 6.4); D = 0 means no visible sample: no indirect light.
+        let ind = |c: usize| if den > 0.0 { num[c] / den } else { 0.0 };
+        Vec3::new(
+            (direct[0] / passes as f64 + ind(0)) as f32,
+            (direct[1] / passes as f64 + ind(1)) as f32,
+            (direct[2] / passes as f64 + ind(2)) as f32,
+        )
+    }
+
     fn resolve(&self, halves: &[usize]) -> Image {
         let mut img = Image::new(self.width, self.height);
         let passes: u32 = halves.iter().map(|&h| self.halves[h].passes).sum();
@@ -184,24 +207,7 @@ impl Accumulator {
             return img;
         }
         for (i, p) in img.pixels.iter_mut().enumerate() {
-            let mut direct = [0.0; 3];
-            let mut num = [0.0; 3];
-            let mut den = 0.0;
-            for &h in halves {
-                let half = &self.halves[h];
-                for c in 0..3 {
-                    direct[c] += half.direct[i][c];
-                    num[c] += half.numerator[i][c];
-                }
-                den += half.denominator[i];
-            }
-            // sum N / sum D (section 6.4); D = 0 means no visible sample: no indirect light.
-            let ind = |c: usize| if den > 0.0 { num[c] / den } else { 0.0 };
-            *p = Vec3::new(
-                (direct[0] / passes as f64 + ind(0)) as f32,
-                (direct[1] / passes as f64 + ind(1)) as f32,
-                (direct[2] / passes as f64 + ind(2)) as f32,
-            );
+            *p = self.pixel(i, halves, passes);
         }
         img
     }
@@ -236,16 +242,17 @@ impl Accumulator {
     /// Two equal halves `a`, `b` of the image `f = (a + b) / 2` give `Var f ~ (a - b)^2 / 4`
     /// per pixel and channel; relMSE divides it by `f^2 + eps` as the metric does.
     pub fn noise(&self) -> Option<Noise> {
-        if self.halves.iter().any(|h| h.passes == 0) {
+        let [p0, p1] = [self.halves[0].passes, self.halves[1].passes];
+        if p0 == 0 || p1 == 0 {
             return None;
         }
-        let full = self.image();
-        let (a, b) = self.halves();
-        let n = full.pixels.len() as f64;
+        let n = self.halves[0].denominator.len() as f64;
         let mut var_mean = [0.0f64; 3];
         let mut relmse = 0.0;
         let mut sq = 0.0;
-        for ((f, a), b) in full.pixels.iter().zip(&a.pixels).zip(&b.pixels) {
+        for i in 0..self.halves[0].denominator.len() {
+            let f = self.pixel(i, &[0, 1], p0 + p1);
+            let (a, b) = (self.pixel(i, &[0], p0), self.pixel(i, &[1], p1));
             for c in 0..3 {
                 let v = ((a[c] - b[c]) as f64).powi(2) / 4.0;
                 var_mean[c] += v;

@@ -24,6 +24,9 @@ pub struct RenderConfig {
     pub time: Option<f64>,
     /// Light paths per pass (VPL methods).
     pub light_paths: u32,
+    /// Camera samples per pixel and pass; the VPL methods gather each from one interleaved
+    /// subset of the pass's VPLs.
+    pub samples: u32,
     pub seed: u64,
     /// Worker threads (0: all cores).
     pub threads: usize,
@@ -48,6 +51,7 @@ impl Default for RenderConfig {
             passes: DEFAULT_PASSES,
             time: None,
             light_paths: DEFAULT_LIGHT_PATHS,
+            samples: 1,
             seed: 0,
             threads: 0,
             backend: BackendKind::Embree,
@@ -115,6 +119,9 @@ impl RenderConfig {
         }
         if self.method.uses_vpls() && self.light_paths == 0 {
             anyhow::bail!("--light-paths must be at least 1");
+        }
+        if self.samples == 0 {
+            anyhow::bail!("--samples-per-pass must be at least 1");
         }
         self.vpl.validate()
     }

@@ -23,7 +23,7 @@ use crate::film::{Accumulator, Image, PixelSample};
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
 use crate::stats::{Counters, RayCounts};
-use crate::transport::estimator::{estimator_for, Estimator};
+use crate::transport::estimator::{estimator_for, Estimator, PassSpec};
 use crate::transport::plan::plan;
 use crate::transport::{Context, Worker};
 use anyhow::Result;
@@ -101,7 +101,7 @@ fn run(
     let estimator = match estimator {
         Some(e) => e,
         None => {
-            own = estimator_for(config.method, &config.vpl, config.light_paths, &plan, scene);
+            own = estimator_for(config.method, &config.vpl, &plan, scene);
             own.as_ref()
         }
     };
@@ -177,13 +177,16 @@ impl Passes {
             for pass in (0..config.passes).filter(|&p| owned(p)) {
                 let pass_start = t_render.elapsed().as_secs_f64();
                 let before = out.counters;
-                let pixel_estimator =
-                    estimator.begin_pass(ctx, config.seed, pass, &mut out.counters);
+                let spec = PassSpec {
+                    seed: config.seed,
+                    index: pass,
+                    light_paths: config.light_paths,
+                    samples: config.samples,
+                };
+                let pixel_estimator = estimator.begin_pass(ctx, &spec, &mut out.counters);
                 let results: Vec<(Vec<PixelSample>, Counters)> = tiles
                     .par_iter()
-                    .map(|&(x0, y0)| {
-                        render_tile(ctx, pixel_estimator.as_ref(), config, pass, x0, y0)
-                    })
+                    .map(|&(x0, y0)| render_tile(ctx, pixel_estimator.as_ref(), &spec, x0, y0))
                     .collect();
                 for (&(x0, y0), (tile, local)) in tiles.iter().zip(results) {
                     out.counters += local;
@@ -239,30 +242,49 @@ pub fn out_of_time(seconds: f64, pass_seconds: f64, budget: f64) -> bool {
     seconds + 0.5 * pass_seconds >= budget
 }
 
-/// The samples of one tile, in pixel order, and the counters they raised.
+/// The samples of one tile, in pixel order, and the counters they raised: per pixel the mean
+/// of the pass's samples (of the plain part, the numerator and the denominator alike, so
+/// that the ratio of the film's sums is unchanged).
 fn render_tile(
     ctx: &Context,
     estimator: &dyn crate::transport::PixelEstimator,
-    config: &RenderConfig,
-    pass: u32,
+    pass: &PassSpec,
     x0: u32,
     y0: u32,
 ) -> (Vec<PixelSample>, Counters) {
     let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
-    let mut worker = Worker::new(Rng::new(config.seed, pass as u64, 0, Purpose::Camera));
+    let stream = |index: u64| Rng::new(pass.seed, pass.index as u64, index, Purpose::Camera);
+    let mut worker = Worker::new(stream(0));
     let mut out = Vec::with_capacity((tiles::TILE * tiles::TILE) as usize);
     for (x, y) in tiles::pixels(x0, y0, w, h) {
-        let index = (y * w + x) as u64;
-        worker.rng = Rng::new(config.seed, pass as u64, index, Purpose::Camera);
-        let mut s = estimator.sample(ctx, x, y, &mut worker);
-        if !s.is_finite() {
-            worker.counters.nonfinite += 1;
-            s = PixelSample {
-                weight: 0.0,
-                ..PixelSample::default()
-            };
+        worker.rng = stream((y * w + x) as u64);
+        let mut mean: Option<PixelSample> = None;
+        for sample in 0..pass.samples {
+            let s = estimator.sample(ctx, x, y, sample, &mut worker);
+            if !s.is_finite() {
+                worker.counters.nonfinite += 1;
+                continue;
+            }
+            mean = Some(match mean {
+                None => s,
+                Some(m) => PixelSample {
+                    direct: m.direct + s.direct,
+                    indirect: m.indirect + s.indirect,
+                    weight: m.weight + s.weight,
+                },
+            });
         }
-        out.push(s);
+        let mut mean = mean.unwrap_or(PixelSample {
+            weight: 0.0,
+            ..PixelSample::default()
+        });
+        if pass.samples > 1 {
+            let n = pass.samples as f32;
+            mean.direct /= n;
+            mean.indirect /= n;
+            mean.weight /= n as f64;
+        }
+        out.push(mean);
     }
     (out, worker.counters)
 }

@@ -196,7 +196,15 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             || (Scratch::default(), Counters::default()),
             |(scratch, c), r| {
                 let x = receiver(r);
-                std::hint::black_box(gather(&ctx, &vpls, &x, &weighting, scratch, c));
+                std::hint::black_box(gather(
+                    &ctx,
+                    &vpls,
+                    0..vpls.len(),
+                    &x,
+                    &weighting,
+                    scratch,
+                    c,
+                ));
             },
         )
     };
@@ -300,6 +308,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
                     std::hint::black_box(gather(
                         &ctx_o,
                         &vpls,
+                        0..vpls.len(),
                         &receiver(r),
                         &weighting,
                         scratch,

@@ -13,7 +13,14 @@ pub struct AmbientOcclusion {
 }
 
 impl PixelEstimator for AmbientOcclusion {
-    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        _sample: u32,
+        worker: &mut Worker,
+    ) -> PixelSample {
         let Worker { rng, counters, .. } = worker;
         let camera = &ctx.scene.camera;
         let ray = camera.ray(px, py, rng.uniform2());
@@ -34,7 +41,14 @@ impl PixelEstimator for AmbientOcclusion {
 pub struct Normals;
 
 impl PixelEstimator for Normals {
-    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        _sample: u32,
+        worker: &mut Worker,
+    ) -> PixelSample {
         let Worker { rng, counters, .. } = worker;
         let camera = &ctx.scene.camera;
         let ray = camera.ray(px, py, rng.uniform2());

@@ -187,7 +187,14 @@ pub struct ClassEstimator {
 }
 
 impl PixelEstimator for ClassEstimator {
-    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        _sample: u32,
+        worker: &mut Worker,
+    ) -> PixelSample {
         let c = sample_classes(ctx, px, py, worker);
         PixelSample::plain(match self.only {
             Some(class) => c.get(class),

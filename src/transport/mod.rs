@@ -130,6 +130,14 @@ impl Worker {
 
 /// The per-pass part of an estimator: gives the sample of one pixel.
 pub trait PixelEstimator: Sync {
-    /// One sample of pixel `(px, py)`; `worker.rng` is the pixel's stream for this pass.
-    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample;
+    /// Sample number `sample` (of the pass's samples per pixel) of pixel `(px, py)`;
+    /// `worker.rng` is the pixel's stream for this pass, shared by its samples.
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        sample: u32,
+        worker: &mut Worker,
+    ) -> PixelSample;
 }

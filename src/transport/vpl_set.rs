@@ -4,6 +4,7 @@
 //! materials are glossy, `ratio` only for full-path weighting, `area` only for single-step
 //! weighting. [`VplSet::bytes_for`] reports what a VPL costs.
 
+use crate::sampling::Rng;
 use glam::Vec3;
 
 /// What the VPL records of a pass carry besides position, normal, power and material.
@@ -78,6 +79,31 @@ impl VplSet {
             bytes += std::mem::size_of::<f32>();
         }
         bytes
+    }
+
+    /// Puts the VPLs in a random order drawn from `rng` (a Fisher-Yates shuffle), so that
+    /// contiguous ranges are random subsets.
+    pub fn shuffle(&mut self, rng: &mut Rng) {
+        let n = self.len();
+        let mut order: Vec<usize> = (0..n).collect();
+        for i in (1..n).rev() {
+            let j = (rng.next_u32() as usize) % (i + 1);
+            order.swap(i, j);
+        }
+        fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+            if !v.is_empty() {
+                *v = order.iter().map(|&i| v[i]).collect();
+            }
+        }
+        permute(&mut self.position, &order);
+        permute(&mut self.normal, &order);
+        permute(&mut self.target, &order);
+        permute(&mut self.power, &order);
+        permute(&mut self.material, &order);
+        permute(&mut self.bounce, &order);
+        permute(&mut self.w_in, &order);
+        permute(&mut self.ratio, &order);
+        permute(&mut self.area, &order);
     }
 
     /// Appends the VPLs of `other` (shot with the same settings).

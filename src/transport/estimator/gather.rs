@@ -114,18 +114,19 @@ pub fn build_shadow_rays(
     scratch.rays.len()
 }
 
-/// Gathers the VPLs of `vpls` at `x` with the weights of `weighting`.
+/// Gathers the VPLs `range` of `vpls` at `x` with the weights of `weighting`.
 pub fn gather<W: Weighting + ?Sized>(
     ctx: &Context,
     vpls: &VplSet,
+    range: std::ops::Range<usize>,
     x: &Receiver,
     weighting: &W,
     scratch: &mut Scratch,
     counters: &mut Counters,
 ) -> Gathered {
     let mut out = Gathered::default();
-    for start in (0..vpls.len()).step_by(BATCH) {
-        let range = start..(start + BATCH).min(vpls.len());
+    for start in range.clone().step_by(BATCH) {
+        let range = start..(start + BATCH).min(range.end);
         build_shadow_rays(vpls, range, x, scratch);
         ctx.accel.occluded_batch(&mut scratch.rays);
         out.rays += scratch.rays.len() as u64;

@@ -34,14 +34,27 @@ use crate::options::{Method, VplOptions};
 use crate::scene::Scene;
 use crate::stats::Counters;
 
+/// What one pass is asked to do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PassSpec {
+    /// The render's seed.
+    pub seed: u64,
+    /// The pass number (its random streams derive from it).
+    pub index: u32,
+    /// Light paths the pass shoots (VPL methods).
+    pub light_paths: u32,
+    /// Camera samples per pixel; the VPL methods split the pass's VPLs into this many
+    /// interleaved subsets, one per sample (docs/design.md section 11).
+    pub samples: u32,
+}
+
 /// Supplies the pixel estimator of each pass (VPL methods shoot a new VPL set per pass).
 pub trait Estimator: Sync {
-    /// Prepares pass `pass` and returns its pixel estimator.
+    /// Prepares the pass `pass` and returns its pixel estimator.
     fn begin_pass<'a>(
         &'a self,
         ctx: &Context,
-        seed: u64,
-        pass: u32,
+        pass: &PassSpec,
         counters: &mut Counters,
     ) -> Box<dyn PixelEstimator + 'a>;
 }
@@ -53,8 +66,7 @@ impl<E: PixelEstimator> Estimator for Stateless<E> {
     fn begin_pass<'a>(
         &'a self,
         _ctx: &Context,
-        _seed: u64,
-        _pass: u32,
+        _pass: &PassSpec,
         _counters: &mut Counters,
     ) -> Box<dyn PixelEstimator + 'a> {
         Box::new(Borrowed(&self.0))
@@ -64,8 +76,15 @@ impl<E: PixelEstimator> Estimator for Stateless<E> {
 struct Borrowed<'a, E>(&'a E);
 
 impl<E: PixelEstimator> PixelEstimator for Borrowed<'_, E> {
-    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
-        self.0.sample(ctx, px, py, worker)
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        sample: u32,
+        worker: &mut Worker,
+    ) -> PixelSample {
+        self.0.sample(ctx, px, py, sample, worker)
     }
 }
 
@@ -122,7 +141,6 @@ pub trait Weighting: Sync {
 pub fn estimator_for(
     method: Method,
     options: &VplOptions,
-    light_paths: u32,
     plan: &Plan,
     scene: &Scene,
 ) -> Box<dyn Estimator> {
@@ -132,20 +150,11 @@ pub fn estimator_for(
             vpl::Unweighted::new(options.clamp, scene.diagonal()),
             options,
             plan,
-            light_paths,
         ),
-        Method::WisStep => vpl_estimator(
-            wis_step::SingleStep::new(options),
-            options,
-            plan,
-            light_paths,
-        ),
-        Method::WisPath => vpl_estimator(
-            wis_path::FullPath::new(options.gather_model),
-            options,
-            plan,
-            light_paths,
-        ),
+        Method::WisStep => vpl_estimator(wis_step::SingleStep::new(options), options, plan),
+        Method::WisPath => {
+            vpl_estimator(wis_path::FullPath::new(options.gather_model), options, plan)
+        }
         Method::Ao => Box::new(Stateless(AmbientOcclusion {
             radius: 0.1 * scene.diagonal(),
         })),
@@ -159,12 +168,6 @@ fn vpl_estimator<W: Weighting + 'static>(
     weighting: W,
     options: &VplOptions,
     plan: &Plan,
-    light_paths: u32,
 ) -> Box<dyn Estimator> {
-    Box::new(VplEstimator::new(
-        weighting,
-        options.clone(),
-        plan.clone(),
-        light_paths,
-    ))
+    Box::new(VplEstimator::new(weighting, options.clone(), plan.clone()))
 }

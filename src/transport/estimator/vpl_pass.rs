@@ -3,12 +3,19 @@
 //! `--normalize object`; per pixel sample, follow the camera ray to the first non-Dirac vertex
 //! `x`, average `Le + L_direct + L_caustic` (plus paths behind a Dirac chain from `x`, path
 //! traced) plainly, and gather the VPL part `sum_y c_y` with its denominator `D(x)`.
+//!
+//! With `S` samples per pixel and pass, the pass's VPLs are shuffled and split into `S`
+//! interleaved subsets; sample `s` of pixel `p` gathers subset `(s + o_p) mod S`, `o_p` hashed
+//! from the pixel and the pass, and scales its sums by `S` (docs/design.md section 11). A
+//! pixel's samples together see every VPL once; numerator and denominator are sums over the
+//! same subset, so the ratio of their sums over samples and passes keeps its meaning.
 
 use super::gather::{gather, Receiver};
-use super::Weighting;
+use super::{PassSpec, Weighting};
 use crate::film::PixelSample;
 use crate::geometry::facing;
 use crate::options::{Normalize, VplOptions};
+use crate::sampling::{stream_hash, Purpose, Rng};
 use crate::stats::Counters;
 use crate::transport::classes::{first_vertex, gather_classes, Indirect};
 use crate::transport::normalize::{
@@ -27,19 +34,17 @@ pub struct VplEstimator<W> {
     pub weighting: W,
     pub options: VplOptions,
     pub plan: Plan,
-    pub light_paths: u32,
     /// Camera-visible points per object, found once (`--normalize object`).
     visible: OnceLock<VisiblePoints>,
 }
 
 impl<W: Weighting> VplEstimator<W> {
-    /// The method of `weighting` with `light_paths` light paths per pass.
-    pub fn new(weighting: W, options: VplOptions, plan: Plan, light_paths: u32) -> Self {
+    /// The method of `weighting` with its options and plan.
+    pub fn new(weighting: W, options: VplOptions, plan: Plan) -> Self {
         VplEstimator {
             weighting,
             options,
             plan,
-            light_paths,
             visible: OnceLock::new(),
         }
     }
@@ -51,19 +56,44 @@ pub struct VplPass<'a, W> {
     pub vpls: VplSet,
     /// `P_obj` per object (`--normalize object`), else empty.
     coverage: Vec<f64>,
+    /// Samples per pixel `S`, and the hash the per-pixel subset offsets `o_p` come from.
+    samples: u32,
+    offset_salt: u64,
+}
+
+impl<W> VplPass<'_, W> {
+    /// The VPLs that sample `sample` of pixel `(px, py)` gathers.
+    fn subset(&self, px: u32, py: u32, sample: u32) -> std::ops::Range<usize> {
+        let offset = match self.samples {
+            1 => 0,
+            s => {
+                let pixel = ((py as u64) << 32) | px as u64;
+                stream_hash(self.offset_salt, 0, pixel, Purpose::Subsets) % s as u64
+            }
+        };
+        subset(self.vpls.len(), self.samples, offset as u32, sample)
+    }
+}
+
+/// Subset `(sample + offset) mod samples` of `n` VPLs split into `samples` contiguous ranges of
+/// `n / samples` (give or take one): over `samples` consecutive samples, every VPL once.
+pub fn subset(n: usize, samples: u32, offset: u32, sample: u32) -> std::ops::Range<usize> {
+    let s = samples.max(1) as usize;
+    let j = (sample as usize + offset as usize) % s;
+    j * n / s..(j + 1) * n / s
 }
 
 impl<W: Weighting> super::Estimator for VplEstimator<W> {
     fn begin_pass<'a>(
         &'a self,
         ctx: &Context,
-        seed: u64,
-        pass: u32,
+        spec: &PassSpec,
         counters: &mut Counters,
     ) -> Box<dyn PixelEstimator + 'a> {
+        let (seed, pass) = (spec.seed, spec.index);
         let t = Instant::now();
         let settings = ShootSettings {
-            light_paths: self.light_paths,
+            light_paths: spec.light_paths,
             fields: self.plan.vpl_fields,
             model: self.options.gather_model,
             visibility_rays: if self.plan.visibility_rays {
@@ -89,16 +119,29 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
             }
             _ => Vec::new(),
         };
+        let samples = spec.samples.max(1);
+        if samples > 1 {
+            vpls.shuffle(&mut Rng::new(seed, pass as u64, 0, Purpose::Subsets));
+        }
         Box::new(VplPass {
             method: self,
             vpls,
             coverage,
+            samples,
+            offset_salt: stream_hash(seed, pass as u64, 1, Purpose::Subsets),
         })
     }
 }
 
 impl<W: Weighting> PixelEstimator for VplPass<'_, W> {
-    fn sample(&self, ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> PixelSample {
+    fn sample(
+        &self,
+        ctx: &Context,
+        px: u32,
+        py: u32,
+        sample: u32,
+        worker: &mut Worker,
+    ) -> PixelSample {
         let m = self.method;
         let ray = ctx.scene.camera.ray(px, py, worker.rng.uniform2());
         let first = first_vertex(ctx, ray, worker);
@@ -121,14 +164,20 @@ impl<W: Weighting> PixelEstimator for VplPass<'_, W> {
         let t_gather = Instant::now();
         let counters = &mut worker.counters;
         counters.seconds_direct += (t_gather - t).as_secs_f64();
-        let g = gather(
+        let mut g = gather(
             ctx,
             &self.vpls,
+            self.subset(px, py, sample),
             &receiver,
             &m.weighting,
             &mut worker.scratch,
             counters,
         );
+        if self.samples > 1 {
+            // Each VPL is in the gathered subset with probability 1/S.
+            g.sum *= self.samples as f32;
+            g.density *= self.samples as f64;
+        }
         counters.seconds_gather += t_gather.elapsed().as_secs_f64();
         let plain = first.emission + beta * (classes.direct + classes.caustic + classes.indirect);
         if !weighted {
@@ -164,6 +213,32 @@ impl<W: Weighting> PixelEstimator for VplPass<'_, W> {
             direct: plain,
             indirect: beta * g.sum,
             weight: density,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::subset;
+
+    #[test]
+    fn a_pixels_samples_see_every_vpl_once() {
+        for (n, samples) in [(0, 3), (1, 4), (10, 3), (1000, 7), (64, 64), (5, 1)] {
+            for offset in [0, 1, samples - 1] {
+                let mut seen = vec![0u32; n];
+                for sample in 0..samples {
+                    let range = subset(n, samples, offset, sample);
+                    // Balanced: every subset holds n / S VPLs, give or take one.
+                    assert!(range.len().abs_diff(n / samples as usize) <= 1);
+                    for i in range {
+                        seen[i] += 1;
+                    }
+                }
+                assert!(
+                    seen.iter().all(|&k| k == 1),
+                    "n {n}, S {samples}, offset {offset}"
+                );
+            }
         }
     }
 }
