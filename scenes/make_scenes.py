@@ -454,7 +454,7 @@ DOOR_OVERLAP = 15.0  # the door covers the doorway with 15 mm to spare at both s
 DOOR_EMBED = 1.0  # the hinge line and the door's bottom lie 1 mm inside the wall and the floor
 AJAR_LIGHT_Y = 495.0  # 5 mm below the ceiling
 AJAR_LIGHT_XZ = ((225.0, 845.0), (375.0, 995.0))  # 150 x 150, centred on the back room
-AJAR_LIGHT_KE = (40.0, 40.0, 40.0)
+AJAR_LIGHT_KE = (1600.0, 1600.0, 1600.0)
 
 
 def axis_quad(label, axis, c, lo, hi, sign):
@@ -874,6 +874,8 @@ def make_scenes():
               "black back); only the ceiling above it does.",
               CORNELL_CAMERA)
     cornell_base(s, light=LIGHT_UP)
+    # Lit through a gap: the unbiased VPL sum wins here at every budget (README, "Equal time").
+    s.render = [("method", '"vpl"')]
     scenes.append(s)
 
     s = Scene("cornell-closed",
@@ -904,7 +906,7 @@ def make_scenes():
               f"Two closed rooms (600 x 500 x 600 mm each) joined by a 150 x 350 doorway in a "
               f"20 mm wall, its door (a 20 mm slab on the back-room side) "
               f"{AJAR_GEOMETRY[1]['angle']:g} degrees ajar, leaving a {AJAR_GEOMETRY[1]['gap_jamb']:.0f} mm wedge-shaped gap. "
-              f"The only light (150 x 150, Ke 40, facing down) is on the back room's ceiling: most "
+              f"The only light (150 x 150, Ke {AJAR_LIGHT_KE[0]:g}, facing down; bright enough that the image mean is near the Cornell box's) is on the back room's ceiling: most "
               f"VPLs land where the camera cannot see, and the visible room is lit only through "
               f"the gap (Veach's door ajar; occlusion remedies of VPL rendering).",
               AJAR_CAMERA, closed=True)
@@ -921,6 +923,8 @@ def make_scenes():
                 (300.0, 420.0, 623.0), (300.0, 494.0, 920.0), (230.0, 494.0, 850.0),
                 (370.0, 494.0, 990.0)]
     s.check = check_ajar_door
+    # Most light paths die in the back room: oversample them and keep the VPLs the camera sees.
+    s.render = [("method", '"vpl"'), ("oversample", "64")]
     scenes.append(s)
     return scenes + make_stiff_scenes()
 

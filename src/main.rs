@@ -62,9 +62,10 @@ struct RenderArgs {
     #[arg(long)]
     light_paths: Option<u32>,
     /// Camera samples per pixel and pass; the VPL methods gather each from one interleaved
-    /// subset of the pass's VPLs.
-    #[arg(long, default_value_t = 1)]
-    samples_per_pass: u32,
+    /// subset of the pass's VPLs (default: the scene's, else chosen per pass with the light
+    /// paths from the measured noise and cost).
+    #[arg(long)]
+    samples_per_pass: Option<u32>,
     /// Render at WxH instead of the scene camera's resolution (same camera and field of view).
     #[arg(long, value_name = "WxH")]
     resolution: Option<wisp::scene::camera::Resolution>,
@@ -156,6 +157,10 @@ struct VplArgs {
     /// plain pi r_k^2).
     #[arg(long, default_value_t = 16)]
     boundary_probes: u32,
+    /// vpl: shoot F times the light paths and keep about one VPL in F, by importance to what
+    /// the camera sees, reweighted (unbiased); 1 keeps every VPL (default: the scene's, else 1).
+    #[arg(long)]
+    oversample: Option<u32>,
 }
 
 impl VplArgs {
@@ -169,6 +174,7 @@ impl VplArgs {
             norm_walks: self.norm_walks,
             visibility_rays: self.visibility_rays,
             boundary_probes: self.boundary_probes,
+            oversample: self.oversample.unwrap_or(1),
         }
     }
 }
@@ -177,12 +183,24 @@ impl VplArgs {
 struct ReferenceArgs {
     /// A scene directory or its scene.toml.
     scene: PathBuf,
-    /// Passes (samples per pixel).
+    /// An unbiased method: pt, or vpl (far less noise at equal time on scenes lit through a
+    /// gap).
+    #[arg(long, value_enum, default_value = "pt")]
+    method: Method,
+    /// Passes.
     #[arg(long, default_value_t = 1024)]
     passes: u32,
     /// Time budget in seconds.
     #[arg(long)]
     time: Option<f64>,
+    /// Light paths per pass (vpl).
+    #[arg(long, default_value_t = DEFAULT_LIGHT_PATHS)]
+    light_paths: u32,
+    /// Camera samples per pixel and pass.
+    #[arg(long, default_value_t = 1)]
+    samples_per_pass: u32,
+    #[command(flatten)]
+    vpl: VplArgs,
     #[command(flatten)]
     common: CommonArgs,
 }
@@ -291,10 +309,11 @@ fn run_render(args: RenderArgs) -> Result<()> {
         passes: args.passes,
         time: args.time,
         light_paths: args.light_paths,
+        samples: args.samples_per_pass,
+        oversample: args.vpl.oversample,
     };
     let config = RenderConfig {
         vpl: args.vpl.options(),
-        samples: args.samples_per_pass,
         shard: args.shard,
         target_error: args.target_error,
         setup_seconds: t_load.elapsed().as_secs_f64(),
@@ -316,9 +335,12 @@ fn run_render(args: RenderArgs) -> Result<()> {
 fn run_reference(args: ReferenceArgs) -> Result<()> {
     let scene = load_scene(&args.scene)?;
     let config = RenderConfig {
-        method: Method::Pt,
+        method: args.method,
         passes: args.passes,
         time: args.time,
+        light_paths: args.light_paths,
+        samples: args.samples_per_pass,
+        vpl: args.vpl.options(),
         ..args.common.config()
     };
     let dir = output::scene_directory(&args.scene);

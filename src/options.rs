@@ -125,6 +125,9 @@ pub struct VplOptions {
     /// `--boundary-probes`: probe rays per VPL correcting kNN areas at edges (`wis-step`; 0
     /// gives the paper's plain `A_y = pi r_k^2`).
     pub boundary_probes: u32,
+    /// `--oversample F` (`vpl`): shoot `F` times the light paths and keep about one VPL in `F`,
+    /// by its importance to what the camera sees, reweighted so the sum stays unbiased (1: off).
+    pub oversample: u32,
 }
 
 impl Default for VplOptions {
@@ -138,6 +141,7 @@ impl Default for VplOptions {
             norm_walks: 64,
             visibility_rays: 4,
             boundary_probes: 16,
+            oversample: 1,
         }
     }
 }
@@ -158,6 +162,9 @@ impl VplOptions {
         }
         if self.visibility_rays == 0 {
             bail!("--visibility-rays must be at least 1");
+        }
+        if self.oversample == 0 {
+            bail!("--oversample must be at least 1 (1 keeps every VPL)");
         }
         if self.normalize == Normalize::Object && self.norm_walks == 0 {
             bail!("--normalize object needs --norm-walks of at least 1 (0 walks measure nothing)");

@@ -24,6 +24,8 @@ pub struct RayCounts {
     pub density: u64,
     /// Rays of the normalisations (`--normalize escape` samples, `object` walks).
     pub normalize: u64,
+    /// Shadow rays measuring VPL importance for resampling (`vpl --oversample`).
+    pub resample: u64,
 }
 
 impl RayCounts {
@@ -37,6 +39,7 @@ impl RayCounts {
             + self.visibility
             + self.normalize
             + self.density
+            + self.resample
     }
 }
 
@@ -50,6 +53,7 @@ impl AddAssign for RayCounts {
         self.visibility += o.visibility;
         self.normalize += o.normalize;
         self.density += o.density;
+        self.resample += o.resample;
     }
 }
 

@@ -112,6 +112,21 @@ fn interleaved_subsets_keep_the_estimators_converging() {
         rel.iter().all(|r| r.abs() < 0.01),
         "vpl with 8 samples per pass: indirect mean off by {rel:?}"
     );
+    // Resampling VPLs by their importance to the camera, reweighted, stays unbiased too.
+    let resampled = {
+        let mut config = RenderConfig {
+            samples: 4,
+            ..Run::new(Method::Vpl, 128, 256).seed(29).config()
+        };
+        config.vpl.oversample = 8;
+        wisp::render::render(&scene, &config).unwrap()
+    };
+    let rel = indirect_error(&resampled, expected);
+    assert!(
+        rel.iter().all(|r| r.abs() < 0.01),
+        "vpl --oversample 8: indirect mean off by {rel:?}"
+    );
+    assert!(resampled.stats.rays.resample > 0);
     let closed = scene_at("cornell-closed-point", 32);
     let expected = pt_indirect_mean(&closed, 4096);
     let wis = interleaved(&closed, Method::WisPath, 4);

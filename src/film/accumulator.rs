@@ -267,6 +267,38 @@ impl Accumulator {
         })
     }
 
+    /// The noise of the plain part and of the weighted part apart, as their shares of the
+    /// relMSE estimate of [`Accumulator::noise`] (each part's half difference divided by the
+    /// whole image's `f^2 + eps`); `None` before both halves have a pass.
+    pub fn noise_parts(&self) -> Option<[f64; 2]> {
+        let [p0, p1] = [self.halves[0].passes, self.halves[1].passes];
+        if p0 == 0 || p1 == 0 {
+            return None;
+        }
+        let [a, b] = &self.halves;
+        let weighted = |h: &HalfSums, i: usize, c: usize| {
+            let d = h.denominator[i];
+            if d > 0.0 {
+                h.numerator[i][c] / d
+            } else {
+                0.0
+            }
+        };
+        let mut parts = [0.0f64; 2];
+        let n = a.denominator.len();
+        for i in 0..n {
+            let f = self.pixel(i, &[0, 1], p0 + p1);
+            for c in 0..3 {
+                let scale = 4.0 * ((f[c] as f64).powi(2) + RELMSE_EPSILON);
+                let plain = a.direct[i][c] / p0 as f64 - b.direct[i][c] / p1 as f64;
+                parts[0] += plain * plain / scale;
+                let w = weighted(a, i, c) - weighted(b, i, c);
+                parts[1] += w * w / scale;
+            }
+        }
+        Some(parts.map(|v| v / (3 * n).max(1) as f64))
+    }
+
     /// The relMSE of the image estimated from its halves ([`Accumulator::noise`]); infinite
     /// before both halves have a pass.
     pub fn relmse_estimate(&self) -> f64 {

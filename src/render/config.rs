@@ -27,6 +27,9 @@ pub struct RenderConfig {
     /// Camera samples per pixel and pass; the VPL methods gather each from one interleaved
     /// subset of the pass's VPLs.
     pub samples: u32,
+    /// Choose `samples` and `light_paths` per pass from the measured noise and cost
+    /// ([`super::allocate`]) instead of using the fixed ones.
+    pub auto_allocate: bool,
     pub seed: u64,
     /// Worker threads (0: all cores).
     pub threads: usize,
@@ -52,6 +55,7 @@ impl Default for RenderConfig {
             time: None,
             light_paths: DEFAULT_LIGHT_PATHS,
             samples: 1,
+            auto_allocate: false,
             seed: 0,
             threads: 0,
             backend: BackendKind::Embree,
@@ -72,11 +76,17 @@ pub struct Requested {
     pub passes: Option<u32>,
     pub time: Option<f64>,
     pub light_paths: Option<u32>,
+    pub samples: Option<u32>,
+    pub oversample: Option<u32>,
 }
 
 impl RenderConfig {
     /// `self` with what `requested` sets, else what the scene's `[render]` table sets, else
     /// the built-in defaults (`pt`, [`DEFAULT_PASSES`], no time limit, [`DEFAULT_LIGHT_PATHS`]).
+    ///
+    /// Where neither says how many light paths or samples a pass gets, the render allocates
+    /// them itself ([`super::allocate`]), except for a shard, whose passes must be those of
+    /// every other shard.
     ///
     /// A requested time is a budget that no default pass count cuts short: `--time S` alone
     /// renders for about `S` seconds whatever the scene's `passes` says; `--passes` and
@@ -89,9 +99,18 @@ impl RenderConfig {
             .or(scene.passes)
             .or(until_time(scene.time))
             .unwrap_or(DEFAULT_PASSES);
+        let fixed = requested.light_paths.or(scene.light_paths).is_some()
+            || requested.samples.or(scene.samples).is_some();
+        let mut vpl = self.vpl.clone();
+        if let Some(f) = requested.oversample.or(scene.oversample) {
+            vpl.oversample = f;
+        }
         RenderConfig {
             method: requested.method.or(scene.method).unwrap_or(Method::Pt),
             passes,
+            samples: requested.samples.or(scene.samples).unwrap_or(self.samples),
+            auto_allocate: !fixed && self.shard.is_none(),
+            vpl,
             time: requested.time.or(scene.time),
             light_paths: requested
                 .light_paths
@@ -205,6 +224,7 @@ mod tests {
             passes: Some(64),
             light_paths: Some(512),
             time: Some(10.0),
+            ..RenderDefaults::default()
         };
         let from_scene = RenderConfig::default().resolve(Requested::default(), &scene);
         assert_eq!(
@@ -216,6 +236,8 @@ mod tests {
             ),
             (Method::WisStep, 64, 512, Some(10.0))
         );
+        // The scene fixes the light paths: no automatic allocation.
+        assert!(!from_scene.auto_allocate);
         // A time alone is not cut short by the scene's pass count.
         let timed = Requested {
             time: Some(30.0),
@@ -230,17 +252,32 @@ mod tests {
             passes: Some(3),
             time: Some(1.0),
             light_paths: Some(7),
+            samples: Some(2),
+            oversample: Some(4),
         };
         let given = RenderConfig::default().resolve(requested, &scene);
         assert_eq!(
             (given.method, given.passes, given.light_paths, given.time),
             (Method::Vpl, 3, 7, Some(1.0))
         );
+        assert_eq!((given.samples, given.vpl.oversample), (2, 4));
+        assert!(!given.auto_allocate);
         let bare =
             RenderConfig::default().resolve(Requested::default(), &RenderDefaults::default());
         assert_eq!(
             (bare.method, bare.passes, bare.light_paths, bare.time),
             (Method::Pt, DEFAULT_PASSES, DEFAULT_LIGHT_PATHS, None)
+        );
+        // Nothing fixes the allocation: the render chooses it, unless it is a shard.
+        assert!(bare.auto_allocate);
+        let shard = RenderConfig {
+            shard: Some(crate::options::Shard { index: 0, count: 2 }),
+            ..RenderConfig::default()
+        };
+        assert!(
+            !shard
+                .resolve(Requested::default(), &RenderDefaults::default())
+                .auto_allocate
         );
     }
 }

@@ -8,6 +8,7 @@
 //! insides and nothing of references: an [`Observer`] sees the film after every pass (the
 //! report layer's error-against-time records are one).
 
+pub mod allocate;
 pub mod config;
 pub mod progress;
 pub mod shard;
@@ -132,6 +133,7 @@ fn run(
             accumulator: &passes.accumulator,
             pass_means: passes.pass_means,
             pass_density: passes.pass_density,
+            allocations: passes.decisions,
             build_seconds,
             render_seconds: passes.seconds,
         }),
@@ -146,6 +148,8 @@ struct Passes {
     pass_means: Vec<PassMeans>,
     /// Mean of `D` over the shading points of each pass (weighted methods).
     pass_density: Vec<f64>,
+    /// The automatic allocations chosen (with `config.auto_allocate`).
+    decisions: Vec<allocate::Decision>,
     seconds: f64,
 }
 
@@ -166,8 +170,19 @@ impl Passes {
             counters: Counters::default(),
             pass_means: Vec::new(),
             pass_density: Vec::new(),
+            decisions: Vec::new(),
             seconds: 0.0,
         };
+        let kind = allocate::Kind::of(config.method);
+        let mut allocation = match config.auto_allocate {
+            true => allocate::pilot(kind),
+            false => allocate::Allocation {
+                samples: config.samples,
+                light_paths: config.light_paths,
+            },
+        };
+        // Camera samples and light paths of the passes done, for the allocation model.
+        let (mut samples_done, mut light_paths_done) = (0.0, 0.0);
         let mut samples = vec![PixelSample::default(); w as usize * h as usize];
         let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
         let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
@@ -177,12 +192,38 @@ impl Passes {
             for pass in (0..config.passes).filter(|&p| owned(p)) {
                 let pass_start = t_render.elapsed().as_secs_f64();
                 let before = out.counters;
+                let done = out.accumulator.passes();
+                if config.auto_allocate && allocate::replans_at(done) {
+                    if let Some(noise) = out.accumulator.noise_parts() {
+                        let rays = &out.counters.rays;
+                        let measured = allocate::Measured {
+                            pixels: (w * h) as f64,
+                            samples: samples_done,
+                            light_paths: light_paths_done,
+                            camera_rays: (rays.camera
+                                + rays.bounce
+                                + rays.shadow_direct
+                                + rays.normalize) as f64,
+                            gather_rays: rays.shadow_vpl as f64,
+                            shooting_rays: (rays.shoot
+                                + rays.visibility
+                                + rays.density
+                                + rays.resample) as f64,
+                            noise,
+                        };
+                        let decision = allocate::decide(&measured, kind, pass);
+                        allocation = decision.allocation;
+                        out.decisions.push(decision);
+                    }
+                }
                 let spec = PassSpec {
                     seed: config.seed,
                     index: pass,
-                    light_paths: config.light_paths,
-                    samples: config.samples,
+                    light_paths: allocation.light_paths,
+                    samples: allocation.samples,
                 };
+                samples_done += spec.samples as f64;
+                light_paths_done += spec.light_paths as f64;
                 let pixel_estimator = estimator.begin_pass(ctx, &spec, &mut out.counters);
                 let results: Vec<(Vec<PixelSample>, Counters)> = tiles
                     .par_iter()

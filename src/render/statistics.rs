@@ -53,6 +53,8 @@ pub struct Stats {
     pub pass_density: Vec<f64>,
     /// Image means of each pass's samples (for unweighted methods: independent estimates).
     pub pass_means: Vec<PassMeans>,
+    /// The automatic allocations the render chose, with the model's figures (`auto_allocate`).
+    pub allocations: Vec<super::allocate::Decision>,
     /// Peak resident memory of the process when the render finished (Linux), bytes.
     pub peak_memory_bytes: Option<u64>,
     /// Bytes per VPL with the fields the plan keeps (VPL methods).
@@ -109,6 +111,7 @@ pub struct Finished<'a> {
     pub accumulator: &'a Accumulator,
     pub pass_means: Vec<PassMeans>,
     pub pass_density: Vec<f64>,
+    pub allocations: Vec<super::allocate::Decision>,
     pub build_seconds: f64,
     pub render_seconds: f64,
 }
@@ -165,6 +168,7 @@ pub fn assemble(f: Finished) -> Stats {
         escaped_share: measured(counters.escaped_sum),
         pass_density: f.pass_density,
         pass_means: f.pass_means,
+        allocations: f.allocations,
         peak_memory_bytes: peak_memory(),
         vpl_bytes: uses_vpls.then_some(f.plan.vpl_bytes),
         plan: Some(f.plan),

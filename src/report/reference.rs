@@ -1,10 +1,14 @@
-//! Converged path-traced references, stored beside each scene with their measured noise.
+//! Converged references, stored beside each scene with their measured noise.
 //!
 //! `scenes/<name>/reference.exr` holds the image and `reference.json` the settings and a noise
 //! estimate from two independent halves (even and odd passes): for an unbiased estimator the
-//! squared difference of the halves over four estimates the variance of the full image.
+//! squared difference of the halves over four estimates the variance of the full image. A
+//! reference is rendered by an unbiased method only: the path tracer, or the unclamped VPL sum,
+//! which on scenes lit through a gap (`cornell-occluded`, `ajar-door`) reaches a given noise
+//! ten times sooner.
 
 use crate::film::{write_atomically, Image};
+use crate::options::Method;
 use crate::render::{render, RenderConfig};
 use crate::scene::Scene;
 use anyhow::Result;
@@ -32,6 +36,19 @@ pub struct ReferenceInfo {
     pub relmse_estimate: f64,
     /// Root mean squared per-pixel standard error.
     pub pixel_rms_standard_error: f64,
+    /// Light paths per pass (VPL references; 0 for `pt`).
+    #[serde(default)]
+    pub light_paths: u32,
+    /// Camera samples per pixel and pass.
+    #[serde(default = "one")]
+    pub samples_per_pass: u32,
+    /// The version of wisp that rendered it.
+    #[serde(default)]
+    pub version: String,
+}
+
+fn one() -> u32 {
+    1
 }
 
 /// The reference of the scene at `scene_path` (a directory or its `scene.toml`): `explicit`
@@ -109,10 +126,22 @@ pub fn check_matches(exr: &Path, scene: &Scene) -> Result<()> {
     Ok(())
 }
 
-/// Renders a `pt` reference of `scene` into `dir` and returns a one-line summary.
+/// Renders a reference of `scene` into `dir` and returns a one-line summary. The method must
+/// be unbiased (`pt`, or `vpl` without `--clamp`).
 pub fn render_reference(scene: &Scene, config: &RenderConfig, dir: &Path) -> Result<String> {
     let exr = dir.join("reference.exr");
     let json = dir.join("reference.json");
+    let unbiased = match config.method {
+        Method::Pt => true,
+        Method::Vpl => config.vpl.clamp.is_none(),
+        _ => false,
+    };
+    if !unbiased {
+        anyhow::bail!(
+            "a reference needs an unbiased method (pt, or vpl without --clamp), not {}",
+            config.method.name()
+        );
+    }
     if config.passes < 2 {
         anyhow::bail!("a reference needs at least two passes (its noise comes from two halves)");
     }
@@ -136,6 +165,13 @@ pub fn render_reference(scene: &Scene, config: &RenderConfig, dir: &Path) -> Res
         mean_standard_error: mean_se,
         relmse_estimate: relmse,
         pixel_rms_standard_error: noise.pixel_rms_standard_error,
+        light_paths: if config.method.uses_vpls() {
+            config.light_paths
+        } else {
+            0
+        },
+        samples_per_pass: config.samples,
+        version: env!("CARGO_PKG_VERSION").into(),
     };
     out.image.write_exr(&exr)?;
     let text = serde_json::to_string_pretty(&info)?;

@@ -51,6 +51,10 @@ pub struct RenderDefaults {
     pub passes: Option<u32>,
     pub light_paths: Option<u32>,
     pub time: Option<f64>,
+    /// Camera samples per pixel and pass; with `light_paths`, a fixed allocation.
+    pub samples: Option<u32>,
+    /// `vpl --oversample F`.
+    pub oversample: Option<u32>,
 }
 
 /// A point on a surface, found by a ray.

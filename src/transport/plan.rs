@@ -34,6 +34,9 @@ pub struct Plan {
     pub escape_rays: bool,
     /// Per-object gathering walks (`--normalize object`).
     pub object_walks: bool,
+    /// Oversampled light paths whose VPLs are resampled by their importance to the camera
+    /// (`vpl --oversample F`, F > 1).
+    pub resample: bool,
     pub left_out: Vec<LeftOut>,
 }
 
@@ -57,6 +60,7 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
             && options.gather_model == GatherModel::ContinueOccluded,
         escape_rays: weighted,
         object_walks: weighted && options.normalize == Normalize::Object,
+        resample: method == Method::Vpl && options.oversample > 1,
         left_out: Vec::new(),
     };
     let mut leave = |on: bool, what: &str, why: String| {
@@ -109,6 +113,11 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         plan.object_walks,
         "per-object gathering walks",
         "only --normalize object needs them".into(),
+    );
+    leave(
+        plan.resample,
+        "VPL resampling by importance to the camera",
+        "only vpl --oversample F with F > 1 uses it".into(),
     );
     plan
 }

@@ -90,20 +90,25 @@ impl VplSet {
             let j = (rng.next_u32() as usize) % (i + 1);
             order.swap(i, j);
         }
-        fn permute<T: Copy>(v: &mut Vec<T>, order: &[usize]) {
+        self.retain(&order);
+    }
+
+    /// Keeps the VPLs `indices`, in that order.
+    pub fn retain(&mut self, indices: &[usize]) {
+        fn pick<T: Copy>(v: &mut Vec<T>, indices: &[usize]) {
             if !v.is_empty() {
-                *v = order.iter().map(|&i| v[i]).collect();
+                *v = indices.iter().map(|&i| v[i]).collect();
             }
         }
-        permute(&mut self.position, &order);
-        permute(&mut self.normal, &order);
-        permute(&mut self.target, &order);
-        permute(&mut self.power, &order);
-        permute(&mut self.material, &order);
-        permute(&mut self.bounce, &order);
-        permute(&mut self.w_in, &order);
-        permute(&mut self.ratio, &order);
-        permute(&mut self.area, &order);
+        pick(&mut self.position, indices);
+        pick(&mut self.normal, indices);
+        pick(&mut self.target, indices);
+        pick(&mut self.power, indices);
+        pick(&mut self.material, indices);
+        pick(&mut self.bounce, indices);
+        pick(&mut self.w_in, indices);
+        pick(&mut self.ratio, indices);
+        pick(&mut self.area, indices);
     }
 
     /// Appends the VPLs of `other` (shot with the same settings).

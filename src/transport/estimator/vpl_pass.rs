@@ -22,6 +22,7 @@ use crate::transport::normalize::{
     escaped_share, object_coverage, visible_points, VisiblePoints, VISIBLE_GRID,
 };
 use crate::transport::plan::Plan;
+use crate::transport::resample;
 use crate::transport::shoot::{shoot, ShootSettings};
 use crate::transport::vpl_set::VplSet;
 use crate::transport::{Context, PixelEstimator, Worker};
@@ -29,13 +30,18 @@ use glam::Vec3;
 use std::sync::OnceLock;
 use std::time::Instant;
 
+/// The distance bound of the resampling importance, as a share of the scene diagonal.
+const RESAMPLE_DISTANCE: f32 = 0.05;
+
 /// A VPL method: its weighting, options and plan.
 pub struct VplEstimator<W> {
     pub weighting: W,
     pub options: VplOptions,
     pub plan: Plan,
-    /// Camera-visible points per object, found once (`--normalize object`).
+    /// Camera-visible points per object, found once (`--normalize object`, resampling).
     visible: OnceLock<VisiblePoints>,
+    /// The same points with their normals facing the eye, for resampling.
+    probes: OnceLock<Vec<(Vec3, Vec3)>>,
 }
 
 impl<W: Weighting> VplEstimator<W> {
@@ -46,6 +52,7 @@ impl<W: Weighting> VplEstimator<W> {
             options,
             plan,
             visible: OnceLock::new(),
+            probes: OnceLock::new(),
         }
     }
 }
@@ -92,8 +99,13 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
     ) -> Box<dyn PixelEstimator + 'a> {
         let (seed, pass) = (spec.seed, spec.index);
         let t = Instant::now();
+        let oversample = if self.plan.resample {
+            self.options.oversample
+        } else {
+            1
+        };
         let settings = ShootSettings {
-            light_paths: spec.light_paths,
+            light_paths: spec.light_paths.saturating_mul(oversample),
             fields: self.plan.vpl_fields,
             model: self.options.gather_model,
             visibility_rays: if self.plan.visibility_rays {
@@ -103,6 +115,20 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
             },
         };
         let mut vpls = shoot(ctx, &settings, seed, pass, counters);
+        if oversample > 1 {
+            let points = self.probes.get_or_init(|| {
+                let visible = self
+                    .visible
+                    .get_or_init(|| visible_points(ctx, VISIBLE_GRID, seed));
+                resample::probe_points(visible)
+            });
+            let salt = resample::salt(seed, pass);
+            let d_min = RESAMPLE_DISTANCE * ctx.scene.diagonal();
+            let importance = resample::importance(ctx, &vpls, points, d_min, salt);
+            counters.rays.resample += (vpls.len() * resample::PROBES) as u64;
+            let keep = resample::keep_probabilities(&importance, 1.0 / oversample as f64);
+            resample::resample(&mut vpls, &keep, salt);
+        }
         counters.vpls += vpls.len() as u64;
         counters.seconds_shoot += t.elapsed().as_secs_f64();
         self.weighting.prepare(ctx, &mut vpls, seed, pass, counters);
