@@ -795,8 +795,9 @@ def make_scenes():
               CORNELL_CAMERA)
     cornell_base(s)
     # The default render (`wisp` with no arguments renders this scene, built into the binary):
-    # the best method, for about ten seconds.
-    s.render = [("method", '"wis-step"'), ("passes", "64"), ("light_paths", "512"), ("time", "10.0")]
+    # the best method, for about ten seconds. Here that is the path tracer: every VPL method's
+    # error at 1 to 30 s is higher (README, "Equal time").
+    s.render = [("method", '"pt"'), ("time", "10.0")]
     scenes.append(s)
 
     s = Scene("cornell-empty",

@@ -153,8 +153,10 @@ pub fn decide(m: &Measured, kind: Kind, from_pass: u32) -> Decision {
     let mut light_paths =
         ((ratio * samples as f64).round() as u32).clamp(*LIGHT_PATHS.start(), *LIGHT_PATHS.end());
     if kind == Kind::Weighted && light_paths < WEIGHTED_LIGHT_PATHS {
+        // More light paths than the ray budget of a pass allows: the pass grows, and keeps the
+        // model's ratio of light paths to camera samples.
         light_paths = WEIGHTED_LIGHT_PATHS;
-        samples = clamp_samples((budget - b * light_paths as f64) / a);
+        samples = clamp_samples(light_paths as f64 / ratio);
     }
     let allocation = Allocation {
         samples,
@@ -244,7 +246,12 @@ mod tests {
     fn weighted_methods_keep_enough_light_paths_per_pass() {
         let d = decide(&measured([1e-2, 1e-5]), Kind::Weighted, 2);
         assert_eq!(d.allocation.light_paths, WEIGHTED_LIGHT_PATHS);
-        assert!(d.allocation.samples >= 1);
+        // At the model's ratio: the pass grows rather than starving the camera samples.
+        let s = d.allocation.samples as f64;
+        assert!(
+            (WEIGHTED_LIGHT_PATHS as f64 / s / d.ratio - 1.0).abs() < 0.1,
+            "{s}"
+        );
         let plain = decide(&measured([1e-2, 1e-5]), Kind::Vpls, 2);
         assert!(plain.allocation.light_paths < WEIGHTED_LIGHT_PATHS);
     }
