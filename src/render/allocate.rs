@@ -127,6 +127,29 @@ pub fn decide(m: &Measured, kind: Kind, from_pass: u32) -> Decision {
     let b = (m.gather_rays + CAMERA_RAY_COST * m.shooting_rays) / m.light_paths.max(1.0);
     let budget = RAYS_PER_PIXEL * pixels;
     let clamp_samples = |s: f64| (s.round() as u32).clamp(*SAMPLES.start(), *SAMPLES.end());
+    if vpls && k_i > 0.0 && a > 0.0 && b > 0.0 && !(v_d > 0.0) {
+        // A noiseless plain part (nothing the camera sees is lit directly, as behind a door
+        // ajar): one camera sample per pass, and the rest of the pass to light paths.
+        let light_paths = (((budget - a) / b).round().max(0.0) as u32)
+            .clamp(*LIGHT_PATHS.start(), *LIGHT_PATHS.end())
+            .max(if kind == Kind::Weighted {
+                WEIGHTED_LIGHT_PATHS
+            } else {
+                0
+            });
+        let allocation = Allocation {
+            samples: 1,
+            light_paths,
+        };
+        return Decision {
+            from_pass,
+            allocation,
+            v_d,
+            k_i,
+            ratio: f64::INFINITY,
+            predicted_relmse: predict(m, v_d, k_i, allocation, vpls),
+        };
+    }
     if !(vpls && v_d > 0.0 && k_i > 0.0 && a > 0.0 && b > 0.0) {
         let light_paths = match kind {
             Kind::Weighted => WEIGHTED_LIGHT_PATHS,
@@ -254,6 +277,20 @@ mod tests {
         );
         let plain = decide(&measured([1e-2, 1e-5]), Kind::Vpls, 2);
         assert!(plain.allocation.light_paths < WEIGHTED_LIGHT_PATHS);
+    }
+
+    #[test]
+    fn a_noiseless_plain_part_gives_the_pass_to_light_paths() {
+        let m = measured([0.0, 1e-3]);
+        let d = decide(&m, Kind::Vpls, 2);
+        assert_eq!(d.allocation.samples, 1);
+        let a = CAMERA_RAY_COST * m.camera_rays / m.samples;
+        let b = (m.gather_rays + CAMERA_RAY_COST * m.shooting_rays) / m.light_paths;
+        let rays = a + b * d.allocation.light_paths as f64;
+        assert!(
+            (rays / (RAYS_PER_PIXEL * m.pixels) - 1.0).abs() < 0.02,
+            "{rays}"
+        );
     }
 
     #[test]
