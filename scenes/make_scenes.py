@@ -875,8 +875,9 @@ def make_scenes():
               "black back); only the ceiling above it does.",
               CORNELL_CAMERA)
     cornell_base(s, light=LIGHT_UP)
-    # Lit through a gap: the unbiased VPL sum wins here at every budget (README, "Equal time").
-    s.render = [("method", '"vpl"')]
+    # Lit through a gap: the VPL sum wins here at every budget (README, "Equal time"); a clamp
+    # at 1% of the diagonal trades a corner darkening of about 1% for bounded noise.
+    s.render = [("method", '"vpl"'), ("clamp", "0.01")]
     scenes.append(s)
 
     s = Scene("cornell-closed",
@@ -924,8 +925,9 @@ def make_scenes():
                 (300.0, 420.0, 623.0), (300.0, 494.0, 920.0), (230.0, 494.0, 850.0),
                 (370.0, 494.0, 990.0)]
     s.check = check_ajar_door
-    # Most light paths die in the back room: oversample them and keep the VPLs the camera sees.
-    s.render = [("method", '"vpl"'), ("oversample", "64")]
+    # Most light paths die in the back room: oversample them and keep the VPLs the camera sees
+    # (and clamp, as in cornell-occluded).
+    s.render = [("method", '"vpl"'), ("oversample", "64"), ("clamp", "0.01")]
     scenes.append(s)
     return scenes + make_stiff_scenes()
 

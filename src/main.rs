@@ -311,6 +311,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
         light_paths: args.light_paths,
         samples: args.samples_per_pass,
         oversample: args.vpl.oversample,
+        clamp: args.vpl.clamp,
     };
     let config = RenderConfig {
         vpl: args.vpl.options(),

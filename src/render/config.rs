@@ -78,6 +78,7 @@ pub struct Requested {
     pub light_paths: Option<u32>,
     pub samples: Option<u32>,
     pub oversample: Option<u32>,
+    pub clamp: Option<f32>,
 }
 
 impl RenderConfig {
@@ -104,6 +105,9 @@ impl RenderConfig {
         let mut vpl = self.vpl.clone();
         if let Some(f) = requested.oversample.or(scene.oversample) {
             vpl.oversample = f;
+        }
+        if let Some(c) = requested.clamp.or(scene.clamp) {
+            vpl.clamp = Some(c);
         }
         RenderConfig {
             method: requested.method.or(scene.method).unwrap_or(Method::Pt),
@@ -254,13 +258,17 @@ mod tests {
             light_paths: Some(7),
             samples: Some(2),
             oversample: Some(4),
+            clamp: Some(0.5),
         };
         let given = RenderConfig::default().resolve(requested, &scene);
         assert_eq!(
             (given.method, given.passes, given.light_paths, given.time),
             (Method::Vpl, 3, 7, Some(1.0))
         );
-        assert_eq!((given.samples, given.vpl.oversample), (2, 4));
+        assert_eq!(
+            (given.samples, given.vpl.oversample, given.vpl.clamp),
+            (2, 4, Some(0.5))
+        );
         assert!(!given.auto_allocate);
         let bare =
             RenderConfig::default().resolve(Requested::default(), &RenderDefaults::default());

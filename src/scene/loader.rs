@@ -240,6 +240,17 @@ fn check_render_defaults(r: &RenderDefaults, label: &str) -> Result<()> {
             bail!("{label}: render.time must be a positive number of seconds, got {t}");
         }
     }
+    if r.samples == Some(0) {
+        bail!("{label}: render.samples must be at least 1");
+    }
+    if r.oversample == Some(0) {
+        bail!("{label}: render.oversample must be at least 1");
+    }
+    if let Some(c) = r.clamp {
+        if !(c.is_finite() && c >= 0.0) {
+            bail!("{label}: render.clamp must be a non-negative fraction of the diagonal, got {c}");
+        }
+    }
     Ok(())
 }
 

@@ -55,6 +55,8 @@ pub struct RenderDefaults {
     pub samples: Option<u32>,
     /// `vpl --oversample F`.
     pub oversample: Option<u32>,
+    /// `vpl --clamp c` (biased).
+    pub clamp: Option<f32>,
 }
 
 /// A point on a surface, found by a ray.

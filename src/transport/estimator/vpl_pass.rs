@@ -44,6 +44,35 @@ pub struct VplEstimator<W> {
     probes: OnceLock<Vec<(Vec3, Vec3)>>,
 }
 
+impl<W> VplEstimator<W> {
+    /// The camera-visible points, found on first use.
+    fn visible(&self, ctx: &Context, seed: u64) -> &VisiblePoints {
+        self.visible
+            .get_or_init(|| visible_points(ctx, VISIBLE_GRID, seed))
+    }
+
+    /// Keeps about one VPL in `oversample` of `vpls`, by importance to the camera-visible
+    /// points, reweighted ([`resample`]).
+    fn resample(
+        &self,
+        ctx: &Context,
+        vpls: &mut VplSet,
+        oversample: u32,
+        spec: &PassSpec,
+        counters: &mut Counters,
+    ) {
+        let points = self
+            .probes
+            .get_or_init(|| resample::probe_points(self.visible(ctx, spec.seed)));
+        let salt = resample::salt(spec.seed, spec.index);
+        let d_min = RESAMPLE_DISTANCE * ctx.scene.diagonal();
+        let importance = resample::importance(ctx, vpls, points, d_min, salt);
+        counters.rays.resample += (vpls.len() * resample::PROBES) as u64;
+        let keep = resample::keep_probabilities(&importance, 1.0 / oversample as f64);
+        resample::resample(vpls, &keep, salt);
+    }
+}
+
 impl<W: Weighting> VplEstimator<W> {
     /// The method of `weighting` with its options and plan.
     pub fn new(weighting: W, options: VplOptions, plan: Plan) -> Self {
@@ -116,18 +145,7 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
         };
         let mut vpls = shoot(ctx, &settings, seed, pass, counters);
         if oversample > 1 {
-            let points = self.probes.get_or_init(|| {
-                let visible = self
-                    .visible
-                    .get_or_init(|| visible_points(ctx, VISIBLE_GRID, seed));
-                resample::probe_points(visible)
-            });
-            let salt = resample::salt(seed, pass);
-            let d_min = RESAMPLE_DISTANCE * ctx.scene.diagonal();
-            let importance = resample::importance(ctx, &vpls, points, d_min, salt);
-            counters.rays.resample += (vpls.len() * resample::PROBES) as u64;
-            let keep = resample::keep_probabilities(&importance, 1.0 / oversample as f64);
-            resample::resample(&mut vpls, &keep, salt);
+            self.resample(ctx, &mut vpls, oversample, spec, counters);
         }
         counters.vpls += vpls.len() as u64;
         counters.seconds_shoot += t.elapsed().as_secs_f64();
@@ -135,9 +153,7 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
         let coverage = match self.weighting.walk_model(&vpls) {
             Some(model) if self.plan.object_walks => {
                 let t = Instant::now();
-                let points = self
-                    .visible
-                    .get_or_init(|| visible_points(ctx, VISIBLE_GRID, seed));
+                let points = self.visible(ctx, seed);
                 let walks = self.options.norm_walks;
                 let c = object_coverage(ctx, points, walks, model, seed, pass, counters);
                 counters.seconds_normalize += t.elapsed().as_secs_f64();
