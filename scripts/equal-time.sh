@@ -30,9 +30,12 @@ run cornell-box --method pt --samples-per-pass 1
 run cornell-box
 run cornell-occluded --method vpl --light-paths 256 --samples-per-pass 1
 run cornell-occluded --method vpl --light-paths 256 --samples-per-pass 8
+# Automatic allocation, without and with the clamp of the scene's default.
+run cornell-occluded --method vpl --clamp 0
 run cornell-occluded
 # Resampling by importance to the camera, where most VPLs are invisible.
-run ajar-door --method vpl --light-paths 256 --samples-per-pass 1
-run ajar-door --method vpl --oversample 1
+run ajar-door --method vpl --light-paths 256 --samples-per-pass 1 --clamp 0 --oversample 1
+run ajar-door --method vpl --clamp 0 --oversample 1
+run ajar-door --method vpl --clamp 0
 run ajar-door
 run ajar-door --method pt

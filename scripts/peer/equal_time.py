@@ -400,7 +400,9 @@ def main(argv):
                 eff = (m_rel * m_s) / (w_rel * w_s) if w_rel else None
                 put(f"{ck}.ratio", fmt(ratio, 4) if ratio is None else f"{ratio:.4f}")
                 put(f"{ck}.ratio_x_s", fmt(eff, 4) if eff is None else f"{eff:.4f}")
-                if w_s is not None and w_s < 0.9 * T:
+                # wisp ends within about half a pass of T; far earlier means a pass limit.
+                pass_s = w_s / max(w.get("passes") or 1, 1) if w_s is not None else 0.0
+                if w_s is not None and w_s < T - pass_s:
                     log(f"warning: {name}: wisp stopped after {w_s:.2f} s < T = {T:g} s "
                         f"({w.get('passes')} passes): --passes in --wisp-args?")
                 rows.append((T, spp, m_s, m_rel, cs, w, w_s, w_rel, ratio, eff))
@@ -429,8 +431,8 @@ def main(argv):
             print("| " + " | ".join(cells) + " |")
         print()
         print("ratio = Mitsuba relMSE / wisp relMSE at the same requested T (> 1: wisp wins); "
-              "ratio x s = the same for relMSE x actual seconds (wisp stops after the pass that "
-              "exceeds T). Seconds: Mitsuba mi.render() + numpy after warm-up; wisp stats.json "
+              "ratio x s = the same for relMSE x actual seconds (wisp ends within about half a "
+              "pass of T). Seconds: Mitsuba mi.render() + numpy after warm-up; wisp stats.json "
               "phases.render.")
         print()
         sys.stdout.flush()
