@@ -77,7 +77,10 @@ fn stats_json_has_phases_and_rays() {
             "phase {phase}"
         );
     }
-    assert_eq!(json["rays"]["camera"].as_u64().unwrap(), 256 * 256);
+    // One camera ray per camera sample: the pilot allocation's samples in the one pass.
+    let samples = json["allocations"][0]["allocation"]["samples"].as_u64().unwrap();
+    assert_eq!(json["allocations"][0]["from_pass"].as_u64(), Some(0));
+    assert_eq!(json["rays"]["camera"].as_u64().unwrap(), 256 * 256 * samples);
     assert!(json["rays"]["shadow_direct"].as_u64().unwrap() > 0);
 }
 
@@ -217,10 +220,22 @@ fn shards_merge_from_the_command_line() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("4 passes"));
+    // Shards use the fixed allocation (one sample per pass unless told), so the whole render
+    // they equal is the one with that allocation.
     let whole = wisp(
         dir.path(),
         &[
-            "render", &scene, "--method", "pt", "--passes", "4", "-o", "w.exr", "--quiet",
+            "render",
+            &scene,
+            "--method",
+            "pt",
+            "--passes",
+            "4",
+            "--samples-per-pass",
+            "1",
+            "-o",
+            "w.exr",
+            "--quiet",
         ],
     );
     assert!(whole.status.success());

@@ -79,6 +79,20 @@ pub struct Decision {
     pub predicted_relmse: f64,
 }
 
+impl Decision {
+    /// The pilot allocation of the first passes, before anything is measured.
+    pub fn pilot(allocation: Allocation) -> Decision {
+        Decision {
+            from_pass: 0,
+            allocation,
+            v_d: 0.0,
+            k_i: 0.0,
+            ratio: 0.0,
+            predicted_relmse: f64::NAN,
+        }
+    }
+}
+
 /// Whether the allocation is planned again before pass `pass` (2, 4, 8, 16, ...).
 pub fn replans_at(pass: u32) -> bool {
     pass >= 2 && pass.is_power_of_two()

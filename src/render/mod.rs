@@ -181,6 +181,9 @@ impl Passes {
                 light_paths: config.light_paths,
             },
         };
+        if config.auto_allocate {
+            out.decisions.push(allocate::Decision::pilot(allocation));
+        }
         // Camera samples and light paths of the passes done, for the allocation model.
         let (mut samples_done, mut light_paths_done) = (0.0, 0.0);
         let mut samples = vec![PixelSample::default(); w as usize * h as usize];
