@@ -78,9 +78,14 @@ fn stats_json_has_phases_and_rays() {
         );
     }
     // One camera ray per camera sample: the pilot allocation's samples in the one pass.
-    let samples = json["allocations"][0]["allocation"]["samples"].as_u64().unwrap();
+    let samples = json["allocations"][0]["allocation"]["samples"]
+        .as_u64()
+        .unwrap();
     assert_eq!(json["allocations"][0]["from_pass"].as_u64(), Some(0));
-    assert_eq!(json["rays"]["camera"].as_u64().unwrap(), 256 * 256 * samples);
+    assert_eq!(
+        json["rays"]["camera"].as_u64().unwrap(),
+        256 * 256 * samples
+    );
     assert!(json["rays"]["shadow_direct"].as_u64().unwrap() > 0);
 }
 
