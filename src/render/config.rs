@@ -18,6 +18,9 @@ pub const DEFAULT_LIGHT_PATHS: u32 = 1024;
 #[derive(Clone, Debug)]
 pub struct RenderConfig {
     pub method: Method,
+    /// Where the method came from: the command line, the scene's `[render]` table (each
+    /// shipped scene names the method that measured best on it), or the built-in default.
+    pub method_origin: &'static str,
     /// Number of passes (one sample per pixel each).
     pub passes: u32,
     /// Wall-clock budget in seconds; the render stops after the pass that exceeds it.
@@ -51,6 +54,7 @@ impl Default for RenderConfig {
     fn default() -> Self {
         RenderConfig {
             method: Method::Pt,
+            method_origin: "the caller",
             passes: DEFAULT_PASSES,
             time: None,
             light_paths: DEFAULT_LIGHT_PATHS,
@@ -109,8 +113,16 @@ impl RenderConfig {
         if let Some(c) = requested.clamp.or(scene.clamp) {
             vpl.clamp = Some(c);
         }
+        let method_origin = match (requested.method, scene.method) {
+            (Some(_), _) => "the command line",
+            (None, Some(_)) => {
+                "the scene's [render] table, which names the method that measured best on it"
+            }
+            (None, None) => "the built-in default (pt: the scene names no method)",
+        };
         RenderConfig {
             method: requested.method.or(scene.method).unwrap_or(Method::Pt),
+            method_origin,
             passes,
             samples: requested.samples.or(scene.samples).unwrap_or(self.samples),
             auto_allocate: !fixed && self.shard.is_none(),

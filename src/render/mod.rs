@@ -261,7 +261,19 @@ impl Passes {
                         .then(|| format!("relMSE estimate {relmse_estimate:.2e}"))
                 });
                 let done = out.accumulator.passes();
-                progress.message(format!("{done} passes {}", message.unwrap_or_default()));
+                let per_pass = match kind {
+                    allocate::Kind::Camera => format!("{} samples", spec.samples),
+                    _ => format!("{} samples, {} light paths", spec.samples, spec.light_paths),
+                };
+                let chosen = if config.auto_allocate {
+                    "chosen"
+                } else {
+                    "fixed"
+                };
+                progress.message(format!(
+                    "{done} passes ({per_pass} per pass, {chosen}), {}",
+                    message.unwrap_or_default()
+                ));
                 progress.tick(seconds);
                 let pass_seconds = seconds - pass_start;
                 if config

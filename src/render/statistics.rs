@@ -15,6 +15,8 @@ use std::collections::BTreeMap;
 pub struct Stats {
     pub scene: String,
     pub method: String,
+    /// Why this method: the command line, the scene's `[render]` table, or the default.
+    pub method_origin: String,
     pub backend: String,
     pub width: u32,
     pub height: u32,
@@ -143,6 +145,7 @@ pub fn assemble(f: Finished) -> Stats {
     Stats {
         scene: scene.name.clone(),
         method: config.method.name().into(),
+        method_origin: config.method_origin.into(),
         backend: format!("{:?}", config.backend).to_lowercase(),
         width: scene.camera.width,
         height: scene.camera.height,
