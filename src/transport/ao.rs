@@ -4,7 +4,17 @@ use super::{Context, PixelEstimator, Worker};
 use crate::film::PixelSample;
 use crate::geometry::facing;
 use crate::sampling::{cosine_hemisphere, Frame};
+use crate::scene::SurfacePoint;
 use glam::Vec3;
+
+/// The surface a jittered camera ray through pixel `(px, py)` hits, and its normal facing the
+/// camera.
+fn first_hit(ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> Option<(SurfacePoint, Vec3)> {
+    let ray = ctx.scene.camera.ray(px, py, worker.rng.uniform2());
+    worker.counters.rays.camera += 1;
+    let (_, x) = ctx.trace(&ray)?;
+    Some((x, facing(x.n, -ray.direction())))
+}
 
 /// Ambient occlusion: the cosine-weighted share of the hemisphere unblocked within `radius`.
 pub struct AmbientOcclusion {
@@ -21,17 +31,12 @@ impl PixelEstimator for AmbientOcclusion {
         _sample: u32,
         worker: &mut Worker,
     ) -> PixelSample {
-        let Worker { rng, counters, .. } = worker;
-        let camera = &ctx.scene.camera;
-        let ray = camera.ray(px, py, rng.uniform2());
-        counters.rays.camera += 1;
-        let Some((_, x)) = ctx.trace(&ray) else {
+        let Some((x, n)) = first_hit(ctx, px, py, worker) else {
             return PixelSample::plain(Vec3::ZERO);
         };
-        let n = facing(x.n, -ray.direction());
-        let wi = Frame::from_z(n).to_world(cosine_hemisphere(rng.uniform2()));
+        let wi = Frame::from_z(n).to_world(cosine_hemisphere(worker.rng.uniform2()));
         let target = x.p + wi * self.radius;
-        counters.rays.shadow_direct += 1;
+        worker.counters.rays.shadow_direct += 1;
         let open = ctx.visible(x.p, n, target, None);
         PixelSample::plain(if open { Vec3::ONE } else { Vec3::ZERO })
     }
@@ -49,12 +54,8 @@ impl PixelEstimator for Normals {
         _sample: u32,
         worker: &mut Worker,
     ) -> PixelSample {
-        let Worker { rng, counters, .. } = worker;
-        let camera = &ctx.scene.camera;
-        let ray = camera.ray(px, py, rng.uniform2());
-        counters.rays.camera += 1;
-        let value = match ctx.trace(&ray) {
-            Some((_, x)) => 0.5 * (facing(x.n, -ray.direction()) + Vec3::ONE),
+        let value = match first_hit(ctx, px, py, worker) {
+            Some((_, n)) => 0.5 * (n + Vec3::ONE),
             None => Vec3::ZERO,
         };
         PixelSample::plain(value)
