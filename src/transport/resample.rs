@@ -83,19 +83,15 @@ pub fn keep_probabilities(importance: &[f64], share: f64) -> Vec<f64> {
     } else {
         (FLOOR * share).min(1.0)
     };
-    let p = |t: f64| -> Vec<f64> {
-        importance
-            .iter()
-            .map(|&u| {
-                if t > 0.0 {
-                    (u / t).clamp(floor, 1.0)
-                } else {
-                    1.0
-                }
-            })
-            .collect()
+    let keep = |u: f64, t: f64| {
+        if t > 0.0 {
+            (u / t).clamp(floor, 1.0)
+        } else {
+            1.0
+        }
     };
-    let kept = |t: f64| p(t).iter().sum::<f64>();
+    let p = |t: f64| -> Vec<f64> { importance.iter().map(|&u| keep(u, t)).collect() };
+    let kept = |t: f64| importance.iter().map(|&u| keep(u, t)).sum::<f64>();
     let max = importance.iter().copied().fold(0.0, f64::max);
     if n == 0 || share >= 1.0 || max <= 0.0 {
         return p(0.0);
