@@ -16,7 +16,7 @@ for scene in cornell-box cornell-occluded; do
              "wis-path continue-occluded escape" "wis-path continue-occluded object" \
              "wis-path no-rr none" "wis-path no-rr escape" "wis-path no-rr object"; do
     set -- $cfg
-    "$wisp" render "$tmp/$scene" --method "$1" --gather-model "$2" --normalize "$3" --passes 16 \
+    "$wisp" render "$tmp/$scene" --method "$1" --gather-model "$2" --normalize "$3" --clamp 0 --passes 16 \
       --light-paths 1024 --seed 5 -o "$tmp/out.exr" --stats "$tmp/s.json" --quiet > /dev/null
     python3 - "$scene" "$cfg" "$tmp/s.json" $ref <<'PY'
 import json, sys
