@@ -25,7 +25,7 @@ r occluded-wis-path      scenes/cornell-occluded --method wis-path --light-paths
 # ... and the remedies of section 3.2.
 r occluded-wis-path-continue scenes/cornell-occluded --method wis-path --light-paths 1024 --passes 4 --gather-model continue-occluded --normalize object
 r occluded-wis-path-object   scenes/cornell-occluded --method wis-path --light-paths 1024 --passes 4 --normalize object
-r ajar-door-vpl          scenes/ajar-door --method vpl      --light-paths 1024 --passes 4 --exposure 4
-r ajar-door-wis-step     scenes/ajar-door --method wis-step --light-paths 1024 --passes 4 --exposure 4
-r ajar-door-wis-path     scenes/ajar-door --method wis-path --light-paths 1024 --passes 4 --gather-model continue-occluded --normalize object --exposure 4
+r ajar-door-vpl          scenes/ajar-door --method vpl      --light-paths 1024 --passes 4
+r ajar-door-wis-step     scenes/ajar-door --method wis-step --light-paths 1024 --passes 4
+r ajar-door-wis-path     scenes/ajar-door --method wis-path --light-paths 1024 --passes 4 --gather-model continue-occluded --normalize object
 echo "wrote $out/*.exr and $out/*.png"
