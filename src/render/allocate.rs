@@ -15,6 +15,7 @@
 //! as the estimates firm up.
 
 use crate::options::Method;
+use crate::stats::RayCounts;
 use serde::Serialize;
 
 /// Ray units a pass costs per pixel: about a quarter of a second per pass on the Cornell box at
@@ -63,6 +64,22 @@ pub struct Measured {
     pub shooting_rays: f64,
     /// relMSE shares of the plain and the VPL part ([`crate::film::Accumulator::noise_parts`]).
     pub noise: [f64; 2],
+}
+
+impl Measured {
+    /// What the counters `rays` of passes with `done = [camera samples, light paths]` per
+    /// pixel in all measured, with the half buffers' `noise`.
+    pub fn new(rays: &RayCounts, pixels: f64, done: [f64; 2], noise: [f64; 2]) -> Measured {
+        Measured {
+            pixels,
+            samples: done[0],
+            light_paths: done[1],
+            camera_rays: (rays.camera + rays.bounce + rays.shadow_direct + rays.normalize) as f64,
+            gather_rays: rays.shadow_vpl as f64,
+            shooting_rays: (rays.shoot + rays.visibility + rays.density + rays.resample) as f64,
+            noise,
+        }
+    }
 }
 
 /// A chosen allocation and the model's reasons.

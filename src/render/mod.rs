@@ -198,22 +198,12 @@ impl Passes {
                 let done = out.accumulator.passes();
                 if config.auto_allocate && allocate::replans_at(done) {
                     if let Some(noise) = out.accumulator.noise_parts() {
-                        let rays = &out.counters.rays;
-                        let measured = allocate::Measured {
-                            pixels: (w * h) as f64,
-                            samples: samples_done,
-                            light_paths: light_paths_done,
-                            camera_rays: (rays.camera
-                                + rays.bounce
-                                + rays.shadow_direct
-                                + rays.normalize) as f64,
-                            gather_rays: rays.shadow_vpl as f64,
-                            shooting_rays: (rays.shoot
-                                + rays.visibility
-                                + rays.density
-                                + rays.resample) as f64,
+                        let measured = allocate::Measured::new(
+                            &out.counters.rays,
+                            (w * h) as f64,
+                            [samples_done, light_paths_done],
                             noise,
-                        };
+                        );
                         let decision = allocate::decide(&measured, kind, pass);
                         allocation = decision.allocation;
                         out.decisions.push(decision);
@@ -260,19 +250,12 @@ impl Passes {
                         .is_finite()
                         .then(|| format!("relMSE estimate {relmse_estimate:.2e}"))
                 });
-                let done = out.accumulator.passes();
-                let per_pass = match kind {
-                    allocate::Kind::Camera => format!("{} samples", spec.samples),
-                    _ => format!("{} samples, {} light paths", spec.samples, spec.light_paths),
-                };
-                let chosen = if config.auto_allocate {
-                    "chosen"
-                } else {
-                    "fixed"
-                };
-                progress.message(format!(
-                    "{done} passes ({per_pass} per pass, {chosen}), {}",
-                    message.unwrap_or_default()
+                progress.message(progress::describe(
+                    out.accumulator.passes(),
+                    &spec,
+                    kind == allocate::Kind::Camera,
+                    config.auto_allocate,
+                    &message.unwrap_or_default(),
                 ));
                 progress.tick(seconds);
                 let pass_seconds = seconds - pass_start;

@@ -8,6 +8,23 @@ use std::sync::atomic::{AtomicBool, Ordering};
 /// Steps of the bar of a timed render.
 const PER_MILLE: u64 = 1000;
 
+/// The progress line's message after `done` passes of the kind of `pass` (without light
+/// paths for the path tracer), saying whether the allocation was chosen, then `detail`.
+pub fn describe(
+    done: u32,
+    pass: &crate::transport::estimator::PassSpec,
+    camera_only: bool,
+    chosen: bool,
+    detail: &str,
+) -> String {
+    let per_pass = match camera_only {
+        true => format!("{} samples", pass.samples),
+        false => format!("{} samples, {} light paths", pass.samples, pass.light_paths),
+    };
+    let how = if chosen { "chosen" } else { "fixed" };
+    format!("{done} passes ({per_pass} per pass, {how}), {detail}")
+}
+
 /// Progress of a render.
 pub struct Progress {
     bar: Option<ProgressBar>,
