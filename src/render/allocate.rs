@@ -158,6 +158,14 @@ pub fn decide(m: &Measured, kind: Kind, from_pass: u32) -> Decision {
     let b = (m.gather_rays + CAMERA_RAY_COST * m.shooting_rays) / m.light_paths.max(1.0);
     let budget = RAYS_PER_PIXEL * pixels;
     let clamp_samples = |s: f64| (s.round() as u32).clamp(*SAMPLES.start(), *SAMPLES.end());
+    let decision = |allocation: Allocation, ratio: f64| Decision {
+        from_pass,
+        allocation,
+        v_d,
+        k_i,
+        ratio,
+        predicted_relmse: predict(m, v_d, k_i, allocation, vpls),
+    };
     if vpls && k_i > 0.0 && a > 0.0 && b > 0.0 && !(v_d > 0.0) {
         // A noiseless plain part (nothing the camera sees is lit directly, as behind a door
         // ajar): one camera sample per pass, and the rest of the pass to light paths.
@@ -172,14 +180,7 @@ pub fn decide(m: &Measured, kind: Kind, from_pass: u32) -> Decision {
             samples: 1,
             light_paths,
         };
-        return Decision {
-            from_pass,
-            allocation,
-            v_d,
-            k_i,
-            ratio: f64::INFINITY,
-            predicted_relmse: predict(m, v_d, k_i, allocation, vpls),
-        };
+        return decision(allocation, f64::INFINITY);
     }
     if !(vpls && v_d > 0.0 && k_i > 0.0 && a > 0.0 && b > 0.0) {
         let light_paths = match kind {
@@ -193,14 +194,7 @@ pub fn decide(m: &Measured, kind: Kind, from_pass: u32) -> Decision {
             samples,
             light_paths,
         };
-        return Decision {
-            from_pass,
-            allocation,
-            v_d,
-            k_i,
-            ratio: 0.0,
-            predicted_relmse: predict(m, v_d, k_i, allocation, vpls),
-        };
+        return decision(allocation, 0.0);
     }
     let ratio = (k_i * a / (v_d * b)).sqrt();
     let mut samples = clamp_samples(budget / (a + b * ratio));
@@ -216,14 +210,7 @@ pub fn decide(m: &Measured, kind: Kind, from_pass: u32) -> Decision {
         samples,
         light_paths,
     };
-    Decision {
-        from_pass,
-        allocation,
-        v_d,
-        k_i,
-        ratio,
-        predicted_relmse: predict(m, v_d, k_i, allocation, vpls),
-    }
+    decision(allocation, ratio)
 }
 
 /// The model's relMSE after one more pass of `allocation`.
