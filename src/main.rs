@@ -7,10 +7,10 @@ use std::time::Instant;
 use wisp::accel::BackendKind;
 use wisp::options::{GatherModel, Method, Normalize, Shard, TileOrder, VplOptions};
 use wisp::render::config::DEFAULT_LIGHT_PATHS;
-use wisp::render::{render_observed, RenderConfig, Requested};
+use wisp::render::{render_observed, RenderConfig};
 use wisp::report::convergence::Recorder;
 use wisp::report::output::{self, RenderFiles};
-use wisp::scene::{builtin_cornell_box, load_scene, Scene};
+use wisp::scene::{builtin_cornell_box, load_scene, RenderDefaults, Scene};
 
 /// Prints a line to stdout, ignoring a closed pipe (`wisp render | head` must not panic).
 macro_rules! say {
@@ -304,7 +304,7 @@ fn run_render(args: RenderArgs) -> Result<()> {
         Some(r) => Some(wisp::report::reference::load_for(r, &scene)?),
         None => None,
     };
-    let requested = Requested {
+    let requested = RenderDefaults {
         method: args.method,
         passes: args.passes,
         time: args.time,

@@ -73,18 +73,6 @@ impl Default for RenderConfig {
     }
 }
 
-/// The settings a user may leave to the scene: `None` means "the scene's, else the default".
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Requested {
-    pub method: Option<Method>,
-    pub passes: Option<u32>,
-    pub time: Option<f64>,
-    pub light_paths: Option<u32>,
-    pub samples: Option<u32>,
-    pub oversample: Option<u32>,
-    pub clamp: Option<f32>,
-}
-
 impl RenderConfig {
     /// `self` with what `requested` sets, else what the scene's `[render]` table sets, else
     /// the built-in defaults (`pt`, [`DEFAULT_PASSES`], no time limit, [`DEFAULT_LIGHT_PATHS`]).
@@ -96,7 +84,7 @@ impl RenderConfig {
     /// A requested time is a budget that no default pass count cuts short: `--time S` alone
     /// renders for about `S` seconds whatever the scene's `passes` says; `--passes` and
     /// `--time` together stop at whichever comes first.
-    pub fn resolve(self, requested: Requested, scene: &RenderDefaults) -> RenderConfig {
+    pub fn resolve(self, requested: RenderDefaults, scene: &RenderDefaults) -> RenderConfig {
         let until_time = |time: Option<f64>| time.map(|_| UNLIMITED_PASSES);
         let passes = requested
             .passes
@@ -242,7 +230,7 @@ mod tests {
             time: Some(10.0),
             ..RenderDefaults::default()
         };
-        let from_scene = RenderConfig::default().resolve(Requested::default(), &scene);
+        let from_scene = RenderConfig::default().resolve(RenderDefaults::default(), &scene);
         assert_eq!(
             (
                 from_scene.method,
@@ -255,15 +243,15 @@ mod tests {
         // The scene fixes the light paths: no automatic allocation.
         assert!(!from_scene.auto_allocate);
         // A time alone is not cut short by the scene's pass count.
-        let timed = Requested {
+        let timed = RenderDefaults {
             time: Some(30.0),
-            ..Requested::default()
+            ..RenderDefaults::default()
         };
         let long = RenderConfig::default().resolve(timed, &scene);
         assert_eq!((long.passes, long.time), (UNLIMITED_PASSES, Some(30.0)));
         let bare_timed = RenderConfig::default().resolve(timed, &RenderDefaults::default());
         assert_eq!(bare_timed.passes, UNLIMITED_PASSES);
-        let requested = Requested {
+        let requested = RenderDefaults {
             method: Some(Method::Vpl),
             passes: Some(3),
             time: Some(1.0),
@@ -283,7 +271,7 @@ mod tests {
         );
         assert!(!given.auto_allocate);
         let bare =
-            RenderConfig::default().resolve(Requested::default(), &RenderDefaults::default());
+            RenderConfig::default().resolve(RenderDefaults::default(), &RenderDefaults::default());
         assert_eq!(
             (bare.method, bare.passes, bare.light_paths, bare.time),
             (Method::Pt, DEFAULT_PASSES, DEFAULT_LIGHT_PATHS, None)
@@ -296,7 +284,7 @@ mod tests {
         };
         assert!(
             !shard
-                .resolve(Requested::default(), &RenderDefaults::default())
+                .resolve(RenderDefaults::default(), &RenderDefaults::default())
                 .auto_allocate
         );
     }

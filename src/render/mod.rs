@@ -15,7 +15,7 @@ pub mod shard;
 pub mod statistics;
 pub mod tiles;
 
-pub use config::{RenderConfig, Requested};
+pub use config::RenderConfig;
 pub use statistics::{PassMeans, Stats};
 
 use self::statistics::{assemble, Finished};

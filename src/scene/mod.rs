@@ -42,8 +42,9 @@ pub struct PointLight {
     pub intensity: [f32; 3],
 }
 
-/// Render settings a scene file may suggest; the command line overrides them.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// Render settings that may be left unset: a scene file's `[render]` suggestions, and what a
+/// command line asks for, which overrides them (`render::RenderConfig::resolve`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RenderDefaults {
     /// Parsed where the scene is loaded, so a misspelt method is a load error naming the file.
