@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 use wisp::accel::BackendKind;
-use wisp::options::{GatherModel, Method, Normalize, Shard, TileOrder, VplOptions};
+use wisp::options::{GatherModel, Method, Normalize, Sampler, Shard, TileOrder, VplOptions};
 use wisp::render::config::DEFAULT_LIGHT_PATHS;
 use wisp::render::{render_observed, RenderConfig};
 use wisp::report::convergence::Recorder;
@@ -110,6 +110,9 @@ struct CommonArgs {
     /// Order in which tiles are handed to the threads (the image does not depend on it).
     #[arg(long, value_enum, default_value = "scanline")]
     tile_order: TileOrder,
+    /// Where camera samples draw their first 2D samples from (independent: for ablations).
+    #[arg(long, value_enum, default_value = "sobol")]
+    sampler: Sampler,
     /// Do not show a progress bar.
     #[arg(long)]
     quiet: bool,
@@ -123,6 +126,7 @@ impl CommonArgs {
             threads: self.threads,
             backend: self.backend,
             tile_order: self.tile_order,
+            sampler: self.sampler,
             progress: !self.quiet,
             ..RenderConfig::default()
         }

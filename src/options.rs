@@ -105,6 +105,19 @@ pub enum TileOrder {
     Shuffled,
 }
 
+/// Where camera samples take their first 2D samples from (`--sampler`, docs/design.md section
+/// 2). Both are unbiased; the choice only changes the noise.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Sampler {
+    /// Scrambled Sobol points for the pixel position and the first vertex's light and BSDF
+    /// samples, stratified over all of a pixel's passes.
+    #[default]
+    Sobol,
+    /// Everything from the pixel's random stream (for ablations).
+    Independent,
+}
+
 /// Options of the VPL methods.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct VplOptions {

@@ -124,9 +124,12 @@ fn the_path_tracer_does_not_truncate_the_0999_furnace() {
 
 #[test]
 fn vpl_methods_do_not_truncate_the_0999_furnace() {
+    // 32 passes: with 16 the conditioned standard error (itself estimated from the 16 passes)
+    // came out at 0.59% after the camera samples' random numbers changed, against the 0.5%
+    // that the check requires.
     let budget = Budget {
         size: 2,
-        passes: 16,
+        passes: 32,
         light_paths: 64,
     };
     for method in [Method::Vpl, Method::WisStep] {

@@ -10,7 +10,7 @@ mod common;
 use common::{mean_and_standard_error, reference_image, reference_info, scene_at, Run};
 use wisp::film::Image;
 use wisp::options::{Method, Normalize, VplOptions};
-use wisp::render::{render_with, RenderConfig, RenderOutput};
+use wisp::render::{render_with, PassMeans, RenderConfig, RenderOutput};
 use wisp::report::metrics::errors;
 use wisp::scene::Scene;
 use wisp::transport::classes::{ClassEstimator, PathClass};
@@ -29,9 +29,30 @@ fn run(
         .render(scene)
 }
 
+/// A mean per channel with its standard error.
+#[derive(Clone, Copy, Debug)]
+struct Estimate {
+    mean: [f64; 3],
+    se: [f64; 3],
+}
+
+/// The mean over passes of a per-pass image mean, with its standard error from the spread of
+/// the passes (an overestimate where Sobol points stratify a half's passes: conservative).
+fn over_passes(out: &RenderOutput, part: impl Fn(&PassMeans) -> [f64; 3]) -> Estimate {
+    let mut e = Estimate {
+        mean: [0.0; 3],
+        se: [0.0; 3],
+    };
+    for c in 0..3 {
+        let values: Vec<f64> = out.stats.pass_means.iter().map(|m| part(m)[c]).collect();
+        (e.mean[c], e.se[c]) = mean_and_standard_error(&values);
+    }
+    e
+}
+
 /// The path-traced mean of the indirect class (paths with at least one bounce between the
 /// light and the first non-Dirac vertex), the quantity the VPL part estimates.
-fn pt_indirect_mean(scene: &Scene, passes: u32) -> [f64; 3] {
+fn pt_indirect(scene: &Scene, passes: u32) -> Estimate {
     let config = RenderConfig {
         method: Method::Pt,
         passes,
@@ -41,17 +62,40 @@ fn pt_indirect_mean(scene: &Scene, passes: u32) -> [f64; 3] {
     let estimator = Stateless(ClassEstimator {
         only: Some(PathClass::Indirect),
     });
-    render_with(scene, &config, &estimator)
-        .unwrap()
-        .image
-        .mean()
+    let out = render_with(scene, &config, &estimator).unwrap();
+    over_passes(&out, |m| m.plain)
 }
 
-/// Relative error of the VPL part's mean against the path-traced indirect class, and the
-/// standard error of the whole image mean from the per-pass means (unweighted methods).
-fn indirect_error(out: &RenderOutput, expected: [f64; 3]) -> [f64; 3] {
+/// Checks that the VPL part of `out` converges to `expected`: its mean within four combined
+/// standard errors (plus 0.2% for the ratio estimators' bias at finite counts), and the test
+/// able to tell, with a combined standard error below 1% (a bias of 4% would be four of them;
+/// the unclamped sum's heavy tail makes a tighter bound cost minutes: 0.9% after 128 passes of
+/// 1024 light paths at 32x32).
+fn assert_indirect_converges(label: &str, out: &RenderOutput, expected: Estimate) {
+    let got = over_passes(out, |m| m.weighted);
     let m = out.accumulator.indirect_image().mean();
-    [0, 1, 2].map(|c| (m[c] - expected[c]) / expected[c])
+    for c in 0..3 {
+        let se = got.se[c].hypot(expected.se[c]);
+        let off = m[c] - expected.mean[c];
+        println!(
+            "{label}, channel {c}: VPL part {:.5} against {:.5} ({:+.2}%, standard error {:.2}%)",
+            m[c],
+            expected.mean[c],
+            100.0 * off / expected.mean[c],
+            100.0 * se / expected.mean[c]
+        );
+        assert!(
+            off.abs() < 4.0 * se + 0.002 * expected.mean[c],
+            "{label}: channel {c} off by {:.2}% ({:.1} standard errors)",
+            100.0 * off / expected.mean[c],
+            off.abs() / se
+        );
+        assert!(
+            se < 0.01 * expected.mean[c],
+            "{label}: the budget is too small (standard error {:.2}%)",
+            100.0 * se / expected.mean[c]
+        );
+    }
 }
 
 #[test]
@@ -59,12 +103,8 @@ fn unclamped_vpl_converges_to_the_path_tracer() {
     let scene = scene_at("cornell-box", 32);
     let reference = reference_info("cornell-box");
     let out = run(&scene, Method::Vpl, 128, 1024, VplOptions::default());
-    // The VPL part against the path-traced indirect class: within 1%.
-    let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
-    assert!(
-        rel.iter().all(|r| r.abs() < 0.01),
-        "vpl indirect mean off by {rel:?}"
-    );
+    // The VPL part against the path-traced indirect class.
+    assert_indirect_converges("vpl", &out, pt_indirect(&scene, 4096));
     // The whole image against the reference, within four standard errors of its own noise
     // (dominated by the one-sample direct light of each pass at this raster).
     for c in 0..3 {
@@ -77,18 +117,37 @@ fn unclamped_vpl_converges_to_the_path_tracer() {
         );
         assert!(se < 0.02 * reference.mean[c]);
     }
-    // relMSE falls with passes (as 1/passes for an unbiased estimator: allow a factor 2).
+    // The error falls with passes, as 1/passes for an unbiased estimator (allow a factor 2).
+    // The median pixel's, not the relMSE: the unclamped sum's corner spikes make the mean of
+    // a few thousand pixels heavy-tailed (its ratio over these 16 times the passes ranged from
+    // 4 to 60 over six seeds and both samplers).
     let ref_img = reference_image("cornell-box", 32);
-    let early = errors(
+    let early = median_squared_error(
         &run(&scene, Method::Vpl, 8, 1024, VplOptions::default()).image,
         &ref_img,
-    )
-    .relmse;
-    let late = errors(&out.image, &ref_img).relmse;
+    );
+    let late = median_squared_error(&out.image, &ref_img);
     assert!(
         late < early * 8.0 / 128.0 * 2.0,
-        "relMSE {early} after 8 passes, {late} after 128"
+        "median squared relative error {early} after 8 passes, {late} after 128"
     );
+}
+
+/// The median over pixels of relMSE's per-pixel term `(x - r)^2 / (r^2 + 0.01)` (channel mean).
+fn median_squared_error(image: &Image, reference: &Image) -> f64 {
+    let mut e: Vec<f64> = image
+        .pixels
+        .iter()
+        .zip(&reference.pixels)
+        .map(|(x, r)| {
+            (0..3)
+                .map(|c| ((x[c] - r[c]) as f64).powi(2) / ((r[c] as f64).powi(2) + 0.01))
+                .sum::<f64>()
+                / 3.0
+        })
+        .collect();
+    e.sort_by(f64::total_cmp);
+    e[e.len() / 2]
 }
 
 /// Interleaved subsets (docs/design.md section 11): with `S` camera samples per pixel and pass,
@@ -98,7 +157,7 @@ fn unclamped_vpl_converges_to_the_path_tracer() {
 #[test]
 fn interleaved_subsets_keep_the_estimators_converging() {
     let scene = scene_at("cornell-box", 32);
-    let expected = pt_indirect_mean(&scene, 4096);
+    let expected = pt_indirect(&scene, 4096);
     let interleaved = |scene: &Scene, method, samples| {
         let config = RenderConfig {
             samples,
@@ -107,11 +166,7 @@ fn interleaved_subsets_keep_the_estimators_converging() {
         wisp::render::render(scene, &config).unwrap()
     };
     let vpl = interleaved(&scene, Method::Vpl, 8);
-    let rel = indirect_error(&vpl, expected);
-    assert!(
-        rel.iter().all(|r| r.abs() < 0.01),
-        "vpl with 8 samples per pass: indirect mean off by {rel:?}"
-    );
+    assert_indirect_converges("vpl with 8 samples per pass", &vpl, expected);
     // Resampling VPLs by their importance to the camera, reweighted, stays unbiased too.
     let resampled = {
         let mut config = RenderConfig {
@@ -121,19 +176,14 @@ fn interleaved_subsets_keep_the_estimators_converging() {
         config.vpl.oversample = 8;
         wisp::render::render(&scene, &config).unwrap()
     };
-    let rel = indirect_error(&resampled, expected);
-    assert!(
-        rel.iter().all(|r| r.abs() < 0.01),
-        "vpl --oversample 8: indirect mean off by {rel:?}"
-    );
+    assert_indirect_converges("vpl --oversample 8", &resampled, expected);
     assert!(resampled.stats.rays.resample > 0);
     let closed = scene_at("cornell-closed-point", 32);
-    let expected = pt_indirect_mean(&closed, 4096);
     let wis = interleaved(&closed, Method::WisPath, 4);
-    let rel = indirect_error(&wis, expected);
-    assert!(
-        rel.iter().all(|r| r.abs() < 0.01),
-        "wis-path with 4 samples per pass: indirect mean off by {rel:?}"
+    assert_indirect_converges(
+        "wis-path with 4 samples per pass",
+        &wis,
+        pt_indirect(&closed, 4096),
     );
 }
 
@@ -141,11 +191,7 @@ fn interleaved_subsets_keep_the_estimators_converging() {
 fn full_path_weighting_converges_where_no_mass_is_missing() {
     let scene = scene_at("cornell-closed-point", 32);
     let out = run(&scene, Method::WisPath, 64, 1024, VplOptions::default());
-    let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
-    assert!(
-        rel.iter().all(|r| r.abs() < 0.01),
-        "wis-path indirect mean off by {rel:?}"
-    );
+    assert_indirect_converges("wis-path", &out, pt_indirect(&scene, 4096));
     // E[D2] = 1: the mean of the per-pass means, within four of its standard errors.
     let d = &out.stats.pass_density;
     assert_eq!(d.len(), 64);
@@ -158,7 +204,9 @@ fn full_path_weighting_converges_where_no_mass_is_missing() {
 fn single_step_weighting_is_close_in_the_closed_box() {
     let scene = scene_at("cornell-closed", 32);
     let out = run(&scene, Method::WisStep, 32, 1024, VplOptions::default());
-    let rel = indirect_error(&out, pt_indirect_mean(&scene, 4096));
+    let expected = pt_indirect(&scene, 4096).mean;
+    let m = out.accumulator.indirect_image().mean();
+    let rel = [0, 1, 2].map(|c| (m[c] - expected[c]) / expected[c]);
     println!("wis-step on cornell-closed: indirect mean off by {rel:?}");
     assert!(
         rel.iter().all(|r| r.abs() < 0.02),

@@ -3,7 +3,7 @@
 //! checked in one place ([`RenderConfig::validate`]).
 
 use crate::accel::BackendKind;
-use crate::options::{Method, Shard, TileOrder, VplOptions};
+use crate::options::{Method, Sampler, Shard, TileOrder, VplOptions};
 use crate::scene::RenderDefaults;
 use anyhow::Result;
 
@@ -39,6 +39,8 @@ pub struct RenderConfig {
     pub backend: BackendKind,
     /// Order of the tiles (does not change the image).
     pub tile_order: TileOrder,
+    /// Sobol points or the random stream for camera samples.
+    pub sampler: Sampler,
     /// Show a progress bar on renders that take longer than a second.
     pub progress: bool,
     pub vpl: VplOptions,
@@ -64,6 +66,7 @@ impl Default for RenderConfig {
             threads: 0,
             backend: BackendKind::Embree,
             tile_order: TileOrder::Scanline,
+            sampler: Sampler::Sobol,
             progress: false,
             vpl: VplOptions::default(),
             shard: None,

@@ -21,6 +21,8 @@ pub use statistics::{PassMeans, Stats};
 use self::statistics::{assemble, Finished};
 use crate::accel::{self, Accel};
 use crate::film::{Accumulator, Image, PixelSample};
+use crate::options::Sampler;
+use crate::sampling::sobol::SobolPixel;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
 use crate::stats::{Counters, RayCounts};
@@ -186,6 +188,8 @@ impl Passes {
         }
         // Camera samples and light paths of the passes done, for the allocation model.
         let (mut samples_done, mut light_paths_done) = (0.0, 0.0);
+        // Camera samples per pixel drawn so far in each half (even and odd passes).
+        let mut half_samples = [0u64; 2];
         let mut samples = vec![PixelSample::default(); w as usize * h as usize];
         let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
         let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
@@ -214,13 +218,25 @@ impl Passes {
                     index: pass,
                     light_paths: allocation.light_paths,
                     samples: allocation.samples,
+                    // Each half of the accumulator has its own Sobol points, so that the halves
+                    // stay independent estimates (the error estimate compares them). Fixed
+                    // allocations number samples by pass, so that a shard's passes draw the
+                    // same points as in one render.
+                    first_sample: match config.auto_allocate {
+                        true => half_samples[(pass % 2) as usize],
+                        false => (pass / 2) as u64 * allocation.samples as u64,
+                    },
                 };
+                half_samples[(pass % 2) as usize] += spec.samples as u64;
                 samples_done += spec.samples as f64;
                 light_paths_done += spec.light_paths as f64;
                 let pixel_estimator = estimator.begin_pass(ctx, &spec, &mut out.counters);
                 let results: Vec<(Vec<PixelSample>, Counters)> = tiles
                     .par_iter()
-                    .map(|&(x0, y0)| render_tile(ctx, pixel_estimator.as_ref(), &spec, x0, y0))
+                    .map(|&(x0, y0)| {
+                        let estimator = pixel_estimator.as_ref();
+                        render_tile(ctx, estimator, &spec, config.sampler, x0, y0)
+                    })
                     .collect();
                 for (&(x0, y0), (tile, local)) in tiles.iter().zip(results) {
                     out.counters += local;
@@ -288,6 +304,7 @@ fn render_tile(
     ctx: &Context,
     estimator: &dyn crate::transport::PixelEstimator,
     pass: &PassSpec,
+    sampler: Sampler,
     x0: u32,
     y0: u32,
 ) -> (Vec<PixelSample>, Counters) {
@@ -296,9 +313,19 @@ fn render_tile(
     let mut worker = Worker::new(stream(0));
     let mut out = Vec::with_capacity((tiles::TILE * tiles::TILE) as usize);
     for (x, y) in tiles::pixels(x0, y0, w, h) {
-        worker.rng = stream((y * w + x) as u64);
+        let pixel = (y * w + x) as u64;
+        worker.rng = stream(pixel);
+        if sampler == Sampler::Sobol {
+            let half = (pass.index % 2) as u64;
+            worker.start_pixel(SobolPixel::new(
+                Rng::new(pass.seed, half, pixel, Purpose::Sobol).next_u32(),
+            ));
+        }
         let mut mean: Option<PixelSample> = None;
         for sample in 0..pass.samples {
+            // (Sample numbers past 2^32 wrap around: a new run of the same points.)
+            let index = (pass.first_sample + sample as u64) as u32;
+            worker.start_sample(index);
             let s = estimator.sample(ctx, x, y, sample, &mut worker);
             if !s.is_finite() {
                 worker.counters.nonfinite += 1;

@@ -18,6 +18,8 @@ pub struct Stats {
     /// Why this method: the command line, the scene's `[render]` table, or the default.
     pub method_origin: String,
     pub backend: String,
+    /// Where camera samples drew their first 2D samples from (`--sampler`).
+    pub sampler: crate::options::Sampler,
     pub width: u32,
     pub height: u32,
     pub passes: u32,
@@ -147,6 +149,7 @@ pub fn assemble(f: Finished) -> Stats {
         method: config.method.name().into(),
         method_origin: config.method_origin.into(),
         backend: format!("{:?}", config.backend).to_lowercase(),
+        sampler: config.sampler,
         width: scene.camera.width,
         height: scene.camera.height,
         passes,

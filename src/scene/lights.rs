@@ -14,6 +14,11 @@ enum Emitter {
     Point(u32),
 }
 
+/// Bits of a 24-bit uniform number that [`Lights::sample_2d`] keeps for the point after the
+/// emitter pick has spent `log2(1/pmf)` of them.
+pub const MIN_REUSED_BITS: u32 = 14;
+const MIN_REUSED_PMF: f64 = 1.0 / (1u32 << (24 - MIN_REUSED_BITS)) as f64;
+
 /// All emitters of a scene.
 #[derive(Clone, Debug)]
 pub struct Lights {
@@ -108,7 +113,22 @@ impl Lights {
     pub fn sample(&self, scene: &Scene, u_pick: f32, u_pos: Vec2) -> Option<LightSample> {
         let d = self.distribution.as_ref()?;
         let (k, pmf) = d.sample(u_pick);
-        Some(match self.emitters[k] {
+        Some(self.sample_emitter(scene, k, pmf, u_pos))
+    }
+
+    /// Samples an emitter by power and a point on it uniformly from one 2D sample: `u.x` picks
+    /// the emitter and, rescaled within the pick, becomes the point's first coordinate, so a
+    /// stratified `u` stays stratified over all emitters together. Where the pick leaves fewer
+    /// than [`MIN_REUSED_BITS`] bits of `u.x`, `u_spare` replaces it.
+    pub fn sample_2d(&self, scene: &Scene, u: Vec2, u_spare: f32) -> Option<LightSample> {
+        let d = self.distribution.as_ref()?;
+        let (k, pmf, rest) = d.sample_remapped(u.x);
+        let first = if pmf >= MIN_REUSED_PMF { rest } else { u_spare };
+        Some(self.sample_emitter(scene, k, pmf, Vec2::new(first, u.y)))
+    }
+
+    fn sample_emitter(&self, scene: &Scene, k: usize, pmf: f64, u_pos: Vec2) -> LightSample {
+        match self.emitters[k] {
             Emitter::Triangle(t) => {
                 let [a, b, c] = scene.triangle(t);
                 let bary = uniform_triangle(u_pos);
@@ -128,7 +148,7 @@ impl Lights {
                     pdf: pmf as f32,
                 }
             }
-        })
+        }
     }
 
     /// Samples the start of a light path: a point as in [`Lights::sample`], and a direction,

@@ -16,9 +16,9 @@ pub fn sample_light(
     wo: Vec3,
     worker: &mut Worker,
 ) -> Vec3 {
-    let u_pick = worker.rng.uniform();
-    let u_pos = worker.rng.uniform2();
-    let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, u_pos) else {
+    let u = worker.sample_2d();
+    let u_spare = worker.rng.uniform();
+    let Some(ls) = ctx.lights.sample_2d(ctx.scene, u, u_spare) else {
         return Vec3::ZERO;
     };
     let to_light = ls.position - x.p;

@@ -33,10 +33,11 @@ use crate::accel::{Accel, Hit, Ray};
 use crate::film::PixelSample;
 use crate::geometry::offset_ray_origin;
 use crate::material::{BsdfSample, Material};
+use crate::sampling::sobol::{self, SobolPixel};
 use crate::sampling::Rng;
 use crate::scene::{Lights, Scene, SurfacePoint};
 use crate::stats::Counters;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 
 /// Longest chain of Dirac bounces followed from the camera (or from a gathering sample).
 pub const MAX_DIRAC_CHAIN: u32 = 16;
@@ -99,11 +100,18 @@ pub fn spawn_ray(p: Vec3, n: Vec3, dir: Vec3) -> Ray {
     Ray::new(offset_ray_origin(p, n, dir), dir, f32::INFINITY)
 }
 
-/// The state one worker thread carries from sample to sample: the current random stream, its
-/// reusable buffers and its counters (summed after each pass in a fixed order).
+/// The state one worker thread carries from sample to sample: the current random stream, the
+/// current camera sample's Sobol points, its reusable buffers and its counters (summed after
+/// each pass in a fixed order).
 pub struct Worker {
     /// The stream of the pixel (or light path) being sampled.
     pub rng: Rng,
+    /// The Sobol points of the pixel being sampled (`None`: everything from `rng`).
+    sobol: Option<SobolPixel>,
+    /// The number of the camera sample being taken, among the pixel's Sobol points.
+    sobol_index: u32,
+    /// The next Sobol pair [`Worker::sample_2d`] hands out.
+    next_pair: usize,
     pub scratch: Scratch,
     pub counters: Counters,
 }
@@ -113,18 +121,48 @@ impl Worker {
     pub fn new(rng: Rng) -> Worker {
         Worker {
             rng,
+            sobol: None,
+            sobol_index: 0,
+            next_pair: 0,
             scratch: Scratch::default(),
             counters: Counters::default(),
         }
     }
 
-    /// Samples `f cos` of `bsdf` at a point with normal `n` seen from `wo`, drawing the lobe
-    /// choice and then the direction from the worker's stream; `None` (counted in the guards)
-    /// where no finite sample exists.
+    /// Starts on a pixel whose camera samples draw from the Sobol points `sobol`.
+    pub fn start_pixel(&mut self, sobol: SobolPixel) {
+        self.sobol = Some(sobol);
+    }
+
+    /// Starts camera sample number `index` of the pixel: its first [`sobol::PAIRS`] 2D samples
+    /// come from the pixel's Sobol points.
+    #[inline]
+    pub fn start_sample(&mut self, index: u32) {
+        self.sobol_index = index;
+        self.next_pair = 0;
+    }
+
+    /// The next 2D sample: a Sobol pair while the camera sample has some left, else two numbers
+    /// from the random stream. Every pair is uniform and independent of the others, so which
+    /// decision gets which pair (a Dirac vertex draws no light point) costs only stratification.
+    #[inline]
+    pub fn sample_2d(&mut self) -> Vec2 {
+        match &self.sobol {
+            Some(sobol) if self.next_pair < sobol::PAIRS => {
+                self.next_pair += 1;
+                sobol.point(self.sobol_index, self.next_pair - 1)
+            }
+            _ => self.rng.uniform2(),
+        }
+    }
+
+    /// Samples `f cos` of `bsdf` at a point with normal `n` seen from `wo`: the lobe choice from
+    /// the random stream, the direction from [`Worker::sample_2d`]; `None` (counted in the
+    /// guards) where no finite sample exists.
     #[inline]
     pub fn sample_bsdf(&mut self, bsdf: &Material, n: Vec3, wo: Vec3) -> Option<BsdfSample> {
         let u_lobe = self.rng.uniform();
-        let u = self.rng.uniform2();
+        let u = self.sample_2d();
         bsdf.sample(n, wo, u, u_lobe, &mut self.counters.guards)
     }
 }

@@ -142,7 +142,7 @@ impl PixelEstimator for PathTracer {
         _sample: u32,
         worker: &mut Worker,
     ) -> PixelSample {
-        let ray = ctx.scene.camera.ray(px, py, worker.rng.uniform2());
+        let ray = ctx.scene.camera.ray(px, py, worker.sample_2d());
         let camera = PathState::camera(ctx.scene.camera.position);
         PixelSample::plain(radiance(ctx, ray, camera, None, false, worker))
     }

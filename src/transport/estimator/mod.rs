@@ -46,6 +46,10 @@ pub struct PassSpec {
     /// Camera samples per pixel; the VPL methods split the pass's VPLs into this many
     /// interleaved subsets, one per sample (docs/design.md section 11).
     pub samples: u32,
+    /// Camera samples per pixel in the earlier passes of the same parity: the pass's samples
+    /// are numbers `first_sample..first_sample + samples` of each pixel's Sobol points of its
+    /// half (even and odd passes have independent points, docs/design.md section 2).
+    pub first_sample: u64,
 }
 
 /// Supplies the pixel estimator of each pass (VPL methods shoot a new VPL set per pass).

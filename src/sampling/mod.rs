@@ -1,7 +1,10 @@
-//! Random streams, warps from the unit square, discrete distributions and MIS heuristics.
+//! Random streams, Sobol points ([`sobol`]), warps from the unit square, discrete distributions
+//! and MIS heuristics.
 //!
 //! Every stream is seeded from `(seed, pass, index, purpose)` by a hash (docs/design.md section 2), so
 //! the samples a pixel or light path sees never depend on which thread drew them.
+
+pub mod sobol;
 
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
@@ -18,6 +21,8 @@ pub enum Purpose {
     Tiles = 6,
     /// The shuffle of a pass's VPLs into interleaved subsets, and the per-pixel offsets.
     Subsets = 7,
+    /// A pixel's Sobol scrambles (the same in every pass).
+    Sobol = 8,
 }
 
 /// SplitMix64 finaliser: a bijective 64-bit mix.
@@ -209,7 +214,21 @@ impl Distribution1D {
             .min(self.cdf.len() - 1);
         (i, self.pmf(i))
     }
+
+    /// As [`Distribution1D::sample`], and also where `u` fell within the picked entry's share
+    /// of the CDF, rescaled to `[0, 1)`: a fresh uniform number independent of the pick, which
+    /// keeps the stratification of `u` for a second use (`log2(1/pmf)` of its bits are spent).
+    #[inline]
+    pub fn sample_remapped(&self, u: f32) -> (usize, f64, f32) {
+        let (i, pmf) = self.sample(u);
+        let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
+        let rest = (u as f64 * self.total - lo) / (self.cdf[i] - lo);
+        (i, pmf, (rest as f32).clamp(0.0, ONE_MINUS_EPSILON))
+    }
 }
+
+/// The largest `f32` below 1.
+pub const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
 
 /// The power heuristic (beta = 2) weight of a sample from `pdf_a` against `pdf_b`.
 #[inline]
