@@ -73,13 +73,12 @@ fn pt_indirect(scene: &Scene, passes: u32) -> Estimate {
 /// 1024 light paths at 32x32).
 fn assert_indirect_converges(label: &str, out: &RenderOutput, expected: Estimate) {
     let got = over_passes(out, |m| m.weighted);
-    let m = out.accumulator.indirect_image().mean();
-    for c in 0..3 {
+    let image = out.accumulator.indirect_image().mean();
+    for (c, m) in image.into_iter().enumerate() {
         let se = got.se[c].hypot(expected.se[c]);
-        let off = m[c] - expected.mean[c];
+        let off = m - expected.mean[c];
         println!(
-            "{label}, channel {c}: VPL part {:.5} against {:.5} ({:+.2}%, standard error {:.2}%)",
-            m[c],
+            "{label}, channel {c}: VPL part {m:.5} against {:.5} ({:+.2}%, standard error {:.2}%)",
             expected.mean[c],
             100.0 * off / expected.mean[c],
             100.0 * se / expected.mean[c]
