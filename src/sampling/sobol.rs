@@ -9,8 +9,8 @@
 //! which makes each point uniform; both are hashed from the pixel's seed. So the pairs are
 //! stratified over the pixel's whole run of passes and uncorrelated between pixels.
 //!
-//! Owen-scrambling the coordinates too gave the same error on `cornell-box` (within 1%) for
-//! 40% more time per point. The points depend only on `(seed, pixel, sample index, pair)`, never
+//! Owen-scrambling the coordinates too gave the same error on `cornell-box` (within 1%, measured
+//! by hand) for 40% more time per point. The points depend only on `(seed, pixel, sample index, pair)`, never
 //! on threads or tile order, and are random-access: a point costs about ten nanoseconds.
 
 use glam::Vec2;
@@ -109,8 +109,8 @@ fn to_unit(x: u32) -> f32 {
 
 /// 2D samples per camera sample taken from Sobol points, in the order drawn: the pixel position,
 /// then at the first vertex the light point and the BSDF direction. Later ones come from the
-/// random stream: on `cornell-box` at 64 samples per pixel, eight pairs (three vertices) lower
-/// the relMSE by 1% more than three, and cost 10% more time.
+/// random stream: on `cornell-box` at 64 samples per pixel, eight pairs (three vertices) lowered
+/// the relMSE by 1% more than three and cost 10% more time (measured by hand).
 pub const PAIRS: usize = 3;
 
 /// The Sobol points of one pixel: per pair, the seeds of its index shuffle and the XOR masks of
