@@ -10,8 +10,9 @@
 //! stratified over the pixel's whole run of passes and uncorrelated between pixels.
 //!
 //! Owen-scrambling the coordinates too gave the same error on `cornell-box` (within 1%, measured
-//! by hand) for 40% more time per point. The points depend only on `(seed, pixel, sample index, pair)`, never
-//! on threads or tile order, and are random-access: a point costs about ten nanoseconds.
+//! by hand) for 40% more time per point. The points depend only on `(seed, half, pixel, sample
+//! index, pair)`, never on threads or tile order, and are random-access: a point costs about
+//! ten nanoseconds.
 
 use glam::Vec2;
 
