@@ -3,7 +3,7 @@
 
 mod common;
 
-use common::{reference_image, scene_at};
+use common::scene_at;
 use wisp::film::Image;
 use wisp::options::{Method, TileOrder};
 use wisp::render::tiles::tiles;
@@ -131,16 +131,20 @@ fn ranks(v: &[f64]) -> Vec<f64> {
     r
 }
 
-/// Spearman rank correlation of the two images' errors against `reference` (channel 0), over
-/// the pixels where either differs from it. Ranks, because path-traced errors are heavy-tailed:
-/// one firefly would dominate a Pearson correlation.
-fn error_correlation(a: &Image, b: &Image, reference: &Image) -> f64 {
+/// Spearman rank correlation of the noise of `a` and `b` (channel 0): of `a - a0` and `b - b0`,
+/// where `a0` and `b0` are renders of the same settings as `a` and `b` with unrelated seeds.
+/// Differences of two independent renders are symmetric about zero in every pixel, so
+/// independent noise gives 0 +- 1/sqrt(pixels); errors against a reference do not, since
+/// pixels whose samples are skewed (mostly dark, a few bright) err below the mean in every
+/// render alike (their rank correlation measured 0.01 to 0.15 between unrelated seeds). Ranks,
+/// because path-traced noise is heavy-tailed: one firefly would dominate a Pearson correlation.
+fn noise_correlation(a: &Image, a0: &Image, b: &Image, b0: &Image) -> f64 {
     let (ea, eb): (Vec<f64>, Vec<f64>) = a
         .pixels
         .iter()
-        .zip(&b.pixels)
-        .zip(&reference.pixels)
-        .map(|((p, q), r)| ((p.x - r.x) as f64, (q.x - r.x) as f64))
+        .zip(&a0.pixels)
+        .zip(b.pixels.iter().zip(&b0.pixels))
+        .map(|((p, p0), (q, q0))| ((p.x - p0.x) as f64, (q.x - q0.x) as f64))
         .filter(|&(x, y)| x != 0.0 || y != 0.0)
         .unzip();
     let (ra, rb) = (ranks(&ea), ranks(&eb));
@@ -154,32 +158,42 @@ fn error_correlation(a: &Image, b: &Image, reference: &Image) -> f64 {
 
 #[test]
 fn different_seeds_give_independent_noise() {
-    // Errors against the (much less noisy) reference: independent noise has a rank
-    // correlation of 0 +- 1/sqrt(pixels) = 0.03 over 32 x 32 pixels. Seeds whose streams overlapped (seed
-    // s's pass 1 equal to seed s+1's pass 0, say) would share half their samples: 0.5.
+    // Independent noise has a rank correlation of 0 +- 1/sqrt(pixels) = 0.03 over 32 x 32
+    // pixels (see `noise_correlation`). Seeds whose streams overlapped (seed s's pass 1 equal to
+    // seed s+1's pass 0, say) would share half their samples: 0.25.
     let size = 32;
     let scene = cornell(size);
-    let reference = reference_image("cornell-box", size);
     let run = |seed| render(&scene, &config(Method::Pt, 0, seed)).unwrap().image;
+    // Seeds unrelated to every seed tested, for the other halves of the differences.
+    let unrelated = |k: u64| run(0x5eed_0000_0000 + k);
     let bound = 4.0 / (size as f64);
-    for (s1, s2) in [(1, 2), (0, 1 << 32), (7, 7 + (1 << 20))] {
-        let rho = error_correlation(&run(s1), &run(s2), &reference);
-        println!("seeds {s1} and {s2}: error correlation {rho:.4}");
+    for (k, (s1, s2)) in [(1, 2), (0, 1 << 32), (7, 7 + (1 << 20))]
+        .into_iter()
+        .enumerate()
+    {
+        let k = 2 * k as u64;
+        let rho = noise_correlation(&run(s1), &unrelated(k), &run(s2), &unrelated(k + 1));
+        println!("seeds {s1} and {s2}: noise correlation {rho:.4}");
         assert!(
             rho.abs() < bound,
-            "seeds {s1} and {s2}: errors correlate by {rho}"
+            "seeds {s1} and {s2}: noise correlates by {rho}"
         );
     }
-    // The check itself sees shared samples: one pass in common gives about 0.5.
-    let one = render(
-        &scene,
-        &RenderConfig {
+    // The check itself sees shared samples: one pass against two, the first in common, gives
+    // cov(p, (p + q)/2) / sqrt(var(p - p0) var((p + q)/2 - (p0 + q0)/2)) = 1/sqrt(8) = 0.35.
+    let one_pass = |seed| {
+        let config = RenderConfig {
             passes: 1,
-            ..config(Method::Pt, 0, 1)
-        },
-    )
-    .unwrap()
-    .image;
-    let rho = error_correlation(&one, &run(1), &reference);
-    assert!(rho > 0.5, "a shared pass shows as {rho}");
+            ..config(Method::Pt, 0, seed)
+        };
+        render(&scene, &config).unwrap().image
+    };
+    let rho = noise_correlation(
+        &one_pass(1),
+        &one_pass(0x5eed_1000_0000),
+        &run(1),
+        &unrelated(99),
+    );
+    println!("a shared pass: noise correlation {rho:.4}");
+    assert!(rho > 0.25, "a shared pass shows as {rho}");
 }

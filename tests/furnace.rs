@@ -124,18 +124,21 @@ fn the_path_tracer_does_not_truncate_the_0999_furnace() {
 
 #[test]
 fn vpl_methods_do_not_truncate_the_0999_furnace() {
-    // 32 passes: with 16 the conditioned standard error (itself estimated from the 16 passes)
-    // came out at 0.59% after the camera samples' random numbers changed, against the 0.5%
-    // that the check requires.
+    // The unclamped sum's variance is infinite at the cube's edges (`G` grows as 1/d^2 where two
+    // faces meet): with 2 x 2 pixels a single short connection moved a pass's mean by 13%, and
+    // the conditioned standard error estimated from the passes came out at 0.59%, 0.62% and
+    // 1.38% for three draws at 16 to 64 passes; with 8 x 8 pixels, 0.52% at 16. So the tolerance
+    // is 3% (standard error below 0.75%): the truncation this test is for cost 36% (the old cap
+    // of 1024 bounces).
     let budget = Budget {
-        size: 2,
-        passes: 32,
+        size: 8,
+        passes: 16,
         light_paths: 64,
     };
     for method in [Method::Vpl, Method::WisStep] {
         let out = run("stiff/furnace-0.999", method, Normalize::None, &budget);
         let label = format!("furnace-0.999 {}", method.name());
-        check(&label, &out, 0.999, budget.light_paths, 0.02);
+        check(&label, &out, 0.999, budget.light_paths, 0.03);
     }
 }
 

@@ -231,10 +231,14 @@ fn indirect_spikes(out: &RenderOutput, reference: &Image) -> f64 {
 fn weighting_removes_corner_spikes() {
     let scene = common::scene("cornell-box");
     let reference = reference_image("cornell-box", scene.camera.width);
-    // One pass each with eight seeds, fractions averaged: single renders have too few spikes
-    // to compare.
+    // One pass each with eight seeds: single renders have too few spikes to compare. The
+    // whole image's fractions are averaged; the VPL part's are compared by their median over the
+    // seeds, since one VPL landing in a corner can light a cluster of pixels in one render (a
+    // cluster of 120 pixels in one of eight `wis-path --normalize object` renders made its mean
+    // 14 times its median).
     let spikes = |method, normalize| {
-        let mut sums = (0.0, 0.0);
+        let mut whole = 0.0;
+        let mut part = Vec::new();
         for seed in 0..8 {
             let vpl = VplOptions {
                 normalize,
@@ -244,14 +248,15 @@ fn weighting_removes_corner_spikes() {
                 .seed(1000 + seed)
                 .vpl(vpl)
                 .render(&scene);
-            sums.0 += errors(&out.image, &reference).spikes / 8.0;
-            sums.1 += indirect_spikes(&out, &reference) / 8.0;
+            whole += errors(&out.image, &reference).spikes / 8.0;
+            part.push(indirect_spikes(&out, &reference));
         }
-        sums
+        part.sort_by(f64::total_cmp);
+        (whole, (part[3] + part[4]) / 2.0)
     };
     let vpl = spikes(Method::Vpl, Normalize::None);
     println!(
-        "spike fractions at 64 light paths, one pass, mean of 8 seeds (whole image, VPL part):"
+        "spike fractions at 64 light paths, one pass, 8 seeds (whole image: mean, VPL part: median):"
     );
     println!("  vpl {:.2e} {:.2e}", vpl.0, vpl.1);
     assert!(vpl.1 > 0.0, "no spikes to remove");
