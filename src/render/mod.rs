@@ -186,10 +186,10 @@ impl Passes {
         if config.auto_allocate {
             out.decisions.push(allocate::Decision::pilot(allocation));
         }
-        // Camera samples and light paths of the passes done, for the allocation model.
-        let (mut samples_done, mut light_paths_done) = (0.0, 0.0);
-        // Camera samples per pixel drawn so far in each half (even and odd passes).
+        // Camera samples per pixel drawn so far in each half (even and odd passes), and light
+        // paths of the passes done, for the allocation model and the Sobol numbering.
         let mut half_samples = [0u64; 2];
+        let mut light_paths_done = 0.0;
         let mut samples = vec![PixelSample::default(); w as usize * h as usize];
         let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
         let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
@@ -205,7 +205,7 @@ impl Passes {
                         let measured = allocate::Measured::new(
                             &out.counters.rays,
                             (w * h) as f64,
-                            [samples_done, light_paths_done],
+                            [(half_samples[0] + half_samples[1]) as f64, light_paths_done],
                             noise,
                         );
                         let decision = allocate::decide(&measured, kind, pass);
@@ -228,7 +228,6 @@ impl Passes {
                     },
                 };
                 half_samples[(pass % 2) as usize] += spec.samples as u64;
-                samples_done += spec.samples as f64;
                 light_paths_done += spec.light_paths as f64;
                 let pixel_estimator = estimator.begin_pass(ctx, &spec, &mut out.counters);
                 let results: Vec<(Vec<PixelSample>, Counters)> = tiles

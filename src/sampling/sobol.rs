@@ -14,6 +14,7 @@
 //! index, pair)`, never on threads or tile order, and are random-access: a point costs about
 //! ten nanoseconds.
 
+use super::mix64;
 use glam::Vec2;
 
 /// The second Sobol dimension's generator columns, most significant bit first: the rows of
@@ -92,16 +93,6 @@ fn owen_scramble(x: u32, seed: u32) -> u32 {
     laine_karras(x.reverse_bits(), seed).reverse_bits()
 }
 
-/// A 32-bit seed mix (Wellons' `lowbias32`).
-#[inline]
-fn hash32(mut x: u32) -> u32 {
-    x ^= x >> 16;
-    x = x.wrapping_mul(0x7feb_352d);
-    x ^= x >> 15;
-    x = x.wrapping_mul(0x846c_a68b);
-    x ^ (x >> 16)
-}
-
 /// A 32-bit fraction as a float in `[0, 1)` (24 bits, rounded down so that 1 is never reached).
 #[inline]
 fn to_unit(x: u32) -> f32 {
@@ -126,12 +117,8 @@ impl SobolPixel {
     pub fn new(seed: u32) -> SobolPixel {
         let mut seeds = [[0; 3]; PAIRS];
         for (pair, s) in seeds.iter_mut().enumerate() {
-            let shuffle = hash32(seed ^ hash32((pair as u32).wrapping_add(0x68e3_1da4)));
-            *s = [
-                shuffle,
-                hash32(shuffle ^ 0x5bd1_e995),
-                hash32(shuffle ^ 0x1b87_3593),
-            ];
+            let h = mix64(((seed as u64) << 32) | pair as u64);
+            *s = [h as u32, (h >> 32) as u32, mix64(h) as u32];
         }
         SobolPixel { seeds }
     }

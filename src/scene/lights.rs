@@ -14,7 +14,7 @@ enum Emitter {
     Point(u32),
 }
 
-/// Bits of a 24-bit uniform number that [`Lights::sample_2d`] keeps for the point after the
+/// Bits of a 24-bit uniform number that [`Lights::sample`] keeps for the point after the
 /// emitter pick has spent `log2(1/pmf)` of them.
 pub const MIN_REUSED_BITS: u32 = 14;
 const MIN_REUSED_PMF: f64 = 1.0 / (1u32 << (24 - MIN_REUSED_BITS)) as f64;
@@ -109,21 +109,24 @@ impl Lights {
         self.triangle_pdf_area[prim as usize]
     }
 
-    /// Samples an emitter by power and a point on it uniformly.
-    pub fn sample(&self, scene: &Scene, u_pick: f32, u_pos: Vec2) -> Option<LightSample> {
-        let d = self.distribution.as_ref()?;
-        let (k, pmf) = d.sample(u_pick);
-        Some(self.sample_emitter(scene, k, pmf, u_pos))
-    }
-
-    /// Samples an emitter by power and a point on it uniformly from one 2D sample: `u.x` picks
+    /// Samples an emitter by power and a point on it uniformly, from one 2D sample: `u.x` picks
     /// the emitter and, rescaled within the pick, becomes the point's first coordinate, so a
     /// stratified `u` stays stratified over all emitters together. Where the pick leaves fewer
-    /// than [`MIN_REUSED_BITS`] bits of `u.x`, `u_spare` replaces it.
-    pub fn sample_2d(&self, scene: &Scene, u: Vec2, u_spare: f32) -> Option<LightSample> {
+    /// than [`MIN_REUSED_BITS`] bits of `u.x`, a number from `u_spare` replaces it (drawn only
+    /// then).
+    pub fn sample(
+        &self,
+        scene: &Scene,
+        u: Vec2,
+        u_spare: impl FnOnce() -> f32,
+    ) -> Option<LightSample> {
         let d = self.distribution.as_ref()?;
         let (k, pmf, rest) = d.sample_remapped(u.x);
-        let first = if pmf >= MIN_REUSED_PMF { rest } else { u_spare };
+        let first = if pmf >= MIN_REUSED_PMF {
+            rest
+        } else {
+            u_spare()
+        };
         Some(self.sample_emitter(scene, k, pmf, Vec2::new(first, u.y)))
     }
 
@@ -156,11 +159,11 @@ impl Lights {
     pub fn sample_emission(
         &self,
         scene: &Scene,
-        u_pick: f32,
         u_pos: Vec2,
         u_dir: Vec2,
+        u_spare: impl FnOnce() -> f32,
     ) -> Option<EmissionSample> {
-        let s = self.sample(scene, u_pick, u_pos)?;
+        let s = self.sample(scene, u_pos, u_spare)?;
         match s.normal {
             Some(n) => {
                 let local = cosine_hemisphere(u_dir);

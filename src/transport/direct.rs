@@ -17,8 +17,8 @@ pub fn sample_light(
     worker: &mut Worker,
 ) -> Vec3 {
     let u = worker.sample_2d();
-    let u_spare = worker.rng.uniform();
-    let Some(ls) = ctx.lights.sample_2d(ctx.scene, u, u_spare) else {
+    let rng = &mut worker.rng;
+    let Some(ls) = ctx.lights.sample(ctx.scene, u, || rng.uniform()) else {
         return Vec3::ZERO;
     };
     let to_light = ls.position - x.p;

@@ -131,8 +131,9 @@ pub fn object_coverage(
 
 /// Whether a light point sampled by `pL` connects to `z` (seen from the side of `n`).
 fn connects(ctx: &Context, z: &SurfacePoint, n: Vec3, worker: &mut Worker) -> bool {
-    let u_pick = worker.rng.uniform();
-    let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, worker.rng.uniform2()) else {
+    let u = worker.rng.uniform2();
+    let rng = &mut worker.rng;
+    let Some(ls) = ctx.lights.sample(ctx.scene, u, || rng.uniform()) else {
         return false;
     };
     let to_light = ls.position - z.p;

@@ -67,8 +67,8 @@ fn light_visibility(ctx: &Context, z: &SurfacePoint, rays: u32, worker: &mut Wor
     let Worker { rng, counters, .. } = worker;
     let mut visible = 0u32;
     for _ in 0..rays {
-        let u_pick = rng.uniform();
-        let Some(ls) = ctx.lights.sample(ctx.scene, u_pick, rng.uniform2()) else {
+        let u = rng.uniform2();
+        let Some(ls) = ctx.lights.sample(ctx.scene, u, || rng.uniform()) else {
             return 0.0;
         };
         let faces = ls.normal.is_none_or(|nl| nl.dot(z.p - ls.position) > 0.0);
@@ -81,11 +81,11 @@ fn light_visibility(ctx: &Context, z: &SurfacePoint, rays: u32, worker: &mut Wor
 }
 
 fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set: &mut VplSet) {
-    let u_pick = worker.rng.uniform();
-    let u_pos = worker.rng.uniform2();
+    let (u_pos, u_dir) = (worker.rng.uniform2(), worker.rng.uniform2());
+    let rng = &mut worker.rng;
     let Some(e) = ctx
         .lights
-        .sample_emission(ctx.scene, u_pick, u_pos, worker.rng.uniform2())
+        .sample_emission(ctx.scene, u_pos, u_dir, || rng.uniform())
     else {
         return;
     };
