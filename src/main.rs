@@ -241,6 +241,9 @@ struct MergeArgs {
     /// Exposure of the PNG preview in stops.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     exposure: f32,
+    /// Merge even when shards or passes of the render are missing (saying which).
+    #[arg(long)]
+    allow_partial: bool,
 }
 
 #[derive(Args, Clone)]
@@ -373,7 +376,7 @@ fn run_bench(args: BenchArgs) -> Result<()> {
 fn run_merge(args: MergeArgs) -> Result<()> {
     say!(
         "{}",
-        output::merge(&args.parts, &args.output, args.exposure)?
+        output::merge(&args.parts, &args.output, args.exposure, args.allow_partial)?
     );
     Ok(())
 }

@@ -225,6 +225,23 @@ fn shards_merge_from_the_command_line() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("4 passes"));
+    // One shard twice: refused, naming the file, and nothing written.
+    let twice = wisp(
+        dir.path(),
+        &[
+            "merge",
+            "cornell-empty.part-0-of-2.exr",
+            "cornell-empty.part-0-of-2.exr",
+            "-o",
+            "twice.exr",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&twice.stderr);
+    assert!(
+        !twice.status.success() && stderr.contains("both hold pass 0"),
+        "{stderr}"
+    );
+    assert!(!dir.path().join("twice.exr").exists() && !dir.path().join("twice.png").exists());
     // Shards use the fixed allocation (one sample per pass unless told), so the whole render
     // they equal is the one with that allocation.
     let whole = wisp(

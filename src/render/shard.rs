@@ -5,12 +5,82 @@
 //! The sums are f64; EXR has no f64 samples, so each sum is stored bit for bit as two u32
 //! channels (`.hi`, `.lo`), for the even and the odd passes separately (`h0`, `h1`), which keeps
 //! the merge exact and the half-buffer noise estimates available.
+//!
+//! Each partial file carries its [`Provenance`] (the header attribute `wisp.partial`, JSON):
+//! the scene's content hash, the settings that change the image, the seed, the shard and
+//! the passes it holds. A merge adds only partials of one render, each pass once, and says
+//! which passes or shards are missing.
 
+use super::RenderConfig;
 use crate::film::accumulator::HalfSums;
 use crate::film::{write_atomically, Accumulator};
+use crate::options::Shard;
+use crate::scene::Scene;
 use anyhow::{anyhow, bail, Context, Result};
 use exr::prelude::*;
-use std::path::Path;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// The header attribute that holds a partial file's [`Provenance`].
+const PROVENANCE_ATTRIBUTE: &str = "wisp.partial";
+
+/// What made a partial render.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Provenance {
+    /// The scene's name, for messages (two copies of one scene may differ in name).
+    pub scene: String,
+    /// [`Scene::content_hash`], in hexadecimal.
+    pub scene_hash: String,
+    /// The method and every option that changes the image (not threads, tile order or time).
+    pub settings: String,
+    pub seed: u64,
+    /// `I/N`.
+    pub shard: String,
+    /// Passes of the whole render.
+    pub total_passes: u32,
+    /// Whether the render had a time budget (its shards then stop where their time runs out).
+    pub timed: bool,
+    /// The passes this file holds.
+    pub passes: Vec<u32>,
+}
+
+impl Provenance {
+    /// The provenance of shard `shard` of a render of `scene` with `config` that rendered
+    /// `passes_done` of the shard's passes (the first ones, in order).
+    pub fn of(scene: &Scene, config: &RenderConfig, shard: Shard, passes_done: u32) -> Provenance {
+        let vpl = serde_json::to_string(&config.vpl).unwrap_or_default();
+        Provenance {
+            scene: scene.name.clone(),
+            scene_hash: format!("{:016x}", scene.content_hash()),
+            settings: format!(
+                "method={} light_paths={} samples={} auto_allocate={} sampler={:?} \
+                 backend={:?} vpl={vpl}",
+                config.method.name(),
+                config.light_paths,
+                config.samples,
+                config.auto_allocate,
+                config.sampler,
+                config.backend,
+            ),
+            seed: config.seed,
+            shard: format!("{}/{}", shard.index, shard.count),
+            total_passes: config.passes,
+            timed: config.time.is_some(),
+            passes: (0..config.passes)
+                .filter(|&p| shard.owns(p))
+                .take(passes_done as usize)
+                .collect(),
+        }
+    }
+
+    fn shard(&self) -> Result<Shard> {
+        self.shard
+            .parse()
+            .map_err(|e| anyhow!("shard '{}': {e}", self.shard))
+    }
+}
 
 const COLOURS: [&str; 3] = ["R", "G", "B"];
 
@@ -48,8 +118,8 @@ fn layer(
     )
 }
 
-/// Writes the sums of `acc` as a partial file.
-pub fn write_partial(acc: &Accumulator, path: &Path) -> Result<()> {
+/// Writes the sums of `acc` as a partial file with its provenance.
+pub fn write_partial(acc: &Accumulator, provenance: &Provenance, path: &Path) -> Result<()> {
     let size = (acc.width() as usize, acc.height() as usize);
     let mut direct = Vec::new();
     let mut numerator = Vec::new();
@@ -83,11 +153,20 @@ pub fn write_partial(acc: &Accumulator, path: &Path) -> Result<()> {
             )
         })
         .collect();
+    // The provenance goes with the `passes` layer: EXR keeps custom attributes per layer.
+    let json = serde_json::to_string(provenance)?;
+    let text = Text::new_or_none(&json)
+        .ok_or_else(|| anyhow!("the provenance of {} is not Latin-1 text", path.display()))?;
+    let mut passes_layer = layer("passes", size, passes);
+    passes_layer
+        .attributes
+        .other
+        .insert(Text::from(PROVENANCE_ATTRIBUTE), AttributeValue::Text(text));
     let layers = smallvec::smallvec![
         layer("direct", size, direct),
         layer("numerator", size, numerator),
         layer("denominator", size, denominator),
-        layer("passes", size, passes),
+        passes_layer,
     ];
     let image = Image::from_layers(
         ImageAttributes::new(IntegerBounds::from_dimensions(size)),
@@ -98,8 +177,8 @@ pub fn write_partial(acc: &Accumulator, path: &Path) -> Result<()> {
     })
 }
 
-/// Reads a partial file back into an accumulator.
-pub fn read_partial(path: &Path) -> Result<Accumulator> {
+/// Reads a partial file back into an accumulator, with its provenance.
+pub fn read_partial(path: &Path) -> Result<(Accumulator, Provenance)> {
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -108,6 +187,19 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
         .all_attributes()
         .from_file(path)
         .map_err(|e| anyhow!("{}: cannot read a partial render: {e}", path.display()))?;
+    let attribute = image
+        .layer_data
+        .iter()
+        .find_map(|l| l.attributes.other.get(&Text::from(PROVENANCE_ATTRIBUTE)));
+    let provenance = match attribute {
+        Some(AttributeValue::Text(t)) => serde_json::from_str::<Provenance>(&t.to_string())
+            .map_err(|e| anyhow!("{}: unreadable provenance ({e})", path.display()))?,
+        _ => bail!(
+            "{}: no provenance (attribute '{PROVENANCE_ATTRIBUTE}'): not a partial render of \
+             this version of wisp; render the shard again",
+            path.display()
+        ),
+    };
     let size = image.attributes.display_window.size;
     let (w, h) = (size.width() as u32, size.height() as u32);
     let find = |layer: &str, channel: &str| -> Result<&[u32]> {
@@ -173,21 +265,108 @@ pub fn read_partial(path: &Path) -> Result<Accumulator> {
         }
         Ok(sums)
     };
-    Accumulator::from_halves(w, h, [read_half(0)?, read_half(1)?])
-        .with_context(|| path.display().to_string())
+    let acc = Accumulator::from_halves(w, h, [read_half(0)?, read_half(1)?])
+        .with_context(|| path.display().to_string())?;
+    Ok((acc, provenance))
 }
 
-/// Merges partial files into one accumulator.
-pub fn merge(paths: &[impl AsRef<Path>]) -> Result<Accumulator> {
-    let mut iter = paths.iter();
-    let first = iter
-        .next()
-        .ok_or_else(|| anyhow!("merge needs at least one partial file"))?;
-    let mut acc = read_partial(first.as_ref())?;
-    for p in iter {
-        let part = read_partial(p.as_ref())?;
-        acc.merge(&part)
-            .with_context(|| p.as_ref().display().to_string())?;
+/// Merges partial files into one accumulator, after checking that they are partials of one
+/// render (scene, settings, seed, resolution, shard count and pass count), that no pass is in
+/// two files, and, unless `allow_partial`, that none is missing: every shard is there, and
+/// for a render without a time budget every pass. Returns the accumulator and, when passes
+/// are missing but allowed, what is missing.
+pub fn merge(
+    paths: &[impl AsRef<Path>],
+    allow_partial: bool,
+) -> Result<(Accumulator, Option<String>)> {
+    let mut parts = Vec::with_capacity(paths.len());
+    for p in paths {
+        let (acc, provenance) = read_partial(p.as_ref())?;
+        parts.push((p.as_ref().to_path_buf(), acc, provenance));
     }
-    Ok(acc)
+    let Some(((first_path, first, first_p), rest)) = parts.split_first() else {
+        bail!("merge needs at least one partial file");
+    };
+    let shard_count = first_p.shard()?.count;
+    let mut owner: BTreeMap<u32, &PathBuf> = BTreeMap::new();
+    let mut shards_seen = vec![false; shard_count as usize];
+    for (path, acc, p) in &parts {
+        let mismatch = |what: &str, a: &dyn std::fmt::Display, b: &dyn std::fmt::Display| {
+            anyhow!(
+                "{} and {} are not partials of one render: {what} {a} against {b}",
+                first_path.display(),
+                path.display()
+            )
+        };
+        if p.scene_hash != first_p.scene_hash {
+            let (a, b) = (
+                format!("{} ({})", first_p.scene, first_p.scene_hash),
+                format!("{} ({})", p.scene, p.scene_hash),
+            );
+            return Err(mismatch("scene", &a, &b));
+        }
+        if p.settings != first_p.settings {
+            return Err(mismatch("settings", &first_p.settings, &p.settings));
+        }
+        if p.seed != first_p.seed {
+            return Err(mismatch("seed", &first_p.seed, &p.seed));
+        }
+        if (acc.width(), acc.height()) != (first.width(), first.height()) {
+            let size = |a: &Accumulator| format!("{} x {}", a.width(), a.height());
+            return Err(mismatch("resolution", &size(first), &size(acc)));
+        }
+        let shard = p.shard()?;
+        if shard.count != shard_count || p.total_passes != first_p.total_passes {
+            let of = |p: &Provenance| format!("shard {} of {} passes", p.shard, p.total_passes);
+            return Err(mismatch("sharding", &of(first_p), &of(p)));
+        }
+        shards_seen[shard.index as usize] = true;
+        for &pass in &p.passes {
+            if let Some(other) = owner.insert(pass, path) {
+                bail!(
+                    "{} and {} both hold pass {pass}: each shard may be merged once",
+                    other.display(),
+                    path.display()
+                );
+            }
+        }
+    }
+    let missing_shards: Vec<String> = (0..shard_count)
+        .filter(|&i| !shards_seen[i as usize])
+        .map(|i| format!("{i}/{shard_count}"))
+        .collect();
+    let missing_passes: Vec<u32> = match first_p.timed {
+        true => Vec::new(),
+        false => (0..first_p.total_passes)
+            .filter(|p| !owner.contains_key(p))
+            .collect(),
+    };
+    let missing = (!missing_shards.is_empty() || !missing_passes.is_empty()).then(|| {
+        let mut what = Vec::new();
+        if !missing_shards.is_empty() {
+            what.push(format!("shards {}", missing_shards.join(", ")));
+        }
+        if !missing_passes.is_empty() {
+            what.push(format!("passes {}", list(&missing_passes)));
+        }
+        format!("missing {}", what.join(" and "))
+    });
+    if let (Some(missing), false) = (&missing, allow_partial) {
+        bail!("{missing} of the render; merge what is there with --allow-partial");
+    }
+    let mut acc = first.clone();
+    for (path, part, _) in rest {
+        acc.merge(part)
+            .with_context(|| path.display().to_string())?;
+    }
+    Ok((acc, missing))
+}
+
+/// `0, 2, 4` for up to ten numbers, else the first ten and how many more.
+fn list(values: &[u32]) -> String {
+    let shown: Vec<String> = values.iter().take(10).map(|v| v.to_string()).collect();
+    match values.len() {
+        n if n > 10 => format!("{} and {} more", shown.join(", "), n - 10),
+        _ => shown.join(", "),
+    }
 }

@@ -11,7 +11,7 @@ use super::metrics::errors;
 use super::plot::{plot_relmse, Curve};
 use crate::film::{preview_path, write_atomically, Image};
 use crate::options::Shard;
-use crate::render::shard::write_partial;
+use crate::render::shard::{write_partial, Provenance};
 use crate::render::{RenderConfig, RenderOutput};
 use crate::scene::Scene;
 use anyhow::{bail, Result};
@@ -99,7 +99,8 @@ pub fn write_render(
     let mut lines = Vec::new();
     let render_seconds = out.stats.phases.get("render").copied().unwrap_or(0.0);
     if let Some(shard) = files.shard {
-        write_partial(&out.accumulator, &files.image)?;
+        let provenance = Provenance::of(scene, config, shard, out.stats.passes);
+        write_partial(&out.accumulator, &provenance, &files.image)?;
         lines.push(format!(
             "{}: shard {}/{}: {} passes in {render_seconds:.2} s; wrote the partial render {} \
              (combine with wisp merge)",
@@ -174,7 +175,12 @@ pub fn write_render(
 
 /// Merges the partial renders `parts` into the image `output` (and its PNG preview at
 /// `exposure` stops) and returns what to tell the user.
-pub fn merge(parts: &[PathBuf], output: &Path, exposure: f32) -> Result<String> {
+pub fn merge(
+    parts: &[PathBuf],
+    output: &Path,
+    exposure: f32,
+    allow_partial: bool,
+) -> Result<String> {
     check_writable(output, "output")?;
     if let Some(p) = parts.iter().find(|p| same_file(p, output)) {
         bail!(
@@ -183,15 +189,16 @@ pub fn merge(parts: &[PathBuf], output: &Path, exposure: f32) -> Result<String> 
             p.display()
         );
     }
-    let acc = crate::render::shard::merge(parts)?;
+    let (acc, missing) = crate::render::shard::merge(parts, allow_partial)?;
     let image: Image = acc.image();
     let preview = preview_path(output);
     image.write_exr(output)?;
     image.write_png(&preview, exposure)?;
     Ok(format!(
-        "merged {} partial renders ({} passes); wrote {} and {}",
+        "merged {} partial renders ({} passes{}); wrote {} and {}",
         parts.len(),
         acc.passes(),
+        missing.map(|m| format!(", {m}")).unwrap_or_default(),
         output.display(),
         preview.display()
     ))

@@ -96,6 +96,32 @@ pub struct Scene {
     pub skipped: SkippedTriangles,
 }
 
+impl Scene {
+    /// A hash of everything the scene renders from (geometry, materials, lights, camera),
+    /// not of its name or source: partial renders of one scene carry it, so that a merge can
+    /// tell them from another scene's.
+    pub fn content_hash(&self) -> u64 {
+        use crate::sampling::mix64;
+        let mut h = 0x243f_6a88_85a3_08d3u64;
+        let mut eat = |x: u64| h = mix64(h ^ x);
+        for p in &self.positions {
+            p.to_array().iter().for_each(|c| eat(c.to_bits() as u64));
+        }
+        for t in &self.indices {
+            eat((t[0] as u64) | (t[1] as u64) << 32);
+            eat(t[2] as u64);
+        }
+        self.tri_material.iter().for_each(|&m| eat(m as u64));
+        // The small parts through their Debug form: every field, floats exactly.
+        let small = format!(
+            "{:?}|{:?}|{:?}",
+            self.materials, self.point_lights, self.camera
+        );
+        small.bytes().for_each(|b| eat(b as u64));
+        h
+    }
+}
+
 /// Triangles the loader dropped, by reason. Each would otherwise give a normal that rounding
 /// decides, or hits that the backend breaks arbitrarily.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
