@@ -3,6 +3,8 @@
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 use wisp::accel::BackendKind;
 use wisp::options::{GatherModel, Method, Normalize, Sampler, Shard, TileOrder, VplOptions};
@@ -293,7 +295,38 @@ fn load(path: Option<&Path>) -> Result<Scene> {
     path.map_or_else(builtin_cornell_box, load_scene)
 }
 
-fn run_render(args: RenderArgs) -> Result<()> {
+/// Exit status of a render ended by SIGINT or SIGTERM (after writing the passes done, if any).
+const EXIT_INTERRUPTED: i32 = 130;
+
+/// Installs the SIGINT/SIGTERM/SIGHUP handler of a render: the first signal raises `stop`
+/// (the render ends after its current pass and writes what it has); a second one exits at
+/// once, unless the outputs are being written (each is written to a temporary file and
+/// renamed, so an exit then could leave a temporary file behind; writing takes moments).
+fn install_interrupt_handler(stop: Arc<AtomicBool>, writing: Arc<AtomicBool>) {
+    let signals = AtomicU32::new(0);
+    let handler = move || match signals.fetch_add(1, Ordering::SeqCst) {
+        0 => {
+            stop.store(true, Ordering::SeqCst);
+            eprintln!(
+                "\ninterrupted: finishing the current pass, then writing the passes done \
+                 (interrupt again to exit without writing)"
+            );
+        }
+        _ if !writing.load(Ordering::SeqCst) => {
+            eprintln!("\ninterrupted again: exiting without writing anything");
+            std::process::exit(EXIT_INTERRUPTED);
+        }
+        _ => {}
+    };
+    if let Err(e) = ctrlc::set_handler(handler) {
+        eprintln!("warning: no interrupt handler ({e}): an interrupt ends the render at once");
+    }
+}
+
+fn run_render(args: RenderArgs) -> Result<bool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let writing = Arc::new(AtomicBool::new(false));
+    install_interrupt_handler(stop.clone(), writing.clone());
     let t_load = Instant::now();
     let mut scene = load(args.scene.as_deref())?;
     if let Some(r) = args.resolution {
@@ -329,15 +362,28 @@ fn run_render(args: RenderArgs) -> Result<()> {
     }
     .resolve(requested, &scene.defaults);
     let mut recorder = Recorder::new(reference.as_ref());
+    recorder.stop = Some(stop);
     let mut out = render_observed(&scene, &config, &mut recorder)?;
     out.stats.phases.insert("load".into(), config.setup_seconds);
     for w in &out.stats.warnings {
         eprintln!("warning: {w}");
     }
+    let interrupted = out.stats.interrupted;
+    if interrupted && out.stats.passes == 0 {
+        eprintln!("interrupted before the first pass was done: nothing written");
+        return Ok(true);
+    }
+    writing.store(true, Ordering::SeqCst);
     for line in output::write_render(&files, &scene, &config, &mut out, &recorder, args.exposure)? {
         say!("{line}");
     }
-    Ok(())
+    if interrupted {
+        eprintln!(
+            "interrupted: the outputs hold the {} passes done",
+            out.stats.passes
+        );
+    }
+    Ok(interrupted)
 }
 
 fn run_reference(args: ReferenceArgs) -> Result<()> {
@@ -413,14 +459,18 @@ fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
         Some(Command::Render(args)) => run_render(args),
-        Some(Command::Reference(args)) => run_reference(args),
-        Some(Command::Bench(args)) => run_bench(args),
-        Some(Command::Merge(args)) => run_merge(args),
-        Some(Command::Compare(args)) => run_compare(args),
+        Some(Command::Reference(args)) => run_reference(args).map(|()| false),
+        Some(Command::Bench(args)) => run_bench(args).map(|()| false),
+        Some(Command::Merge(args)) => run_merge(args).map(|()| false),
+        Some(Command::Compare(args)) => run_compare(args).map(|()| false),
         None => run_render(DefaultRender::parse_from(["wisp"]).args),
     };
-    if let Err(e) = result {
-        eprintln!("error: {e:#}");
-        std::process::exit(1);
+    match result {
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            std::process::exit(1);
+        }
+        Ok(true) => std::process::exit(EXIT_INTERRUPTED),
+        Ok(false) => {}
     }
 }

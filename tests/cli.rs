@@ -348,3 +348,90 @@ fn resolution_overrides_the_scene_camera() {
     assert_fails_cleanly(&["render", "--resolution", "100000x100000"], "exceeds");
     assert_fails_cleanly(&["render", "--resolution", "640*480"], "WxH");
 }
+
+/// Starts `wisp ARGS` in `dir`, sends it `signal` (as `kill -SIG` names it) at each of
+/// `at_seconds` after its start, and waits for it to exit (at most 60 s).
+fn interrupt(dir: &Path, args: &[&str], signal: &str, at_seconds: &[f64]) -> std::process::Output {
+    let child = Command::new(env!("CARGO_BIN_EXE_wisp"))
+        .args(args)
+        .current_dir(dir)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    let start = std::time::Instant::now();
+    for &t in at_seconds {
+        let wait = std::time::Duration::from_secs_f64(t).saturating_sub(start.elapsed());
+        std::thread::sleep(wait);
+        let sent = Command::new("kill")
+            .args([format!("-{signal}"), child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(sent.success(), "kill -{signal} failed");
+    }
+    let out = child.wait_with_output().unwrap();
+    assert!(start.elapsed().as_secs() < 60, "the render did not stop");
+    out
+}
+
+#[test]
+fn an_interrupt_keeps_the_passes_done() {
+    for signal in ["INT", "TERM"] {
+        let dir = tempfile::tempdir().unwrap();
+        let args = [
+            "render",
+            "--resolution",
+            "64x64",
+            "--time",
+            "120",
+            "-o",
+            "out.exr",
+            "--stats",
+            "stats.json",
+            "--quiet",
+        ];
+        let out = interrupt(dir.path(), &args, signal, &[2.0]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(130), "{signal}: {stderr}");
+        assert!(stderr.contains("interrupted"), "{stderr}");
+        let image = wisp::film::Image::read_exr(&dir.path().join("out.exr")).unwrap();
+        assert!(image.pixels.iter().all(|p| p.is_finite()) && image.mean()[0] > 0.0);
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("stats.json")).unwrap())
+                .unwrap();
+        assert_eq!(stats["interrupted"], true);
+        assert!(stats["passes"].as_u64().unwrap() >= 1, "{stats}");
+        let names: Vec<String> = files(dir.path())
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["out.exr", "out.png", "stats.json"], "{signal}");
+    }
+}
+
+#[test]
+fn a_second_interrupt_exits_at_once_without_output() {
+    let dir = tempfile::tempdir().unwrap();
+    // One pass of a million light paths gathered at every pixel: a minute of work.
+    let args = [
+        "render",
+        "--method",
+        "vpl",
+        "--light-paths",
+        "1000000",
+        "--passes",
+        "1",
+        "--resolution",
+        "32x32",
+        "-o",
+        "out.exr",
+        "--quiet",
+    ];
+    let start = std::time::Instant::now();
+    let out = interrupt(dir.path(), &args, "INT", &[1.0, 1.5]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(130), "{stderr}");
+    assert!(stderr.contains("interrupted again"), "{stderr}");
+    assert!(start.elapsed().as_secs_f64() < 10.0, "did not exit at once");
+    assert!(files(dir.path()).is_empty(), "left {:?}", files(dir.path()));
+}

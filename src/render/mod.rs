@@ -57,6 +57,12 @@ pub struct PassReport<'a> {
 pub trait Observer: Send {
     /// Called after every pass; may return a message for the progress bar.
     fn pass_done(&mut self, report: &PassReport) -> Option<String>;
+
+    /// Whether the render should end after the pass it is rendering (an interrupt): the
+    /// passes done are kept, and the statistics say that the render was interrupted.
+    fn stop_requested(&self) -> bool {
+        false
+    }
 }
 
 /// An observer that watches nothing.
@@ -136,6 +142,7 @@ fn run(
             pass_means: passes.pass_means,
             pass_density: passes.pass_density,
             allocations: passes.decisions,
+            interrupted: passes.interrupted,
             build_seconds,
             render_seconds: passes.seconds,
         }),
@@ -152,6 +159,8 @@ struct Passes {
     pass_density: Vec<f64>,
     /// The automatic allocations chosen (with `config.auto_allocate`).
     decisions: Vec<allocate::Decision>,
+    /// Whether the observer ended the render early.
+    interrupted: bool,
     seconds: f64,
 }
 
@@ -173,6 +182,7 @@ impl Passes {
             pass_means: Vec::new(),
             pass_density: Vec::new(),
             decisions: Vec::new(),
+            interrupted: false,
             seconds: 0.0,
         };
         let kind = allocate::Kind::of(config.method);
@@ -197,6 +207,10 @@ impl Passes {
         let t_render = Instant::now();
         pool.install(|| {
             for pass in (0..config.passes).filter(|&p| owned(p)) {
+                if observer.stop_requested() {
+                    out.interrupted = true;
+                    break;
+                }
                 let pass_start = t_render.elapsed().as_secs_f64();
                 let before = out.counters;
                 let done = out.accumulator.passes();

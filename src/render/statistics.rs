@@ -59,6 +59,9 @@ pub struct Stats {
     pub pass_means: Vec<PassMeans>,
     /// The automatic allocations the render chose, with the model's figures (`auto_allocate`).
     pub allocations: Vec<super::allocate::Decision>,
+    /// Whether an interrupt (SIGINT, SIGTERM) ended the render before its budget: the image
+    /// holds the passes done.
+    pub interrupted: bool,
     /// Peak resident memory of the process when the render finished (Linux), bytes.
     pub peak_memory_bytes: Option<u64>,
     /// Bytes per VPL with the fields the plan keeps (VPL methods).
@@ -116,6 +119,7 @@ pub struct Finished<'a> {
     pub pass_means: Vec<PassMeans>,
     pub pass_density: Vec<f64>,
     pub allocations: Vec<super::allocate::Decision>,
+    pub interrupted: bool,
     pub build_seconds: f64,
     pub render_seconds: f64,
 }
@@ -175,6 +179,7 @@ pub fn assemble(f: Finished) -> Stats {
         pass_density: f.pass_density,
         pass_means: f.pass_means,
         allocations: f.allocations,
+        interrupted: f.interrupted,
         peak_memory_bytes: peak_memory(),
         vpl_bytes: uses_vpls.then_some(f.plan.vpl_bytes),
         plan: Some(f.plan),

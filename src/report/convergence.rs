@@ -17,6 +17,8 @@ use anyhow::Result;
 use serde::Serialize;
 use std::fmt::Write as _;
 use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 
 /// The state of a render after one pass.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -39,6 +41,8 @@ pub struct Record {
 pub struct Recorder<'a> {
     pub reference: Option<&'a Image>,
     pub records: Vec<Record>,
+    /// Raised (by a signal handler) to end the render after the current pass.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 impl<'a> Recorder<'a> {
@@ -47,6 +51,7 @@ impl<'a> Recorder<'a> {
         Recorder {
             reference,
             records: Vec::new(),
+            stop: None,
         }
     }
 
@@ -78,6 +83,10 @@ impl Observer for Recorder<'_> {
                 e.relmse, report.relmse_estimate
             )
         })
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop.as_ref().is_some_and(|s| s.load(Ordering::SeqCst))
     }
 }
 
