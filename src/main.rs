@@ -1,6 +1,6 @@
 //! The `wisp` command line: parses arguments, builds the configuration, calls the library.
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
@@ -9,6 +9,8 @@ use std::time::Instant;
 use wisp::accel::BackendKind;
 use wisp::options::{GatherModel, Method, Normalize, Sampler, Shard, TileOrder, VplOptions};
 use wisp::render::config::DEFAULT_LIGHT_PATHS;
+use wisp::render::shard::{read_checkpoint, Provenance};
+use wisp::render::Resume;
 use wisp::render::{render_observed, RenderConfig};
 use wisp::report::convergence::Recorder;
 use wisp::report::output::{self, RenderFiles};
@@ -93,6 +95,14 @@ struct RenderArgs {
     /// <scene>.part-I-of-N.exr).
     #[arg(long, value_name = "I/N")]
     shard: Option<Shard>,
+    /// Write a checkpoint (OUT.checkpoint.exr) every S seconds and when interrupted; removed
+    /// when the render completes.
+    #[arg(long, value_name = "S")]
+    checkpoint: Option<f64>,
+    /// Continue the render of a checkpoint (same scene, options and seed); the result is
+    /// bit-identical to the uninterrupted render. --time then counts this run's seconds.
+    #[arg(long, value_name = "FILE")]
+    resume: Option<PathBuf>,
     #[command(flatten)]
     common: CommonArgs,
 }
@@ -361,8 +371,28 @@ fn run_render(args: RenderArgs) -> Result<bool> {
         ..args.common.config()
     }
     .resolve(requested, &scene.defaults);
+    let shard = args.shard.unwrap_or(Shard { index: 0, count: 1 });
+    let config = match &args.resume {
+        Some(path) => {
+            let (accumulator, provenance, state) = read_checkpoint(path)?;
+            provenance.check_resumable_by(&Provenance::of(&scene, &config, shard, 0), path)?;
+            RenderConfig {
+                resume: Some(Arc::new(Resume { accumulator, state })),
+                ..config
+            }
+        }
+        None => config,
+    };
     let mut recorder = Recorder::new(reference.as_ref());
     recorder.stop = Some(stop);
+    if let Some(every) = args.checkpoint {
+        if !(every >= 0.0 && every.is_finite()) {
+            bail!("--checkpoint {every}: expected a number of seconds, 0 or more");
+        }
+        let path = output::checkpoint_path(&files.image);
+        let provenance = Provenance::of(&scene, &config, shard, 0);
+        recorder.checkpoint = Some(output::Checkpointer::new(path, every, provenance));
+    }
     let mut out = render_observed(&scene, &config, &mut recorder)?;
     out.stats.phases.insert("load".into(), config.setup_seconds);
     for w in &out.stats.warnings {
@@ -374,8 +404,20 @@ fn run_render(args: RenderArgs) -> Result<bool> {
         return Ok(true);
     }
     writing.store(true, Ordering::SeqCst);
+    if let Some(c) = &mut recorder.checkpoint {
+        if interrupted {
+            c.write(&out.accumulator, &out.state)?;
+            eprintln!(
+                "wrote the checkpoint {} (continue with --resume)",
+                c.path.display()
+            );
+        }
+    }
     for line in output::write_render(&files, &scene, &config, &mut out, &recorder, args.exposure)? {
         say!("{line}");
+    }
+    if let (Some(c), false) = (&recorder.checkpoint, interrupted) {
+        c.remove()?;
     }
     if interrupted {
         eprintln!(

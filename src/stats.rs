@@ -2,11 +2,11 @@
 //! process's peak memory. A leaf module, so materials and light transport can count without
 //! importing the render loop; `render::statistics` turns the counters into the report.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::ops::AddAssign;
 
 /// Rays traced, by kind.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct RayCounts {
     /// Closest-hit rays from the camera (and through its Dirac chain).
     pub camera: u64,
@@ -61,7 +61,7 @@ impl AddAssign for RayCounts {
 /// non-finite number, and the renderer took its defined fallback instead (docs/design.md
 /// section 9).
 /// On the shipped and stiff scenes these stay small; a regression shows up here first.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Guards {
     /// BSDF samples dropped because their pdf was not positive: a direction on a sharp Phong
     /// lobe whose `cos^n` underflowed, or one that rounding put on the horizon.
@@ -99,7 +99,7 @@ impl AddAssign for Guards {
 }
 
 /// Per-thread counters, summed after each pass (in a fixed order, so sums are deterministic).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Counters {
     pub rays: RayCounts,
     /// Paths cut by the safety cap on path length.

@@ -435,3 +435,81 @@ fn a_second_interrupt_exits_at_once_without_output() {
     assert!(start.elapsed().as_secs_f64() < 10.0, "did not exit at once");
     assert!(files(dir.path()).is_empty(), "left {:?}", files(dir.path()));
 }
+
+#[test]
+fn an_interrupted_render_resumes_from_its_checkpoint_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene("cornell-box");
+    // About 25 ms a pass: the interrupt at 0.5 s lands well inside the 120 passes.
+    let args = |out: &str| -> Vec<String> {
+        [
+            "render",
+            &scene,
+            "--method",
+            "vpl",
+            "--light-paths",
+            "2000",
+            "--passes",
+            "120",
+            "--resolution",
+            "16x16",
+            "--quiet",
+            "-o",
+            out,
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let mut first = args("a.exr");
+    first.extend(["--checkpoint".into(), "0".into()]);
+    let first: Vec<&str> = first.iter().map(String::as_str).collect();
+    let out = interrupt(dir.path(), &first, "INT", &[0.5]);
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let checkpoint = dir.path().join("a.checkpoint.exr");
+    assert!(checkpoint.exists());
+
+    let mut resumed = args("a.exr");
+    resumed.extend(["--resume".into(), "a.checkpoint.exr".into()]);
+    resumed.extend(["--checkpoint".into(), "0".into()]);
+    let resumed: Vec<&str> = resumed.iter().map(String::as_str).collect();
+    let out = wisp(dir.path(), &resumed);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        !checkpoint.exists(),
+        "a completed render removes its checkpoint"
+    );
+
+    let whole = args("b.exr");
+    let whole: Vec<&str> = whole.iter().map(String::as_str).collect();
+    assert!(wisp(dir.path(), &whole).status.success());
+    let (a, b) = (
+        wisp::film::Image::read_exr(&dir.path().join("a.exr")).unwrap(),
+        wisp::film::Image::read_exr(&dir.path().join("b.exr")).unwrap(),
+    );
+    assert!(a.pixels == b.pixels, "the resumed render differs");
+
+    // A checkpoint does not resume another render: the seed differs.
+    let out = interrupt(dir.path(), &first, "INT", &[0.5]);
+    assert_eq!(out.status.code(), Some(130));
+    let mut other = args("c.exr");
+    other.extend([
+        "--resume".into(),
+        "a.checkpoint.exr".into(),
+        "--seed".into(),
+        "9".into(),
+    ]);
+    let other: Vec<&str> = other.iter().map(String::as_str).collect();
+    let out = wisp(dir.path(), &other);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success() && stderr.contains("seed"), "{stderr}");
+    assert!(!dir.path().join("c.exr").exists());
+}

@@ -43,7 +43,7 @@ pub const WEIGHTED_LIGHT_PATHS: u32 = 512;
 pub const SAMPLES: std::ops::RangeInclusive<u32> = 1..=1024;
 
 /// What a pass gets.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 pub struct Allocation {
     pub samples: u32,
     pub light_paths: u32,
@@ -83,7 +83,7 @@ impl Measured {
 }
 
 /// A chosen allocation and the model's reasons.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, serde::Deserialize)]
 pub struct Decision {
     /// The first pass it applies to.
     pub from_pass: u32,

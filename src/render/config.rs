@@ -50,6 +50,8 @@ pub struct RenderConfig {
     pub target_error: Option<f64>,
     /// Seconds spent before the render started (load), counted in the records' total time.
     pub setup_seconds: f64,
+    /// A render to continue instead of starting anew (`--resume`): its film and state.
+    pub resume: Option<std::sync::Arc<super::Resume>>,
 }
 
 impl Default for RenderConfig {
@@ -72,6 +74,7 @@ impl Default for RenderConfig {
             shard: None,
             target_error: None,
             setup_seconds: 0.0,
+            resume: None,
         }
     }
 }

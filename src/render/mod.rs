@@ -38,11 +38,15 @@ pub struct RenderOutput {
     pub image: Image,
     pub accumulator: Accumulator,
     pub stats: Stats,
+    /// The state after the last pass (with the accumulator, a checkpoint).
+    pub state: RenderState,
 }
 
 /// The film after a pass, as an [`Observer`] sees it.
 pub struct PassReport<'a> {
     pub accumulator: &'a Accumulator,
+    /// Where the render stands (with the film, enough to resume it).
+    pub state: &'a RenderState,
     /// Wall time of the passes so far.
     pub seconds: f64,
     /// Wall time since the command started (load and BVH build included).
@@ -137,31 +141,84 @@ fn run(
             plan,
             threads,
             has_lights: !lights.is_empty(),
-            counters: passes.counters,
+            counters: passes.state.counters,
             accumulator: &passes.accumulator,
-            pass_means: passes.pass_means,
-            pass_density: passes.pass_density,
-            allocations: passes.decisions,
+            pass_means: passes.state.pass_means.clone(),
+            pass_density: passes.state.pass_density.clone(),
+            allocations: passes.state.decisions.clone(),
             interrupted: passes.interrupted,
             build_seconds,
-            render_seconds: passes.seconds,
+            render_seconds: passes.state.seconds,
         }),
         accumulator: passes.accumulator,
+        state: passes.state,
     })
+}
+
+/// Where a render stands between two passes: besides the film, everything its later passes
+/// depend on, so that the film and this state resume it bit for bit (`--resume`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RenderState {
+    /// Passes of the render's (or shard's) sequence done.
+    pub passes_done: u32,
+    /// The allocation of the next pass.
+    pub allocation: allocate::Allocation,
+    /// Camera samples per pixel drawn so far in each half (even and odd passes), for the
+    /// Sobol numbering and the allocation model.
+    pub half_samples: [u64; 2],
+    /// Light paths of the passes done, for the allocation model.
+    pub light_paths_done: f64,
+    pub counters: Counters,
+    pub pass_means: Vec<PassMeans>,
+    /// Mean of `D` over the shading points of each pass (weighted methods).
+    pub pass_density: Vec<f64>,
+    /// The automatic allocations chosen (with `config.auto_allocate`).
+    pub decisions: Vec<allocate::Decision>,
+    /// Render seconds of the passes done.
+    pub seconds: f64,
+}
+
+impl RenderState {
+    /// The state before the first pass of a render with `config`.
+    pub fn start(config: &RenderConfig) -> RenderState {
+        let kind = allocate::Kind::of(config.method);
+        let allocation = match config.auto_allocate {
+            true => allocate::pilot(kind),
+            false => allocate::Allocation {
+                samples: config.samples,
+                light_paths: config.light_paths,
+            },
+        };
+        RenderState {
+            passes_done: 0,
+            allocation,
+            half_samples: [0; 2],
+            light_paths_done: 0.0,
+            counters: Counters::default(),
+            pass_means: Vec::new(),
+            pass_density: Vec::new(),
+            decisions: match config.auto_allocate {
+                true => vec![allocate::Decision::pilot(allocation)],
+                false => Vec::new(),
+            },
+            seconds: 0.0,
+        }
+    }
+}
+
+/// A render to continue: its film and its state after the passes done (`--resume`).
+#[derive(Clone, Debug)]
+pub struct Resume {
+    pub accumulator: Accumulator,
+    pub state: RenderState,
 }
 
 /// What the pass loop leaves behind.
 struct Passes {
     accumulator: Accumulator,
-    counters: Counters,
-    pass_means: Vec<PassMeans>,
-    /// Mean of `D` over the shading points of each pass (weighted methods).
-    pass_density: Vec<f64>,
-    /// The automatic allocations chosen (with `config.auto_allocate`).
-    decisions: Vec<allocate::Decision>,
+    state: RenderState,
     /// Whether the observer ended the render early.
     interrupted: bool,
-    seconds: f64,
 }
 
 impl Passes {
@@ -176,74 +233,71 @@ impl Passes {
     ) -> Passes {
         let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
         let tiles = tiles::tiles(config.tile_order, w, h, config.seed);
-        let mut out = Passes {
-            accumulator: Accumulator::new(w, h),
-            counters: Counters::default(),
-            pass_means: Vec::new(),
-            pass_density: Vec::new(),
-            decisions: Vec::new(),
-            interrupted: false,
-            seconds: 0.0,
-        };
-        let kind = allocate::Kind::of(config.method);
-        let mut allocation = match config.auto_allocate {
-            true => allocate::pilot(kind),
-            false => allocate::Allocation {
-                samples: config.samples,
-                light_paths: config.light_paths,
+        let mut out = match &config.resume {
+            Some(r) => Passes {
+                accumulator: r.accumulator.clone(),
+                state: r.state.clone(),
+                interrupted: false,
+            },
+            None => Passes {
+                accumulator: Accumulator::new(w, h),
+                state: RenderState::start(config),
+                interrupted: false,
             },
         };
-        if config.auto_allocate {
-            out.decisions.push(allocate::Decision::pilot(allocation));
-        }
-        // Camera samples per pixel drawn so far in each half (even and odd passes), and light
-        // paths of the passes done, for the allocation model and the Sobol numbering.
-        let mut half_samples = [0u64; 2];
-        let mut light_paths_done = 0.0;
+        let kind = allocate::Kind::of(config.method);
+        let seconds_before = out.state.seconds;
         let mut samples = vec![PixelSample::default(); w as usize * h as usize];
         let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
-        let total = (0..config.passes).filter(|&p| owned(p)).count() as u64;
+        let done_before = out.state.passes_done as usize;
+        let total = (0..config.passes)
+            .filter(|&p| owned(p))
+            .skip(done_before)
+            .count() as u64;
         let progress = progress::Progress::new(config.progress, total, config.time);
         let t_render = Instant::now();
         pool.install(|| {
-            for pass in (0..config.passes).filter(|&p| owned(p)) {
+            for pass in (0..config.passes).filter(|&p| owned(p)).skip(done_before) {
                 if observer.stop_requested() {
                     out.interrupted = true;
                     break;
                 }
                 let pass_start = t_render.elapsed().as_secs_f64();
-                let before = out.counters;
+                let before = out.state.counters;
                 let done = out.accumulator.passes();
                 if config.auto_allocate && allocate::replans_at(done) {
                     if let Some(noise) = out.accumulator.noise_parts() {
                         let measured = allocate::Measured::new(
-                            &out.counters.rays,
+                            &out.state.counters.rays,
                             (w * h) as f64,
-                            [(half_samples[0] + half_samples[1]) as f64, light_paths_done],
+                            [
+                                (out.state.half_samples[0] + out.state.half_samples[1]) as f64,
+                                out.state.light_paths_done,
+                            ],
                             noise,
                         );
                         let decision = allocate::decide(&measured, kind, pass);
-                        allocation = decision.allocation;
-                        out.decisions.push(decision);
+                        out.state.allocation = decision.allocation;
+                        out.state.decisions.push(decision);
                     }
                 }
                 let spec = PassSpec {
                     seed: config.seed,
                     index: pass,
-                    light_paths: allocation.light_paths,
-                    samples: allocation.samples,
+                    light_paths: out.state.allocation.light_paths,
+                    samples: out.state.allocation.samples,
                     // Each half of the accumulator has its own Sobol points, so that the halves
                     // stay independent estimates (the error estimate compares them). Fixed
                     // allocations number samples by pass, so that a shard's passes draw the
                     // same points as in one render.
                     first_sample: match config.auto_allocate {
-                        true => half_samples[(pass % 2) as usize],
-                        false => (pass / 2) as u64 * allocation.samples as u64,
+                        true => out.state.half_samples[(pass % 2) as usize],
+                        false => (pass / 2) as u64 * out.state.allocation.samples as u64,
                     },
                 };
-                half_samples[(pass % 2) as usize] += spec.samples as u64;
-                light_paths_done += spec.light_paths as f64;
-                let pixel_estimator = estimator.begin_pass(ctx, &spec, &mut out.counters);
+                out.state.half_samples[(pass % 2) as usize] += spec.samples as u64;
+                out.state.light_paths_done += spec.light_paths as f64;
+                let pixel_estimator = estimator.begin_pass(ctx, &spec, &mut out.state.counters);
                 let results: Vec<(Vec<PixelSample>, Counters)> = tiles
                     .par_iter()
                     .map(|&(x0, y0)| {
@@ -252,26 +306,29 @@ impl Passes {
                     })
                     .collect();
                 for (&(x0, y0), (tile, local)) in tiles.iter().zip(results) {
-                    out.counters += local;
+                    out.state.counters += local;
                     for ((x, y), s) in tiles::pixels(x0, y0, w, h).zip(tile) {
                         samples[(y * w + x) as usize] = s;
                     }
                 }
                 out.accumulator.add_pass(pass, &samples);
-                let vpls = out.counters.vpls - before.vpls;
-                out.pass_means.push(PassMeans::of(&samples, vpls));
-                let points = out.counters.gather_points - before.gather_points;
+                let vpls = out.state.counters.vpls - before.vpls;
+                out.state.pass_means.push(PassMeans::of(&samples, vpls));
+                let points = out.state.counters.gather_points - before.gather_points;
                 if points > 0 {
-                    let density = out.counters.density_sum - before.density_sum;
-                    out.pass_density.push(density / points as f64);
+                    let density = out.state.counters.density_sum - before.density_sum;
+                    out.state.pass_density.push(density / points as f64);
                 }
                 let seconds = t_render.elapsed().as_secs_f64();
+                out.state.passes_done += 1;
+                out.state.seconds = seconds_before + seconds;
                 let relmse_estimate = out.accumulator.relmse_estimate();
                 let report = PassReport {
                     accumulator: &out.accumulator,
+                    state: &out.state,
                     seconds,
                     seconds_total: config.setup_seconds + build_seconds + seconds,
-                    rays: out.counters.rays,
+                    rays: out.state.counters.rays,
                     relmse_estimate,
                 };
                 let message = observer.pass_done(&report).or_else(|| {
@@ -298,7 +355,7 @@ impl Passes {
             }
         });
         progress.finish();
-        out.seconds = t_render.elapsed().as_secs_f64();
+        out.state.seconds = seconds_before + t_render.elapsed().as_secs_f64();
         out
     }
 }

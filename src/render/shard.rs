@@ -11,7 +11,7 @@
 //! the passes it holds. A merge adds only partials of one render, each pass once, and says
 //! which passes or shards are missing.
 
-use super::RenderConfig;
+use super::{RenderConfig, RenderState};
 use crate::film::accumulator::HalfSums;
 use crate::film::{write_atomically, Accumulator};
 use crate::options::Shard;
@@ -24,6 +24,9 @@ use std::path::{Path, PathBuf};
 
 /// The header attribute that holds a partial file's [`Provenance`].
 const PROVENANCE_ATTRIBUTE: &str = "wisp.partial";
+
+/// The header attribute that holds a checkpoint's [`RenderState`].
+const STATE_ATTRIBUTE: &str = "wisp.state";
 
 /// What made a partial render.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -75,6 +78,39 @@ impl Provenance {
         }
     }
 
+    /// Checks that a checkpoint with this provenance (read from `path`) can be resumed by a
+    /// render whose provenance is `current`: the same scene, settings, seed and sharding.
+    pub fn check_resumable_by(&self, current: &Provenance, path: &Path) -> Result<()> {
+        let differs = |what: &str, a: &str, b: &str| {
+            anyhow!(
+                "{} was not rendered with this render's {what}: {a} there, {b} here",
+                path.display()
+            )
+        };
+        if self.scene_hash != current.scene_hash {
+            let (a, b) = (
+                format!("{} ({})", self.scene, self.scene_hash),
+                format!("{} ({})", current.scene, current.scene_hash),
+            );
+            return Err(differs("scene", &a, &b));
+        }
+        if self.settings != current.settings {
+            return Err(differs("settings", &self.settings, &current.settings));
+        }
+        if self.seed != current.seed {
+            return Err(differs(
+                "seed",
+                &self.seed.to_string(),
+                &current.seed.to_string(),
+            ));
+        }
+        if self.shard != current.shard || self.total_passes != current.total_passes {
+            let of = |p: &Provenance| format!("shard {} of {} passes", p.shard, p.total_passes);
+            return Err(differs("passes", &of(self), &of(current)));
+        }
+        Ok(())
+    }
+
     fn shard(&self) -> Result<Shard> {
         self.shard
             .parse()
@@ -120,6 +156,42 @@ fn layer(
 
 /// Writes the sums of `acc` as a partial file with its provenance.
 pub fn write_partial(acc: &Accumulator, provenance: &Provenance, path: &Path) -> Result<()> {
+    write_sums(acc, provenance, None, path)
+}
+
+/// Writes a checkpoint: the sums of `acc` as a partial file, with the render's state after
+/// its passes done (`--checkpoint`; [`read_checkpoint`] reads it back for `--resume`).
+pub fn write_checkpoint(
+    acc: &Accumulator,
+    provenance: &Provenance,
+    state: &RenderState,
+    path: &Path,
+) -> Result<()> {
+    // TOML rather than JSON: its floats round-trip exactly, NaN and infinities included.
+    let toml = toml::to_string(state)?;
+    write_sums(acc, provenance, Some(toml), path)
+}
+
+/// Reads a checkpoint written by [`write_checkpoint`].
+pub fn read_checkpoint(path: &Path) -> Result<(Accumulator, Provenance, RenderState)> {
+    let (acc, provenance, state) = read_sums(path)?;
+    let state = state.ok_or_else(|| {
+        anyhow!(
+            "{}: a partial render without a render state: not a checkpoint (--checkpoint)",
+            path.display()
+        )
+    })?;
+    let state: RenderState = toml::from_str(&state)
+        .map_err(|e| anyhow!("{}: unreadable render state ({e})", path.display()))?;
+    Ok((acc, provenance, state))
+}
+
+fn write_sums(
+    acc: &Accumulator,
+    provenance: &Provenance,
+    state: Option<String>,
+    path: &Path,
+) -> Result<()> {
     let size = (acc.width() as usize, acc.height() as usize);
     let mut direct = Vec::new();
     let mut numerator = Vec::new();
@@ -162,6 +234,14 @@ pub fn write_partial(acc: &Accumulator, provenance: &Provenance, path: &Path) ->
         .attributes
         .other
         .insert(Text::from(PROVENANCE_ATTRIBUTE), AttributeValue::Text(text));
+    if let Some(state) = state {
+        let text = Text::new_or_none(&state)
+            .ok_or_else(|| anyhow!("the state of {} is not Latin-1 text", path.display()))?;
+        passes_layer
+            .attributes
+            .other
+            .insert(Text::from(STATE_ATTRIBUTE), AttributeValue::Text(text));
+    }
     let layers = smallvec::smallvec![
         layer("direct", size, direct),
         layer("numerator", size, numerator),
@@ -179,6 +259,11 @@ pub fn write_partial(acc: &Accumulator, provenance: &Provenance, path: &Path) ->
 
 /// Reads a partial file back into an accumulator, with its provenance.
 pub fn read_partial(path: &Path) -> Result<(Accumulator, Provenance)> {
+    read_sums(path).map(|(acc, provenance, _)| (acc, provenance))
+}
+
+/// A partial file's accumulator, provenance and (a checkpoint's) render state.
+fn read_sums(path: &Path) -> Result<(Accumulator, Provenance, Option<String>)> {
     let image = read()
         .no_deep_data()
         .largest_resolution_level()
@@ -187,10 +272,17 @@ pub fn read_partial(path: &Path) -> Result<(Accumulator, Provenance)> {
         .all_attributes()
         .from_file(path)
         .map_err(|e| anyhow!("{}: cannot read a partial render: {e}", path.display()))?;
-    let attribute = image
-        .layer_data
-        .iter()
-        .find_map(|l| l.attributes.other.get(&Text::from(PROVENANCE_ATTRIBUTE)));
+    let attribute = |name: &str| {
+        image
+            .layer_data
+            .iter()
+            .find_map(|l| l.attributes.other.get(&Text::from(name)))
+    };
+    let state = match attribute(STATE_ATTRIBUTE) {
+        Some(AttributeValue::Text(t)) => Some(t.to_string()),
+        _ => None,
+    };
+    let attribute = attribute(PROVENANCE_ATTRIBUTE);
     let provenance = match attribute {
         Some(AttributeValue::Text(t)) => serde_json::from_str::<Provenance>(&t.to_string())
             .map_err(|e| anyhow!("{}: unreadable provenance ({e})", path.display()))?,
@@ -267,7 +359,7 @@ pub fn read_partial(path: &Path) -> Result<(Accumulator, Provenance)> {
     };
     let acc = Accumulator::from_halves(w, h, [read_half(0)?, read_half(1)?])
         .with_context(|| path.display().to_string())?;
-    Ok((acc, provenance))
+    Ok((acc, provenance, state))
 }
 
 /// Merges partial files into one accumulator, after checking that they are partials of one

@@ -69,7 +69,7 @@ pub struct Stats {
 }
 
 /// Image means of one pass.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
 pub struct PassMeans {
     /// The plainly averaged part (emission, direct light, caustics).
     pub plain: [f64; 3],

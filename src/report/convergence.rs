@@ -43,6 +43,8 @@ pub struct Recorder<'a> {
     pub records: Vec<Record>,
     /// Raised (by a signal handler) to end the render after the current pass.
     pub stop: Option<Arc<AtomicBool>>,
+    /// Writes checkpoints as the render goes (`--checkpoint`).
+    pub checkpoint: Option<super::output::Checkpointer>,
 }
 
 impl<'a> Recorder<'a> {
@@ -52,6 +54,7 @@ impl<'a> Recorder<'a> {
             reference,
             records: Vec::new(),
             stop: None,
+            checkpoint: None,
         }
     }
 
@@ -77,6 +80,11 @@ impl Observer for Recorder<'_> {
             reference,
             relmse_estimate: report.relmse_estimate,
         });
+        if let Some(c) = &mut self.checkpoint {
+            if let Err(e) = c.pass_done(report) {
+                eprintln!("warning: no checkpoint written: {e:#}");
+            }
+        }
         reference.map(|e| {
             format!(
                 "relMSE {:.2e} (estimate {:.2e})",
