@@ -5,7 +5,7 @@ mod common;
 
 use common::scene_at;
 use wisp::film::Image;
-use wisp::options::{Method, TileOrder};
+use wisp::options::{GatherModel, Method, Normalize, TileOrder, VplOptions};
 use wisp::render::tiles::tiles;
 use wisp::render::{render, RenderConfig};
 use wisp::scene::Scene;
@@ -58,16 +58,87 @@ fn every_method_is_bit_identical_for_one_two_and_four_threads() {
     let a = render(&scene, &interleaved(1)).unwrap();
     let b = render(&scene, &interleaved(2)).unwrap();
     assert!(a.image.pixels == b.image.pixels, "4 samples per pass");
-    for method in [Method::Vpl, Method::WisStep, Method::WisPath, Method::Ao] {
-        let a = render(&scene, &config(method, 1, 3)).unwrap();
+    // Every method, and the options that add per-pass work of their own (resampling, the
+    // missing-mass normalisations, the gather models, the clamp, the automatic allocation).
+    let with = |method, vpl: VplOptions| RenderConfig {
+        vpl,
+        ..config(method, 1, 3)
+    };
+    let d = VplOptions::default;
+    let configs = [
+        config(Method::Pt, 1, 3),
+        RenderConfig {
+            auto_allocate: true,
+            passes: 5,
+            ..config(Method::Pt, 1, 3)
+        },
+        config(Method::Vpl, 1, 3),
+        with(
+            Method::Vpl,
+            VplOptions {
+                clamp: Some(0.01),
+                ..d()
+            },
+        ),
+        with(
+            Method::Vpl,
+            VplOptions {
+                oversample: 8,
+                ..d()
+            },
+        ),
+        config(Method::WisStep, 1, 3),
+        with(
+            Method::WisStep,
+            VplOptions {
+                normalize: Normalize::Object,
+                ..d()
+            },
+        ),
+        with(
+            Method::WisStep,
+            VplOptions {
+                normalize: Normalize::None,
+                boundary_probes: 0,
+                ..d()
+            },
+        ),
+        config(Method::WisPath, 1, 3),
+        with(
+            Method::WisPath,
+            VplOptions {
+                gather_model: GatherModel::ContinueOccluded,
+                normalize: Normalize::Object,
+                ..d()
+            },
+        ),
+        with(
+            Method::WisPath,
+            VplOptions {
+                gather_model: GatherModel::NoRr,
+                ..d()
+            },
+        ),
+        config(Method::Ao, 1, 3),
+        config(Method::Normals, 1, 3),
+    ];
+    for c in configs {
+        let what = format!("{} {:?}", c.method.name(), c.vpl);
+        let a = render(&scene, &c).unwrap();
         for threads in [2, 4] {
-            let b = render(&scene, &config(method, threads, 3)).unwrap();
+            let b = render(
+                &scene,
+                &RenderConfig {
+                    threads,
+                    ..c.clone()
+                },
+            )
+            .unwrap();
             assert!(
                 a.image.pixels == b.image.pixels,
-                "{}: 1 and {threads} threads differ",
-                method.name()
+                "{what}: 1 and {threads} threads differ"
             );
-            assert_eq!(a.stats.rays, b.stats.rays, "{}", method.name());
+            assert_eq!(a.stats.rays, b.stats.rays, "{what}");
         }
     }
 }

@@ -292,6 +292,13 @@ const TANGENT_COS: f64 = 1e-2;
 /// Required occlusion agreement on the camera and shadow rays of every scene.
 const OCCLUSION_AGREEMENT: f64 = 0.9999;
 
+/// Bounds on the closest-hit disagreements that the f64 scan explains, per kind of ray and
+/// scene (measured on the shipped and stiff scenes: none on camera rays, at most 1.1% of
+/// shadow segments, whose ends touch surfaces, and 18% of the rays aimed at edges and along
+/// planes on purpose, on the crease). An explanation that grew into a catch-all, or backends
+/// that drift apart, show here first.
+const MAX_EXPLAINED_SHARE: [f64; 4] = [0.0, 0.02, 0.25, 0.25];
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kind {
     /// Through random pixels from the camera.
@@ -846,10 +853,12 @@ fn sci<T: Copy + Into<f64>>(values: &[T]) -> String {
 /// Scenes above this many triangles are left out of the ray-by-ray parity test.
 const MAX_SCAN_TRIANGLES: usize = 100_000;
 
+/// Every shipped scene: `scenes/*` and the stiff set `scenes/stiff/*`.
 fn scene_dirs() -> Vec<PathBuf> {
     let root = common::scenes_root();
-    let mut dirs: Vec<PathBuf> = std::fs::read_dir(&root)
-        .unwrap()
+    let mut dirs: Vec<PathBuf> = [root.clone(), root.join("stiff")]
+        .iter()
+        .flat_map(|dir| std::fs::read_dir(dir).unwrap())
         .map(|e| e.unwrap().path())
         .filter(|p| p.join("scene.toml").is_file())
         .collect();
@@ -942,6 +951,21 @@ fn obvhs_agrees_with_embree_on_every_scene() {
         if st.obvhs_single_vs_batch > 0 {
             failures.push(format!("{name}: obvhs batch differs from single calls"));
         }
+        for kind in KINDS {
+            let k = kind.index();
+            let share = st.hit_diff_kind[k] as f64 / st.rays[k].max(1) as f64;
+            if share > MAX_EXPLAINED_SHARE[k] {
+                failures.push(format!(
+                    "{name}: {kind:?} rays: {share:.4} of closest hits disagree (at most {})",
+                    MAX_EXPLAINED_SHARE[k]
+                ));
+            }
+        }
+        if st.embree_single_vs_batch > 0 {
+            failures.push(format!(
+                "{name}: Embree's batch differs from its single calls"
+            ));
+        }
         if plain_agree < OCCLUSION_AGREEMENT {
             failures.push(format!("{name}: occlusion agreement {plain_agree}"));
         }
@@ -969,8 +993,7 @@ fn obvhs_agrees_with_embree_on_every_scene() {
 fn renders_agree_between_backends() {
     use wisp::options::Method;
     use wisp::render::{render, RenderConfig};
-    let mut scene =
-        wisp::scene::load_scene(&scene_dirs()[0].parent().unwrap().join("cornell-box")).unwrap();
+    let mut scene = wisp::scene::load_scene(&common::scenes_root().join("cornell-box")).unwrap();
     scene.camera = scene.camera.with_resolution(64, 64).unwrap();
     for method in [Method::WisStep, Method::Pt] {
         let config = |backend| RenderConfig {
@@ -996,9 +1019,15 @@ fn renders_agree_between_backends() {
             method.name(),
             a.image.pixels.len()
         );
+        // Measured: 1e-13 (`pt`) and 6e-12 (`wis-step`, whose kNN densities amplify the
+        // last-bit differences of the hit points); bounded ten times above.
+        let bound = match method {
+            Method::Pt => 1e-12,
+            _ => 1e-10,
+        };
         assert!(
-            rel < 1e-6,
-            "{}: relMSE {rel} between backends",
+            rel < bound,
+            "{}: relMSE {rel} between backends (at most {bound})",
             method.name()
         );
     }
