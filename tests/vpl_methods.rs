@@ -297,3 +297,90 @@ fn single_step_weighting_beats_vpl_on_glossy_surfaces() {
     println!("cornell-glossy relMSE at 4 x 256 light paths: vpl {vpl:.3e}, wis-step {step:.3e}");
     assert!(step < vpl, "wis-step {step} vs vpl {vpl}");
 }
+
+/// Luminance of an RGB mean.
+fn luminance(c: [f64; 3]) -> f64 {
+    0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
+}
+
+/// The bias of the weighted `configs` on `scene` (16 x 16, 16 passes of 1024 light paths, four
+/// seeds), as shares of the reference's mean luminance: each against the unbiased `vpl` of
+/// the same seed, whose noise in the camera samples it shares (paired differences, whose
+/// spread is the VPL parts' alone), and `vpl` itself against the reference. Returns
+/// `(vpl's error, its standard error)` and per config `(bias, standard error)`.
+fn weighted_bias(scene: &str, configs: &[(Method, VplOptions)]) -> ((f64, f64), Vec<(f64, f64)>) {
+    let s = scene_at(scene, 16);
+    let reference = luminance(reference_info(scene).mean);
+    let seeds = [1, 2, 3, 4];
+    let mean = |method, vpl: VplOptions, seed| {
+        luminance(
+            Run::new(method, 16, 1024)
+                .seed(seed)
+                .vpl(vpl)
+                .render(&s)
+                .stats
+                .image_mean,
+        ) / reference
+            - 1.0
+    };
+    let unclamped = VplOptions {
+        clamp: None,
+        ..VplOptions::default()
+    };
+    let vpl: Vec<f64> = seeds
+        .iter()
+        .map(|&seed| mean(Method::Vpl, unclamped.clone(), seed))
+        .collect();
+    let biases = configs
+        .iter()
+        .map(|(method, options)| {
+            let paired: Vec<f64> = seeds
+                .iter()
+                .zip(&vpl)
+                .map(|(&seed, v)| mean(*method, options.clone(), seed) - v)
+                .collect();
+            mean_and_standard_error(&paired)
+        })
+        .collect();
+    (mean_and_standard_error(&vpl), biases)
+}
+
+/// The default normalisation of each weighted method (escape) and full-path weighting's best
+/// (object) stay within the documented 3% of the path-traced truth, on the diffuse box and on
+/// the glossy one (where the weighted methods' Phong terms differ most from `vpl`'s); without
+/// normalisation the missing mass shows.
+#[test]
+fn normalised_weighting_is_within_three_percent_of_the_truth() {
+    let with = |normalize| VplOptions {
+        normalize,
+        ..VplOptions::default()
+    };
+    let configs = [
+        (Method::WisStep, with(Normalize::Escape)),
+        (Method::WisPath, with(Normalize::Object)),
+        (Method::WisStep, with(Normalize::None)),
+    ];
+    for scene in ["cornell-box", "cornell-glossy"] {
+        let ((vpl, vpl_se), biases) = weighted_bias(scene, &configs);
+        println!("{scene}: vpl {vpl:+.4} (se {vpl_se:.4}) against the reference");
+        // The truth is the reference: the unbiased sum agrees with it within its noise (a
+        // loose check at this raster; `unclamped_vpl_converges_to_the_path_tracer` is tight).
+        assert!(
+            vpl.abs() < 4.0 * vpl_se + 0.002,
+            "{scene}: vpl {vpl} (se {vpl_se})"
+        );
+        for ((method, options), (bias, se)) in configs.iter().zip(biases) {
+            let what = format!("{scene} {} {:?}", method.name(), options.normalize);
+            println!("{what}: bias {bias:+.4} (se {se:.4}) against vpl");
+            assert!(se < 0.005, "{what}: se {se} too large to tell");
+            if options.normalize == Normalize::None {
+                assert!(
+                    bias - 4.0 * se > 0.03,
+                    "{what}: the missing mass should show"
+                );
+            } else {
+                assert!(bias.abs() + 4.0 * se < 0.03, "{what}: {bias} (se {se})");
+            }
+        }
+    }
+}
