@@ -178,3 +178,98 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
     assert!(share(pt) < 0.3, "pt bias share {}", share(pt));
     assert!(share(wis) > 0.5, "wis-path bias share {}", share(wis));
 }
+
+/// The half-buffer estimate (the relMSE predicted from the difference of the even and odd
+/// passes) against the true relMSE, for the unbiased methods over several seeds: the
+/// allocation, `--target-error` and the reports rely on it.
+#[test]
+fn the_half_buffer_estimate_matches_the_true_error_of_unbiased_methods() {
+    let scene = scene_at("cornell-box", 64);
+    let reference = reference_image("cornell-box", 64);
+    let configs = [
+        RenderConfig {
+            method: Method::Pt,
+            passes: 16,
+            samples: 4,
+            ..RenderConfig::default()
+        },
+        RenderConfig {
+            method: Method::Pt,
+            passes: 16,
+            auto_allocate: true,
+            sampler: wisp::options::Sampler::Independent,
+            ..RenderConfig::default()
+        },
+    ];
+    for config in configs {
+        let what = format!("{} {:?}", config.method.name(), config.sampler);
+        let ratios: Vec<f64> = (1..=4)
+            .map(|seed| {
+                let out = render(
+                    &scene,
+                    &RenderConfig {
+                        seed,
+                        ..config.clone()
+                    },
+                )
+                .unwrap();
+                let truth = wisp::report::metrics::errors(&out.image, &reference).relmse;
+                out.accumulator.relmse_estimate() / truth
+            })
+            .collect();
+        let log_mean = ratios.iter().map(|r| r.ln()).sum::<f64>() / ratios.len() as f64;
+        println!(
+            "{what}: estimate / true relMSE {ratios:.3?}, geometric mean {:.3}",
+            log_mean.exp()
+        );
+        assert!((0.8..1.25).contains(&log_mean.exp()), "{what}: {ratios:?}");
+        assert!(
+            ratios.iter().all(|r| (0.6..1.6).contains(r)),
+            "{what}: {ratios:?}"
+        );
+    }
+    // The unclamped VPL sum's corner spikes make the estimate low: it divides each pixel's
+    // half difference by the pixel's own value squared, which a spike inflates, where the
+    // true relMSE divides by the reference's. Documented (README, measured here 0.24 to 1.06
+    // of the truth), and never an overestimate.
+    let unclamped = VplOptions {
+        clamp: None,
+        ..VplOptions::default()
+    };
+    for (light_paths, oversample) in [(1024, 1), (256, 4)] {
+        let vpl = RenderConfig {
+            method: Method::Vpl,
+            passes: 16,
+            light_paths,
+            samples: 4,
+            vpl: VplOptions {
+                oversample,
+                ..unclamped.clone()
+            },
+            ..RenderConfig::default()
+        };
+        let ratios: Vec<f64> = (1..=4)
+            .map(|seed| {
+                let out = render(
+                    &scene,
+                    &RenderConfig {
+                        seed,
+                        ..vpl.clone()
+                    },
+                )
+                .unwrap();
+                let truth = wisp::report::metrics::errors(&out.image, &reference).relmse;
+                out.accumulator.relmse_estimate() / truth
+            })
+            .collect();
+        println!("vpl unclamped, oversample {oversample}: estimate / true relMSE {ratios:.3?}");
+        assert!(
+            ratios.iter().all(|&r| (0.1..1.6).contains(&r)),
+            "{ratios:?}"
+        );
+        assert!(
+            ratios.iter().any(|&r| r < 0.8),
+            "spikes no longer lower the estimate: {ratios:?}"
+        );
+    }
+}
