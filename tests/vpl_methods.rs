@@ -261,22 +261,31 @@ fn weighting_removes_corner_spikes() {
     println!("  vpl {:.2e} {:.2e}", vpl.0, vpl.1);
     assert!(vpl.1 > 0.0, "no spikes to remove");
     for method in [Method::WisStep, Method::WisPath] {
+        let name = method.name();
+        let mut none = f64::NAN;
         for normalize in [Normalize::None, Normalize::Escape, Normalize::Object] {
             let s = spikes(method, normalize);
             println!(
-                "  {} --normalize {normalize:?}: {:.2e} {:.2e}",
-                method.name(),
-                s.0,
-                s.1
+                "  {name} --normalize {normalize:?}: {:.2e} {:.2e}",
+                s.0, s.1
             );
-            if normalize == Normalize::Object {
-                assert!(
-                    s.1 * 10.0 <= vpl.1,
-                    "{}: {} vs vpl {}",
-                    method.name(),
-                    s.1,
-                    vpl.1
-                );
+            match normalize {
+                // Missing mass, not spikes: glow on unlit surfaces, far above vpl's spikes.
+                Normalize::None => {
+                    assert!(s.1 > 10.0 * vpl.1, "{name}: {} vs vpl {}", s.1, vpl.1);
+                    none = s.1;
+                }
+                // Escape normalisation removes most of the glow; single-step weighting then
+                // has fewer spikes than vpl.
+                Normalize::Escape => {
+                    assert!(s.1 * 10.0 <= none, "{name}: {} vs none {none}", s.1);
+                    if method == Method::WisStep {
+                        assert!(s.1 < vpl.1, "{name}: {} vs vpl {}", s.1, vpl.1);
+                    }
+                }
+                Normalize::Object => {
+                    assert!(s.1 * 10.0 <= vpl.1, "{name}: {} vs vpl {}", s.1, vpl.1);
+                }
             }
         }
     }
@@ -382,5 +391,50 @@ fn normalised_weighting_is_within_three_percent_of_the_truth() {
                 assert!(bias.abs() + 4.0 * se < 0.03, "{what}: {bias} (se {se})");
             }
         }
+    }
+}
+
+/// Without boundary probes the kNN disk `pi r_k^2` overestimates the area near edges and
+/// corners: in the closed box lit by a point light (no mass missing, so `E[D1]` should be 1)
+/// the mean density is about 1.17 and the image too dark by the same share; 16 probe rays per
+/// VPL bring `E[D1]` to about 0.98 and the image within 2% of the unbiased `vpl` (paired by seed).
+#[test]
+fn boundary_probes_remove_the_edge_bias_of_single_step_densities() {
+    let scene = scene_at("cornell-closed-point", 32);
+    let seeds = [1, 2, 3];
+    let render = |method, vpl: VplOptions, seed| {
+        Run::new(method, 16, 1024)
+            .seed(seed)
+            .vpl(vpl)
+            .render(&scene)
+    };
+    let vpl: Vec<f64> = seeds
+        .iter()
+        .map(|&seed| {
+            let options = VplOptions {
+                clamp: None,
+                ..VplOptions::default()
+            };
+            luminance(render(Method::Vpl, options, seed).stats.image_mean)
+        })
+        .collect();
+    for (probes, density_range, error_range) in
+        [(0, 1.10..1.25, -0.12..-0.04), (16, 0.95..1.03, -0.02..0.02)]
+    {
+        let options = VplOptions {
+            boundary_probes: probes,
+            ..VplOptions::default()
+        };
+        let (mut densities, mut errors) = (Vec::new(), Vec::new());
+        for (&seed, &v) in seeds.iter().zip(&vpl) {
+            let out = render(Method::WisStep, options.clone(), seed);
+            densities.push(out.stats.mean_density.unwrap());
+            errors.push(luminance(out.stats.image_mean) / v - 1.0);
+        }
+        let (d, d_se) = mean_and_standard_error(&densities);
+        let (e, e_se) = mean_and_standard_error(&errors);
+        println!("boundary probes {probes}: E[D1] {d:.3} (se {d_se:.3}), image against vpl {e:+.4} (se {e_se:.4})");
+        assert!(density_range.contains(&d), "{probes} probes: E[D1] {d}");
+        assert!(error_range.contains(&e), "{probes} probes: image error {e}");
     }
 }
