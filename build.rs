@@ -91,6 +91,7 @@ fn main() {
     }
     println!("cargo:rustc-link-lib=dylib=embree{}", embree.major);
     println!("cargo:rustc-env=WISP_EMBREE_MAJOR={}", embree.major);
+    println!("cargo:rustc-env=WISP_GIT_COMMIT={}", git_commit());
 
     let bindings = bindgen::Builder::default()
         .header("wrapper/wisp_embree.h")
@@ -110,4 +111,21 @@ fn main() {
     bindings
         .write_to_file(out.join("embree_bindings.rs"))
         .expect("cannot write the Embree bindings");
+}
+
+/// The commit being built (`git rev-parse --short=12 HEAD`), recorded in references; empty
+/// outside a git checkout. Rebuilt when HEAD moves.
+fn git_commit() -> String {
+    for path in [".git/HEAD", ".git/refs/heads"] {
+        if std::path::Path::new(path).exists() {
+            println!("cargo:rerun-if-changed={path}");
+        }
+    }
+    std::process::Command::new("git")
+        .args(["rev-parse", "--short=12", "HEAD"])
+        .output()
+        .ok()
+        .filter(|o| o.status.success())
+        .map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string())
+        .unwrap_or_default()
 }

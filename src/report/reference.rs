@@ -45,6 +45,12 @@ pub struct ReferenceInfo {
     /// The version of wisp that rendered it.
     #[serde(default)]
     pub version: String,
+    /// The commit of wisp that rendered it (empty: not recorded, or not built from git).
+    #[serde(default)]
+    pub commit: String,
+    /// The VPL options of a VPL reference (empty for `pt`), as `--stats` prints them.
+    #[serde(default)]
+    pub vpl_options: String,
 }
 
 fn one() -> u32 {
@@ -172,6 +178,11 @@ pub fn render_reference(scene: &Scene, config: &RenderConfig, dir: &Path) -> Res
         },
         samples_per_pass: config.samples,
         version: env!("CARGO_PKG_VERSION").into(),
+        commit: env!("WISP_GIT_COMMIT").into(),
+        vpl_options: match config.method.uses_vpls() {
+            true => serde_json::to_string(&config.vpl)?,
+            false => String::new(),
+        },
     };
     out.image.write_exr(&exr)?;
     let text = serde_json::to_string_pretty(&info)?;
