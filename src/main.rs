@@ -99,6 +99,10 @@ struct RenderArgs {
     /// when the render completes.
     #[arg(long, value_name = "S")]
     checkpoint: Option<f64>,
+    /// Refuse to start a render whose predicted peak memory exceeds SIZE (512M, 8G, ...;
+    /// default: the memory available).
+    #[arg(long, value_name = "SIZE", value_parser = wisp::render::memory::parse_size)]
+    max_memory: Option<u64>,
     /// Continue the render of a checkpoint (same scene, options and seed); the result is
     /// bit-identical to the uninterrupted render. --time then counts this run's seconds.
     #[arg(long, value_name = "FILE")]
@@ -367,6 +371,7 @@ fn run_render(args: RenderArgs) -> Result<bool> {
         vpl: args.vpl.options(),
         shard: args.shard,
         target_error: args.target_error,
+        max_memory: args.max_memory,
         setup_seconds: t_load.elapsed().as_secs_f64(),
         ..args.common.config()
     }

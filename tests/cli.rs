@@ -513,3 +513,120 @@ fn an_interrupted_render_resumes_from_its_checkpoint_bit_for_bit() {
     assert!(!out.status.success() && stderr.contains("seed"), "{stderr}");
     assert!(!dir.path().join("c.exr").exists());
 }
+
+#[test]
+fn the_predicted_memory_is_within_a_quarter_of_the_peak() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene("cornell-box");
+    // Millions of VPLs gathered at a few pixels (the VPLs dominate), and a large film.
+    let cases: [&[&str]; 3] = [
+        &[
+            "--method",
+            "vpl",
+            "--light-paths",
+            "2000000",
+            "--resolution",
+            "4x4",
+            "--passes",
+            "1",
+        ],
+        &[
+            "--method",
+            "wis-step",
+            "--light-paths",
+            "500000",
+            "--resolution",
+            "4x4",
+            "--passes",
+            "1",
+        ],
+        &[
+            "--method",
+            "pt",
+            "--resolution",
+            "1024x1024",
+            "--samples-per-pass",
+            "1",
+            "--passes",
+            "2",
+        ],
+    ];
+    for extra in cases {
+        let mut args = vec![
+            "render", &scene, "--quiet", "-o", "m.exr", "--stats", "m.json",
+        ];
+        args.extend(extra);
+        let out = wisp(dir.path(), &args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stats: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(dir.path().join("m.json")).unwrap())
+                .unwrap();
+        let m = &stats["memory"];
+        let predicted: f64 = ["base", "scene", "film", "vpls"]
+            .iter()
+            .map(|k| m[k].as_f64().unwrap())
+            .sum();
+        let peak = stats["peak_memory_bytes"].as_f64().unwrap();
+        let ratio = predicted / peak;
+        println!("{extra:?}: predicted {predicted:.3e} B, peak {peak:.3e} B, ratio {ratio:.3}");
+        assert!((0.75..=1.25).contains(&ratio), "{extra:?}: ratio {ratio}");
+    }
+}
+
+#[test]
+fn a_render_that_would_not_fit_in_memory_is_refused_before_it_starts() {
+    let dir = tempfile::tempdir().unwrap();
+    let start = std::time::Instant::now();
+    // The case: two hundred million light paths in one pass (about 48 GiB of VPLs).
+    let args = [
+        "render",
+        "--method",
+        "vpl",
+        "--light-paths",
+        "200000000",
+        "--passes",
+        "1",
+        "--max-memory",
+        "8G",
+        "-o",
+        "out.exr",
+    ];
+    let out = wisp(dir.path(), &args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("needs about") && stderr.contains("--max-memory limit"),
+        "{stderr}"
+    );
+    assert!(stderr.contains("lower --light-paths"), "{stderr}");
+    assert!(files(dir.path()).is_empty());
+    assert!(
+        start.elapsed().as_secs() < 10,
+        "refused only after {:?}",
+        start.elapsed()
+    );
+    // Without a limit, the machine's available memory is the limit: two billion light paths
+    // (some 475 GiB) fit nowhere this runs.
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            "--method",
+            "vpl",
+            "--light-paths",
+            "2000000000",
+            "--passes",
+            "1",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("MemAvailable"),
+        "{stderr}"
+    );
+    assert_fails_cleanly(&["render", "--max-memory", "lots"], "--max-memory");
+}

@@ -50,6 +50,9 @@ pub struct RenderConfig {
     pub target_error: Option<f64>,
     /// Seconds spent before the render started (load), counted in the records' total time.
     pub setup_seconds: f64,
+    /// Refuse a render whose predicted peak memory exceeds this many bytes (`--max-memory`;
+    /// `None`: the memory the kernel says is available).
+    pub max_memory: Option<u64>,
     /// A render to continue instead of starting anew (`--resume`): its film and state.
     pub resume: Option<std::sync::Arc<super::Resume>>,
 }
@@ -75,6 +78,7 @@ impl Default for RenderConfig {
             target_error: None,
             setup_seconds: 0.0,
             resume: None,
+            max_memory: None,
         }
     }
 }

@@ -10,6 +10,7 @@
 
 pub mod allocate;
 pub mod config;
+pub mod memory;
 pub mod progress;
 pub mod shard;
 pub mod statistics;
@@ -27,7 +28,8 @@ use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
 use crate::stats::{Counters, RayCounts};
 use crate::transport::estimator::{estimator_for, Estimator, PassSpec};
-use crate::transport::plan::plan;
+use crate::transport::plan::{plan, Plan};
+use crate::transport::shoot::{shoot, ShootSettings};
 use crate::transport::{Context, Worker};
 use anyhow::Result;
 use rayon::prelude::*;
@@ -132,6 +134,18 @@ fn run(
         accel: accel.as_ref() as &dyn Accel,
         lights: &lights,
     };
+    let memory = pool.install(|| predict_memory(&ctx, config, &plan));
+    let limit = match config.max_memory {
+        Some(limit) => Some((limit, "the --max-memory limit")),
+        None => memory::available_memory().map(|a| (a, "the memory available (MemAvailable)")),
+    };
+    if let Some((limit, from)) = limit {
+        memory::check(&memory, limit, from)?;
+    }
+    let memory = memory::MemoryPlan {
+        limit: limit.map(|(l, _)| l),
+        ..memory
+    };
     let passes = Passes::render(&ctx, config, estimator, build_seconds, &pool, observer);
     Ok(RenderOutput {
         image: passes.accumulator.image(),
@@ -147,6 +161,7 @@ fn run(
             pass_density: passes.state.pass_density.clone(),
             allocations: passes.state.decisions.clone(),
             interrupted: passes.interrupted,
+            memory,
             build_seconds,
             render_seconds: passes.state.seconds,
         }),
@@ -211,6 +226,48 @@ impl RenderState {
 pub struct Resume {
     pub accumulator: Accumulator,
     pub state: RenderState,
+}
+
+/// The render's predicted peak memory ([`memory`]): for a VPL method, from a pilot of
+/// [`memory::PILOT_LIGHT_PATHS`] light paths (on streams of their own, so the render's random
+/// numbers are untouched) and the most light paths a pass may shoot (an automatic allocation's
+/// largest, oversampling included).
+fn predict_memory(ctx: &Context, config: &RenderConfig, plan: &Plan) -> memory::MemoryPlan {
+    let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
+    let (light_paths, vpls_per_path) = match plan.vpls {
+        false => (0, 0.0),
+        true => {
+            let settings = ShootSettings {
+                light_paths: memory::PILOT_LIGHT_PATHS,
+                fields: plan.vpl_fields,
+                model: config.vpl.gather_model,
+                visibility_rays: 0,
+            };
+            let mut counters = Counters::default();
+            let pilot = shoot(ctx, &settings, config.seed, u32::MAX, &mut counters);
+            let per_pass = match config.auto_allocate {
+                true => *allocate::LIGHT_PATHS.end(),
+                false => config.light_paths,
+            };
+            let oversample = if plan.resample {
+                config.vpl.oversample
+            } else {
+                1
+            };
+            (
+                per_pass as u64 * oversample as u64,
+                pilot.len() as f64 / memory::PILOT_LIGHT_PATHS as f64,
+            )
+        }
+    };
+    memory::predict(
+        ctx.scene.triangle_count(),
+        (w * h) as usize,
+        light_paths,
+        vpls_per_path,
+        plan.vpl_bytes,
+        plan.kd_tree,
+    )
 }
 
 /// What the pass loop leaves behind.

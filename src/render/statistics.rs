@@ -62,6 +62,8 @@ pub struct Stats {
     /// Whether an interrupt (SIGINT, SIGTERM) ended the render before its budget: the image
     /// holds the passes done.
     pub interrupted: bool,
+    /// The predicted peak memory, by part, and the limit it was checked against.
+    pub memory: super::memory::MemoryPlan,
     /// Peak resident memory of the process when the render finished (Linux), bytes.
     pub peak_memory_bytes: Option<u64>,
     /// Bytes per VPL with the fields the plan keeps (VPL methods).
@@ -120,6 +122,7 @@ pub struct Finished<'a> {
     pub pass_density: Vec<f64>,
     pub allocations: Vec<super::allocate::Decision>,
     pub interrupted: bool,
+    pub memory: super::memory::MemoryPlan,
     pub build_seconds: f64,
     pub render_seconds: f64,
 }
@@ -180,6 +183,7 @@ pub fn assemble(f: Finished) -> Stats {
         pass_means: f.pass_means,
         allocations: f.allocations,
         interrupted: f.interrupted,
+        memory: f.memory,
         peak_memory_bytes: peak_memory(),
         vpl_bytes: uses_vpls.then_some(f.plan.vpl_bytes),
         plan: Some(f.plan),

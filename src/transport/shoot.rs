@@ -54,7 +54,10 @@ pub fn shoot(
             (set, worker.counters)
         })
         .collect();
+    // One allocation of the final size, and each block freed once appended: the pass's VPLs
+    // are held about once at the peak (growing the set by doubling held them 2.4 times).
     let mut set = VplSet::new(settings.light_paths, settings.fields);
+    set.reserve(blocks.iter().map(|(b, _)| b.len()).sum());
     for (mut block, local) in blocks {
         set.append(&mut block);
         *counters += local;

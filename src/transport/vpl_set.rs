@@ -112,6 +112,27 @@ impl VplSet {
     }
 
     /// Appends the VPLs of `other` (shot with the same settings).
+    /// Makes room for `n` more VPLs (in the fields the set keeps), so that appending them
+    /// allocates once.
+    pub fn reserve(&mut self, n: usize) {
+        let f = self.fields;
+        self.position.reserve(n);
+        self.normal.reserve(n);
+        self.target.reserve(n);
+        self.power.reserve(n);
+        self.material.reserve(n);
+        self.bounce.reserve(n);
+        if f.w_in {
+            self.w_in.reserve(n);
+        }
+        if f.ratio {
+            self.ratio.reserve(n);
+        }
+        if f.area {
+            self.area.reserve(n);
+        }
+    }
+
     pub fn append(&mut self, other: &mut VplSet) {
         self.position.append(&mut other.position);
         self.normal.append(&mut other.normal);

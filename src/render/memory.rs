@@ -1,0 +1,192 @@
+//! The memory a render will need, predicted before it starts, and the check against what the
+//! machine has (`--max-memory`, else the kernel's `MemAvailable`).
+//!
+//! The model's constants are measured on this renderer (peak resident memory, `VmHWM`, at the
+//! end of the render, before the outputs are written):
+//! - a process floor of [`BASE_BYTES`] (binary, Embree device, thread stacks);
+//! - [`SCENE_BYTES_PER_TRIANGLE`] for the loaded scene and its BVH at their peak (the loader's
+//!   buffers, the triangle data, Embree's build);
+//! - the film: the accumulator's two halves and one pass's samples per pixel;
+//! - the VPLs of a pass at [`VPL_HOLDING_FACTOR`] times their size: shooting keeps each block
+//!   of light paths in its thread's heap until the pass's set is assembled from them, and the
+//!   heap does not hand the blocks' memory back; the kd-tree of single-step weighting adds
+//!   [`KD_TREE_BYTES_PER_VPL`].
+//!
+//! The VPLs per light path are measured on a pilot of [`PILOT_LIGHT_PATHS`] paths.
+
+use crate::film::Accumulator;
+use crate::film::PixelSample;
+use anyhow::{bail, Result};
+use serde::Serialize;
+
+/// Resident memory of a render that holds almost nothing (measured 11.7 to 12.2 MB).
+pub const BASE_BYTES: u64 = 12 << 20;
+
+/// Bytes per triangle of a loaded scene and its BVH (measured 181 on the 1.3M-triangle sphere).
+pub const SCENE_BYTES_PER_TRIANGLE: u64 = 180;
+
+/// How many times its own size a pass's VPL set is held at the peak (measured 2.1 to 2.45:
+/// how much of the blocks' memory the threads' heaps reuse varies from run to run).
+pub const VPL_HOLDING_FACTOR: f64 = 2.35;
+
+/// The kd-tree of `wis-step`, per VPL (measured 15 to 35).
+pub const KD_TREE_BYTES_PER_VPL: f64 = 24.0;
+
+/// Light paths shot to measure the VPLs per path.
+pub const PILOT_LIGHT_PATHS: u32 = 1024;
+
+/// A render's predicted peak memory, by part.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct MemoryPlan {
+    pub base: u64,
+    pub scene: u64,
+    pub film: u64,
+    pub vpls: u64,
+    /// Light paths per pass the VPL part is for (shot, oversampling included).
+    pub light_paths_shot: u64,
+    /// VPLs per light path, from the pilot.
+    pub vpls_per_path: f64,
+    /// The limit it was checked against, and where the limit came from.
+    pub limit: Option<u64>,
+}
+
+impl MemoryPlan {
+    /// The predicted peak.
+    pub fn total(&self) -> u64 {
+        self.base + self.scene + self.film + self.vpls
+    }
+}
+
+/// What a render of `triangles` triangles at `pixels` pixels needs, shooting `light_paths_shot`
+/// light paths per pass with `vpls_per_path` VPLs each of `vpl_bytes`, with a kd-tree or not.
+pub fn predict(
+    triangles: usize,
+    pixels: usize,
+    light_paths_shot: u64,
+    vpls_per_path: f64,
+    vpl_bytes: usize,
+    kd_tree: bool,
+) -> MemoryPlan {
+    let per_vpl =
+        vpl_bytes as f64 * VPL_HOLDING_FACTOR + if kd_tree { KD_TREE_BYTES_PER_VPL } else { 0.0 };
+    let film_per_pixel = Accumulator::bytes_per_pixel() + std::mem::size_of::<PixelSample>();
+    MemoryPlan {
+        base: BASE_BYTES,
+        scene: triangles as u64 * SCENE_BYTES_PER_TRIANGLE,
+        film: (pixels * film_per_pixel) as u64,
+        vpls: (light_paths_shot as f64 * vpls_per_path * per_vpl) as u64,
+        light_paths_shot,
+        vpls_per_path,
+        limit: None,
+    }
+}
+
+/// The kernel's estimate of the memory available to a new allocation (`MemAvailable`).
+pub fn available_memory() -> Option<u64> {
+    let meminfo = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = meminfo.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024)
+}
+
+/// `12.3 GiB`, `512 MiB`.
+pub fn format_bytes(bytes: u64) -> String {
+    let b = bytes as f64;
+    if b >= (1u64 << 30) as f64 {
+        format!("{:.1} GiB", b / (1u64 << 30) as f64)
+    } else {
+        format!("{:.0} MiB", b / (1u64 << 20) as f64)
+    }
+}
+
+/// Parses a `--max-memory` size: bytes, or a number with K, M, G or T (powers of 1024).
+pub fn parse_size(s: &str) -> Result<u64, String> {
+    let t = s.trim();
+    let (number, unit) = match t.char_indices().find(|(_, c)| c.is_ascii_alphabetic()) {
+        Some((i, _)) => (&t[..i], t[i..].to_ascii_uppercase()),
+        None => (t, String::new()),
+    };
+    let scale: u64 = match unit.trim_end_matches("IB").trim_end_matches('B') {
+        "" => 1,
+        "K" => 1 << 10,
+        "M" => 1 << 20,
+        "G" => 1 << 30,
+        "T" => 1 << 40,
+        _ => return Err(format!("'{s}': expected a size such as 512M or 8G")),
+    };
+    match number.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() && v > 0.0 => Ok((v * scale as f64) as u64),
+        _ => Err(format!(
+            "'{s}': expected a positive size such as 512M or 8G"
+        )),
+    }
+}
+
+/// Refuses a render whose predicted peak exceeds `limit` (`from`: where the limit comes from),
+/// naming what it needs, by part, and what to lower.
+pub fn check(plan: &MemoryPlan, limit: u64, from: &str) -> Result<()> {
+    let total = plan.total();
+    if total <= limit {
+        return Ok(());
+    }
+    let mut advice = Vec::new();
+    if plan.vpls > 0 && plan.light_paths_shot > 0 {
+        let room = limit.saturating_sub(total - plan.vpls) as f64;
+        let per_path = plan.vpls as f64 / plan.light_paths_shot as f64;
+        let fit = (room / per_path).floor() as u64;
+        advice.push(format!(
+            "lower --light-paths (or --oversample): about {fit} light paths per pass fit"
+        ));
+    }
+    if plan.film > limit / 4 {
+        advice.push("lower --resolution".into());
+    }
+    if advice.is_empty() {
+        advice.push("raise --max-memory if the machine has more".into());
+    }
+    bail!(
+        "this render needs about {} (VPLs {} for {} light paths per pass at {:.2} VPLs each, \
+         film {}, scene {}, process {}), more than {} {from}; {}",
+        format_bytes(total),
+        format_bytes(plan.vpls),
+        plan.light_paths_shot,
+        plan.vpls_per_path,
+        format_bytes(plan.film),
+        format_bytes(plan.scene),
+        format_bytes(plan.base),
+        format_bytes(limit),
+        advice.join(", or ")
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sizes_parse_with_binary_units() {
+        assert_eq!(parse_size("512M"), Ok(512 << 20));
+        assert_eq!(parse_size("8G"), Ok(8 << 30));
+        assert_eq!(parse_size("1.5GiB"), Ok(3 << 29));
+        assert_eq!(parse_size("4096"), Ok(4096));
+        assert!(parse_size("0").is_err());
+        assert!(parse_size("-1G").is_err());
+        assert!(parse_size("8X").is_err());
+        assert!(parse_size("lots").is_err());
+    }
+
+    #[test]
+    fn the_prediction_adds_its_parts_and_the_check_names_what_to_lower() {
+        let plan = predict(1000, 100, 1_000_000, 2.0, 54, false);
+        assert_eq!(plan.scene, 180_000);
+        assert_eq!(plan.vpls, (2e6 * 54.0 * VPL_HOLDING_FACTOR) as u64);
+        assert_eq!(plan.total(), plan.base + plan.scene + plan.film + plan.vpls);
+        assert!(check(&plan, plan.total(), "allowed").is_ok());
+        let err = check(&plan, plan.total() - 1, "allowed")
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("--light-paths") && err.contains("light paths per pass fit"));
+        // With the kd-tree each VPL costs more.
+        assert!(predict(1000, 100, 1_000_000, 2.0, 54, true).vpls > plan.vpls);
+    }
+}
