@@ -54,8 +54,9 @@ pub fn shoot(
             (set, worker.counters)
         })
         .collect();
-    // One allocation of the final size, and each block freed once appended: the pass's VPLs
-    // are held about once at the peak (growing the set by doubling held them 2.4 times).
+    // One allocation of the final size: no copies as the set grows. (The blocks' memory stays
+    // with the threads' heaps, so the peak holds the VPLs about 2.35 times all the same:
+    // render/memory.rs.)
     let mut set = VplSet::new(settings.light_paths, settings.fields);
     set.reserve(blocks.iter().map(|(b, _)| b.len()).sum());
     for (mut block, local) in blocks {
