@@ -92,8 +92,9 @@ impl RenderConfig {
     /// every other shard.
     ///
     /// A requested time is a budget that no default pass count cuts short: `--time S` alone
-    /// renders for about `S` seconds whatever the scene's `passes` says; `--passes` and
-    /// `--time` together stop at whichever comes first.
+    /// renders for about `S` seconds whatever the scene's `passes` says, `--passes N` alone
+    /// renders `N` passes whatever the scene's `time` says; `--passes` and `--time` together
+    /// stop at whichever comes first.
     pub fn resolve(self, requested: RenderDefaults, scene: &RenderDefaults) -> RenderConfig {
         let until_time = |time: Option<f64>| time.map(|_| UNLIMITED_PASSES);
         let passes = requested
@@ -125,7 +126,11 @@ impl RenderConfig {
             samples: requested.samples.or(scene.samples).unwrap_or(self.samples),
             auto_allocate: !fixed && self.shard.is_none(),
             vpl,
-            time: requested.time.or(scene.time),
+            // The scene's budget is a default for renders that name none: `--passes N` alone
+            // renders N passes, however long the scene's suggested time.
+            time: requested
+                .time
+                .or(scene.time.filter(|_| requested.passes.is_none())),
             light_paths: requested
                 .light_paths
                 .or(scene.light_paths)
@@ -261,6 +266,14 @@ mod tests {
         assert_eq!((long.passes, long.time), (UNLIMITED_PASSES, Some(30.0)));
         let bare_timed = RenderConfig::default().resolve(timed, &RenderDefaults::default());
         assert_eq!(bare_timed.passes, UNLIMITED_PASSES);
+        // Passes alone are not cut short by the scene's time (shards of a scene with a
+        // suggested time must render every pass one render would).
+        let counted = RenderDefaults {
+            passes: Some(40),
+            ..RenderDefaults::default()
+        };
+        let counted = RenderConfig::default().resolve(counted, &scene);
+        assert_eq!((counted.passes, counted.time), (40, None));
         let requested = RenderDefaults {
             method: Some(Method::Vpl),
             passes: Some(3),
