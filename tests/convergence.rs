@@ -179,6 +179,29 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
     assert!(share(wis) > 0.5, "wis-path bias share {}", share(wis));
 }
 
+/// Per seed 1 to 4, the half-buffer relMSE estimate of a render with `config` over its true
+/// relMSE against `reference`.
+fn estimate_over_truth(
+    scene: &wisp::scene::Scene,
+    reference: &wisp::film::Image,
+    config: &RenderConfig,
+) -> Vec<f64> {
+    (1..=4)
+        .map(|seed| {
+            let out = render(
+                scene,
+                &RenderConfig {
+                    seed,
+                    ..config.clone()
+                },
+            )
+            .unwrap();
+            let truth = wisp::report::metrics::errors(&out.image, reference).relmse;
+            out.accumulator.relmse_estimate() / truth
+        })
+        .collect()
+}
+
 /// The half-buffer estimate (the relMSE predicted from the difference of the even and odd
 /// passes) against the true relMSE, for the unbiased methods over several seeds: the
 /// allocation, `--target-error` and the reports rely on it.
@@ -203,20 +226,7 @@ fn the_half_buffer_estimate_matches_the_true_error_of_unbiased_methods() {
     ];
     for config in configs {
         let what = format!("{} {:?}", config.method.name(), config.sampler);
-        let ratios: Vec<f64> = (1..=4)
-            .map(|seed| {
-                let out = render(
-                    &scene,
-                    &RenderConfig {
-                        seed,
-                        ..config.clone()
-                    },
-                )
-                .unwrap();
-                let truth = wisp::report::metrics::errors(&out.image, &reference).relmse;
-                out.accumulator.relmse_estimate() / truth
-            })
-            .collect();
+        let ratios = estimate_over_truth(&scene, &reference, &config);
         let log_mean = ratios.iter().map(|r| r.ln()).sum::<f64>() / ratios.len() as f64;
         println!(
             "{what}: estimate / true relMSE {ratios:.3?}, geometric mean {:.3}",
@@ -248,20 +258,7 @@ fn the_half_buffer_estimate_matches_the_true_error_of_unbiased_methods() {
             },
             ..RenderConfig::default()
         };
-        let ratios: Vec<f64> = (1..=4)
-            .map(|seed| {
-                let out = render(
-                    &scene,
-                    &RenderConfig {
-                        seed,
-                        ..vpl.clone()
-                    },
-                )
-                .unwrap();
-                let truth = wisp::report::metrics::errors(&out.image, &reference).relmse;
-                out.accumulator.relmse_estimate() / truth
-            })
-            .collect();
+        let ratios = estimate_over_truth(&scene, &reference, &vpl);
         println!("vpl unclamped, oversample {oversample}: estimate / true relMSE {ratios:.3?}");
         assert!(
             ratios.iter().all(|&r| (0.1..1.6).contains(&r)),

@@ -78,37 +78,43 @@ impl Provenance {
         }
     }
 
+    /// The first way `other` is not of the same render as `self`, as `(what, self's, other's)`:
+    /// scene, settings, seed, or sharding (the shard count and total passes; with
+    /// `same_shard`, the shard itself too).
+    fn difference(
+        &self,
+        other: &Provenance,
+        same_shard: bool,
+    ) -> Option<(&'static str, String, String)> {
+        let scene = |p: &Provenance| format!("{} ({})", p.scene, p.scene_hash);
+        let sharding = |p: &Provenance| format!("shard {} of {} passes", p.shard, p.total_passes);
+        let count = |p: &Provenance| p.shard.split('/').nth(1).map(str::to_string);
+        if self.scene_hash != other.scene_hash {
+            Some(("scene", scene(self), scene(other)))
+        } else if self.settings != other.settings {
+            Some(("settings", self.settings.clone(), other.settings.clone()))
+        } else if self.seed != other.seed {
+            Some(("seed", self.seed.to_string(), other.seed.to_string()))
+        } else if self.total_passes != other.total_passes
+            || count(self) != count(other)
+            || (same_shard && self.shard != other.shard)
+        {
+            Some(("sharding", sharding(self), sharding(other)))
+        } else {
+            None
+        }
+    }
+
     /// Checks that a checkpoint with this provenance (read from `path`) can be resumed by a
-    /// render whose provenance is `current`: the same scene, settings, seed and sharding.
+    /// render whose provenance is `current`: the same scene, settings, seed and shard.
     pub fn check_resumable_by(&self, current: &Provenance, path: &Path) -> Result<()> {
-        let differs = |what: &str, a: &str, b: &str| {
-            anyhow!(
-                "{} was not rendered with this render's {what}: {a} there, {b} here",
+        match self.difference(current, true) {
+            Some((what, there, here)) => bail!(
+                "{} was not rendered with this render's {what}: {there} there, {here} here",
                 path.display()
-            )
-        };
-        if self.scene_hash != current.scene_hash {
-            let (a, b) = (
-                format!("{} ({})", self.scene, self.scene_hash),
-                format!("{} ({})", current.scene, current.scene_hash),
-            );
-            return Err(differs("scene", &a, &b));
+            ),
+            None => Ok(()),
         }
-        if self.settings != current.settings {
-            return Err(differs("settings", &self.settings, &current.settings));
-        }
-        if self.seed != current.seed {
-            return Err(differs(
-                "seed",
-                &self.seed.to_string(),
-                &current.seed.to_string(),
-            ));
-        }
-        if self.shard != current.shard || self.total_passes != current.total_passes {
-            let of = |p: &Provenance| format!("shard {} of {} passes", p.shard, p.total_passes);
-            return Err(differs("passes", &of(self), &of(current)));
-        }
-        Ok(())
     }
 
     fn shard(&self) -> Result<Shard> {
@@ -383,35 +389,25 @@ pub fn merge(
     let mut owner: BTreeMap<u32, &PathBuf> = BTreeMap::new();
     let mut shards_seen = vec![false; shard_count as usize];
     for (path, acc, p) in &parts {
-        let mismatch = |what: &str, a: &dyn std::fmt::Display, b: &dyn std::fmt::Display| {
-            anyhow!(
+        if let Some((what, a, b)) = first_p.difference(p, false) {
+            bail!(
                 "{} and {} are not partials of one render: {what} {a} against {b}",
                 first_path.display(),
                 path.display()
-            )
-        };
-        if p.scene_hash != first_p.scene_hash {
-            let (a, b) = (
-                format!("{} ({})", first_p.scene, first_p.scene_hash),
-                format!("{} ({})", p.scene, p.scene_hash),
             );
-            return Err(mismatch("scene", &a, &b));
-        }
-        if p.settings != first_p.settings {
-            return Err(mismatch("settings", &first_p.settings, &p.settings));
-        }
-        if p.seed != first_p.seed {
-            return Err(mismatch("seed", &first_p.seed, &p.seed));
         }
         if (acc.width(), acc.height()) != (first.width(), first.height()) {
-            let size = |a: &Accumulator| format!("{} x {}", a.width(), a.height());
-            return Err(mismatch("resolution", &size(first), &size(acc)));
+            bail!(
+                "{} and {} are not partials of one render: resolution {} x {} against {} x {}",
+                first_path.display(),
+                path.display(),
+                first.width(),
+                first.height(),
+                acc.width(),
+                acc.height()
+            );
         }
         let shard = p.shard()?;
-        if shard.count != shard_count || p.total_passes != first_p.total_passes {
-            let of = |p: &Provenance| format!("shard {} of {} passes", p.shard, p.total_passes);
-            return Err(mismatch("sharding", &of(first_p), &of(p)));
-        }
         shards_seen[shard.index as usize] = true;
         for &pass in &p.passes {
             if let Some(other) = owner.insert(pass, path) {
