@@ -14,8 +14,14 @@
 //!
 //! The VPLs per light path are measured on a pilot of [`PILOT_LIGHT_PATHS`] paths.
 
+use super::allocate;
+use super::config::RenderConfig;
 use crate::film::Accumulator;
 use crate::film::PixelSample;
+use crate::stats::Counters;
+use crate::transport::plan::Plan;
+use crate::transport::shoot::{shoot, ShootSettings};
+use crate::transport::Context;
 use anyhow::{bail, Result};
 use serde::Serialize;
 
@@ -79,6 +85,48 @@ pub fn predict(
         vpls_per_path,
         limit: None,
     }
+}
+
+/// The predicted peak memory of a render with `config` and `plan` on `ctx`: for a VPL method, from a pilot of
+/// [`PILOT_LIGHT_PATHS`] light paths (on streams of their own, so the render's random
+/// numbers are untouched) and the most light paths a pass may shoot (an automatic allocation's
+/// largest, oversampling included).
+pub fn predict_render(ctx: &Context, config: &RenderConfig, plan: &Plan) -> MemoryPlan {
+    let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
+    let (light_paths, vpls_per_path) = match plan.vpls {
+        false => (0, 0.0),
+        true => {
+            let settings = ShootSettings {
+                light_paths: PILOT_LIGHT_PATHS,
+                fields: plan.vpl_fields,
+                model: config.vpl.gather_model,
+                visibility_rays: 0,
+            };
+            let mut counters = Counters::default();
+            let pilot = shoot(ctx, &settings, config.seed, u32::MAX, &mut counters);
+            let per_pass = match config.auto_allocate {
+                true => *allocate::LIGHT_PATHS.end(),
+                false => config.light_paths,
+            };
+            let oversample = if plan.resample {
+                config.vpl.oversample
+            } else {
+                1
+            };
+            (
+                per_pass as u64 * oversample as u64,
+                pilot.len() as f64 / PILOT_LIGHT_PATHS as f64,
+            )
+        }
+    };
+    predict(
+        ctx.scene.triangle_count(),
+        (w * h) as usize,
+        light_paths,
+        vpls_per_path,
+        plan.vpl_bytes,
+        plan.kd_tree,
+    )
 }
 
 /// The kernel's estimate of the memory available to a new allocation (`MemAvailable`).

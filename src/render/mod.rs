@@ -13,12 +13,14 @@ pub mod config;
 pub mod memory;
 pub mod progress;
 pub mod shard;
+pub mod state;
 pub mod statistics;
 pub mod tiles;
 
 pub use config::RenderConfig;
 pub use statistics::{PassMeans, Stats};
 
+pub use self::state::{RenderState, Resume};
 use self::statistics::{assemble, Finished};
 use crate::accel::{self, Accel};
 use crate::film::{Accumulator, Image, PixelSample};
@@ -28,8 +30,7 @@ use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
 use crate::stats::{Counters, RayCounts};
 use crate::transport::estimator::{estimator_for, Estimator, PassSpec};
-use crate::transport::plan::{plan, Plan};
-use crate::transport::shoot::{shoot, ShootSettings};
+use crate::transport::plan::plan;
 use crate::transport::{Context, Worker};
 use anyhow::Result;
 use rayon::prelude::*;
@@ -134,7 +135,7 @@ fn run(
         accel: accel.as_ref() as &dyn Accel,
         lights: &lights,
     };
-    let memory = pool.install(|| predict_memory(&ctx, config, &plan));
+    let memory = pool.install(|| memory::predict_render(&ctx, config, &plan));
     let limit = match config.max_memory {
         Some(limit) => Some((limit, "the --max-memory limit")),
         None => memory::available_memory().map(|a| (a, "the memory available (MemAvailable)")),
@@ -168,106 +169,6 @@ fn run(
         accumulator: passes.accumulator,
         state: passes.state,
     })
-}
-
-/// Where a render stands between two passes: besides the film, everything its later passes
-/// depend on, so that the film and this state resume it bit for bit (`--resume`).
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct RenderState {
-    /// Passes of the render's (or shard's) sequence done.
-    pub passes_done: u32,
-    /// The allocation of the next pass.
-    pub allocation: allocate::Allocation,
-    /// Camera samples per pixel drawn so far in each half (even and odd passes), for the
-    /// Sobol numbering and the allocation model.
-    pub half_samples: [u64; 2],
-    /// Light paths of the passes done, for the allocation model.
-    pub light_paths_done: f64,
-    pub counters: Counters,
-    pub pass_means: Vec<PassMeans>,
-    /// Mean of `D` over the shading points of each pass (weighted methods).
-    pub pass_density: Vec<f64>,
-    /// The automatic allocations chosen (with `config.auto_allocate`).
-    pub decisions: Vec<allocate::Decision>,
-    /// Render seconds of the passes done.
-    pub seconds: f64,
-}
-
-impl RenderState {
-    /// The state before the first pass of a render with `config`.
-    pub fn start(config: &RenderConfig) -> RenderState {
-        let kind = allocate::Kind::of(config.method);
-        let allocation = match config.auto_allocate {
-            true => allocate::pilot(kind),
-            false => allocate::Allocation {
-                samples: config.samples,
-                light_paths: config.light_paths,
-            },
-        };
-        RenderState {
-            passes_done: 0,
-            allocation,
-            half_samples: [0; 2],
-            light_paths_done: 0.0,
-            counters: Counters::default(),
-            pass_means: Vec::new(),
-            pass_density: Vec::new(),
-            decisions: match config.auto_allocate {
-                true => vec![allocate::Decision::pilot(allocation)],
-                false => Vec::new(),
-            },
-            seconds: 0.0,
-        }
-    }
-}
-
-/// A render to continue: its film and its state after the passes done (`--resume`).
-#[derive(Clone, Debug)]
-pub struct Resume {
-    pub accumulator: Accumulator,
-    pub state: RenderState,
-}
-
-/// The render's predicted peak memory ([`memory`]): for a VPL method, from a pilot of
-/// [`memory::PILOT_LIGHT_PATHS`] light paths (on streams of their own, so the render's random
-/// numbers are untouched) and the most light paths a pass may shoot (an automatic allocation's
-/// largest, oversampling included).
-fn predict_memory(ctx: &Context, config: &RenderConfig, plan: &Plan) -> memory::MemoryPlan {
-    let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
-    let (light_paths, vpls_per_path) = match plan.vpls {
-        false => (0, 0.0),
-        true => {
-            let settings = ShootSettings {
-                light_paths: memory::PILOT_LIGHT_PATHS,
-                fields: plan.vpl_fields,
-                model: config.vpl.gather_model,
-                visibility_rays: 0,
-            };
-            let mut counters = Counters::default();
-            let pilot = shoot(ctx, &settings, config.seed, u32::MAX, &mut counters);
-            let per_pass = match config.auto_allocate {
-                true => *allocate::LIGHT_PATHS.end(),
-                false => config.light_paths,
-            };
-            let oversample = if plan.resample {
-                config.vpl.oversample
-            } else {
-                1
-            };
-            (
-                per_pass as u64 * oversample as u64,
-                pilot.len() as f64 / memory::PILOT_LIGHT_PATHS as f64,
-            )
-        }
-    };
-    memory::predict(
-        ctx.scene.triangle_count(),
-        (w * h) as usize,
-        light_paths,
-        vpls_per_path,
-        plan.vpl_bytes,
-        plan.kd_tree,
-    )
 }
 
 /// What the pass loop leaves behind.
