@@ -581,7 +581,7 @@ fn the_predicted_memory_is_within_a_quarter_of_the_peak() {
 fn a_render_that_would_not_fit_in_memory_is_refused_before_it_starts() {
     let dir = tempfile::tempdir().unwrap();
     let start = std::time::Instant::now();
-    // The case: two hundred million light paths in one pass (about 48 GiB of VPLs).
+    // The case: two hundred million light paths in one pass (19.4 GiB of VPLs).
     let args = [
         "render",
         "--method",

@@ -7,10 +7,9 @@
 //! - [`SCENE_BYTES_PER_TRIANGLE`] for the loaded scene and its BVH at their peak (the loader's
 //!   buffers, the triangle data, Embree's build);
 //! - the film: the accumulator's two halves and one pass's samples per pixel;
-//! - the VPLs of a pass at [`VPL_HOLDING_FACTOR`] times their size: shooting keeps each block
-//!   of light paths in its thread's heap until the pass's set is assembled from them, and the
-//!   heap does not hand the blocks' memory back; the kd-tree of single-step weighting adds
-//!   [`KD_TREE_BYTES_PER_VPL`].
+//! - the VPLs of a pass at their size (shooting holds only one wave of blocks besides the
+//!   pass's set), plus [`KD_TREE_BYTES_PER_VPL`] for the kd-tree and densities of single-step
+//!   weighting and [`RESAMPLE_BYTES_PER_VPL`] per shot VPL for resampling's importances.
 //!
 //! The VPLs per light path are measured on a pilot of [`PILOT_LIGHT_PATHS`] paths.
 
@@ -31,12 +30,11 @@ pub const BASE_BYTES: u64 = 12 << 20;
 /// Bytes per triangle of a loaded scene and its BVH (measured 181 on the 1.3M-triangle sphere).
 pub const SCENE_BYTES_PER_TRIANGLE: u64 = 180;
 
-/// How many times its own size a pass's VPL set is held at the peak (measured 2.1 to 2.45:
-/// how much of the blocks' memory the threads' heaps reuse varies from run to run).
-pub const VPL_HOLDING_FACTOR: f64 = 2.35;
+/// The kd-tree and densities of `wis-step`, per VPL (measured 26 to 49 beyond the VPL).
+pub const KD_TREE_BYTES_PER_VPL: f64 = 32.0;
 
-/// The kd-tree of `wis-step`, per VPL (measured 15 to 35).
-pub const KD_TREE_BYTES_PER_VPL: f64 = 24.0;
+/// Resampling (`--oversample`), per VPL shot: its importance and keep probability (measured 16).
+pub const RESAMPLE_BYTES_PER_VPL: f64 = 16.0;
 
 /// Light paths shot to measure the VPLs per path.
 pub const PILOT_LIGHT_PATHS: u32 = 1024;
@@ -64,7 +62,8 @@ impl MemoryPlan {
 }
 
 /// What a render of `triangles` triangles at `pixels` pixels needs, shooting `light_paths_shot`
-/// light paths per pass with `vpls_per_path` VPLs each of `vpl_bytes`, with a kd-tree or not.
+/// light paths per pass with `vpls_per_path` VPLs each of `vpl_bytes`, with a kd-tree or not,
+/// resampling or not.
 pub fn predict(
     triangles: usize,
     pixels: usize,
@@ -72,9 +71,12 @@ pub fn predict(
     vpls_per_path: f64,
     vpl_bytes: usize,
     kd_tree: bool,
+    resample: bool,
 ) -> MemoryPlan {
-    let per_vpl =
-        vpl_bytes as f64 * VPL_HOLDING_FACTOR + if kd_tree { KD_TREE_BYTES_PER_VPL } else { 0.0 };
+    let extra = |on: bool, bytes: f64| if on { bytes } else { 0.0 };
+    let per_vpl = vpl_bytes as f64
+        + extra(kd_tree, KD_TREE_BYTES_PER_VPL)
+        + extra(resample, RESAMPLE_BYTES_PER_VPL);
     let film_per_pixel = Accumulator::bytes_per_pixel() + std::mem::size_of::<PixelSample>();
     MemoryPlan {
         base: BASE_BYTES,
@@ -87,9 +89,9 @@ pub fn predict(
     }
 }
 
-/// The predicted peak memory of a render with `config` and `plan` on `ctx`: for a VPL method, from a pilot of
-/// [`PILOT_LIGHT_PATHS`] light paths (on streams of their own, so the render's random
-/// numbers are untouched) and the most light paths a pass may shoot (an automatic allocation's
+/// The predicted peak memory of a render with `config` and `plan` on `ctx`: for a VPL
+/// method, from a pilot of [`PILOT_LIGHT_PATHS`] light paths (on streams of their own, so the
+/// render's random numbers are untouched) and the most light paths a pass may shoot (an automatic allocation's
 /// largest, oversampling included).
 pub fn predict_render(ctx: &Context, config: &RenderConfig, plan: &Plan) -> MemoryPlan {
     let (w, h) = (ctx.scene.camera.width, ctx.scene.camera.height);
@@ -126,6 +128,7 @@ pub fn predict_render(ctx: &Context, config: &RenderConfig, plan: &Plan) -> Memo
         vpls_per_path,
         plan.vpl_bytes,
         plan.kd_tree,
+        plan.resample && config.vpl.oversample > 1,
     )
 }
 
@@ -225,16 +228,17 @@ mod tests {
 
     #[test]
     fn the_prediction_adds_its_parts_and_the_check_names_what_to_lower() {
-        let plan = predict(1000, 100, 1_000_000, 2.0, 54, false);
+        let plan = predict(1000, 100, 1_000_000, 2.0, 54, false, false);
         assert_eq!(plan.scene, 180_000);
-        assert_eq!(plan.vpls, (2e6 * 54.0 * VPL_HOLDING_FACTOR) as u64);
+        assert_eq!(plan.vpls, 108_000_000);
         assert_eq!(plan.total(), plan.base + plan.scene + plan.film + plan.vpls);
         assert!(check(&plan, plan.total(), "allowed").is_ok());
         let err = check(&plan, plan.total() - 1, "allowed")
             .unwrap_err()
             .to_string();
         assert!(err.contains("--light-paths") && err.contains("light paths per pass fit"));
-        // With the kd-tree each VPL costs more.
-        assert!(predict(1000, 100, 1_000_000, 2.0, 54, true).vpls > plan.vpls);
+        // With the kd-tree or resampling each VPL costs more.
+        assert!(predict(1000, 100, 1_000_000, 2.0, 54, true, false).vpls > plan.vpls);
+        assert!(predict(1000, 100, 1_000_000, 2.0, 54, false, true).vpls > plan.vpls);
     }
 }

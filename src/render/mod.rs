@@ -138,7 +138,14 @@ fn run(
     let memory = pool.install(|| memory::predict_render(&ctx, config, &plan));
     let limit = match config.max_memory {
         Some(limit) => Some((limit, "the --max-memory limit")),
-        None => memory::available_memory().map(|a| (a, "the memory available (MemAvailable)")),
+        // A tenth of what the kernel calls available stays free: a render that filled it would
+        // push the machine into reclaiming its caches and swapping.
+        None => memory::available_memory().map(|a| {
+            (
+                a / 10 * 9,
+                "nine tenths of the memory available (MemAvailable)",
+            )
+        }),
     };
     if let Some((limit, from)) = limit {
         memory::check(&memory, limit, from)?;

@@ -32,6 +32,9 @@ pub struct ShootSettings {
 /// Light paths are shot in blocks; each block is one task.
 const BLOCK: u32 = 64;
 
+/// Blocks shot together before they join the pass's set (16,384 light paths).
+const WAVE: u32 = 256;
+
 /// Shoots the light paths of pass `pass`. Deterministic: path `i` draws from its own stream and
 /// the VPLs are stored in path order.
 pub fn shoot(
@@ -41,27 +44,30 @@ pub fn shoot(
     pass: u32,
     counters: &mut Counters,
 ) -> VplSet {
-    let blocks: Vec<(VplSet, Counters)> = (0..settings.light_paths.div_ceil(BLOCK))
-        .into_par_iter()
-        .map(|b| {
-            let mut set = VplSet::new(settings.light_paths, settings.fields);
-            set.objects_with_vpls = vec![false; ctx.scene.objects.len()];
-            let mut worker = Worker::new(Rng::new(seed, pass as u64, 0, Purpose::LightPath));
-            for i in b * BLOCK..((b + 1) * BLOCK).min(settings.light_paths) {
-                worker.rng = Rng::new(seed, pass as u64, i as u64, Purpose::LightPath);
-                shoot_path(ctx, settings, &mut worker, &mut set);
-            }
-            (set, worker.counters)
-        })
-        .collect();
-    // One allocation of the final size: no copies as the set grows. (The blocks' memory stays
-    // with the threads' heaps, so the peak holds the VPLs about 2.35 times all the same:
-    // render/memory.rs.)
+    // Blocks are shot a wave at a time and appended to the set as each wave ends, so that
+    // besides the set only one wave's blocks are held: shooting all blocks first held the
+    // pass's VPLs about 2.35 times at the peak (render/memory.rs).
+    let blocks = settings.light_paths.div_ceil(BLOCK);
     let mut set = VplSet::new(settings.light_paths, settings.fields);
-    set.reserve(blocks.iter().map(|(b, _)| b.len()).sum());
-    for (mut block, local) in blocks {
-        set.append(&mut block);
-        *counters += local;
+    for wave in (0..blocks).step_by(WAVE as usize) {
+        let shot: Vec<(VplSet, Counters)> = (wave..(wave + WAVE).min(blocks))
+            .into_par_iter()
+            .map(|b| {
+                let mut set = VplSet::new(settings.light_paths, settings.fields);
+                set.objects_with_vpls = vec![false; ctx.scene.objects.len()];
+                let mut worker = Worker::new(Rng::new(seed, pass as u64, 0, Purpose::LightPath));
+                for i in b * BLOCK..((b + 1) * BLOCK).min(settings.light_paths) {
+                    worker.rng = Rng::new(seed, pass as u64, i as u64, Purpose::LightPath);
+                    shoot_path(ctx, settings, &mut worker, &mut set);
+                }
+                (set, worker.counters)
+            })
+            .collect();
+        set.reserve(shot.iter().map(|(b, _)| b.len()).sum());
+        for (mut block, local) in shot {
+            set.append(&mut block);
+            *counters += local;
+        }
     }
     set
 }
