@@ -409,7 +409,7 @@ fn run_render(args: RenderArgs) -> Result<bool> {
         return Ok(true);
     }
     writing.store(true, Ordering::SeqCst);
-    if let Some(c) = &mut recorder.checkpoint {
+    if let Some(c) = &recorder.checkpoint {
         if interrupted {
             c.write(&out.accumulator, &out.state)?;
             eprintln!(

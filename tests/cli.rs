@@ -610,7 +610,7 @@ fn a_render_that_would_not_fit_in_memory_is_refused_before_it_starts() {
         start.elapsed()
     );
     // Without a limit, the machine's available memory is the limit: two billion light paths
-    // (some 475 GiB) fit nowhere this runs.
+    // (some 194 GiB) fit nowhere this runs.
     let out = wisp(
         dir.path(),
         &[

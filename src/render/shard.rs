@@ -71,11 +71,18 @@ impl Provenance {
             shard: format!("{}/{}", shard.index, shard.count),
             total_passes: config.passes,
             timed: config.time.is_some(),
-            passes: (0..config.passes)
-                .filter(|&p| shard.owns(p))
-                .take(passes_done as usize)
-                .collect(),
+            passes: Vec::new(),
         }
+        .with_passes_done(shard, passes_done)
+    }
+
+    /// The same provenance, holding the first `passes_done` passes of `shard`.
+    pub fn with_passes_done(self, shard: Shard, passes_done: u32) -> Provenance {
+        let passes = (0..self.total_passes)
+            .filter(|&p| shard.owns(p))
+            .take(passes_done as usize)
+            .collect();
+        Provenance { passes, ..self }
     }
 
     /// The first way `other` is not of the same render as `self`, as `(what, self's, other's)`:

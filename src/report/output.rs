@@ -299,7 +299,7 @@ pub struct Checkpointer {
     pub path: PathBuf,
     every: f64,
     last: f64,
-    /// The render's provenance; its passes are set at each write.
+    /// The render's provenance; the passes it holds are set at each write.
     provenance: Provenance,
 }
 
@@ -324,13 +324,13 @@ impl Checkpointer {
     }
 
     /// Writes the checkpoint of the film `acc` and state `state` now.
-    pub fn write(&mut self, acc: &Accumulator, state: &RenderState) -> Result<()> {
+    pub fn write(&self, acc: &Accumulator, state: &RenderState) -> Result<()> {
         let shard: Shard = self.provenance.shard.parse().map_err(anyhow::Error::msg)?;
-        self.provenance.passes = (0..self.provenance.total_passes)
-            .filter(|&p| shard.owns(p))
-            .take(state.passes_done as usize)
-            .collect();
-        write_checkpoint(acc, &self.provenance, state, &self.path)
+        let provenance = self
+            .provenance
+            .clone()
+            .with_passes_done(shard, state.passes_done);
+        write_checkpoint(acc, &provenance, state, &self.path)
     }
 
     /// Removes the checkpoint (the render it was for has completed).
