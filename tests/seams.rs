@@ -57,7 +57,7 @@ fn emitters(dir: &Path) -> Vec<String> {
     let mut out = Vec::new();
     for entry in std::fs::read_dir(dir).unwrap() {
         let path = entry.unwrap().path();
-        if !path.extension().is_some_and(|e| e == "mtl") {
+        if path.extension().is_none_or(|e| e != "mtl") {
             continue;
         }
         let mut current = String::new();
