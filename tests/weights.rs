@@ -619,3 +619,80 @@ fn compensation_samples_carry_the_clipped_share() {
     assert!(hits > 20, "{hits} compensation hits of 2000 samples");
     assert_eq!(worker.counters.rays.compensation, 2000);
 }
+
+/// `vsl` at a glossy receiver: each connection draws one direction in the sphere's cone, so the
+/// mean over many draws is the integral of `f_x cos_x f_y cos_y Phi / (pi r^2)` over the cone
+/// (computed here by quadrature), not the integrand at the centre direction times `Omega`.
+#[test]
+fn spherical_lights_integrate_a_glossy_receiver_over_the_cone() {
+    let (_dir, scene) = open_scene();
+    let built = Built::new(&scene);
+    let ctx = built.context(&scene);
+    // N copies of one VPL above x (each copy's index gives it its own draw), radius^2 0.1 at
+    // distance 1: a cone of half-angle 18.4 degrees.
+    let n = 20000;
+    let (y, r2, phi) = (Vec3::new(0.0, 0.0, 1.0), 0.1f32, Vec3::ONE);
+    let set = vpl_set(
+        &vec![y; n],
+        &vec![-Vec3::Z; n],
+        &vec![phi; n],
+        &vec![r2; n],
+        &vec![1.0; n],
+    );
+    let phong = Material::Phong(wisp::material::phong::Phong {
+        kd: Vec3::ZERO,
+        ks: Vec3::splat(0.5),
+        exponent: 20.0,
+    });
+    let wo = Vec3::new(0.3, 0.0, 1.0).normalize();
+    let x = Receiver {
+        p: Vec3::ZERO,
+        n: Vec3::Z,
+        wo,
+        bsdf: &phong,
+    };
+    let mut scratch = Scratch::default();
+    let mut counters = wisp::stats::Counters::default();
+    let sphere = Spherical { knn: 16 };
+    let draws: Vec<f64> = (0..n)
+        .map(|i| {
+            let g = gather(
+                &ctx,
+                &set,
+                i..i + 1,
+                &x,
+                &sphere,
+                &mut scratch,
+                &mut counters,
+            );
+            g.sum.x as f64
+        })
+        .collect();
+    let (mean, se) = common::mean_and_standard_error(&draws);
+
+    // Quadrature over the cone around +z: cos from cos_max to 1, phi around.
+    let cos_max = (1.0 - r2 as f64).sqrt();
+    let (steps_c, steps_p) = (400, 400);
+    let mut integral = 0.0f64;
+    for a in 0..steps_c {
+        let cos = cos_max + (1.0 - cos_max) * (a as f64 + 0.5) / steps_c as f64;
+        let sin = (1.0 - cos * cos).sqrt();
+        for b in 0..steps_p {
+            let p = std::f64::consts::TAU * (b as f64 + 0.5) / steps_p as f64;
+            let w = Vec3::new((sin * p.cos()) as f32, (sin * p.sin()) as f32, cos as f32);
+            let f_x = phong.eval(Vec3::Z, w, wo).x as f64;
+            // f_y = 0.8 / pi; cos_y = cos for a VPL facing straight down.
+            integral += f_x * cos * (0.8 / std::f64::consts::PI) * cos;
+        }
+    }
+    let d_omega = (1.0 - cos_max) * std::f64::consts::TAU / (steps_c * steps_p) as f64;
+    let expected = integral * d_omega * phi.x as f64 / (std::f64::consts::PI * r2 as f64);
+    let centre = {
+        let f_x = phong.eval(Vec3::Z, Vec3::Z, wo).x as f64;
+        f_x * (0.8 / std::f64::consts::PI) * phi.x as f64 * inverse_square(1.0, r2) as f64
+    };
+    println!("cone mean {mean:.5e} (se {se:.1e}), quadrature {expected:.5e}, centre {centre:.5e}");
+    assert!((mean - expected).abs() < 4.0 * se, "{mean} vs {expected}");
+    // The highlight is off the centre direction: evaluating there alone would be far off.
+    assert!((centre - expected).abs() > 10.0 * se);
+}

@@ -237,9 +237,14 @@ fn unoccluded_terms<W: Weighting + ?Sized>(
         return (Vec3::ZERO, 0.0);
     }
     let vpl_bsdf = &ctx.scene.materials[vpls.material[i] as usize].bsdf;
-    let f_x = x.bsdf.eval(x.n, c.w, x.wo);
-    let f_y = vpl_f(vpls, i, vpl_bsdf, c);
-    let c_y = f_x * f_y * vpls.power[i] * weighting.g(vpls, c);
+    let glossy = x.bsdf.is_glossy() || vpl_bsdf.is_glossy();
+    let c_y = match weighting.shading(vpls, x, c, glossy) {
+        Some(s) => {
+            let f_x = x.bsdf.eval(x.n, s.w, x.wo);
+            f_x * vpl_f(vpls, i, vpl_bsdf, &s) * vpls.power[i] * weighting.g(vpls, &s)
+        }
+        None => Vec3::ZERO,
+    };
     let d_y = if weighting.is_weighted() {
         let pdf_x = x.bsdf.pdf(x.n, c.w, x.wo);
         weighting.density_term(vpls, c, pdf_x, vpl_bsdf)
@@ -287,10 +292,15 @@ fn evaluate<W: Weighting + ?Sized>(
         }
         let weight = scratch.weights.get(k).copied().unwrap_or(1.0);
         let vpl_bsdf = &materials[vpls.material[i] as usize].bsdf;
-        let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, c.w, x.wo));
-        let f_y = vpl_f(vpls, i, vpl_bsdf, c);
-        let unit = f_x * f_y * vpls.power[i] * weight;
-        let g = weighting.g(vpls, c);
+        let glossy = x.bsdf.is_glossy() || vpl_bsdf.is_glossy();
+        let (unit, g) = match weighting.shading(vpls, x, c, glossy) {
+            Some(s) => {
+                let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, s.w, x.wo));
+                let f_y = vpl_f(vpls, i, vpl_bsdf, &s);
+                (f_x * f_y * vpls.power[i] * weight, weighting.g(vpls, &s))
+            }
+            None => (Vec3::ZERO, 0.0),
+        };
         match split {
             // The bounded part is plain for every VPL; the singular part needs a density.
             Some(b) => {

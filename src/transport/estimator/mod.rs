@@ -129,6 +129,21 @@ pub trait Weighting: Sync {
         c.g()
     }
 
+    /// The connection whose direction and cosines the BSDFs and `G` of `c_y` are evaluated
+    /// with (the shadow ray always goes to the VPL): `c` itself but for `vsl`, which draws a
+    /// direction in the cone of the VPL's sphere where either end is `glossy`. `None`: the
+    /// drawn direction is below a horizon and the connection contributes nothing.
+    #[inline]
+    fn shading(
+        &self,
+        _vpls: &VplSet,
+        _x: &gather::Receiver,
+        c: &Connection,
+        _glossy: bool,
+    ) -> Option<Connection> {
+        Some(*c)
+    }
+
     /// The connection's term of `D(x)`; `pdf_x = pdf_x(w_xy | wo)`, `vpl_bsdf` the VPL's
     /// material. Called only for weighted methods.
     #[inline]
