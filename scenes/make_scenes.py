@@ -819,6 +819,11 @@ def make_scenes():
                   CORNELL_CAMERA)
         s.material("glossy", phong(clean(scale(WHITE, 0.3)), clean(scale(WHITE, 0.4)), ns))
         cornell_base(s, glossy="glossy")
+        if name == "cornell-glossy":
+            # Measured (README, "Spike remedies"): the compensated bound has the lowest error
+            # at 6 s among the unbiased methods (6.9e-3 against the path tracer's 8.5e-3) and
+            # the lowest of all at 30 s; wis-step is lower at 1 and 6 s, but biased.
+            s.render = [("method", '"vpl"'), ("glimit", "30.0"), ("compensate", "true")]
         scenes.append(s)
 
     s = Scene("cornell-caustic",

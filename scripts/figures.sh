@@ -14,7 +14,7 @@ r diffuse-vpl-clamped    scenes/cornell-box --method vpl      --light-paths 64 -
 r diffuse-wis-step       scenes/cornell-box --method wis-step --light-paths 64 --passes 1
 r diffuse-wis-path       scenes/cornell-box --method wis-path --light-paths 64 --passes 1 --normalize object
 # Glossy (Ns 500): VPLs show highlights only where a VPL sits; weighting spreads them.
-r glossy-vpl             scenes/cornell-glossy --method vpl      --light-paths 256 --passes 4
+r glossy-vpl             scenes/cornell-glossy --method vpl      --light-paths 256 --passes 4 --glimit 0 --compensate false
 r glossy-wis-step        scenes/cornell-glossy --method wis-step --light-paths 256 --passes 4
 # Caustic: light paths through glass and mirror, the caustic class gathered through Dirac chains.
 r caustic-wis-step       scenes/cornell-caustic --method wis-step --light-paths 512 --passes 8

@@ -7,7 +7,9 @@ use std::sync::atomic::{AtomicBool, AtomicU32, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 use wisp::accel::BackendKind;
-use wisp::options::{GatherModel, Method, Normalize, Sampler, Shard, TileOrder, VplOptions};
+use wisp::options::{
+    GatherMode, GatherModel, Method, Normalize, Sampler, Shard, TileOrder, VplOptions,
+};
 use wisp::render::config::DEFAULT_LIGHT_PATHS;
 use wisp::render::shard::{read_checkpoint, Provenance};
 use wisp::render::Resume;
@@ -198,6 +200,14 @@ struct VplArgs {
     /// the camera sees, reweighted (unbiased); 1 keeps every VPL (default: the scene's, else 1).
     #[arg(long)]
     oversample: Option<u32>,
+    /// VPL methods: gather every VPL (all), or --tree-samples VPLs per camera sample drawn
+    /// through a light tree (tree, unbiased for the full sum); auto takes the tree once a
+    /// sample would gather more than 64 times --tree-samples VPLs.
+    #[arg(long, value_enum, default_value = "auto")]
+    gather: GatherMode,
+    /// VPLs drawn per camera sample by --gather tree.
+    #[arg(long, default_value_t = 32)]
+    tree_samples: u32,
 }
 
 impl VplArgs {
@@ -218,6 +228,8 @@ impl VplArgs {
             visibility_rays: self.visibility_rays,
             boundary_probes: self.boundary_probes,
             oversample: self.oversample.unwrap_or(1),
+            gather: self.gather,
+            tree_samples: self.tree_samples,
         }
     }
 }

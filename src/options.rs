@@ -104,6 +104,26 @@ pub enum GatherModel {
     NoRr,
 }
 
+/// How a VPL method gathers at a shading point (`--gather`, docs/design.md section 13).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum GatherMode {
+    /// `tree` where a camera sample would otherwise gather more than
+    /// [`AUTO_TREE_FACTOR`] times `--tree-samples` VPLs, else `all`.
+    #[default]
+    Auto,
+    /// One shadow ray to every VPL of the sample's subset.
+    All,
+    /// `--tree-samples` VPLs drawn through a light tree, each weighted by its inverse
+    /// probability (unbiased for the full sum).
+    Tree,
+}
+
+/// `--gather auto` draws through the tree once a camera sample's subset holds this many times
+/// `--tree-samples` VPLs: a tree sample costs about twenty shadow rays of traversal, and below
+/// this the full sum's lower noise is worth its rays.
+pub const AUTO_TREE_FACTOR: u32 = 64;
+
 /// The order in which tiles are handed to the worker threads (`--tile-order`). Every pixel's
 /// random numbers depend only on the seed, the pass and the pixel, and per-pass sums are formed
 /// per pixel, so the image is bit-identical for every order (tested); the order only changes
@@ -167,6 +187,10 @@ pub struct VplOptions {
     /// `--oversample F` (`vpl`): shoot `F` times the light paths and keep about one VPL in `F`,
     /// by its importance to what the camera sees, reweighted so the sum stays unbiased (1: off).
     pub oversample: u32,
+    /// `--gather`: every VPL of a sample's subset, or `tree_samples` drawn through a light tree.
+    pub gather: GatherMode,
+    /// `--tree-samples K`: VPLs drawn per camera sample with the tree.
+    pub tree_samples: u32,
 }
 
 impl Default for VplOptions {
@@ -185,6 +209,8 @@ impl Default for VplOptions {
             visibility_rays: 4,
             boundary_probes: 16,
             oversample: 1,
+            gather: GatherMode::Auto,
+            tree_samples: 32,
         }
     }
 }
@@ -234,6 +260,18 @@ impl VplOptions {
         }
         if self.oversample == 0 {
             bail!("--oversample must be at least 1 (1 keeps every VPL)");
+        }
+        if !(1..=1 << 16).contains(&self.tree_samples) {
+            bail!(
+                "--tree-samples must be between 1 and 65536 VPLs per camera sample, got {}",
+                self.tree_samples
+            );
+        }
+        if self.gather == GatherMode::Tree && self.shadow_roulette.is_some() {
+            bail!(
+                "--shadow-roulette thins the full sum's rays; --gather tree draws its VPLs \
+                 already: use one of them"
+            );
         }
         if self.normalize == Normalize::Object && self.norm_walks == 0 {
             bail!("--normalize object needs --norm-walks of at least 1 (0 walks measure nothing)");

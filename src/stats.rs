@@ -135,6 +135,9 @@ pub struct Counters {
     pub seconds_normalize: f64,
     pub seconds_direct: f64,
     pub seconds_gather: f64,
+    /// Seconds building light trees (wall time), and the passes that gathered through one.
+    pub seconds_tree: f64,
+    pub tree_passes: u64,
 }
 
 impl AddAssign for Counters {
@@ -155,6 +158,8 @@ impl AddAssign for Counters {
         self.seconds_normalize += o.seconds_normalize;
         self.seconds_direct += o.seconds_direct;
         self.seconds_gather += o.seconds_gather;
+        self.seconds_tree += o.seconds_tree;
+        self.tree_passes += o.tree_passes;
     }
 }
 

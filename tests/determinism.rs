@@ -5,7 +5,7 @@ mod common;
 
 use common::scene_at;
 use wisp::film::Image;
-use wisp::options::{GatherModel, Method, Normalize, TileOrder, VplOptions};
+use wisp::options::{GatherMode, GatherModel, Method, Normalize, TileOrder, VplOptions};
 use wisp::render::tiles::tiles;
 use wisp::render::{render, RenderConfig};
 use wisp::scene::Scene;
@@ -133,6 +133,23 @@ fn every_method_is_bit_identical_for_one_two_and_four_threads() {
         ),
         config(Method::Vsl, 1, 3),
         config(Method::WisHybrid, 1, 3),
+        // The light tree: built in parallel, drawn from the pixel's stream.
+        with(
+            Method::Vpl,
+            VplOptions {
+                gather: GatherMode::Tree,
+                glimit: Some(30.0),
+                compensate: true,
+                ..d()
+            },
+        ),
+        with(
+            Method::WisStep,
+            VplOptions {
+                gather: GatherMode::Tree,
+                ..d()
+            },
+        ),
         config(Method::Ao, 1, 3),
         config(Method::Normals, 1, 3),
     ];

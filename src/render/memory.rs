@@ -9,7 +9,8 @@
 //! - the film: the accumulator's two halves and one pass's samples per pixel;
 //! - the VPLs of a pass at their size (shooting holds only one wave of blocks besides the
 //!   pass's set), plus [`KD_TREE_BYTES_PER_VPL`] for the kd-tree and densities of single-step
-//!   weighting and [`RESAMPLE_BYTES_PER_VPL`] per shot VPL for resampling's importances.
+//!   weighting, [`RESAMPLE_BYTES_PER_VPL`] per shot VPL for resampling's importances and
+//!   [`LIGHT_TREE_BYTES_PER_VPL`] for a light tree and its build.
 //!
 //! The VPLs per light path are measured on a pilot of [`PILOT_LIGHT_PATHS`] paths.
 
@@ -17,6 +18,7 @@ use super::allocate;
 use super::config::RenderConfig;
 use crate::film::Accumulator;
 use crate::film::PixelSample;
+use crate::options::{GatherMode, AUTO_TREE_FACTOR};
 use crate::stats::Counters;
 use crate::transport::plan::Plan;
 use crate::transport::shoot::{shoot, ShootSettings};
@@ -35,6 +37,18 @@ pub const KD_TREE_BYTES_PER_VPL: f64 = 32.0;
 
 /// Resampling (`--oversample`), per VPL shot: its importance and keep probability (measured 16).
 pub const RESAMPLE_BYTES_PER_VPL: f64 = 16.0;
+
+/// A light tree (`--gather tree`), per VPL: its nodes (56 bytes per node, about one node per
+/// two VPLs) and the build's transient order, luminances and reordered field.
+pub const LIGHT_TREE_BYTES_PER_VPL: f64 = 56.0;
+
+/// What a VPL costs besides its record.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct VplExtras {
+    pub kd_tree: bool,
+    pub resample: bool,
+    pub light_tree: bool,
+}
 
 /// Light paths shot to measure the VPLs per path.
 pub const PILOT_LIGHT_PATHS: u32 = 1024;
@@ -62,21 +76,20 @@ impl MemoryPlan {
 }
 
 /// What a render of `triangles` triangles at `pixels` pixels needs, shooting `light_paths_shot`
-/// light paths per pass with `vpls_per_path` VPLs each of `vpl_bytes`, with a kd-tree or not,
-/// resampling or not.
+/// light paths per pass with `vpls_per_path` VPLs each of `vpl_bytes` plus `extras`.
 pub fn predict(
     triangles: usize,
     pixels: usize,
     light_paths_shot: u64,
     vpls_per_path: f64,
     vpl_bytes: usize,
-    kd_tree: bool,
-    resample: bool,
+    extras: VplExtras,
 ) -> MemoryPlan {
     let extra = |on: bool, bytes: f64| if on { bytes } else { 0.0 };
     let per_vpl = vpl_bytes as f64
-        + extra(kd_tree, KD_TREE_BYTES_PER_VPL)
-        + extra(resample, RESAMPLE_BYTES_PER_VPL);
+        + extra(extras.kd_tree, KD_TREE_BYTES_PER_VPL)
+        + extra(extras.resample, RESAMPLE_BYTES_PER_VPL)
+        + extra(extras.light_tree, LIGHT_TREE_BYTES_PER_VPL);
     let film_per_pixel = Accumulator::bytes_per_pixel() + std::mem::size_of::<PixelSample>();
     MemoryPlan {
         base: BASE_BYTES,
@@ -121,14 +134,29 @@ pub fn predict_render(ctx: &Context, config: &RenderConfig, plan: &Plan) -> Memo
             )
         }
     };
+    // `--gather auto` takes the tree for a pass this large at one sample per pixel: count it.
+    let vpls = light_paths as f64 * vpls_per_path / config.vpl.oversample.max(1) as f64;
+    let light_tree = plan.vpls
+        && match config.vpl.gather {
+            GatherMode::All => false,
+            GatherMode::Tree => true,
+            GatherMode::Auto => {
+                vpls >= AUTO_TREE_FACTOR as f64 * config.vpl.tree_samples as f64
+                    && config.vpl.shadow_roulette.is_none()
+            }
+        };
+    let extras = VplExtras {
+        kd_tree: plan.kd_tree,
+        resample: plan.resample && config.vpl.oversample > 1,
+        light_tree,
+    };
     predict(
         ctx.scene.triangle_count(),
         (w * h) as usize,
         light_paths,
         vpls_per_path,
         plan.vpl_bytes,
-        plan.kd_tree,
-        plan.resample && config.vpl.oversample > 1,
+        extras,
     )
 }
 
@@ -228,7 +256,7 @@ mod tests {
 
     #[test]
     fn the_prediction_adds_its_parts_and_the_check_names_what_to_lower() {
-        let plan = predict(1000, 100, 1_000_000, 2.0, 54, false, false);
+        let plan = predict(1000, 100, 1_000_000, 2.0, 54, VplExtras::default());
         assert_eq!(plan.scene, 180_000);
         assert_eq!(plan.vpls, 108_000_000);
         assert_eq!(plan.total(), plan.base + plan.scene + plan.film + plan.vpls);
@@ -237,8 +265,22 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("--light-paths") && err.contains("light paths per pass fit"));
-        // With the kd-tree or resampling each VPL costs more.
-        assert!(predict(1000, 100, 1_000_000, 2.0, 54, true, false).vpls > plan.vpls);
-        assert!(predict(1000, 100, 1_000_000, 2.0, 54, false, true).vpls > plan.vpls);
+        // With the kd-tree, resampling or a light tree each VPL costs more.
+        for extras in [
+            VplExtras {
+                kd_tree: true,
+                ..VplExtras::default()
+            },
+            VplExtras {
+                resample: true,
+                ..VplExtras::default()
+            },
+            VplExtras {
+                light_tree: true,
+                ..VplExtras::default()
+            },
+        ] {
+            assert!(predict(1000, 100, 1_000_000, 2.0, 54, extras).vpls > plan.vpls);
+        }
     }
 }

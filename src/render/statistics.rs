@@ -43,6 +43,8 @@ pub struct Stats {
     pub compensation_cap_hits: u64,
     /// VPL connections left untraced by shadow-ray roulette (`--shadow-roulette`).
     pub roulette_skipped: u64,
+    /// Passes that drew their VPLs through a light tree (`--gather`).
+    pub tree_passes: u64,
     pub nonfinite_samples: u64,
     /// Internal guards that fired (zero pdfs, zero denominators, non-finite ratios).
     pub guards: Guards,
@@ -151,6 +153,7 @@ pub fn assemble(f: Finished) -> Stats {
             ("normalize", counters.seconds_normalize),
             ("direct", counters.seconds_direct / t),
             ("gather", counters.seconds_gather / t),
+            ("tree", counters.seconds_tree),
         ] {
             phases.insert(name.to_string(), seconds);
         }
@@ -179,6 +182,7 @@ pub fn assemble(f: Finished) -> Stats {
         dirac_cap_hits: counters.dirac_cap,
         compensation_cap_hits: counters.compensation_cap,
         roulette_skipped: counters.roulette_skipped,
+        tree_passes: counters.tree_passes,
         nonfinite_samples: counters.nonfinite,
         guards: counters.guards,
         image_mean: f.accumulator.image().mean(),

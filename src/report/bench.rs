@@ -10,7 +10,7 @@
 use crate::accel::{build_embree, Accel, Hit, Ray};
 use crate::film::{Accumulator, PixelSample};
 use crate::geometry::facing;
-use crate::options::{Method, VplOptions};
+use crate::options::{GatherMode, Method, VplOptions};
 use crate::render::{render, RenderConfig};
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene, SurfacePoint};
@@ -20,6 +20,7 @@ use crate::transport::density::estimate_areas;
 use crate::transport::estimator::gather::{build_shadow_rays, gather, Receiver, Scratch, BATCH};
 use crate::transport::estimator::wis_step::SingleStep;
 use crate::transport::estimator::Weighting;
+use crate::transport::light_tree::LightTree;
 use crate::transport::plan::plan;
 use crate::transport::shoot::{shoot, ShootSettings};
 use crate::transport::{Context, Worker};
@@ -361,8 +362,107 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         let seconds_per_ray = gather_s / rays.max(1) as f64;
         let culled = 1.0 - rays as f64 / candidates.max(1) as f64;
         scaling_tables(scene, config, seconds_per_ray, culled, &mut put)?;
+        tree_tables(&ctx, scene, config, &mut put)?;
     }
     Ok(out)
+}
+
+/// VPL counts of the light-tree table (issue 13's decades).
+const TREE_VPLS: [u64; 4] = [1_000, 10_000, 100_000, 1_000_000];
+
+/// Resolution of the light-tree table's passes: large enough that gathering, not shooting,
+/// dominates a pass of a thousand VPLs.
+const TREE_BENCH_SIZE: u32 = 256;
+
+/// Time per pass with `--gather tree` at a fixed `K` against the VPL count, beside the full
+/// sum's at the counts it can afford; the tree's build against the shooting of the same set;
+/// the memory per VPL with the tree.
+fn tree_tables(
+    ctx: &Context,
+    scene: &Scene,
+    config: &BenchConfig,
+    put: &mut impl FnMut(&str, String),
+) -> Result<()> {
+    let mut s = scene.clone();
+    s.camera = s
+        .camera
+        .with_resolution(TREE_BENCH_SIZE, TREE_BENCH_SIZE)
+        .map_err(anyhow::Error::msg)?;
+    let vpls_per_path = {
+        let out = render(&s, &tree_config(config, 1024, GatherMode::Tree))?;
+        out.stats.vpls_per_pass / 1024.0
+    };
+    let k = VplOptions::default().tree_samples;
+    put("tree_samples", k.to_string());
+    put(
+        "tree_bench_resolution",
+        format!("{TREE_BENCH_SIZE}x{TREE_BENCH_SIZE}"),
+    );
+    let pass = |vpls: u64, gather: GatherMode| -> Result<(f64, f64)> {
+        let light_paths = ((vpls as f64 / vpls_per_path).ceil() as u32).max(1);
+        let out = render(&s, &tree_config(config, light_paths, gather))?;
+        Ok((out.stats.phases["render"], out.stats.vpls_per_pass))
+    };
+    let mut first = None;
+    for vpls in TREE_VPLS {
+        let (seconds, got) = pass(vpls, GatherMode::Tree)?;
+        put(
+            &format!("tree_pass_seconds_vpls_{vpls}"),
+            format!("{seconds:.3}"),
+        );
+        put(&format!("tree_pass_vpls_{vpls}"), format!("{got:.0}"));
+        let base = *first.get_or_insert(seconds);
+        put(
+            &format!("tree_pass_growth_vpls_{vpls}"),
+            format!("{:.2}", seconds / base),
+        );
+    }
+    for vpls in &TREE_VPLS[..2] {
+        let (seconds, _) = pass(*vpls, GatherMode::All)?;
+        put(
+            &format!("full_pass_seconds_vpls_{vpls}"),
+            format!("{seconds:.3}"),
+        );
+    }
+
+    // Build against shooting, and bytes per VPL, at the largest count.
+    let options = VplOptions::default();
+    let p = plan(scene, Method::Vpl, &options);
+    let light_paths = (*TREE_VPLS.last().unwrap() as f64 / vpls_per_path).ceil() as u32;
+    let settings = ShootSettings {
+        light_paths,
+        fields: p.vpl_fields,
+        model: options.gather_model,
+        visibility_rays: 0,
+    };
+    let mut counters = Counters::default();
+    let t = Instant::now();
+    let mut vpls = shoot(ctx, &settings, 1, 0, &mut counters);
+    let shoot_s = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let tree = LightTree::build(&mut vpls);
+    let build_s = t.elapsed().as_secs_f64();
+    put("tree_vpls", vpls.len().to_string());
+    put("tree_shoot_seconds", format!("{shoot_s:.3}"));
+    put("tree_build_seconds", format!("{build_s:.3}"));
+    put("tree_build_over_shoot", format!("{:.2}", build_s / shoot_s));
+    let tree_bytes = tree.bytes_per_vpl(vpls.len());
+    put("tree_node_bytes_per_vpl", format!("{tree_bytes:.1}"));
+    put(
+        "vpl_bytes_with_tree",
+        format!("{:.1}", p.vpl_bytes as f64 + tree_bytes),
+    );
+    Ok(())
+}
+
+fn tree_config(config: &BenchConfig, light_paths: u32, gather: GatherMode) -> RenderConfig {
+    RenderConfig {
+        vpl: VplOptions {
+            gather,
+            ..VplOptions::default()
+        },
+        ..gather_config(config, light_paths)
+    }
 }
 
 /// Render time against light paths (at 32x32) and against resolution (at 256 light paths).

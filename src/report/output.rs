@@ -116,9 +116,18 @@ pub fn write_render(
         out.image.write_exr(&files.image)?;
         out.image.write_png(&files.preview, exposure)?;
         let mean = out.stats.image_mean;
+        // Say so when the planner's `--gather auto` (or the user) drew VPLs through the tree.
+        let tree = match out.stats.tree_passes {
+            0 => String::new(),
+            n if n == out.stats.passes as u64 => format!(
+                " (light tree, {} VPLs per camera sample)",
+                config.vpl.tree_samples
+            ),
+            n => format!(" ({n} through the light tree)"),
+        };
         lines.push(format!(
-            "{}: {} x {}, {}, {} passes in {render_seconds:.2} s ({:.1} M rays/s); mean RGB \
-             ({:.5}, {:.5}, {:.5})",
+            "{}: {} x {}, {}, {} passes{tree} in {render_seconds:.2} s ({:.1} M rays/s); mean \
+             RGB ({:.5}, {:.5}, {:.5})",
             scene.name,
             scene.camera.width,
             scene.camera.height,

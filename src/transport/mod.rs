@@ -20,6 +20,7 @@ pub mod classes;
 pub mod density;
 pub mod direct;
 pub mod estimator;
+pub mod light_tree;
 pub mod normalize;
 pub mod path_ratio;
 pub mod plan;

@@ -4,7 +4,7 @@
 //! why, so a profile never shows work that the scene did not need.
 
 use super::vpl_set::{VplFields, VplSet};
-use crate::options::{GatherModel, Method, Normalize, VplOptions};
+use crate::options::{GatherMode, GatherModel, Method, Normalize, VplOptions};
 use crate::scene::Scene;
 use serde::Serialize;
 
@@ -37,6 +37,10 @@ pub struct Plan {
     /// Oversampled light paths whose VPLs are resampled by their importance to the camera
     /// (`vpl --oversample F`, F > 1).
     pub resample: bool,
+    /// A light tree over each pass's VPLs (`--gather tree`, or `auto` for a pass whose camera
+    /// samples would each gather more than `AUTO_TREE_FACTOR x --tree-samples` VPLs; the
+    /// statistics count the passes that used it).
+    pub light_tree: bool,
     pub left_out: Vec<LeftOut>,
 }
 
@@ -62,6 +66,7 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         object_walks: weighted && options.normalize == Normalize::Object,
         resample: matches!(method, Method::Vpl | Method::WisHybrid | Method::Vsl)
             && options.oversample > 1,
+        light_tree: vpls && options.gather != GatherMode::All,
         left_out: Vec::new(),
     };
     let mut leave = |on: bool, what: &str, why: String| {
@@ -120,5 +125,12 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         "VPL resampling by importance to the camera",
         "only vpl, wis-hybrid and vsl with --oversample F, F > 1, use it".into(),
     );
+    if vpls {
+        leave(
+            plan.light_tree,
+            "light tree over the VPLs",
+            "--gather all: every camera sample gathers its whole subset".into(),
+        );
+    }
     plan
 }

@@ -10,6 +10,7 @@ use crate::material::Material;
 use crate::options::SHADOW_ROULETTE_SURVIVAL;
 use crate::sampling::Rng;
 use crate::stats::Counters;
+use crate::transport::light_tree::{LightTree, ReceiverBound};
 use crate::transport::vpl_set::VplSet;
 use crate::transport::{Context, SHADOW_TFAR};
 use glam::Vec3;
@@ -96,31 +97,81 @@ pub fn build_shadow_rays(
     // n_y, so both offsets are known without looking at the direction: x's once per pixel.
     let origin = offset_ray_origin(x.p, x.n, x.n);
     for i in range {
-        let y = vpls.position[i];
-        let d = y - x.p;
-        let dist2 = d.length_squared();
-        if !(dist2 > 0.0) {
-            continue;
+        if let Some((ray, c)) = connect(vpls, i, x, origin) {
+            scratch.rays.push(ray);
+            scratch.connections.push(c);
         }
-        let w = d / dist2.sqrt();
-        // Cull before the ray: x must see the front of y and y the front of x.
-        let cos_x = x.n.dot(w);
-        let cos_y = -vpls.normal[i].dot(w);
-        if cos_x <= 0.0 || cos_y <= 0.0 {
-            continue;
-        }
-        scratch
-            .rays
-            .push(Ray::new(origin, vpls.target[i] - origin, SHADOW_TFAR));
-        scratch.connections.push(Connection {
-            vpl: i as u32,
-            w,
-            dist2,
-            cos_x,
-            cos_y,
-        });
     }
     scratch.rays.len()
+}
+
+/// The shadow ray from `origin` (the offset `x`) to VPL `i` and its connection, unless cosine
+/// culling removes it: `x` must see the front of `y` and `y` the front of `x`.
+#[inline]
+fn connect(vpls: &VplSet, i: usize, x: &Receiver, origin: Vec3) -> Option<(Ray, Connection)> {
+    let y = vpls.position[i];
+    let d = y - x.p;
+    let dist2 = d.length_squared();
+    if !(dist2 > 0.0) {
+        return None;
+    }
+    let w = d / dist2.sqrt();
+    let cos_x = x.n.dot(w);
+    let cos_y = -vpls.normal[i].dot(w);
+    if cos_x <= 0.0 || cos_y <= 0.0 {
+        return None;
+    }
+    let ray = Ray::new(origin, vpls.target[i] - origin, SHADOW_TFAR);
+    let c = Connection {
+        vpl: i as u32,
+        w,
+        dist2,
+        cos_x,
+        cos_y,
+    };
+    Some((ray, c))
+}
+
+/// Gathers `k` VPLs drawn through `tree` at `x` (with replacement, from `rng`), each weighted by
+/// `1 / (k q_y(x))`: numerator, plain part and denominator are unbiased for the sums over
+/// every VPL that [`gather`] forms (docs/design.md section 13). A draw that ends where no VPL
+/// can light `x` counts as a sample of value 0.
+#[allow(clippy::too_many_arguments)]
+pub fn gather_tree<W: Weighting + ?Sized>(
+    ctx: &Context,
+    vpls: &VplSet,
+    tree: &LightTree,
+    x: &Receiver,
+    weighting: &W,
+    k: u32,
+    split: Option<f32>,
+    rng: &mut Rng,
+    scratch: &mut Scratch,
+    counters: &mut Counters,
+) -> Gathered {
+    scratch.rays.clear();
+    scratch.connections.clear();
+    scratch.weights.clear();
+    let bound = ReceiverBound::new(x);
+    let origin = offset_ray_origin(x.p, x.n, x.n);
+    for _ in 0..k {
+        let Some((i, q)) = tree.sample(vpls, &bound, rng.uniform_f64()) else {
+            continue;
+        };
+        if let Some((ray, c)) = connect(vpls, i, x, origin) {
+            scratch.rays.push(ray);
+            scratch.connections.push(c);
+            scratch.weights.push((1.0 / (k as f64 * q)) as f32);
+        }
+    }
+    ctx.accel.occluded_batch(&mut scratch.rays);
+    let mut out = Gathered {
+        rays: scratch.rays.len() as u64,
+        ..Gathered::default()
+    };
+    evaluate(ctx, vpls, x, weighting, split, scratch, &mut out);
+    counters.rays.shadow_vpl += out.rays;
+    out
 }
 
 /// How a gather departs from the plain sum of its weighting's terms.

@@ -16,15 +16,16 @@
 //! with this same estimator, recursively ([`VplPass::reflected`]).
 
 use super::compensation::{self, Compensation, MAX_COMPENSATION_DEPTH};
-use super::gather::{gather_with, GatherOptions, Gathered, Receiver};
+use super::gather::{gather_tree, gather_with, GatherOptions, Gathered, Receiver};
 use super::{PassSpec, Weighting};
 use crate::film::PixelSample;
 use crate::geometry::facing;
-use crate::options::{Normalize, VplOptions};
+use crate::options::{GatherMode, Normalize, VplOptions, AUTO_TREE_FACTOR};
 use crate::sampling::{stream_hash, Purpose, Rng};
 use crate::scene::SurfacePoint;
 use crate::stats::Counters;
 use crate::transport::classes::{first_vertex, gather_classes, Indirect};
+use crate::transport::light_tree::LightTree;
 use crate::transport::normalize::{
     escaped_share, object_coverage, visible_points, VisiblePoints, VISIBLE_GRID,
 };
@@ -82,6 +83,25 @@ impl<W> VplEstimator<W> {
     }
 }
 
+impl<W> VplEstimator<W> {
+    /// Whether a pass of `vpls` VPLs and `samples` camera samples per pixel gathers through a
+    /// light tree (`--gather`; `auto`: once a sample's subset would exceed
+    /// [`AUTO_TREE_FACTOR`] times `--tree-samples`, and not with shadow-ray roulette, which
+    /// thins the full sum instead).
+    pub fn uses_tree(&self, vpls: usize, samples: u32) -> bool {
+        let o = &self.options;
+        match o.gather {
+            GatherMode::All => false,
+            GatherMode::Tree => true,
+            GatherMode::Auto => {
+                o.shadow_roulette.is_none()
+                    && vpls as u64
+                        >= AUTO_TREE_FACTOR as u64 * o.tree_samples as u64 * samples as u64
+            }
+        }
+    }
+}
+
 impl<W: Weighting> VplEstimator<W> {
     /// The method of `weighting` with its options and plan.
     pub fn new(weighting: W, options: VplOptions, plan: Plan) -> Self {
@@ -107,6 +127,10 @@ pub struct VplPass<'a, W> {
     offset_salt: u64,
     /// The split bound of the pass (`wis-hybrid`).
     split: Option<f32>,
+    /// The light tree over `vpls`, when this pass draws `tree_samples` VPLs per camera sample
+    /// through it instead of gathering its subset (docs/design.md section 13).
+    tree: Option<LightTree>,
+    tree_samples: u32,
 }
 
 impl<W> VplPass<'_, W> {
@@ -174,7 +198,14 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
             _ => Vec::new(),
         };
         let samples = spec.samples.max(1);
-        if samples > 1 {
+        let tree = self.uses_tree(vpls.len(), samples).then(|| {
+            let t = Instant::now();
+            let tree = LightTree::build(&mut vpls);
+            counters.seconds_tree += t.elapsed().as_secs_f64();
+            counters.tree_passes += 1;
+            tree
+        });
+        if samples > 1 && tree.is_none() {
             vpls.shuffle(&mut Rng::new(seed, pass as u64, 0, Purpose::Subsets));
         }
         Box::new(VplPass {
@@ -184,6 +215,8 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
             samples,
             offset_salt: stream_hash(seed, pass as u64, 1, Purpose::Subsets),
             split: self.weighting.split(pass),
+            tree,
+            tree_samples: self.options.tree_samples,
         })
     }
 }
@@ -208,6 +241,13 @@ impl<W: Weighting> VplPass<'_, W> {
         };
         let (scratch, counters) = (&mut worker.scratch, &mut worker.counters);
         let w = &self.method.weighting;
+        if let Some(tree) = &self.tree {
+            // Each camera sample draws from the whole set: no subset, no scaling by S.
+            let (k, rng) = (self.tree_samples, &mut worker.rng);
+            return gather_tree(
+                ctx, &self.vpls, tree, x, w, k, self.split, rng, scratch, counters,
+            );
+        }
         let mut g = gather_with(ctx, &self.vpls, range, x, w, options, scratch, counters);
         if self.samples > 1 {
             let s = self.samples as f32;
