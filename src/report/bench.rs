@@ -446,7 +446,7 @@ fn tree_tables(
     put("tree_shoot_seconds", format!("{shoot_s:.3}"));
     put("tree_build_seconds", format!("{build_s:.3}"));
     put("tree_build_over_shoot", format!("{:.2}", build_s / shoot_s));
-    let tree_bytes = tree.bytes_per_vpl(vpls.len());
+    let tree_bytes = tree.bytes_per_vpl();
     put("tree_node_bytes_per_vpl", format!("{tree_bytes:.1}"));
     put(
         "vpl_bytes_with_tree",
@@ -513,8 +513,13 @@ fn scaling_tables(
     Ok(())
 }
 
+/// One pass of the full sum (`--gather all`: the scaling tables measure it, not the tree).
 fn gather_config(config: &BenchConfig, light_paths: u32) -> RenderConfig {
     RenderConfig {
+        vpl: VplOptions {
+            gather: GatherMode::All,
+            ..VplOptions::default()
+        },
         method: Method::Vpl,
         passes: 1,
         light_paths,

@@ -2,15 +2,17 @@
 //! them (stochastic lightcuts, Yuksel 2019; the bounds of Conty and Kulla 2018; docs/design.md
 //! section 13).
 //!
-//! The tree is a binary BVH over the VPL positions, split at the median of the longest axis, with
-//! leaves of at most [`LEAF_SIZE`] VPLs. Building it reorders the VPL set so that every node
-//! covers a contiguous range. Each node keeps its bounding box, a cone bounding its VPLs'
-//! normals and their total power (luminance). A sample descends from the root, choosing a child
-//! with probability proportional to an importance bound at the shading point `x`,
+//! The VPLs are sorted along a Morton curve over their bounding box, and the tree is 4-wide over
+//! that order: a node covers a contiguous range of VPLs, split into four near-equal quarters
+//! down to leaves of at most [`LEAF_SIZE`]. The ranges follow from the VPL count alone, so
+//! nodes store none; the four children of a node are adjacent (breadth-first order), so a level
+//! of a descent reads one run of memory. Each node keeps its bounding box, a cone bounding its
+//! VPLs' normals and their total power (luminance). A sample descends from the root, choosing a
+//! child with probability proportional to an importance bound at the shading point `x`,
 //!
 //! `I(node, x) = Phi * cos_x^bound * cos_y^bound * f_x^bound / max(d^2, r^2)`,
 //!
-//! (`d` the distance to the box's centre, `r` its half diagonal), and in the leaf one VPL with
+//! (`d` the distance to the centre of the node's box, `r` its half diagonal), and in the leaf one VPL with
 //! probability proportional to its own `lum(Phi) cos_x cos_y f_x / d^2`. The cosine and lobe
 //! bounds hold for every point of the box, so a node's importance is 0 only where none of its
 //! VPLs can light `x`: `q_y(x) > 0` wherever `c_y(x) > 0`, and `c_y / q_y` is unbiased for the sum
@@ -21,144 +23,331 @@ use crate::material::Material;
 use crate::transport::estimator::gather::Receiver;
 use crate::transport::vpl_set::VplSet;
 use glam::Vec3;
+use rayon::prelude::*;
+use std::ops::Range;
 
 /// Most VPLs in a leaf.
 pub const LEAF_SIZE: usize = 4;
 
-/// Below this many VPLs a subtree is built on one thread.
-const PARALLEL_BUILD: usize = 16 * 1024;
+/// Children of an internal node.
+pub const ARITY: usize = 4;
 
-/// One node: its VPLs are `first .. first + count` of the (reordered) VPL set.
+/// One node (44 bytes): what the importance bound reads, precomputed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Node {
-    pub lo: Vec3,
-    pub hi: Vec3,
-    /// Axis and cosine of the half-angle of a cone holding every VPL normal below the node
-    /// (cosine -1: any direction).
+    /// Centre and squared radius of a sphere around the VPLs' bounding box.
+    pub centre: Vec3,
+    pub radius2: f32,
+    /// Axis, cosine and sine of the half-angle of a cone holding every VPL normal below the
+    /// node (cosine -1: any direction).
     pub axis: Vec3,
     pub cos_spread: f32,
+    pub sin_spread: f32,
     /// Total luminance of the VPLs' power.
     pub power: f32,
-    pub first: u32,
-    pub count: u32,
-    /// Index of the right child (the left child follows the node); [`LEAF`] for a leaf.
-    pub right: u32,
+    /// Index of the first of the four children; [`LEAF`] for a leaf.
+    pub child: u32,
 }
 
-/// [`Node::right`] of a leaf.
+/// A node while the tree is built: its box instead of the sphere.
+#[derive(Clone, Copy, Debug)]
+struct BuildNode {
+    lo: Vec3,
+    hi: Vec3,
+    axis: Vec3,
+    cos_spread: f32,
+    power: f32,
+    child: u32,
+}
+
+impl BuildNode {
+    fn finish(&self) -> Node {
+        let c = self.cos_spread.clamp(-1.0, 1.0);
+        Node {
+            centre: 0.5 * (self.lo + self.hi),
+            radius2: 0.25 * (self.hi - self.lo).length_squared(),
+            axis: self.axis,
+            cos_spread: c,
+            sin_spread: (1.0 - c * c).max(0.0).sqrt(),
+            power: self.power,
+            child: self.child,
+        }
+    }
+}
+
+/// [`Node::child`] of a leaf.
 pub const LEAF: u32 = u32::MAX;
 
 impl Node {
     /// Whether the node is a leaf.
     #[inline]
     pub fn is_leaf(&self) -> bool {
-        self.right == LEAF
+        self.child == LEAF
     }
+}
+
+/// The `k`-th of the [`ARITY`] quarters of `range`.
+#[inline]
+fn quarter(range: &Range<usize>, k: usize) -> Range<usize> {
+    let n = range.end - range.start;
+    range.start + n * k / ARITY..range.start + n * (k + 1) / ARITY
 }
 
 /// The tree over one VPL set.
 #[derive(Clone, Debug, Default)]
 pub struct LightTree {
-    /// Depth-first: the root first, each left child right after its parent.
+    /// Breadth-first: the root first, the children of each node adjacent.
     pub nodes: Vec<Node>,
+    /// VPLs under the root.
+    pub len: usize,
 }
 
 impl LightTree {
-    /// Builds the tree over `vpls` and reorders `vpls` to the tree's leaf order.
+    /// Sorts `vpls` along a Morton curve and builds the tree over them.
     pub fn build(vpls: &mut VplSet) -> LightTree {
         let n = vpls.len();
         if n == 0 {
             return LightTree::default();
         }
-        let lum: Vec<f32> = vpls.power.iter().map(|&p| luminance(p).max(0.0)).collect();
-        let mut order: Vec<u32> = (0..n as u32).collect();
-        let input = BuildInput {
-            position: &vpls.position,
-            normal: &vpls.normal,
-            lum: &lum,
-        };
-        let nodes = build_range(&input, &mut order, 0);
-        let order: Vec<usize> = order.into_iter().map(|i| i as usize).collect();
-        vpls.retain(&order);
-        LightTree { nodes }
+        morton_sort(vpls);
+        // Breadth-first layout: each level's ranges, children appended four at a time.
+        let mut ranges: Vec<Range<usize>> = vec![0..n];
+        let mut child = vec![LEAF; 1];
+        let mut levels = vec![0..1usize];
+        loop {
+            let level = levels.last().unwrap().clone();
+            let start = ranges.len();
+            for i in level {
+                if ranges[i].len() > LEAF_SIZE {
+                    child[i] = ranges.len() as u32;
+                    for k in 0..ARITY {
+                        let q = quarter(&ranges[i], k);
+                        ranges.push(q);
+                        child.push(LEAF);
+                    }
+                }
+            }
+            if ranges.len() == start {
+                break;
+            }
+            levels.push(start..ranges.len());
+        }
+        // Bounds bottom-up: leaves from their VPLs, then each level from its children.
+        let lum: Vec<f32> = vpls
+            .power
+            .par_iter()
+            .map(|&p| luminance(p).max(0.0))
+            .collect();
+        let mut nodes: Vec<BuildNode> = (0..ranges.len())
+            .into_par_iter()
+            .map(|i| match child[i] {
+                LEAF => leaf(vpls, &lum, ranges[i].clone()),
+                c => BuildNode { child: c, ..EMPTY },
+            })
+            .collect();
+        for level in levels.iter().rev() {
+            let merged: Vec<(usize, BuildNode)> = level
+                .clone()
+                .into_par_iter()
+                .filter(|&i| nodes[i].child != LEAF)
+                .map(|i| (i, merge(&nodes, nodes[i].child as usize)))
+                .collect();
+            for (i, node) in merged {
+                nodes[i] = node;
+            }
+        }
+        let nodes = nodes.par_iter().map(BuildNode::finish).collect();
+        LightTree { nodes, len: n }
     }
 
-    /// Bytes the tree takes per VPL of `vpls_len`.
-    pub fn bytes_per_vpl(&self, vpls_len: usize) -> f64 {
-        (self.nodes.len() * std::mem::size_of::<Node>()) as f64 / vpls_len.max(1) as f64
+    /// Bytes the tree takes per VPL.
+    pub fn bytes_per_vpl(&self) -> f64 {
+        (self.nodes.len() * std::mem::size_of::<Node>()) as f64 / self.len.max(1) as f64
+    }
+
+    /// Calls `f` with every node and its range of VPLs.
+    pub fn for_each_node(&self, mut f: impl FnMut(usize, &Node, Range<usize>)) {
+        let mut stack = vec![(0usize, 0..self.len)];
+        while let Some((i, range)) = stack.pop() {
+            let Some(node) = self.nodes.get(i) else {
+                continue;
+            };
+            f(i, node, range.clone());
+            if !node.is_leaf() {
+                for k in 0..ARITY {
+                    stack.push((node.child as usize + k, quarter(&range, k)));
+                }
+            }
+        }
     }
 
     /// Draws one VPL for `x` by descending the tree with the uniform number `u`: its index in
-    /// `vpls` (as reordered by [`LightTree::build`]) and its probability `q_y(x)`. `None`
-    /// where no VPL can light `x`.
+    /// `vpls` (as sorted by [`LightTree::build`]) and its probability `q_y(x)`. `None` where
+    /// the descent ends at a node none of whose children (or VPLs) can light `x`.
     pub fn sample(&self, vpls: &VplSet, x: &ReceiverBound, mut u: f64) -> Option<(usize, f64)> {
         let mut at = 0usize;
+        let mut range = 0..self.len;
         let mut q = 1.0f64;
         loop {
             let node = self.nodes.get(at)?;
             if node.is_leaf() {
-                let (i, p) = pick_in_leaf(vpls, node, x, u)?;
+                let (i, p) = pick_in_leaf(vpls, range, x, u)?;
                 return Some((i, q * p));
             }
-            let (left, right) = (at + 1, node.right as usize);
-            let (il, ir) = (
-                x.importance(&self.nodes[left]) as f64,
-                x.importance(&self.nodes[right]) as f64,
-            );
-            let total = il + ir;
+            let first = node.child as usize;
+            let importance = self.child_importances(x, first);
+            let total: f64 = importance.iter().sum();
             if !(total > 0.0) {
                 return None;
             }
-            let pl = il / total;
-            if u < pl {
-                u /= pl;
-                q *= pl;
-                at = left;
-            } else {
-                u = ((u - pl) / (1.0 - pl)).min(1.0 - f64::EPSILON);
-                q *= 1.0 - pl;
-                at = right;
+            let target = u * total;
+            let mut acc = 0.0;
+            let last = (0..ARITY).rev().find(|&k| importance[k] > 0.0)?;
+            let mut chosen = last;
+            for (k, &w) in importance.iter().enumerate() {
+                if w > 0.0 && (target < acc + w || k == last) {
+                    chosen = k;
+                    break;
+                }
+                acc += w;
             }
+            let w = importance[chosen];
+            // Remap u to [0, 1) within the chosen child's share.
+            u = ((target - acc) / w).clamp(0.0, 1.0 - f64::EPSILON);
+            q *= w / total;
+            range = quarter(&range, chosen);
+            at = first + chosen;
         }
     }
 
     /// `q_y(x)` of VPL `index`: the probability that [`LightTree::sample`] returns it.
     pub fn probability(&self, vpls: &VplSet, x: &ReceiverBound, index: usize) -> f64 {
         let mut at = 0usize;
+        let mut range = 0..self.len;
         let mut q = 1.0f64;
         loop {
             let Some(node) = self.nodes.get(at) else {
                 return 0.0;
             };
             if node.is_leaf() {
-                let weights = leaf_weights(vpls, node, x);
+                let weights = leaf_weights(vpls, range.clone(), x);
                 let total: f64 = weights.iter().sum();
-                let k = index - node.first as usize;
                 return if total > 0.0 {
-                    q * weights[k] / total
+                    q * weights[index - range.start] / total
                 } else {
                     0.0
                 };
             }
-            let (left, right) = (at + 1, node.right as usize);
-            let (il, ir) = (
-                x.importance(&self.nodes[left]) as f64,
-                x.importance(&self.nodes[right]) as f64,
-            );
-            let total = il + ir;
+            let first = node.child as usize;
+            let importance = self.child_importances(x, first);
+            let total: f64 = importance.iter().sum();
             if !(total > 0.0) {
                 return 0.0;
             }
-            let l = &self.nodes[left];
-            if index < (l.first + l.count) as usize {
-                q *= il / total;
-                at = left;
-            } else {
-                q *= ir / total;
-                at = right;
-            }
+            let k = (0..ARITY)
+                .find(|&k| quarter(&range, k).contains(&index))
+                .unwrap_or(ARITY - 1);
+            q *= importance[k] / total;
+            range = quarter(&range, k);
+            at = first + k;
         }
     }
+
+    /// The importances of the four children starting at `first`.
+    #[inline]
+    fn child_importances(&self, x: &ReceiverBound, first: usize) -> [f64; ARITY] {
+        let mut out = [0.0; ARITY];
+        for (k, slot) in out.iter_mut().enumerate() {
+            *slot = x.importance(&self.nodes[first + k]) as f64;
+        }
+        out
+    }
+}
+
+/// A node before its bounds are known.
+const EMPTY: BuildNode = BuildNode {
+    lo: Vec3::splat(f32::INFINITY),
+    hi: Vec3::splat(f32::NEG_INFINITY),
+    axis: Vec3::Z,
+    cos_spread: 1.0,
+    power: 0.0,
+    child: LEAF,
+};
+
+/// Reorders `vpls` along a Morton curve (21 bits per axis) over their bounding box, so that
+/// contiguous ranges are compact in space.
+fn morton_sort(vpls: &mut VplSet) {
+    let (lo, hi) = vpls
+        .position
+        .par_iter()
+        .fold(
+            || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), &p| (lo.min(p), hi.max(p)),
+        )
+        .reduce(
+            || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |a, b| (a.0.min(b.0), a.1.max(b.1)),
+        );
+    let scale = ((1u32 << 21) - 1) as f32 / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+    let mut keys: Vec<(u64, u32)> = vpls
+        .position
+        .par_iter()
+        .enumerate()
+        .map(|(i, &p)| {
+            let c = ((p - lo) * scale).max(Vec3::ZERO);
+            let code = spread(c.x as u64) | (spread(c.y as u64) << 1) | (spread(c.z as u64) << 2);
+            (code, i as u32)
+        })
+        .collect();
+    keys.par_sort_unstable();
+    let order: Vec<usize> = keys.into_iter().map(|(_, i)| i as usize).collect();
+    vpls.retain(&order);
+}
+
+/// The low 21 bits of `v` spread to every third bit.
+#[inline]
+fn spread(v: u64) -> u64 {
+    let mut x = v & 0x1f_ffff;
+    x = (x | x << 32) & 0x1f_0000_0000_ffff;
+    x = (x | x << 16) & 0x1f_0000_ff00_00ff;
+    x = (x | x << 8) & 0x100f_00f0_0f00_f00f;
+    x = (x | x << 4) & 0x10c3_0c30_c30c_30c3;
+    x = (x | x << 2) & 0x1249_2492_4924_9249;
+    x
+}
+
+fn leaf(vpls: &VplSet, lum: &[f32], range: Range<usize>) -> BuildNode {
+    let mut node = EMPTY;
+    let mut cone = (vpls.normal[range.start], 1.0);
+    for i in range {
+        let p = vpls.position[i];
+        node.lo = node.lo.min(p);
+        node.hi = node.hi.max(p);
+        node.power += lum[i];
+        cone = cone_union(cone, (vpls.normal[i], 1.0));
+    }
+    node.axis = cone.0;
+    node.cos_spread = cone.1;
+    node
+}
+
+/// The internal node over the four children starting at `first`.
+fn merge(nodes: &[BuildNode], first: usize) -> BuildNode {
+    let children = &nodes[first..first + ARITY];
+    let mut node = BuildNode {
+        child: first as u32,
+        ..EMPTY
+    };
+    let mut cone = (children[0].axis, children[0].cos_spread);
+    for c in children {
+        node.lo = node.lo.min(c.lo);
+        node.hi = node.hi.max(c.hi);
+        node.power += c.power;
+        cone = cone_union(cone, (c.axis, c.cos_spread));
+    }
+    node.axis = cone.0;
+    node.cos_spread = cone.1;
+    node
 }
 
 /// What the importance bounds need of the shading point, computed once per point.
@@ -210,9 +399,8 @@ impl ReceiverBound {
         if !(node.power > 0.0) {
             return 0.0;
         }
-        let centre = 0.5 * (node.lo + node.hi);
-        let r2 = 0.25 * (node.hi - node.lo).length_squared();
-        let d = centre - self.p;
+        let r2 = node.radius2;
+        let d = node.centre - self.p;
         let d2 = d.length_squared();
         if d2 <= r2 {
             // x is inside the box: no direction can be excluded.
@@ -231,7 +419,7 @@ impl ReceiverBound {
             1.0
         } else {
             // The normals' cone widened by the box's cone: half-angle theta_n + theta_b < pi.
-            let sin_n = (1.0 - node.cos_spread * node.cos_spread).max(0.0).sqrt();
+            let sin_n = node.sin_spread;
             let cos_t = node.cos_spread * cos_b - sin_n * sin_b;
             let sin_t = sin_n * cos_b + node.cos_spread * sin_b;
             cos_minus(node.axis.dot(-w), cos_t, sin_t)
@@ -255,12 +443,11 @@ fn cos_minus(cos_a: f32, cos_b: f32, sin_b: f32) -> f32 {
     }
 }
 
-/// The leaf's VPLs' weights for `x`: `lum(Phi) cos_x cos_y f_x^bound / d^2`, 0 where culled.
-fn leaf_weights(vpls: &VplSet, node: &Node, x: &ReceiverBound) -> [f64; LEAF_SIZE] {
+/// The weights of the VPLs of a leaf's `range` for `x`: `lum(Phi) cos_x cos_y f_x / d^2`, 0 where
+/// culled.
+fn leaf_weights(vpls: &VplSet, range: Range<usize>, x: &ReceiverBound) -> [f64; LEAF_SIZE] {
     let mut w = [0.0; LEAF_SIZE];
-    let first = node.first as usize;
-    for (k, slot) in w.iter_mut().enumerate().take(node.count as usize) {
-        let i = first + k;
+    for (slot, i) in w.iter_mut().zip(range) {
         let d = vpls.position[i] - x.p;
         let d2 = d.length_squared();
         if !(d2 > 0.0) {
@@ -277,113 +464,30 @@ fn leaf_weights(vpls: &VplSet, node: &Node, x: &ReceiverBound) -> [f64; LEAF_SIZ
     w
 }
 
-/// One VPL of the leaf by its weight: its index and probability within the leaf.
-fn pick_in_leaf(vpls: &VplSet, node: &Node, x: &ReceiverBound, u: f64) -> Option<(usize, f64)> {
-    let w = leaf_weights(vpls, node, x);
+/// One VPL of the leaf's `range` by its weight: its index and probability within the leaf.
+fn pick_in_leaf(
+    vpls: &VplSet,
+    range: Range<usize>,
+    x: &ReceiverBound,
+    u: f64,
+) -> Option<(usize, f64)> {
+    let w = leaf_weights(vpls, range.clone(), x);
     let total: f64 = w.iter().sum();
     if !(total > 0.0) {
         return None;
     }
     let target = u * total;
-    let mut acc = 0.0;
-    let count = node.count as usize;
+    let count = range.len();
     // The last VPL of positive weight takes what rounding leaves.
     let last = (0..count).rev().find(|&k| w[k] > 0.0)?;
+    let mut acc = 0.0;
     for (k, &wk) in w.iter().enumerate().take(count) {
         acc += wk;
         if wk > 0.0 && (target < acc || k == last) {
-            return Some((node.first as usize + k, wk / total));
+            return Some((range.start + k, wk / total));
         }
     }
     None
-}
-
-/// The VPL fields the build reads.
-struct BuildInput<'a> {
-    position: &'a [Vec3],
-    normal: &'a [Vec3],
-    lum: &'a [f32],
-}
-
-/// Builds the subtree over `order` (VPL indices; reordered in place), whose first element sits
-/// at position `offset` of the final order. Returns its nodes, depth-first.
-fn build_range(input: &BuildInput, order: &mut [u32], offset: u32) -> Vec<Node> {
-    if order.len() <= LEAF_SIZE {
-        return vec![leaf(input, order, offset)];
-    }
-    let (lo, hi) = bounds(input, order);
-    let axis = (hi - lo).max_position();
-    let mid = order.len() / 2;
-    order.select_nth_unstable_by(mid, |&a, &b| {
-        input.position[a as usize][axis].total_cmp(&input.position[b as usize][axis])
-    });
-    let (left, right) = order.split_at_mut(mid);
-    let right_offset = offset + mid as u32;
-    let (l, r) = if left.len() + right.len() >= PARALLEL_BUILD {
-        rayon::join(
-            || build_range(input, left, offset),
-            || build_range(input, right, right_offset),
-        )
-    } else {
-        (
-            build_range(input, left, offset),
-            build_range(input, right, right_offset),
-        )
-    };
-    let (a, b) = (l[0], r[0]);
-    let (axis, cos_spread) = cone_union((a.axis, a.cos_spread), (b.axis, b.cos_spread));
-    let mut nodes = Vec::with_capacity(1 + l.len() + r.len());
-    nodes.push(Node {
-        lo: a.lo.min(b.lo),
-        hi: a.hi.max(b.hi),
-        axis,
-        cos_spread,
-        power: a.power + b.power,
-        first: offset,
-        count: (left.len() + right.len()) as u32,
-        right: (1 + l.len()) as u32,
-    });
-    let base = 1u32;
-    let right_base = (1 + l.len()) as u32;
-    nodes.extend(l.into_iter().map(|n| shift(n, base)));
-    nodes.extend(r.into_iter().map(|n| shift(n, right_base)));
-    nodes
-}
-
-/// A node of a subtree moved `by` places down in its parent's array.
-fn shift(mut node: Node, by: u32) -> Node {
-    if !node.is_leaf() {
-        node.right += by;
-    }
-    node
-}
-
-fn bounds(input: &BuildInput, order: &[u32]) -> (Vec3, Vec3) {
-    order.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), &i| {
-            let p = input.position[i as usize];
-            (lo.min(p), hi.max(p))
-        },
-    )
-}
-
-fn leaf(input: &BuildInput, order: &[u32], offset: u32) -> Node {
-    let (lo, hi) = bounds(input, order);
-    let mut cone = (input.normal[order[0] as usize], 1.0);
-    for &i in &order[1..] {
-        cone = cone_union(cone, (input.normal[i as usize], 1.0));
-    }
-    Node {
-        lo,
-        hi,
-        axis: cone.0,
-        cos_spread: cone.1,
-        power: order.iter().map(|&i| input.lum[i as usize]).sum(),
-        first: offset,
-        count: order.len() as u32,
-        right: LEAF,
-    }
 }
 
 /// The smallest cone holding two cones `(axis, cos of half-angle)` (pbrt-v4's
@@ -452,21 +556,28 @@ mod tests {
         }
     }
 
-    /// Every VPL sits in exactly one leaf, every node's box and cone hold its VPLs, and its
-    /// power is theirs.
+    /// Every VPL sits in exactly one leaf, every node's sphere and cone hold its VPLs, its power is
+    /// theirs, and the Morton order keeps the set a permutation of itself.
     #[test]
     fn nodes_bound_their_vpls() {
         let mut rng = Rng::new(1, 0, 0, Purpose::Test);
         for n in [1, 3, 4, 5, 17, 1000] {
             let mut set = random_set(n, &mut rng);
+            let before: f32 = set.power.iter().map(|&p| luminance(p)).sum();
             let tree = LightTree::build(&mut set);
+            let after: f32 = set.power.iter().map(|&p| luminance(p)).sum();
+            assert!((before - after).abs() <= 1e-3 * before);
             let mut covered = vec![0; n];
-            for node in &tree.nodes {
-                let range = node.first as usize..(node.first + node.count) as usize;
+            tree.for_each_node(|_, node, range| {
                 let mut power = 0.0;
-                for i in range {
+                for i in range.clone() {
                     let p = set.position[i];
-                    assert!(p.cmpge(node.lo).all() && p.cmple(node.hi).all());
+                    let d2 = (p - node.centre).length_squared();
+                    assert!(
+                        d2 <= node.radius2 * (1.0 + 1e-5) + 1e-9,
+                        "{d2} > {}",
+                        node.radius2
+                    );
                     assert!(set.normal[i].dot(node.axis) >= node.cos_spread - 1e-4);
                     power += luminance(set.power[i]);
                     if node.is_leaf() {
@@ -474,30 +585,39 @@ mod tests {
                     }
                 }
                 assert!((power - node.power).abs() <= 1e-3 * power.max(1.0));
-            }
+                assert!(!node.is_leaf() || range.len() <= LEAF_SIZE);
+            });
             assert!(covered.iter().all(|&c| c == 1), "n = {n}");
         }
     }
 
     /// The probability that a draw ends where no VPL below can light `x` (a node whose
-    /// children both bound 0, or a leaf whose VPLs all weigh 0).
-    fn dead_end_mass(tree: &LightTree, vpls: &VplSet, x: &ReceiverBound, at: usize, q: f64) -> f64 {
-        let node = &tree.nodes[at];
-        if node.is_leaf() {
-            let total: f64 = leaf_weights(vpls, node, x).iter().sum();
-            return if total > 0.0 { 0.0 } else { q };
+    /// children all bound 0, or a leaf whose VPLs all weigh 0).
+    fn dead_end_mass(tree: &LightTree, vpls: &VplSet, x: &ReceiverBound) -> f64 {
+        fn walk(
+            t: &LightTree,
+            v: &VplSet,
+            x: &ReceiverBound,
+            at: usize,
+            r: Range<usize>,
+            q: f64,
+        ) -> f64 {
+            let node = &t.nodes[at];
+            if node.is_leaf() {
+                let total: f64 = leaf_weights(v, r, x).iter().sum();
+                return if total > 0.0 { 0.0 } else { q };
+            }
+            let first = node.child as usize;
+            let imp = t.child_importances(x, first);
+            let total: f64 = imp.iter().sum();
+            if !(total > 0.0) {
+                return q;
+            }
+            (0..ARITY)
+                .map(|k| walk(t, v, x, first + k, quarter(&r, k), q * imp[k] / total))
+                .sum()
         }
-        let (l, r) = (at + 1, node.right as usize);
-        let (il, ir) = (
-            x.importance(&tree.nodes[l]) as f64,
-            x.importance(&tree.nodes[r]) as f64,
-        );
-        let total = il + ir;
-        if !(total > 0.0) {
-            return q;
-        }
-        dead_end_mass(tree, vpls, x, l, q * il / total)
-            + dead_end_mass(tree, vpls, x, r, q * ir / total)
+        walk(tree, vpls, x, 0, 0..tree.len, 1.0)
     }
 
     /// At every shading point the selection probabilities of all VPLs and the mass of the
@@ -506,6 +626,7 @@ mod tests {
     #[test]
     fn probabilities_sum_to_one_and_cover_every_contribution() {
         let mut rng = Rng::new(2, 0, 0, Purpose::Test);
+        let mut dead_ends = 0;
         for trial in 0..20 {
             let mut set = random_set(50 + 37 * trial, &mut rng);
             let tree = LightTree::build(&mut set);
@@ -514,25 +635,19 @@ mod tests {
                 let q: Vec<f64> = (0..set.len())
                     .map(|i| tree.probability(&set, &x, i))
                     .collect();
-                let lit = (0..set.len()).filter(|&i| {
-                    let d = (set.position[i] - x.p).normalize();
-                    x.n.dot(d) > 0.0 && -set.normal[i].dot(d) > 0.0
-                });
                 let mut any = false;
-                for i in lit {
-                    assert!(q[i] > 0.0, "VPL {i} can light x but is never drawn");
-                    any = true;
+                for i in 0..set.len() {
+                    let d = (set.position[i] - x.p).normalize();
+                    if x.n.dot(d) > 0.0 && -set.normal[i].dot(d) > 0.0 {
+                        assert!(q[i] > 0.0, "VPL {i} can light x but is never drawn");
+                        any = true;
+                    }
                 }
                 let total: f64 = q.iter().sum();
-                let empty = dead_end_mass(&tree, &set, &x, 0, 1.0);
+                let empty = dead_end_mass(&tree, &set, &x);
                 assert!((total + empty - 1.0).abs() < 1e-9, "{total} + {empty}");
-                if !any {
-                    assert_eq!(total, 0.0);
-                }
-                // Dead ends are the exception: most of the mass reaches a VPL.
-                if any {
-                    assert!(total > 0.0);
-                }
+                assert_eq!(any, total > 0.0);
+                dead_ends += (empty > 0.0) as u32;
                 for _ in 0..10 {
                     if let Some((i, p)) = tree.sample(&set, &x, rng.uniform_f64()) {
                         assert!((p - q[i]).abs() <= 1e-9 * q[i], "{p} vs {}", q[i]);
@@ -540,6 +655,8 @@ mod tests {
                 }
             }
         }
+        // The bookkeeping of empty draws was exercised.
+        assert!(dead_ends > 0);
     }
 
     /// Drawn often, the VPLs come up as often as their probabilities say (chi-square over the
@@ -574,7 +691,10 @@ mod tests {
         }
         // Mean `bins`, standard deviation sqrt(2 bins): six deviations is a failure.
         let limit = bins as f64 + 6.0 * (2.0 * bins as f64).sqrt();
-        assert!(chi2 < limit, "chi2 {chi2:.1} over {bins} bins");
+        assert!(
+            bins >= 10 && chi2 < limit,
+            "chi2 {chi2:.1} over {bins} bins"
+        );
     }
 
     #[test]
@@ -594,5 +714,13 @@ mod tests {
                 );
             }
         }
+    }
+
+    #[test]
+    fn morton_codes_interleave_the_axes() {
+        assert_eq!(spread(1), 1);
+        assert_eq!(spread(0b11), 0b1001);
+        assert_eq!(spread(0x1f_ffff).count_ones(), 21);
+        assert_eq!(spread(1 << 20), 1 << 60);
     }
 }
