@@ -111,9 +111,11 @@ impl LightTree {
         }
         morton_sort(vpls);
         // Breadth-first layout: each level's ranges, children appended four at a time.
-        let mut ranges: Vec<Range<usize>> = vec![0..n];
+        let mut ranges: Vec<Range<usize>> = Vec::with_capacity(n / 2 + 1);
+        ranges.push(0..n);
         let mut child = vec![LEAF; 1];
-        let mut levels = vec![0..1usize];
+        let mut levels: Vec<Range<usize>> = Vec::new();
+        levels.push(0..1);
         loop {
             let level = levels.last().unwrap().clone();
             let start = ranges.len();
@@ -636,10 +638,10 @@ mod tests {
                     .map(|i| tree.probability(&set, &x, i))
                     .collect();
                 let mut any = false;
-                for i in 0..set.len() {
+                for (i, &qi) in q.iter().enumerate() {
                     let d = (set.position[i] - x.p).normalize();
                     if x.n.dot(d) > 0.0 && -set.normal[i].dot(d) > 0.0 {
-                        assert!(q[i] > 0.0, "VPL {i} can light x but is never drawn");
+                        assert!(qi > 0.0, "VPL {i} can light x but is never drawn");
                         any = true;
                     }
                 }
