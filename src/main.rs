@@ -202,7 +202,7 @@ struct VplArgs {
     oversample: Option<u32>,
     /// VPL methods: gather every VPL (all), or --tree-samples VPLs per camera sample drawn
     /// through a light tree (tree, unbiased for the full sum); auto takes the tree once a
-    /// sample would gather more than 64 times --tree-samples VPLs.
+    /// sample would gather more than 4096 times --tree-samples VPLs.
     #[arg(long, value_enum, default_value = "auto")]
     gather: GatherMode,
     /// VPLs drawn per camera sample by --gather tree.

@@ -120,9 +120,11 @@ pub enum GatherMode {
 }
 
 /// `--gather auto` draws through the tree once a camera sample's subset holds this many times
-/// `--tree-samples` VPLs: a tree sample costs about twenty shadow rays of traversal, and below
-/// this the full sum's lower noise is worth its rays.
-pub const AUTO_TREE_FACTOR: u32 = 64;
+/// `--tree-samples` VPLs (131,072 at the default 32): where the full sum costs a second per
+/// pass even at 32 x 32. Below, the full sum's lower noise per pass is kept, since the tree's
+/// gain at equal time is not measured yet (a pass of 10k VPLs is 21 times faster with it, but
+/// noisier; README, "Performance").
+pub const AUTO_TREE_FACTOR: u32 = 4096;
 
 /// The order in which tiles are handed to the worker threads (`--tile-order`). Every pixel's
 /// random numbers depend only on the seed, the pass and the pixel, and per-pass sums are formed

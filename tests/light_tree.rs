@@ -86,17 +86,17 @@ fn weighting_through_the_tree_keeps_its_ratio() {
     assert!(rel.abs() < 0.05, "{:+.2}%", 100.0 * rel);
 }
 
-/// `--gather auto` takes the tree only for a pass whose samples would gather more than 64 K
+/// `--gather auto` takes the tree only for a pass whose samples would gather more than 4096 K
 /// VPLs each, and never with shadow-ray roulette.
 #[test]
 fn auto_takes_the_tree_only_for_large_passes() {
     let scene = scene_at("cornell-box", 8);
-    let small = Run::new(Method::Vpl, 1, 256).render(&scene);
+    let small = Run::new(Method::Vpl, 1, 32_768).render(&scene);
     assert_eq!(small.stats.tree_passes, 0);
-    // 64 x 32 = 2048 VPLs per sample: about 1200 light paths' worth on the Cornell box.
-    let large = Run::new(Method::Vpl, 1, 8192).render(&scene);
+    // 4096 x 32 = 131,072 VPLs per sample: about 70k light paths' worth on the Cornell box.
+    let large = Run::new(Method::Vpl, 1, 98_304).render(&scene);
     assert_eq!(large.stats.tree_passes, 1);
-    let thinned = Run::new(Method::Vpl, 1, 8192)
+    let thinned = Run::new(Method::Vpl, 1, 98_304)
         .vpl(VplOptions {
             shadow_roulette: Some(0.1),
             ..VplOptions::default()
