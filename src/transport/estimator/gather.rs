@@ -1,7 +1,8 @@
 //! The VPL gather loop shared by every VPL method: one shadow ray per VPL, cosine-culled before
 //! the ray and cast as one batch through the backend, then the contribution
 //! `c_y = V f(x; w_xy, wo) G(x,y) f(y; w_in, w_yx) Phi_y` (paper eq. 3; eq. 2 for Lambert VPLs)
-//! and the method's denominator term, both from the method's [`Weighting`].
+//! and the method's denominator term, both from the method's [`Weighting`]. [`gather_tree`]
+//! casts the same rays to `K` VPLs drawn through a light tree instead, weighted by `1 / (K q)`.
 
 use super::Weighting;
 use crate::accel::Ray;

@@ -8,7 +8,9 @@
 //! interleaved subsets; sample `s` of pixel `p` gathers subset `(s + o_p) mod S`, `o_p` hashed
 //! from the pixel and the pass, and scales its sums by `S` (docs/design.md section 11). A
 //! pixel's samples together see every VPL once; numerator and denominator are sums over the
-//! same subset, so the ratio of their sums over samples and passes keeps its meaning.
+//! same subset, so the ratio of their sums over samples and passes keeps its meaning. A pass
+//! that gathers through a light tree (`--gather`, docs/design.md section 13) skips the subsets:
+//! each sample draws `--tree-samples` VPLs from the whole set.
 //!
 //! Two remedies of docs/design.md section 12 live here because they need the pixel's structure:
 //! the split of `wis-hybrid` (the bounded part of each contribution joins the plain part) and
