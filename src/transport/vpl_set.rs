@@ -111,7 +111,6 @@ impl VplSet {
         pick(&mut self.area, indices);
     }
 
-    /// Appends the VPLs of `other` (shot with the same settings).
     /// Makes room for `n` more VPLs (in the fields the set keeps), so that appending them
     /// allocates once.
     pub fn reserve(&mut self, n: usize) {
@@ -133,6 +132,7 @@ impl VplSet {
         }
     }
 
+    /// Appends the VPLs of `other` (shot with the same settings).
     pub fn append(&mut self, other: &mut VplSet) {
         self.position.append(&mut other.position);
         self.normal.append(&mut other.normal);
