@@ -288,6 +288,11 @@ fn impossible_settings_fail_cleanly() {
         "--compensate",
     );
     assert_fails_cleanly(&["render", "--shadow-roulette", "0"], "--shadow-roulette");
+    assert_fails_cleanly(&["render", "--tree-samples", "0"], "--tree-samples");
+    assert_fails_cleanly(
+        &["render", "--gather", "tree", "--shadow-roulette", "0.1"],
+        "--gather tree",
+    );
     let cornell = scene("cornell-box");
     assert_fails_cleanly(
         &[
