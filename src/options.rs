@@ -223,6 +223,20 @@ impl VplOptions {
         self.glimit.filter(|&g| g > 0.0)
     }
 
+    /// Whether a pass whose camera samples would each gather `vpls_per_sample` VPLs draws
+    /// through a light tree (`--gather`; `auto`: beyond [`AUTO_TREE_FACTOR`] times
+    /// `--tree-samples`, and never with shadow-ray roulette, which thins the full sum instead).
+    pub fn gathers_through_tree(&self, vpls_per_sample: f64) -> bool {
+        match self.gather {
+            GatherMode::All => false,
+            GatherMode::Tree => true,
+            GatherMode::Auto => {
+                self.shadow_roulette.is_none()
+                    && vpls_per_sample >= AUTO_TREE_FACTOR as f64 * self.tree_samples as f64
+            }
+        }
+    }
+
     /// Rejects impossible settings.
     pub fn validate(&self) -> Result<()> {
         if let Some(c) = self.clamp {

@@ -289,14 +289,8 @@ fn unoccluded_terms<W: Weighting + ?Sized>(
         return (Vec3::ZERO, 0.0);
     }
     let vpl_bsdf = &ctx.scene.materials[vpls.material[i] as usize].bsdf;
-    let glossy = x.bsdf.is_glossy() || vpl_bsdf.is_glossy();
-    let c_y = match weighting.shading(vpls, x, c, glossy) {
-        Some(s) => {
-            let f_x = x.bsdf.eval(x.n, s.w, x.wo);
-            f_x * vpl_f(vpls, i, vpl_bsdf, &s) * vpls.power[i] * weighting.g(vpls, &s)
-        }
-        None => Vec3::ZERO,
-    };
+    let (unit, g) = unit_and_g(vpls, x, lambert_f(x.bsdf), weighting, c, vpl_bsdf);
+    let c_y = unit * g;
     let d_y = if weighting.is_weighted() {
         let pdf_x = x.bsdf.pdf(x.n, c.w, x.wo);
         weighting.density_term(vpls, c, pdf_x, vpl_bsdf)
@@ -316,6 +310,40 @@ fn vpl_f(vpls: &VplSet, i: usize, vpl_bsdf: &Material, c: &Connection) -> Vec3 {
     }
 }
 
+/// A Lambert material's constant `f = Kd / pi` (`None` for any other): a Lambert receiver needs
+/// no per-ray dispatch, and its pdf is `cos / pi`.
+#[inline]
+fn lambert_f(bsdf: &Material) -> Option<Vec3> {
+    match bsdf {
+        Material::Lambert(l) => Some(l.kd * FRAC_1_PI),
+        _ => None,
+    }
+}
+
+/// `f(x) f(y) Phi_y` and `G` of connection `c` to a VPL of material `vpl_bsdf`, evaluated along
+/// the weighting's shading direction ([`Weighting::shading`]); nothing where that direction
+/// falls below a horizon. `lambert_x`: the receiver's constant `f`, if it is Lambert.
+#[inline]
+fn unit_and_g<W: Weighting + ?Sized>(
+    vpls: &VplSet,
+    x: &Receiver,
+    lambert_x: Option<Vec3>,
+    weighting: &W,
+    c: &Connection,
+    vpl_bsdf: &Material,
+) -> (Vec3, f32) {
+    let i = c.vpl as usize;
+    let glossy = lambert_x.is_none() || vpl_bsdf.is_glossy();
+    match weighting.shading(vpls, x, c, glossy) {
+        Some(s) => {
+            let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, s.w, x.wo));
+            let f_y = vpl_f(vpls, i, vpl_bsdf, &s);
+            (f_x * f_y * vpls.power[i], weighting.g(vpls, &s))
+        }
+        None => (Vec3::ZERO, 0.0),
+    }
+}
+
 /// Adds the contributions and denominator terms of the unoccluded rays in `scratch`.
 fn evaluate<W: Weighting + ?Sized>(
     ctx: &Context,
@@ -327,11 +355,7 @@ fn evaluate<W: Weighting + ?Sized>(
     out: &mut Gathered,
 ) {
     let materials = &ctx.scene.materials;
-    // A Lambert receiver has constant f and pdf = cos/pi: no per-ray dispatch.
-    let lambert_x = match x.bsdf {
-        Material::Lambert(l) => Some(l.kd * FRAC_1_PI),
-        _ => None,
-    };
+    let lambert_x = lambert_f(x.bsdf);
     let weighted = weighting.is_weighted();
     for (k, (ray, c)) in scratch.rays.iter().zip(&scratch.connections).enumerate() {
         if ray.is_occluded() {
@@ -344,15 +368,8 @@ fn evaluate<W: Weighting + ?Sized>(
         }
         let weight = scratch.weights.get(k).copied().unwrap_or(1.0);
         let vpl_bsdf = &materials[vpls.material[i] as usize].bsdf;
-        let glossy = x.bsdf.is_glossy() || vpl_bsdf.is_glossy();
-        let (unit, g) = match weighting.shading(vpls, x, c, glossy) {
-            Some(s) => {
-                let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, s.w, x.wo));
-                let f_y = vpl_f(vpls, i, vpl_bsdf, &s);
-                (f_x * f_y * vpls.power[i] * weight, weighting.g(vpls, &s))
-            }
-            None => (Vec3::ZERO, 0.0),
-        };
+        let (unit, g) = unit_and_g(vpls, x, lambert_x, weighting, c, vpl_bsdf);
+        let unit = unit * weight;
         match split {
             // The bounded part is plain for every VPL; the singular part needs a density.
             Some(b) => {

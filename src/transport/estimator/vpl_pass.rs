@@ -22,7 +22,7 @@ use super::gather::{gather_tree, gather_with, GatherOptions, Gathered, Receiver}
 use super::{PassSpec, Weighting};
 use crate::film::PixelSample;
 use crate::geometry::facing;
-use crate::options::{GatherMode, Normalize, VplOptions, AUTO_TREE_FACTOR};
+use crate::options::{Normalize, VplOptions};
 use crate::sampling::{stream_hash, Purpose, Rng};
 use crate::scene::SurfacePoint;
 use crate::stats::Counters;
@@ -82,25 +82,6 @@ impl<W> VplEstimator<W> {
         counters.rays.resample += (vpls.len() * resample::PROBES) as u64;
         let keep = resample::keep_probabilities(&importance, 1.0 / oversample as f64);
         resample::resample(vpls, &keep, salt);
-    }
-}
-
-impl<W> VplEstimator<W> {
-    /// Whether a pass of `vpls` VPLs and `samples` camera samples per pixel gathers through a
-    /// light tree (`--gather`; `auto`: once a sample's subset would exceed
-    /// [`AUTO_TREE_FACTOR`] times `--tree-samples`, and not with shadow-ray roulette, which
-    /// thins the full sum instead).
-    pub fn uses_tree(&self, vpls: usize, samples: u32) -> bool {
-        let o = &self.options;
-        match o.gather {
-            GatherMode::All => false,
-            GatherMode::Tree => true,
-            GatherMode::Auto => {
-                o.shadow_roulette.is_none()
-                    && vpls as u64
-                        >= AUTO_TREE_FACTOR as u64 * o.tree_samples as u64 * samples as u64
-            }
-        }
     }
 }
 
@@ -200,7 +181,8 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
             _ => Vec::new(),
         };
         let samples = spec.samples.max(1);
-        let tree = self.uses_tree(vpls.len(), samples).then(|| {
+        let per_sample = vpls.len() as f64 / samples as f64;
+        let tree = self.options.gathers_through_tree(per_sample).then(|| {
             let t = Instant::now();
             let tree = LightTree::build(&mut vpls);
             counters.seconds_tree += t.elapsed().as_secs_f64();
@@ -233,23 +215,19 @@ impl<W: Weighting> VplPass<'_, W> {
         range: std::ops::Range<usize>,
         worker: &mut Worker,
     ) -> Gathered {
-        let options = GatherOptions {
-            split: self.split,
-            roulette: self
-                .method
-                .options
-                .shadow_roulette
-                .map(|t| (t, &mut worker.rng)),
-        };
-        let (scratch, counters) = (&mut worker.scratch, &mut worker.counters);
         let w = &self.method.weighting;
+        let (scratch, counters, rng) = (&mut worker.scratch, &mut worker.counters, &mut worker.rng);
         if let Some(tree) = &self.tree {
             // Each camera sample draws from the whole set: no subset, no scaling by S.
-            let (k, rng) = (self.tree_samples, &mut worker.rng);
+            let (k, split) = (self.tree_samples, self.split);
             return gather_tree(
-                ctx, &self.vpls, tree, x, w, k, self.split, rng, scratch, counters,
+                ctx, &self.vpls, tree, x, w, k, split, rng, scratch, counters,
             );
         }
+        let options = GatherOptions {
+            split: self.split,
+            roulette: self.method.options.shadow_roulette.map(|t| (t, rng)),
+        };
         let mut g = gather_with(ctx, &self.vpls, range, x, w, options, scratch, counters);
         if self.samples > 1 {
             let s = self.samples as f32;
