@@ -600,6 +600,41 @@ fn the_predicted_memory_is_within_a_quarter_of_the_peak() {
     }
 }
 
+/// Every shipped scene's default render (its `[render]` table: method, resampling, allocation)
+/// fits the predicted-memory check on a 24 GiB machine such as CI's (a light tree once counted
+/// over every shot VPL instead of the kept ones refused `ajar-door` at 24.1 GiB).
+#[test]
+fn every_shipped_scene_default_fits_in_memory() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
+    let mut checked = 0;
+    for entry in std::fs::read_dir(&root).unwrap() {
+        let path = entry.unwrap().path();
+        if !path.join("scene.toml").is_file() {
+            continue;
+        }
+        let scene = path.display().to_string();
+        let args = [
+            "render",
+            &scene,
+            "--time",
+            "0.1",
+            "--resolution",
+            "8x8",
+            "--max-memory",
+            "20G",
+            "--quiet",
+            "-o",
+            "out.exr",
+        ];
+        let out = wisp(dir.path(), &args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{scene}: {stderr}");
+        checked += 1;
+    }
+    assert!(checked >= 10, "only {checked} scenes");
+}
+
 #[test]
 fn a_render_that_would_not_fit_in_memory_is_refused_before_it_starts() {
     let dir = tempfile::tempdir().unwrap();

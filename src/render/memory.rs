@@ -18,7 +18,6 @@ use super::allocate;
 use super::config::RenderConfig;
 use crate::film::Accumulator;
 use crate::film::PixelSample;
-use crate::options::{GatherMode, AUTO_TREE_FACTOR};
 use crate::stats::Counters;
 use crate::transport::plan::Plan;
 use crate::transport::shoot::{shoot, ShootSettings};
@@ -38,16 +37,31 @@ pub const KD_TREE_BYTES_PER_VPL: f64 = 32.0;
 /// Resampling (`--oversample`), per VPL shot: its importance and keep probability (measured 16).
 pub const RESAMPLE_BYTES_PER_VPL: f64 = 16.0;
 
-/// A light tree (`--gather tree`), per VPL: its nodes (56 bytes per node, about one node per
-/// two VPLs) and the build's transient order, luminances and reordered field.
+/// A light tree (`--gather tree`), per VPL: its nodes (44 bytes each, about 0.36 per VPL) and
+/// the build's transient Morton keys, order, luminances, ranges and reordered field (measured
+/// 52 at the peak beyond the VPL, 957k VPLs on the Cornell box).
 pub const LIGHT_TREE_BYTES_PER_VPL: f64 = 56.0;
 
 /// What a VPL costs besides its record.
-#[derive(Clone, Copy, Debug, Default)]
+#[derive(Clone, Copy, Debug)]
 pub struct VplExtras {
     pub kd_tree: bool,
     pub resample: bool,
     pub light_tree: bool,
+    /// The share of the shot VPLs that resampling keeps (`1 / --oversample`): the kd-tree and
+    /// the light tree are built over those only.
+    pub kept: f64,
+}
+
+impl Default for VplExtras {
+    fn default() -> Self {
+        VplExtras {
+            kd_tree: false,
+            resample: false,
+            light_tree: false,
+            kept: 1.0,
+        }
+    }
 }
 
 /// Light paths shot to measure the VPLs per path.
@@ -86,10 +100,12 @@ pub fn predict(
     extras: VplExtras,
 ) -> MemoryPlan {
     let extra = |on: bool, bytes: f64| if on { bytes } else { 0.0 };
+    // Per shot VPL: its record and resampling's importance; per kept VPL: the trees.
     let per_vpl = vpl_bytes as f64
-        + extra(extras.kd_tree, KD_TREE_BYTES_PER_VPL)
         + extra(extras.resample, RESAMPLE_BYTES_PER_VPL)
-        + extra(extras.light_tree, LIGHT_TREE_BYTES_PER_VPL);
+        + extras.kept
+            * (extra(extras.kd_tree, KD_TREE_BYTES_PER_VPL)
+                + extra(extras.light_tree, LIGHT_TREE_BYTES_PER_VPL));
     let film_per_pixel = Accumulator::bytes_per_pixel() + std::mem::size_of::<PixelSample>();
     MemoryPlan {
         base: BASE_BYTES,
@@ -134,21 +150,20 @@ pub fn predict_render(ctx: &Context, config: &RenderConfig, plan: &Plan) -> Memo
             )
         }
     };
-    // `--gather auto` takes the tree for a pass this large at one sample per pixel: count it.
-    let vpls = light_paths as f64 * vpls_per_path / config.vpl.oversample.max(1) as f64;
-    let light_tree = plan.vpls
-        && match config.vpl.gather {
-            GatherMode::All => false,
-            GatherMode::Tree => true,
-            GatherMode::Auto => {
-                vpls >= AUTO_TREE_FACTOR as f64 * config.vpl.tree_samples as f64
-                    && config.vpl.shadow_roulette.is_none()
-            }
-        };
+    // The largest pass, at one camera sample per pixel (where `--gather auto` takes the tree
+    // soonest): count the tree if it would take it.
+    let resample = plan.resample && config.vpl.oversample > 1;
+    let kept = if resample {
+        1.0 / config.vpl.oversample as f64
+    } else {
+        1.0
+    };
+    let vpls = light_paths as f64 * vpls_per_path * kept;
     let extras = VplExtras {
         kd_tree: plan.kd_tree,
-        resample: plan.resample && config.vpl.oversample > 1,
-        light_tree,
+        resample,
+        light_tree: plan.vpls && config.vpl.gathers_through_tree(vpls),
+        kept,
     };
     predict(
         ctx.scene.triangle_count(),
@@ -265,6 +280,18 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(err.contains("--light-paths") && err.contains("light paths per pass fit"));
+        // The trees are built over the VPLs resampling keeps.
+        let kept = |kept| VplExtras {
+            kd_tree: true,
+            light_tree: true,
+            kept,
+            ..VplExtras::default()
+        };
+        let (all, some) = (
+            predict(1000, 100, 1_000_000, 2.0, 54, kept(1.0)),
+            predict(1000, 100, 1_000_000, 2.0, 54, kept(1.0 / 64.0)),
+        );
+        assert!(some.vpls < all.vpls && some.vpls > plan.vpls);
         // With the kd-tree, resampling or a light tree each VPL costs more.
         for extras in [
             VplExtras {
