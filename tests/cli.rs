@@ -639,7 +639,8 @@ fn every_shipped_scene_default_fits_in_memory() {
 fn a_render_that_would_not_fit_in_memory_is_refused_before_it_starts() {
     let dir = tempfile::tempdir().unwrap();
     let start = std::time::Instant::now();
-    // The case: two hundred million light paths in one pass (19.4 GiB of VPLs).
+    // The case: two hundred million light paths in one pass (19.4 GiB of VPLs, 39.5 with
+    // the light tree `--gather auto` builds for them).
     let args = [
         "render",
         "--method",
@@ -668,7 +669,7 @@ fn a_render_that_would_not_fit_in_memory_is_refused_before_it_starts() {
         start.elapsed()
     );
     // Without a limit, the machine's available memory is the limit: two billion light paths
-    // (some 194 GiB) fit nowhere this runs.
+    // (some 395 GiB) fit nowhere this runs.
     let out = wisp(
         dir.path(),
         &[
