@@ -20,11 +20,14 @@
 
 use crate::geometry::{luminance, reflect};
 use crate::material::Material;
+use crate::sampling::Rng;
 use crate::transport::estimator::gather::Receiver;
 use crate::transport::vpl_set::VplSet;
 use glam::Vec3;
 use rayon::prelude::*;
+use smallvec::SmallVec;
 use std::ops::Range;
+use wide::f32x4;
 
 /// Most VPLs in a leaf.
 pub const LEAF_SIZE: usize = 4;
@@ -32,7 +35,7 @@ pub const LEAF_SIZE: usize = 4;
 /// Children of an internal node.
 pub const ARITY: usize = 4;
 
-/// One node (44 bytes): what the importance bound reads, precomputed.
+/// One node, as [`LightTree::for_each_node`] shows it: what the importance bound reads.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Node {
     /// Centre and squared radius of a sphere around the VPLs' bounding box.
@@ -45,11 +48,96 @@ pub struct Node {
     pub sin_spread: f32,
     /// Total luminance of the VPLs' power.
     pub power: f32,
-    /// Index of the first of the four children; [`LEAF`] for a leaf.
-    pub child: u32,
+    /// Whether the node is a leaf.
+    pub leaf: bool,
 }
 
-/// A node while the tree is built: its box instead of the sphere.
+impl Node {
+    /// Whether the node is a leaf.
+    #[inline]
+    pub fn is_leaf(&self) -> bool {
+        self.leaf
+    }
+}
+
+/// The four children of one node, field by field (176 bytes), so that a level of a descent
+/// reads one run of memory and bounds all four in one pass of 4-lane arithmetic.
+#[derive(Clone, Copy, Debug)]
+struct Group {
+    cx: f32x4,
+    cy: f32x4,
+    cz: f32x4,
+    radius2: f32x4,
+    ax: f32x4,
+    ay: f32x4,
+    az: f32x4,
+    cos_spread: f32x4,
+    sin_spread: f32x4,
+    power: f32x4,
+    /// The group of each lane's children; [`LEAF`] for a leaf.
+    child: [u32; ARITY],
+}
+
+impl Group {
+    fn node(&self, k: usize) -> Node {
+        let at = |v: &f32x4| v.as_array()[k];
+        Node {
+            centre: Vec3::new(at(&self.cx), at(&self.cy), at(&self.cz)),
+            radius2: at(&self.radius2),
+            axis: Vec3::new(at(&self.ax), at(&self.ay), at(&self.az)),
+            cos_spread: at(&self.cos_spread),
+            sin_spread: at(&self.sin_spread),
+            power: at(&self.power),
+            leaf: self.child[k] == LEAF,
+        }
+    }
+
+    /// The group of the (up to four) `nodes`, lanes past them empty (no power).
+    fn new(nodes: &[BuildNode]) -> Group {
+        let mut lanes = [[0.0f32; ARITY]; 10];
+        let mut child = [LEAF; ARITY];
+        for (k, b) in nodes.iter().enumerate() {
+            let n = b.finish();
+            let fields = [
+                n.centre.x,
+                n.centre.y,
+                n.centre.z,
+                n.radius2,
+                n.axis.x,
+                n.axis.y,
+                n.axis.z,
+                n.cos_spread,
+                n.sin_spread,
+                n.power,
+            ];
+            for (lane, v) in lanes.iter_mut().zip(fields) {
+                lane[k] = v;
+            }
+            child[k] = match b.child {
+                LEAF => LEAF,
+                c => (c - 1) / ARITY as u32,
+            };
+        }
+        let [cx, cy, cz, radius2, ax, ay, az, cos_spread, sin_spread, power] =
+            lanes.map(f32x4::from_array);
+        Group {
+            cx,
+            cy,
+            cz,
+            radius2,
+            ax,
+            ay,
+            az,
+            cos_spread,
+            sin_spread,
+            power,
+            child,
+        }
+    }
+}
+
+/// A node while the tree is built: its box instead of the sphere, its first child's index in
+/// the breadth-first order.
 #[derive(Clone, Copy, Debug)]
 struct BuildNode {
     lo: Vec3,
@@ -70,21 +158,13 @@ impl BuildNode {
             cos_spread: c,
             sin_spread: (1.0 - c * c).max(0.0).sqrt(),
             power: self.power,
-            child: self.child,
+            leaf: self.child == LEAF,
         }
     }
 }
 
-/// [`Node::child`] of a leaf.
-pub const LEAF: u32 = u32::MAX;
-
-impl Node {
-    /// Whether the node is a leaf.
-    #[inline]
-    pub fn is_leaf(&self) -> bool {
-        self.child == LEAF
-    }
-}
+/// The child index of a leaf.
+const LEAF: u32 = u32::MAX;
 
 /// The `k`-th of the [`ARITY`] quarters of `range`.
 #[inline]
@@ -96,11 +176,27 @@ fn quarter(range: &Range<usize>, k: usize) -> Range<usize> {
 /// The tree over one VPL set.
 #[derive(Clone, Debug, Default)]
 pub struct LightTree {
-    /// Breadth-first: the root first, the children of each node adjacent.
-    pub nodes: Vec<Node>,
+    /// The root's children first, then each level's groups in order; empty where the root is
+    /// a leaf.
+    groups: Vec<Group>,
+    /// The root (its bounds are never read by a descent).
+    root: Option<Node>,
     /// VPLs under the root.
     pub len: usize,
 }
+
+/// One VPL that a stratified descent chose: its index in the sorted set, how many of the `K`
+/// draws chose it, and its probability `q_y(x)` per draw.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drawn {
+    pub index: usize,
+    pub count: u32,
+    pub q: f64,
+}
+
+/// A node a stratified descent has yet to visit: its group (or [`LEAF`]), its range, the
+/// draws it carries and the probability of reaching it.
+type Pending = (u32, Range<usize>, u32, f64);
 
 impl LightTree {
     /// Sorts `vpls` along a Morton curve and builds the tree over them.
@@ -110,7 +206,8 @@ impl LightTree {
             return LightTree::default();
         }
         morton_sort(vpls);
-        // Breadth-first layout: each level's ranges, children appended four at a time.
+        // Breadth-first layout: each level's ranges, children appended four at a time, so
+        // that node `j > 0` is lane `(j - 1) % 4` of group `(j - 1) / 4`.
         let mut ranges: Vec<Range<usize>> = Vec::with_capacity(n / 2 + 1);
         ranges.push(0..n);
         let mut child = vec![LEAF; 1];
@@ -158,26 +255,38 @@ impl LightTree {
                 nodes[i] = node;
             }
         }
-        let nodes = nodes.par_iter().map(BuildNode::finish).collect();
-        LightTree { nodes, len: n }
+        let groups = nodes[1..].par_chunks(ARITY).map(Group::new).collect();
+        LightTree {
+            groups,
+            root: Some(nodes[0].finish()),
+            len: n,
+        }
     }
 
     /// Bytes the tree takes per VPL.
     pub fn bytes_per_vpl(&self) -> f64 {
-        (self.nodes.len() * std::mem::size_of::<Node>()) as f64 / self.len.max(1) as f64
+        (self.groups.len() * std::mem::size_of::<Group>() + std::mem::size_of::<Self>()) as f64
+            / self.len.max(1) as f64
     }
 
-    /// Calls `f` with every node and its range of VPLs.
+    /// Calls `f` with every node (in breadth-first numbering, the root 0) and its range of
+    /// VPLs.
     pub fn for_each_node(&self, mut f: impl FnMut(usize, &Node, Range<usize>)) {
-        let mut stack = vec![(0usize, 0..self.len)];
-        while let Some((i, range)) = stack.pop() {
-            let Some(node) = self.nodes.get(i) else {
-                continue;
-            };
-            f(i, node, range.clone());
-            if !node.is_leaf() {
-                for k in 0..ARITY {
-                    stack.push((node.child as usize + k, quarter(&range, k)));
+        let Some(root) = &self.root else {
+            return;
+        };
+        f(0, root, 0..self.len);
+        let mut stack = vec![];
+        if !self.groups.is_empty() {
+            stack.push((0usize, 0..self.len));
+        }
+        while let Some((g, range)) = stack.pop() {
+            let group = &self.groups[g];
+            for k in 0..ARITY {
+                let r = quarter(&range, k);
+                f(1 + ARITY * g + k, &group.node(k), r.clone());
+                if group.child[k] != LEAF {
+                    stack.push((group.child[k] as usize, r));
                 }
             }
         }
@@ -187,83 +296,159 @@ impl LightTree {
     /// `vpls` (as sorted by [`LightTree::build`]) and its probability `q_y(x)`. `None` where
     /// the descent ends at a node none of whose children (or VPLs) can light `x`.
     pub fn sample(&self, vpls: &VplSet, x: &ReceiverBound, mut u: f64) -> Option<(usize, f64)> {
-        let mut at = 0usize;
         let mut range = 0..self.len;
         let mut q = 1.0f64;
+        let mut at = if self.groups.is_empty() { LEAF } else { 0 };
         loop {
-            let node = self.nodes.get(at)?;
-            if node.is_leaf() {
-                let (i, p) = pick_in_leaf(vpls, range, x, u)?;
-                return Some((i, q * p));
+            if at == LEAF {
+                let w = leaf_weights(vpls, range.clone(), x);
+                let (k, p) = choose(&w, u)?;
+                return Some((range.start + k, q * p));
             }
-            let first = node.child as usize;
-            let importance = self.child_importances(x, first);
-            let total: f64 = importance.iter().sum();
-            if !(total > 0.0) {
-                return None;
-            }
-            let target = u * total;
-            let mut acc = 0.0;
-            let last = (0..ARITY).rev().find(|&k| importance[k] > 0.0)?;
-            let mut chosen = last;
-            for (k, &w) in importance.iter().enumerate() {
-                if w > 0.0 && (target < acc + w || k == last) {
-                    chosen = k;
-                    break;
-                }
-                acc += w;
-            }
-            let w = importance[chosen];
+            let group = &self.groups[at as usize];
+            let w = x.importances(group);
+            let (k, p) = choose(&w, u)?;
             // Remap u to [0, 1) within the chosen child's share.
-            u = ((target - acc) / w).clamp(0.0, 1.0 - f64::EPSILON);
-            q *= w / total;
-            range = quarter(&range, chosen);
-            at = first + chosen;
+            let below: f64 = w[..k].iter().map(|&v| v as f64).sum();
+            let total: f64 = w.iter().map(|&v| v as f64).sum();
+            u = ((u * total - below) / w[k] as f64).clamp(0.0, 1.0 - f64::EPSILON);
+            q *= p;
+            range = quarter(&range, k);
+            at = group.child[k];
+        }
+    }
+
+    /// The `k` draws of a shading point, stratified: one descent carries all of them, and at
+    /// each node splits its count among the children by systematic sampling (an expected
+    /// `count * p_child` each), so that shared nodes are bounded once and a VPL chosen by
+    /// several draws comes back once with its count. `E[count_y] = k q_y(x)`, so
+    /// `sum count_y c_y / (k q_y)` is unbiased for the full sum. Draws lost in dead ends (no
+    /// child can light `x`) are left out.
+    pub fn sample_stratified(
+        &self,
+        vpls: &VplSet,
+        x: &ReceiverBound,
+        k: u32,
+        rng: &mut Rng,
+        out: &mut Vec<Drawn>,
+    ) {
+        out.clear();
+        if self.len == 0 || k == 0 {
+            return;
+        }
+        let mut stack: SmallVec<[Pending; 64]> = SmallVec::new();
+        stack.push((
+            if self.groups.is_empty() { LEAF } else { 0 },
+            0..self.len,
+            k,
+            1.0,
+        ));
+        while let Some((at, range, count, q)) = stack.pop() {
+            if at == LEAF {
+                let w = leaf_weights(vpls, range.clone(), x);
+                let (counts, p) = split(&w, count, rng.uniform_f64());
+                for lane in 0..LEAF_SIZE {
+                    if counts[lane] > 0 {
+                        out.push(Drawn {
+                            index: range.start + lane,
+                            count: counts[lane],
+                            q: q * p[lane],
+                        });
+                    }
+                }
+                continue;
+            }
+            let group = &self.groups[at as usize];
+            let w = x.importances(group);
+            let (counts, p) = split(&w, count, rng.uniform_f64());
+            for lane in (0..ARITY).rev() {
+                if counts[lane] > 0 {
+                    let r = quarter(&range, lane);
+                    stack.push((group.child[lane], r, counts[lane], q * p[lane]));
+                }
+            }
         }
     }
 
     /// `q_y(x)` of VPL `index`: the probability that [`LightTree::sample`] returns it.
     pub fn probability(&self, vpls: &VplSet, x: &ReceiverBound, index: usize) -> f64 {
-        let mut at = 0usize;
         let mut range = 0..self.len;
         let mut q = 1.0f64;
+        let mut at = if self.groups.is_empty() { LEAF } else { 0 };
         loop {
-            let Some(node) = self.nodes.get(at) else {
-                return 0.0;
+            let w = if at == LEAF {
+                leaf_weights(vpls, range.clone(), x)
+            } else {
+                x.importances(&self.groups[at as usize])
             };
-            if node.is_leaf() {
-                let weights = leaf_weights(vpls, range.clone(), x);
-                let total: f64 = weights.iter().sum();
-                return if total > 0.0 {
-                    q * weights[index - range.start] / total
-                } else {
-                    0.0
-                };
-            }
-            let first = node.child as usize;
-            let importance = self.child_importances(x, first);
-            let total: f64 = importance.iter().sum();
+            let total: f64 = w.iter().map(|&v| v as f64).sum();
             if !(total > 0.0) {
                 return 0.0;
             }
             let k = (0..ARITY)
                 .find(|&k| quarter(&range, k).contains(&index))
                 .unwrap_or(ARITY - 1);
-            q *= importance[k] / total;
+            if at == LEAF {
+                return q * w[index - range.start] as f64 / total;
+            }
+            q *= w[k] as f64 / total;
             range = quarter(&range, k);
-            at = first + k;
+            at = self.groups[at as usize].child[k];
         }
     }
+}
 
-    /// The importances of the four children starting at `first`.
-    #[inline]
-    fn child_importances(&self, x: &ReceiverBound, first: usize) -> [f64; ARITY] {
-        let mut out = [0.0; ARITY];
-        for (k, slot) in out.iter_mut().enumerate() {
-            *slot = x.importance(&self.nodes[first + k]) as f64;
-        }
-        out
+/// The lane of `w` that `u` falls in, by the cumulative weights, and its probability; `None`
+/// where every weight is 0.
+#[inline]
+fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64)> {
+    let total: f64 = w.iter().map(|&v| v as f64).sum();
+    if !(total > 0.0) {
+        return None;
     }
+    let target = u * total;
+    // The last lane of positive weight takes what rounding leaves.
+    let last = (0..ARITY).rev().find(|&k| w[k] > 0.0)?;
+    let mut acc = 0.0;
+    for (k, &wk) in w.iter().enumerate() {
+        acc += wk as f64;
+        if wk > 0.0 && (target < acc || k == last) {
+            return Some((k, wk as f64 / total));
+        }
+    }
+    None
+}
+
+/// `count` draws split among the lanes of `w` by systematic sampling with the uniform `u`:
+/// lane `j` gets `floor(count C_j + u) - floor(count C_{j-1} + u)` (`C` the cumulative
+/// probabilities), `count p_j` in expectation and within one of it always; and the
+/// probabilities `p`. No draws where every weight is 0.
+#[inline]
+pub fn split(w: &[f32; ARITY], count: u32, u: f64) -> ([u32; ARITY], [f64; ARITY]) {
+    let mut counts = [0u32; ARITY];
+    let mut p = [0.0f64; ARITY];
+    let total: f64 = w.iter().map(|&v| v as f64).sum();
+    if !(total > 0.0) {
+        return (counts, p);
+    }
+    let Some(last) = (0..ARITY).rev().find(|&k| w[k] > 0.0) else {
+        return (counts, p);
+    };
+    let n = count as f64;
+    let (mut acc, mut below) = (0.0f64, 0u32);
+    for k in 0..=last {
+        p[k] = w[k] as f64 / total;
+        acc += w[k] as f64;
+        let upto = if k == last {
+            count
+        } else {
+            // Truncation is the floor of this non-negative value (and no libm call).
+            ((n * acc / total + u) as u32).min(count)
+        };
+        counts[k] = upto.saturating_sub(below);
+        below = below.max(upto);
+    }
+    (counts, p)
 }
 
 /// A node before its bounds are known.
@@ -395,42 +580,63 @@ impl ReceiverBound {
         }
     }
 
-    /// `I(node, x)` (module documentation).
+    /// `I(node, x)` (module documentation) of the four nodes of `g` at once, in 4-lane
+    /// arithmetic without branches.
     #[inline]
-    pub fn importance(&self, node: &Node) -> f32 {
-        if !(node.power > 0.0) {
-            return 0.0;
-        }
-        let r2 = node.radius2;
-        let d = node.centre - self.p;
-        let d2 = d.length_squared();
-        if d2 <= r2 {
-            // x is inside the box: no direction can be excluded.
-            return node.power / r2.max(f32::MIN_POSITIVE);
-        }
-        let dist = d2.sqrt();
-        let w = d / dist;
+    fn importances(&self, g: &Group) -> [f32; ARITY] {
+        let (zero, one) = (f32x4::ZERO, f32x4::ONE);
+        let dx = g.cx - f32x4::splat(self.p.x);
+        let dy = g.cy - f32x4::splat(self.p.y);
+        let dz = g.cz - f32x4::splat(self.p.z);
+        let d2 = dx * dx + dy * dy + dz * dz;
+        let r2 = g.radius2;
+        let inv_d2 = one / d2;
         // The box seen from x subtends a cone of half-angle theta_b, sin = r / d.
-        let sin_b = (r2 / d2).sqrt();
-        let cos_b = (1.0 - sin_b * sin_b).max(0.0).sqrt();
-        let cos_x = cos_minus(self.n.dot(w), cos_b, sin_b);
-        if !(cos_x > 0.0) {
-            return 0.0;
+        let sin2_b = (r2 * inv_d2).fast_min(one);
+        let (sin_b, cos_b) = (sin2_b.sqrt(), (one - sin2_b).sqrt());
+        let inv_d = inv_d2.sqrt();
+        let (wx, wy, wz) = (dx * inv_d, dy * inv_d, dz * inv_d);
+        let cos_a =
+            f32x4::splat(self.n.x) * wx + f32x4::splat(self.n.y) * wy + f32x4::splat(self.n.z) * wz;
+        let cos_x = cos_minus4(cos_a, cos_b, sin_b);
+        // The normals' cone widened by the box's cone: half-angle theta_n + theta_b < pi.
+        let (cos_n, sin_n) = (g.cos_spread, g.sin_spread);
+        let cos_t = cos_n * cos_b - sin_n * sin_b;
+        let sin_t = sin_n * cos_b + cos_n * sin_b;
+        let axis_dot = zero - (g.ax * wx + g.ay * wy + g.az * wz);
+        let cos_y = cos_n
+            .simd_le(zero)
+            .select(one, cos_minus4(axis_dot, cos_t, sin_t));
+        let outside = g.power * cos_x.fast_max(zero) * cos_y.fast_max(zero) * inv_d2;
+        // x inside the box: no direction can be excluded.
+        let inside = d2.simd_le(r2) & r2.simd_gt(zero);
+        let v = inside.select(
+            g.power / r2.fast_max(f32x4::splat(f32::MIN_POSITIVE)),
+            outside,
+        );
+        let valid = g.power.simd_gt(zero) & d2.simd_gt(zero);
+        let mut out = valid.select(v, zero).to_array();
+        if self.lobe.is_some() {
+            // From inside, the lobe is bounded over every direction (a cone of half-angle pi).
+            let cos_b = inside.select(f32x4::splat(-1.0), cos_b).to_array();
+            let sin_b = inside.select(zero, sin_b).to_array();
+            let (wx, wy, wz) = (wx.to_array(), wy.to_array(), wz.to_array());
+            for k in 0..ARITY {
+                let w = Vec3::new(wx[k], wy[k], wz[k]);
+                out[k] *= self.lobe_bound(w, cos_b[k], sin_b[k]);
+            }
         }
-        let cos_y = if node.cos_spread <= 0.0 {
-            1.0
-        } else {
-            // The normals' cone widened by the box's cone: half-angle theta_n + theta_b < pi.
-            let sin_n = node.sin_spread;
-            let cos_t = node.cos_spread * cos_b - sin_n * sin_b;
-            let sin_t = sin_n * cos_b + node.cos_spread * sin_b;
-            cos_minus(node.axis.dot(-w), cos_t, sin_t)
-        };
-        if !(cos_y > 0.0) {
-            return 0.0;
-        }
-        node.power * cos_x * cos_y * self.lobe_bound(w, cos_b, sin_b) / d2
+        out
     }
+}
+
+/// [`cos_minus`] in four lanes.
+#[inline]
+fn cos_minus4(cos_a: f32x4, cos_b: f32x4, sin_b: f32x4) -> f32x4 {
+    let sin_a = (f32x4::ONE - cos_a * cos_a).fast_max(f32x4::ZERO).sqrt();
+    cos_a
+        .simd_ge(cos_b)
+        .select(f32x4::ONE, cos_a * cos_b + sin_a * sin_b)
 }
 
 /// `cos(max(0, a - b))` from `cos a` and the cosine and sine of `b`, `0 <= b < pi`: 1 when the
@@ -446,8 +652,9 @@ fn cos_minus(cos_a: f32, cos_b: f32, sin_b: f32) -> f32 {
 }
 
 /// The weights of the VPLs of a leaf's `range` for `x`: `lum(Phi) cos_x cos_y f_x / d^2`, 0 where
-/// culled.
-fn leaf_weights(vpls: &VplSet, range: Range<usize>, x: &ReceiverBound) -> [f64; LEAF_SIZE] {
+/// culled (and in the lanes past the range's end).
+#[inline]
+fn leaf_weights(vpls: &VplSet, range: Range<usize>, x: &ReceiverBound) -> [f32; LEAF_SIZE] {
     let mut w = [0.0; LEAF_SIZE];
     for (slot, i) in w.iter_mut().zip(range) {
         let d = vpls.position[i] - x.p;
@@ -461,35 +668,9 @@ fn leaf_weights(vpls: &VplSet, range: Range<usize>, x: &ReceiverBound) -> [f64; 
             continue;
         }
         let lum = luminance(vpls.power[i]).max(0.0);
-        *slot = (lum * cos_x * cos_y * x.lobe_bound(dir, 1.0, 0.0) / d2) as f64;
+        *slot = lum * cos_x * cos_y * x.lobe_bound(dir, 1.0, 0.0) / d2;
     }
     w
-}
-
-/// One VPL of the leaf's `range` by its weight: its index and probability within the leaf.
-fn pick_in_leaf(
-    vpls: &VplSet,
-    range: Range<usize>,
-    x: &ReceiverBound,
-    u: f64,
-) -> Option<(usize, f64)> {
-    let w = leaf_weights(vpls, range.clone(), x);
-    let total: f64 = w.iter().sum();
-    if !(total > 0.0) {
-        return None;
-    }
-    let target = u * total;
-    let count = range.len();
-    // The last VPL of positive weight takes what rounding leaves.
-    let last = (0..count).rev().find(|&k| w[k] > 0.0)?;
-    let mut acc = 0.0;
-    for (k, &wk) in w.iter().enumerate().take(count) {
-        acc += wk;
-        if wk > 0.0 && (target < acc || k == last) {
-            return Some((range.start + k, wk / total));
-        }
-    }
-    None
 }
 
 /// The smallest cone holding two cones `(axis, cos of half-angle)` (pbrt-v4's
@@ -600,26 +781,29 @@ mod tests {
             t: &LightTree,
             v: &VplSet,
             x: &ReceiverBound,
-            at: usize,
+            at: u32,
             r: Range<usize>,
             q: f64,
         ) -> f64 {
-            let node = &t.nodes[at];
-            if node.is_leaf() {
-                let total: f64 = leaf_weights(v, r, x).iter().sum();
+            if at == LEAF {
+                let total: f32 = leaf_weights(v, r, x).iter().sum();
                 return if total > 0.0 { 0.0 } else { q };
             }
-            let first = node.child as usize;
-            let imp = t.child_importances(x, first);
-            let total: f64 = imp.iter().sum();
+            let group = &t.groups[at as usize];
+            let imp = x.importances(group);
+            let total: f64 = imp.iter().map(|&w| w as f64).sum();
             if !(total > 0.0) {
                 return q;
             }
             (0..ARITY)
-                .map(|k| walk(t, v, x, first + k, quarter(&r, k), q * imp[k] / total))
+                .map(|k| {
+                    let p = imp[k] as f64 / total;
+                    walk(t, v, x, group.child[k], quarter(&r, k), q * p)
+                })
                 .sum()
         }
-        walk(tree, vpls, x, 0, 0..tree.len, 1.0)
+        let root = if tree.groups.is_empty() { LEAF } else { 0 };
+        walk(tree, vpls, x, root, 0..tree.len, 1.0)
     }
 
     /// At every shading point the selection probabilities of all VPLs and the mass of the
@@ -697,6 +881,101 @@ mod tests {
             bins >= 10 && chi2 < limit,
             "chi2 {chi2:.1} over {bins} bins"
         );
+    }
+
+    /// Systematic splitting hands out every draw, never strays more than one from `count p`,
+    /// and gives `count p` on average over `u`.
+    #[test]
+    fn split_counts_are_systematic() {
+        let mut rng = Rng::new(5, 0, 0, Purpose::Test);
+        for _ in 0..200 {
+            let mut w = [0.0f32; ARITY];
+            for v in &mut w {
+                // Some lanes empty, as where a child cannot light x.
+                *v = if rng.uniform() < 0.3 {
+                    0.0
+                } else {
+                    rng.uniform()
+                };
+            }
+            let count = 1 + (rng.uniform() * 40.0) as u32;
+            let total: f64 = w.iter().map(|&v| v as f64).sum();
+            let steps = 1000;
+            let mut mean = [0.0f64; ARITY];
+            for j in 0..steps {
+                let u = (j as f64 + 0.5) / steps as f64;
+                let (counts, p) = split(&w, count, u);
+                if total == 0.0 {
+                    assert_eq!(counts, [0; ARITY]);
+                    continue;
+                }
+                assert_eq!(counts.iter().sum::<u32>(), count);
+                for k in 0..ARITY {
+                    let expected = count as f64 * p[k];
+                    assert!((counts[k] as f64 - expected).abs() < 1.0 + 1e-9);
+                    assert!(w[k] > 0.0 || counts[k] == 0);
+                    mean[k] += counts[k] as f64 / steps as f64;
+                }
+            }
+            for k in 0..ARITY {
+                if total > 0.0 {
+                    // Midpoints of `steps` strata: the mean is exact to 1/steps per boundary.
+                    let expected = count as f64 * w[k] as f64 / total;
+                    assert!(
+                        (mean[k] - expected).abs() <= 2.0 / steps as f64,
+                        "{mean:?} {w:?}"
+                    );
+                }
+            }
+        }
+    }
+
+    /// A stratified descent chooses each VPL `k q_y` times on average (the unbiasedness of
+    /// the tree gather), reports `q_y` itself, and loses only the dead ends' share of draws.
+    #[test]
+    fn stratified_draws_count_k_q_on_average() {
+        let mut rng = Rng::new(6, 0, 0, Purpose::Test);
+        let mut set = random_set(300, &mut rng);
+        let tree = LightTree::build(&mut set);
+        let k = 16;
+        for _ in 0..4 {
+            let x = random_receiver(&mut rng);
+            let q: Vec<f64> = (0..set.len())
+                .map(|i| tree.probability(&set, &x, i))
+                .collect();
+            let trials = 4000;
+            let (mut sum, mut sum2) = (vec![0.0f64; set.len()], vec![0.0f64; set.len()]);
+            let mut drawn = Vec::new();
+            let mut kept = 0u64;
+            for _ in 0..trials {
+                tree.sample_stratified(&set, &x, k, &mut rng, &mut drawn);
+                for d in &drawn {
+                    assert!((d.q - q[d.index]).abs() <= 1e-9 * q[d.index]);
+                    sum[d.index] += d.count as f64;
+                    sum2[d.index] += (d.count as f64).powi(2);
+                    kept += d.count as u64;
+                }
+            }
+            for i in 0..set.len() {
+                let expected = k as f64 * q[i];
+                let mean = sum[i] / trials as f64;
+                if expected == 0.0 {
+                    assert_eq!(sum[i], 0.0);
+                    continue;
+                }
+                // The standard error from the sample variance, floored by the binomial's for
+                // rarely drawn VPLs; five of them is a failure.
+                let var = (sum2[i] / trials as f64 - mean * mean).max(expected * (1.0 - q[i]));
+                let se = (var / trials as f64).sqrt();
+                assert!(
+                    (mean - expected).abs() < 5.0 * se,
+                    "VPL {i}: {mean} vs {expected}"
+                );
+            }
+            let live = 1.0 - dead_end_mass(&tree, &set, &x);
+            let expected = k as f64 * live * trials as f64;
+            assert!((kept as f64 - expected).abs() <= 0.02 * expected + 1.0);
+        }
     }
 
     #[test]

@@ -11,7 +11,7 @@ use crate::material::Material;
 use crate::options::SHADOW_ROULETTE_SURVIVAL;
 use crate::sampling::Rng;
 use crate::stats::Counters;
-use crate::transport::light_tree::{LightTree, ReceiverBound};
+use crate::transport::light_tree::{Drawn, LightTree, ReceiverBound};
 use crate::transport::vpl_set::VplSet;
 use crate::transport::{Context, SHADOW_TFAR};
 use glam::Vec3;
@@ -66,6 +66,8 @@ pub struct Scratch {
     pub weights: Vec<f32>,
     /// Shadow-ray roulette's unoccluded terms of each connection (luminance of `c_y`, `D` term).
     pub terms: Vec<(f32, f64)>,
+    /// The VPLs a light-tree descent chose.
+    pub drawn: Vec<Drawn>,
 }
 
 /// The sums of one gather: `sum c_y` and the denominator `D`.
@@ -133,10 +135,10 @@ fn connect(vpls: &VplSet, i: usize, x: &Receiver, origin: Vec3) -> Option<(Ray, 
     Some((ray, c))
 }
 
-/// Gathers `k` VPLs drawn through `tree` at `x` (with replacement, from `rng`), each weighted by
-/// `1 / (k q_y(x))`: numerator, plain part and denominator are unbiased for the sums over
-/// every VPL that [`gather`] forms (docs/design.md section 13). A draw that ends where no VPL
-/// can light `x` counts as a sample of value 0.
+/// Gathers `k` VPLs drawn through `tree` at `x` (stratified, from `rng`), a VPL drawn `n` times
+/// weighted by `n / (k q_y(x))` and traced once: numerator, plain part and denominator are
+/// unbiased for the sums over every VPL that [`gather`] forms (docs/design.md section 13). A
+/// draw that ends where no VPL can light `x` counts as a sample of value 0.
 #[allow(clippy::too_many_arguments)]
 pub fn gather_tree<W: Weighting + ?Sized>(
     ctx: &Context,
@@ -155,14 +157,14 @@ pub fn gather_tree<W: Weighting + ?Sized>(
     scratch.weights.clear();
     let bound = ReceiverBound::new(x);
     let origin = offset_ray_origin(x.p, x.n, x.n);
-    for _ in 0..k {
-        let Some((i, q)) = tree.sample(vpls, &bound, rng.uniform_f64()) else {
-            continue;
-        };
-        if let Some((ray, c)) = connect(vpls, i, x, origin) {
+    tree.sample_stratified(vpls, &bound, k, rng, &mut scratch.drawn);
+    for d in &scratch.drawn {
+        if let Some((ray, c)) = connect(vpls, d.index, x, origin) {
             scratch.rays.push(ray);
             scratch.connections.push(c);
-            scratch.weights.push((1.0 / (k as f64 * q)) as f32);
+            scratch
+                .weights
+                .push((d.count as f64 / (k as f64 * d.q)) as f32);
         }
     }
     ctx.accel.occluded_batch(&mut scratch.rays);
