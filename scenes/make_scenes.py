@@ -802,6 +802,30 @@ def make_scenes():
                 ("time", "10.0")]
     scenes.append(s)
 
+    # A ceiling of 1,000 small lights: the many-light case of the light tree (issue 13).
+    cols, rows, side = 40, 25, 6.0
+    ke = clean(scale(LIGHT_KE, quad_area(LIGHT) / (cols * rows * side * side)), 6)
+    s = Scene("cornell-many-lights",
+              f"Cornell box whose light is a ceiling of {cols * rows} squares of {side:g} mm, of "
+              f"the original light's total power.",
+              f"The Cornell box with its one light replaced by a {cols} x {rows} grid of "
+              f"{cols * rows:,} square lights ({side:g} mm, 0.1 mm below the ceiling, facing down) "
+              f"spread over the whole ceiling, Ke scaled so that their total power is the "
+              f"original light's: many small emitters (light tree, direct light sampling).",
+              CORNELL_CAMERA)
+    cornell_base(s, area_light=False)
+    s.material("light", emitter(BLACK, ke))
+    lights = []
+    for i in range(cols):
+        for j in range(rows):
+            x = 20.0 + (556.0 - 40.0) * (i + 0.5) / cols
+            z = 20.0 + (559.2 - 40.0) * (j + 0.5) / rows
+            lights.append(ceiling_light((round(x, 3), round(z, 3)), side))
+    s.add("light", "light", lights)
+    s.render = [("method", '"vpl"'), ("glimit", "30.0"), ("compensate", "true"),
+                ("time", "10.0")]
+    scenes.append(s)
+
     s = Scene("cornell-empty",
               "Cornell box without the blocks: five diffuse walls and the area light, open front.",
               "The Cornell box without the blocks: the simplest diffuse scene, almost no "

@@ -295,23 +295,31 @@ impl LightTree {
     /// Draws one VPL for `x` by descending the tree with the uniform number `u`: its index in
     /// `vpls` (as sorted by [`LightTree::build`]) and its probability `q_y(x)`. `None` where
     /// the descent ends at a node none of whose children (or VPLs) can light `x`.
-    pub fn sample(&self, vpls: &VplSet, x: &ReceiverBound, mut u: f64) -> Option<(usize, f64)> {
-        let mut range = 0..self.len;
-        let mut q = 1.0f64;
-        let mut at = if self.groups.is_empty() { LEAF } else { 0 };
+    pub fn sample(&self, vpls: &VplSet, x: &ReceiverBound, u: f64) -> Option<(usize, f64)> {
+        let root = if self.groups.is_empty() { LEAF } else { 0 };
+        self.descend(vpls, x, (root, 0..self.len, 1, 1.0), u)
+    }
+
+    /// One draw from the node `at` (reached with probability `q`) down, `u` reused level by
+    /// level: at each node it picks the child its share falls in, then is stretched over that
+    /// share.
+    #[inline]
+    fn descend(
+        &self,
+        vpls: &VplSet,
+        x: &ReceiverBound,
+        (mut at, mut range, _, mut q): Pending,
+        mut u: f64,
+    ) -> Option<(usize, f64)> {
         loop {
             if at == LEAF {
                 let w = leaf_weights(vpls, range.clone(), x);
-                let (k, p) = choose(&w, u)?;
+                let (k, p, _) = choose(&w, u)?;
                 return Some((range.start + k, q * p));
             }
             let group = &self.groups[at as usize];
-            let w = x.importances(group);
-            let (k, p) = choose(&w, u)?;
-            // Remap u to [0, 1) within the chosen child's share.
-            let below: f64 = w[..k].iter().map(|&v| v as f64).sum();
-            let total: f64 = w.iter().map(|&v| v as f64).sum();
-            u = ((u * total - below) / w[k] as f64).clamp(0.0, 1.0 - f64::EPSILON);
+            let (k, p, next) = choose(&x.importances(group), u)?;
+            u = next;
             q *= p;
             range = quarter(&range, k);
             at = group.child[k];
@@ -344,6 +352,15 @@ impl LightTree {
             1.0,
         ));
         while let Some((at, range, count, q)) = stack.pop() {
+            if count == 1 {
+                // One draw left: no more sharing, a plain descent with one uniform number.
+                if let Some((index, q)) =
+                    self.descend(vpls, x, (at, range, 1, q), rng.uniform_f64())
+                {
+                    out.push(Drawn { index, count, q });
+                }
+                continue;
+            }
             if at == LEAF {
                 let w = leaf_weights(vpls, range.clone(), x);
                 let (counts, p) = split(&w, count, rng.uniform_f64());
@@ -398,23 +415,26 @@ impl LightTree {
     }
 }
 
-/// The lane of `w` that `u` falls in, by the cumulative weights, and its probability; `None`
-/// where every weight is 0.
+/// The lane of `w` that `u` falls in, by the cumulative weights, its probability, and `u`
+/// stretched over the lane's share to `[0, 1)` (for the next level); `None` where every weight
+/// is 0.
 #[inline]
-fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64)> {
-    let total: f64 = w.iter().map(|&v| v as f64).sum();
+fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64, f64)> {
+    let w = w.map(|v| v as f64);
+    let total = w[0] + w[1] + w[2] + w[3];
     if !(total > 0.0) {
         return None;
     }
     let target = u * total;
     // The last lane of positive weight takes what rounding leaves.
     let last = (0..ARITY).rev().find(|&k| w[k] > 0.0)?;
-    let mut acc = 0.0;
+    let mut below = 0.0;
     for (k, &wk) in w.iter().enumerate() {
-        acc += wk as f64;
-        if wk > 0.0 && (target < acc || k == last) {
-            return Some((k, wk as f64 / total));
+        if wk > 0.0 && (target < below + wk || k == last) {
+            let next = ((target - below) / wk).clamp(0.0, 1.0 - f64::EPSILON);
+            return Some((k, wk / total, next));
         }
+        below += wk;
     }
     None
 }
