@@ -35,6 +35,16 @@ pub const LEAF_SIZE: usize = 4;
 /// Children of an internal node.
 pub const ARITY: usize = 4;
 
+/// Most VPLs of a node that a far receiver draws from by power alone.
+pub const CLUSTER_MAX: usize = 256;
+
+/// A node is far from `x` when `r^2 < FAR_RADIUS2 d^2` (it subtends a cone of half-angle
+/// under 5.7 degrees) and its normals lie within `acos(FAR_CONE)` (18 degrees) of their axis:
+/// the cosines and the distance then vary little over its VPLs, and drawing among them by
+/// power alone costs little variance while it saves the descent's lowest levels.
+const FAR_RADIUS2: f32 = 0.01;
+const FAR_CONE: f32 = 0.95;
+
 /// One node, as [`LightTree::for_each_node`] shows it: what the importance bound reads.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Node {
@@ -181,6 +191,9 @@ pub struct LightTree {
     groups: Vec<Group>,
     /// The root (its bounds are never read by a descent).
     root: Option<Node>,
+    /// `prefix[i]`: the luminance of the power of the VPLs before `i` (far clusters are drawn
+    /// from by power).
+    prefix: Vec<f64>,
     /// VPLs under the root.
     pub len: usize,
 }
@@ -197,6 +210,16 @@ pub struct Drawn {
 /// A node a stratified descent has yet to visit: its group (or [`LEAF`]), its range, the
 /// draws it carries and the probability of reaching it.
 type Pending = (u32, Range<usize>, u32, f64);
+
+/// A draw descending alone: its node, range, probability so far and uniform number.
+#[derive(Clone, Copy)]
+struct Single {
+    at: u32,
+    start: usize,
+    len: usize,
+    q: f64,
+    u: f64,
+}
 
 impl LightTree {
     /// Sorts `vpls` along a Morton curve and builds the tree over them.
@@ -256,17 +279,27 @@ impl LightTree {
             }
         }
         let groups = nodes[1..].par_chunks(ARITY).map(Group::new).collect();
+        let mut prefix = Vec::with_capacity(n + 1);
+        let mut acc = 0.0f64;
+        prefix.push(0.0);
+        for &l in &lum {
+            acc += l as f64;
+            prefix.push(acc);
+        }
         LightTree {
             groups,
             root: Some(nodes[0].finish()),
+            prefix,
             len: n,
         }
     }
 
     /// Bytes the tree takes per VPL.
     pub fn bytes_per_vpl(&self) -> f64 {
-        (self.groups.len() * std::mem::size_of::<Group>() + std::mem::size_of::<Self>()) as f64
-            / self.len.max(1) as f64
+        let bytes = self.groups.len() * std::mem::size_of::<Group>()
+            + self.prefix.len() * std::mem::size_of::<f64>()
+            + std::mem::size_of::<Self>();
+        bytes as f64 / self.len.max(1) as f64
     }
 
     /// Calls `f` with every node (in breadth-first numbering, the root 0) and its range of
@@ -318,11 +351,66 @@ impl LightTree {
                 return Some((range.start + k, q * p));
             }
             let group = &self.groups[at as usize];
-            let (k, p, next) = choose(&x.importances(group), u)?;
+            let (w, far) = x.bound(group);
+            let (k, p, next) = choose(&w, u)?;
             u = next;
             q *= p;
             range = quarter(&range, k);
             at = group.child[k];
+            if is_cluster(at, &range, far, k) {
+                let (i, p) = self.cluster_draw(range, u)?;
+                return Some((i, q * p));
+            }
+        }
+    }
+
+    /// One VPL of the far cluster `range` by power, with the uniform number `u`, and its
+    /// probability within the cluster, `lum(Phi_y) / sum lum(Phi)`.
+    fn cluster_draw(&self, range: Range<usize>, u: f64) -> Option<(usize, f64)> {
+        let (lo, hi) = (self.prefix[range.start], self.prefix[range.end]);
+        if !(hi > lo) {
+            return None;
+        }
+        let y = self.cluster_find(&range, lo + u * (hi - lo));
+        Some((y, (self.prefix[y + 1] - self.prefix[y]) / (hi - lo)))
+    }
+
+    /// The VPL of `range` whose share of the prefix sums holds `t`: the first whose end
+    /// exceeds it, else (where rounding put `t` at the end) the last of positive power.
+    #[inline]
+    fn cluster_find(&self, range: &Range<usize>, t: f64) -> usize {
+        let ends = &self.prefix[range.start + 1..=range.end];
+        let i = ends.partition_point(|&e| e <= t);
+        if i < range.len() {
+            return range.start + i;
+        }
+        let mut y = range.end - 1;
+        while y > range.start && !(self.prefix[y + 1] > self.prefix[y]) {
+            y -= 1;
+        }
+        y
+    }
+
+    /// `count` draws from the far cluster `range` (reached with probability `q`) by power,
+    /// systematically: `count lum_y / sum lum` each on average, equal draws merged.
+    fn cluster_split(&self, range: Range<usize>, count: u32, q: f64, u: f64, out: &mut Vec<Drawn>) {
+        let (lo, hi) = (self.prefix[range.start], self.prefix[range.end]);
+        if !(hi > lo) {
+            return;
+        }
+        let first = out.len();
+        for j in 0..count {
+            let t = lo + (j as f64 + u) / count as f64 * (hi - lo);
+            let y = self.cluster_find(&range, t);
+            let merged = out.len() > first;
+            match out.last_mut() {
+                Some(d) if merged && d.index == y => d.count += 1,
+                _ => out.push(Drawn {
+                    index: y,
+                    count: 1,
+                    q: q * (self.prefix[y + 1] - self.prefix[y]) / (hi - lo),
+                }),
+            }
         }
     }
 
@@ -345,6 +433,7 @@ impl LightTree {
             return;
         }
         let mut stack: SmallVec<[Pending; 64]> = SmallVec::new();
+        let mut singles: SmallVec<[Single; 64]> = SmallVec::new();
         stack.push((
             if self.groups.is_empty() { LEAF } else { 0 },
             0..self.len,
@@ -353,12 +442,14 @@ impl LightTree {
         ));
         while let Some((at, range, count, q)) = stack.pop() {
             if count == 1 {
-                // One draw left: no more sharing, a plain descent with one uniform number.
-                if let Some((index, q)) =
-                    self.descend(vpls, x, (at, range, 1, q), rng.uniform_f64())
-                {
-                    out.push(Drawn { index, count, q });
-                }
+                // One draw left: no more sharing; descended below with the others.
+                singles.push(Single {
+                    at,
+                    start: range.start,
+                    len: range.len(),
+                    q,
+                    u: rng.uniform_f64(),
+                });
                 continue;
             }
             if at == LEAF {
@@ -376,13 +467,63 @@ impl LightTree {
                 continue;
             }
             let group = &self.groups[at as usize];
-            let w = x.importances(group);
+            let (w, far) = x.bound(group);
             let (counts, p) = split(&w, count, rng.uniform_f64());
             for lane in (0..ARITY).rev() {
                 if counts[lane] > 0 {
                     let r = quarter(&range, lane);
-                    stack.push((group.child[lane], r, counts[lane], q * p[lane]));
+                    let child = group.child[lane];
+                    if is_cluster(child, &r, far, lane) {
+                        let u = rng.uniform_f64();
+                        self.cluster_split(r, counts[lane], q * p[lane], u, out);
+                    } else {
+                        stack.push((child, r, counts[lane], q * p[lane]));
+                    }
                 }
+            }
+        }
+        // The single draws a level at a time, all of them: their node loads are independent,
+        // so the misses of one overlap the arithmetic of the others.
+        while !singles.is_empty() {
+            let mut i = 0;
+            while i < singles.len() {
+                let d = singles[i];
+                let range = d.start..d.start + d.len;
+                if d.at == LEAF {
+                    let w = leaf_weights(vpls, range.clone(), x);
+                    if let Some((k, p, _)) = choose(&w, d.u) {
+                        out.push(Drawn {
+                            index: range.start + k,
+                            count: 1,
+                            q: d.q * p,
+                        });
+                    }
+                    singles.swap_remove(i);
+                    continue;
+                }
+                let group = &self.groups[d.at as usize];
+                let (w, far) = x.bound(group);
+                let Some((k, p, u)) = choose(&w, d.u) else {
+                    singles.swap_remove(i);
+                    continue;
+                };
+                let r = quarter(&range, k);
+                if is_cluster(group.child[k], &r, far, k) {
+                    if let Some((index, pc)) = self.cluster_draw(r, u) {
+                        let q = d.q * p * pc;
+                        out.push(Drawn { index, count: 1, q });
+                    }
+                    singles.swap_remove(i);
+                    continue;
+                }
+                singles[i] = Single {
+                    at: group.child[k],
+                    start: r.start,
+                    len: r.len(),
+                    q: d.q * p,
+                    u,
+                };
+                i += 1;
             }
         }
     }
@@ -393,10 +534,10 @@ impl LightTree {
         let mut q = 1.0f64;
         let mut at = if self.groups.is_empty() { LEAF } else { 0 };
         loop {
-            let w = if at == LEAF {
-                leaf_weights(vpls, range.clone(), x)
+            let (w, far) = if at == LEAF {
+                (leaf_weights(vpls, range.clone(), x), 0)
             } else {
-                x.importances(&self.groups[at as usize])
+                x.bound(&self.groups[at as usize])
             };
             let total: f64 = w.iter().map(|&v| v as f64).sum();
             if !(total > 0.0) {
@@ -411,8 +552,23 @@ impl LightTree {
             q *= w[k] as f64 / total;
             range = quarter(&range, k);
             at = self.groups[at as usize].child[k];
+            if is_cluster(at, &range, far, k) {
+                let (lo, hi) = (self.prefix[range.start], self.prefix[range.end]);
+                return if hi > lo {
+                    q * (self.prefix[index + 1] - self.prefix[index]) / (hi - lo)
+                } else {
+                    0.0
+                };
+            }
         }
     }
+}
+
+/// Whether the child `at` (lane `lane` of its group, over `range`) is drawn from by power
+/// alone: an internal node of at most [`CLUSTER_MAX`] VPLs, far from `x` (`far`'s bit).
+#[inline]
+fn is_cluster(at: u32, range: &Range<usize>, far: u32, lane: usize) -> bool {
+    at != LEAF && far & (1 << lane) != 0 && range.len() <= CLUSTER_MAX
 }
 
 /// The lane of `w` that `u` falls in, by the cumulative weights, its probability, and `u`
@@ -601,9 +757,10 @@ impl ReceiverBound {
     }
 
     /// `I(node, x)` (module documentation) of the four nodes of `g` at once, in 4-lane
-    /// arithmetic without branches.
+    /// arithmetic without branches, and which of them are far from `x` (bit `k` for lane `k`;
+    /// [`FAR_RADIUS2`]).
     #[inline]
-    fn importances(&self, g: &Group) -> [f32; ARITY] {
+    fn bound(&self, g: &Group) -> ([f32; ARITY], u32) {
         let (zero, one) = (f32x4::ZERO, f32x4::ONE);
         let dx = g.cx - f32x4::splat(self.p.x);
         let dy = g.cy - f32x4::splat(self.p.y);
@@ -635,6 +792,9 @@ impl ReceiverBound {
             outside,
         );
         let valid = g.power.simd_gt(zero) & d2.simd_gt(zero);
+        let far = (r2.simd_lt(f32x4::splat(FAR_RADIUS2) * d2)
+            & cos_n.simd_gt(f32x4::splat(FAR_CONE)))
+        .to_bitmask();
         let mut out = valid.select(v, zero).to_array();
         if self.lobe.is_some() {
             // From inside, the lobe is bounded over every direction (a cone of half-angle pi).
@@ -646,7 +806,7 @@ impl ReceiverBound {
                 out[k] *= self.lobe_bound(w, cos_b[k], sin_b[k]);
             }
         }
-        out
+        (out, far)
     }
 }
 
@@ -810,15 +970,20 @@ mod tests {
                 return if total > 0.0 { 0.0 } else { q };
             }
             let group = &t.groups[at as usize];
-            let imp = x.importances(group);
+            let (imp, far) = x.bound(group);
             let total: f64 = imp.iter().map(|&w| w as f64).sum();
             if !(total > 0.0) {
                 return q;
             }
             (0..ARITY)
                 .map(|k| {
-                    let p = imp[k] as f64 / total;
-                    walk(t, v, x, group.child[k], quarter(&r, k), q * p)
+                    let (p, r) = (imp[k] as f64 / total, quarter(&r, k));
+                    if is_cluster(group.child[k], &r, far, k) {
+                        // Drawn from by power: a dead end only without power.
+                        let live = t.prefix[r.end] > t.prefix[r.start];
+                        return if live { 0.0 } else { q * p };
+                    }
+                    walk(t, v, x, group.child[k], r, q * p)
                 })
                 .sum()
         }
