@@ -49,6 +49,8 @@ enum Command {
     Merge(MergeArgs),
     /// Run several methods with one time budget each against the scene's reference.
     Compare(CompareArgs),
+    /// HDR-FLIP of a test EXR against a reference EXR: print the mean (key=value), write the map.
+    Flip(FlipArgs),
 }
 
 #[derive(Args, Clone)]
@@ -336,6 +338,21 @@ struct CompareArgs {
     common: CommonArgs,
 }
 
+#[derive(Args, Clone)]
+struct FlipArgs {
+    /// The reference EXR (it sets the exposure range).
+    reference: PathBuf,
+    /// The EXR to measure against it.
+    test: PathBuf,
+    /// Write the FLIP map as a PNG in the magma colour map.
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Pixels per degree of visual angle (default: FLIP's, a 3840-pixel monitor 0.7 m wide seen
+    /// from 0.7 m).
+    #[arg(long, default_value_t = wisp::report::flip::DEFAULT_PPD)]
+    ppd: f32,
+}
+
 /// One `compare --with` configuration: a method and VPL options of its own.
 #[derive(Parser)]
 #[command(no_binary_name = true, name = "wisp compare --with")]
@@ -570,6 +587,28 @@ fn run_compare(args: CompareArgs) -> Result<()> {
     Ok(())
 }
 
+fn run_flip(args: FlipArgs) -> Result<()> {
+    use wisp::report::flip;
+    if let Some(o) = &args.output {
+        output::check_writable(o, "output")?;
+    }
+    let reference = wisp::film::Image::read_exr(&args.reference)?;
+    let test = wisp::film::Image::read_exr(&args.test)?;
+    let result = flip::hdr_flip(&reference, &test, args.ppd)?;
+    say!("mean_flip={:.6}", result.mean);
+    say!("ppd={}", args.ppd);
+    if let Some(e) = result.exposures {
+        say!("start_exposure={:.6}", e.start);
+        say!("stop_exposure={:.6}", e.stop);
+        say!("exposures={}", e.count);
+    }
+    if let Some(o) = &args.output {
+        flip::write_map_png(&result, o)?;
+        say!("wrote={}", o.display());
+    }
+    Ok(())
+}
+
 fn main() {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -578,6 +617,7 @@ fn main() {
         Some(Command::Bench(args)) => run_bench(args).map(|()| false),
         Some(Command::Merge(args)) => run_merge(args).map(|()| false),
         Some(Command::Compare(args)) => run_compare(args).map(|()| false),
+        Some(Command::Flip(args)) => run_flip(args).map(|()| false),
         None => run_render(DefaultRender::parse_from(["wisp"]).args),
     };
     match result {

@@ -3,6 +3,7 @@
 //!
 //! - [`metrics`]: RMSE, relMSE, MAPE and spikes of an image against a reference;
 //! - [`convergence`]: a record after every pass (error against time), CSV and JSON;
+//! - [`flip`]: HDR-FLIP, the perceptual error map and its mean, for the final reports;
 //! - [`reference`]: converged path-traced references beside each scene, and their checks;
 //! - [`compare`]: several methods on one scene at one time budget each;
 //! - [`output`]: the files a render writes, named and written in one place;
@@ -21,6 +22,7 @@
 pub mod bench;
 pub mod compare;
 pub mod convergence;
+pub mod flip;
 pub mod metrics;
 pub mod montage;
 pub mod output;
