@@ -78,7 +78,7 @@ struct RenderArgs {
     #[arg(long, value_name = "WxH")]
     resolution: Option<wisp::scene::camera::Resolution>,
     /// Reference image to measure the error against after every pass (writes
-    /// OUT.convergence.csv and OUT.report.json).
+    /// OUT.convergence.csv and OUT.report.json), and the final image's HDR-FLIP (OUT.flip.png).
     #[arg(long)]
     reference: Option<PathBuf>,
     /// Stop once the relMSE estimated from the even and odd half buffers falls below this.
@@ -580,9 +580,15 @@ fn run_compare(args: CompareArgs) -> Result<()> {
     };
     let summary = wisp::report::compare::compare(&scene, &reference, &config, &out_dir)?;
     say!("{}", wisp::report::compare::markdown(&summary));
+    let maps: Vec<String> = config
+        .methods
+        .iter()
+        .map(|m| wisp::report::compare::flip_map_name(&m.label))
+        .collect();
     say!(
-        "wrote {0}/convergence.png, {0}/convergence.svg, {0}/images.png, {0}/summary.md and {0}/summary.json",
-        out_dir.display()
+        "wrote {0}/convergence.png, {0}/convergence.svg, {0}/images.png, {0}/summary.md, {0}/summary.json and the FLIP maps {0}/{{{1}}}",
+        out_dir.display(),
+        maps.join(",")
     );
     Ok(())
 }

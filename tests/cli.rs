@@ -689,3 +689,58 @@ fn a_render_that_would_not_fit_in_memory_is_refused_before_it_starts() {
     );
     assert_fails_cleanly(&["render", "--max-memory", "lots"], "--max-memory");
 }
+
+#[test]
+fn flip_prints_the_mean_and_writes_the_map_and_refuses_images_of_two_sizes() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut a = wisp::film::Image::new(24, 16);
+    for (i, p) in a.pixels.iter_mut().enumerate() {
+        *p = glam::Vec3::new(0.1 + (i % 7) as f32, 0.5, 2.0 * (i % 3) as f32);
+    }
+    let mut b = a.clone();
+    b.pixels[100] *= 3.0;
+    a.write_exr(&dir.path().join("a.exr")).unwrap();
+    b.write_exr(&dir.path().join("b.exr")).unwrap();
+    let mean = |out: &Output| -> f64 {
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        stdout
+            .lines()
+            .find_map(|l| l.strip_prefix("mean_flip="))
+            .unwrap_or_else(|| panic!("{stdout}"))
+            .parse()
+            .unwrap()
+    };
+    let same = wisp(dir.path(), &["flip", "a.exr", "a.exr"]);
+    assert!(
+        same.status.success(),
+        "{}",
+        String::from_utf8_lossy(&same.stderr)
+    );
+    assert_eq!(mean(&same), 0.0);
+    let out = wisp(dir.path(), &["flip", "a.exr", "b.exr", "-o", "map.png"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let expected = wisp::report::flip::hdr_flip(&a, &b, wisp::report::flip::DEFAULT_PPD)
+        .unwrap()
+        .mean;
+    // Printed to six decimals.
+    assert!(
+        (mean(&out) - expected).abs() <= 5e-7,
+        "{} vs {expected}",
+        mean(&out)
+    );
+    assert!(expected > 0.0);
+    let map = image::open(dir.path().join("map.png")).unwrap();
+    assert_eq!((map.width(), map.height()), (24, 16));
+
+    wisp::film::Image::new(24, 15)
+        .write_exr(&dir.path().join("c.exr"))
+        .unwrap();
+    let bad = wisp(dir.path(), &["flip", "a.exr", "c.exr", "-o", "bad.png"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("one size"));
+    assert!(!dir.path().join("bad.png").exists());
+}

@@ -113,12 +113,31 @@ fn cli_writes_the_convergence_files_and_refuses_a_foreign_reference() {
             "{f}"
         );
     }
+    // The final image's HDR-FLIP: printed, in the report, and its map beside the image, the
+    // same as the library computes from the files (EXR round trips are exact).
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("HDR-FLIP"), "{stdout}");
+    let map = image::open(dir.path().join("a.flip.png")).unwrap();
+    assert_eq!((map.width(), map.height()), (256, 256));
+    let flip = wisp::report::flip::hdr_flip(
+        &wisp::film::Image::read_exr(std::path::Path::new(&box_ref)).unwrap(),
+        &wisp::film::Image::read_exr(&dir.path().join("a.exr")).unwrap(),
+        wisp::report::flip::DEFAULT_PPD,
+    )
+    .unwrap();
     let csv = std::fs::read_to_string(dir.path().join("a.convergence.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4);
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.path().join("a.report.json")).unwrap())
             .unwrap();
     assert_eq!(report["curve"].as_array().unwrap().len(), 3);
+    assert_eq!(report["flip"]["mean"].as_f64().unwrap(), flip.mean);
+    assert_eq!(
+        report["flip"]["exposures"]["count"].as_u64().unwrap(),
+        flip.exposures.unwrap().count as u64
+    );
+    // Three passes of the path tracer are visibly noisy, but nowhere near the maximum.
+    assert!(flip.mean > 0.01 && flip.mean < 0.9, "{}", flip.mean);
     assert!(report["curve"][2]["reference"]["relmse"].as_f64().unwrap() > 0.0);
     // The closed box's reference has the same resolution but another camera: refused.
     let closed = scene_dir("cornell-closed")
@@ -165,6 +184,8 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
         "images.png",
         "summary.md",
         "summary.json",
+        "flip-pt.png",
+        "flip-wis-path.png",
     ] {
         assert!(
             std::fs::metadata(dir.path().join(f)).unwrap().len() > 0,
@@ -172,6 +193,9 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
         );
     }
     let (pt, wis) = (&summary.rows[0], &summary.rows[1]);
+    assert!(summary.rows.iter().all(|r| r.flip > 0.0 && r.flip < 1.0));
+    let md = std::fs::read_to_string(dir.path().join("summary.md")).unwrap();
+    assert!(md.contains("HDR-FLIP"), "{md}");
     // Unbiased: averaging seeds removes most of the error. Biased (unnormalised full-path WIS
     // on an open scene, +37%): it does not.
     let share = |r: &Row| r.bias_estimate.unwrap() / r.relmse_of_mean;

@@ -1,11 +1,13 @@
 //! `wisp compare`: several methods on one scene with one time budget each, K seeds each,
 //! against the scene's reference. Writes one plot with every curve (and its spread over seeds),
 //! the images side by side with false-colour relative-error maps beneath, and a Markdown and
-//! JSON summary: relMSE at the budget, time to reach a given relMSE, spikes, and a bias
-//! estimate from the mean of the seeds (which only a biased method keeps away from the
+//! JSON summary: relMSE at the budget, time to reach a given relMSE, spikes, the mean HDR-FLIP
+//! of the final images (each method's FLIP map of its first seed beside them, `flip-<label>.png`),
+//! and a bias estimate from the mean of the seeds (which only a biased method keeps away from the
 //! reference as seeds are added).
 
 use super::convergence::Recorder;
+use super::flip::{hdr_flip, write_map_png, FlipResult, DEFAULT_PPD};
 use super::metrics::errors;
 use super::montage::montage;
 use super::plot::{plot_relmse, Curve};
@@ -34,6 +36,8 @@ pub struct Row {
     pub seconds_to_target: Option<f64>,
     /// Mean spike fraction (pixels above ten times the reference).
     pub spikes: f64,
+    /// Mean over seeds of the mean HDR-FLIP of the final image against the reference.
+    pub flip: f64,
     /// relMSE of the mean of the seeds' images.
     pub relmse_of_mean: f64,
     /// `relMSE(mean) - mean relMSE / K`: what noise cannot explain (the squared bias).
@@ -55,6 +59,8 @@ struct SeedRun {
     curve: Vec<(f64, f64)>,
     image: Image,
     spikes: f64,
+    /// HDR-FLIP of the final image against the reference.
+    flip: FlipResult,
     passes: u32,
 }
 
@@ -135,10 +141,12 @@ pub fn compare(
             let out = render_observed(scene, &run_config(variant, seed), &mut recorder)?;
             let curve = recorder.relmse_curve();
             let spikes = errors(&out.image, reference).spikes;
+            let flip = hdr_flip(reference, &out.image, DEFAULT_PPD)?;
             per_seed.push(SeedRun {
                 curve,
                 image: out.image,
                 spikes,
+                flip,
                 passes: out.stats.passes,
             });
         }
@@ -186,6 +194,7 @@ pub fn compare(
             passes: per_seed.iter().map(|r| r.passes as f64).sum::<f64>() / k,
             seconds_to_target,
             spikes: per_seed.iter().map(|r| r.spikes).sum::<f64>() / k,
+            flip: per_seed.iter().map(|r| r.flip.mean).sum::<f64>() / k,
             relmse_of_mean,
             bias_estimate: (per_seed.len() > 1).then(|| (relmse_of_mean - mean / k).max(0.0)),
         });
@@ -208,6 +217,9 @@ pub fn compare(
         columns.push((method.to_string(), &per_seed[0].image, reference));
     }
     montage(&columns, 0.0, 1.0, &dir.join("images.png"))?;
+    for (method, per_seed) in &runs {
+        write_map_png(&per_seed[0].flip, &dir.join(flip_map_name(method)))?;
+    }
 
     let summary = Summary {
         scene: scene.name.clone(),
@@ -222,6 +234,20 @@ pub fn compare(
         Ok(std::fs::write(tmp, &json)?)
     })?;
     Ok(summary)
+}
+
+/// The file name of a method's FLIP map in a comparison's directory: `flip-<label>.png`, the
+/// label's characters other than letters, digits, `.`, `_` and `-` replaced by `_` (a `--with`
+/// label holds spaces and options).
+pub fn flip_map_name(label: &str) -> String {
+    let safe: String = label
+        .chars()
+        .map(|c| match c {
+            'a'..='z' | 'A'..='Z' | '0'..='9' | '.' | '_' | '-' => c,
+            _ => '_',
+        })
+        .collect();
+    format!("flip-{safe}.png")
 }
 
 /// The mean curve of a method over seeds (geometric mean of relMSE on a common log-spaced time
@@ -269,7 +295,7 @@ fn interpolate(curve: &[(f64, f64)], t: f64) -> f64 {
 /// The summary as a Markdown table.
 pub fn markdown(s: &Summary) -> String {
     let mut out = format!(
-        "{}, {} s per method, target relMSE {:.2e}\n\n| method | relMSE at budget (min-max) | passes | time to target | spikes | relMSE of seed mean | bias^2 estimate |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n",
+        "{}, {} s per method, target relMSE {:.2e}\n\n| method | relMSE at budget (min-max) | passes | time to target | spikes | HDR-FLIP | relMSE of seed mean | bias^2 estimate |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
         s.scene, s.seconds, s.target_relmse
     );
     for r in &s.rows {
@@ -281,7 +307,7 @@ pub fn markdown(s: &Summary) -> String {
             .map_or("needs 2+ seeds".into(), |b| format!("{b:.2e}"));
         let _ = writeln!(
             out,
-            "| {} | {:.2e} ({:.2e}-{:.2e}) | {:.0} | {} | {:.1e} | {:.2e} | {} |",
+            "| {} | {:.2e} ({:.2e}-{:.2e}) | {:.0} | {} | {:.1e} | {:.4} | {:.2e} | {} |",
             r.method,
             r.relmse,
             r.relmse_min,
@@ -289,6 +315,7 @@ pub fn markdown(s: &Summary) -> String {
             r.passes,
             reach,
             r.spikes,
+            r.flip,
             r.relmse_of_mean,
             bias
         );

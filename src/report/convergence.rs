@@ -8,6 +8,7 @@
 //! For a biased method (the WIS ratio estimators, clamped VPLs) the halves share the bias, so the
 //! estimate measures only the noise, not the distance to the converged image.
 
+use super::flip::FlipSummary;
 use super::metrics::{errors, Errors};
 use crate::film::{write_atomically, Image};
 use crate::options::VplOptions;
@@ -138,14 +139,18 @@ struct Report<'a> {
     backend: String,
     vpl: &'a VplOptions,
     stats: &'a Stats,
+    /// HDR-FLIP of the final image against the reference (not per pass: see `write_render`).
+    flip: Option<&'a FlipSummary>,
     curve: &'a [Record],
 }
 
-/// Writes the JSON report of a render (its settings, statistics and curve) to `path`.
+/// Writes the JSON report of a render (its settings, statistics, the final image's HDR-FLIP
+/// against the reference where given, and the curve) to `path`.
 pub fn write_report(
     config: &RenderConfig,
     stats: &Stats,
     curve: &[Record],
+    flip: Option<&FlipSummary>,
     path: &Path,
 ) -> Result<()> {
     let report = Report {
@@ -158,6 +163,7 @@ pub fn write_report(
         backend: stats.backend.clone(),
         vpl: &config.vpl,
         stats,
+        flip,
         curve,
     };
     let text = serde_json::to_string_pretty(&report)?;

@@ -7,6 +7,7 @@
 //! the render, and never leaves a partial file.
 
 use super::convergence::{write_csv, write_report, Recorder};
+use super::flip::{hdr_flip, write_map_png, DEFAULT_PPD};
 use super::metrics::errors;
 use super::plot::{plot_relmse, Curve};
 use crate::film::Accumulator;
@@ -84,6 +85,11 @@ impl RenderFiles {
         ]
         .map(|ext| self.image.with_extension(ext))
     }
+
+    /// The HDR-FLIP map against the reference, beside the image: `OUT.flip.png`.
+    pub fn flip_map(&self) -> PathBuf {
+        self.image.with_extension("flip.png")
+    }
 }
 
 /// Writes what a finished render produced and returns what to tell the user, line by line.
@@ -138,11 +144,19 @@ pub fn write_render(
             mean[1],
             mean[2]
         ));
-        if let Some(reference) = recorder.reference {
+        // FLIP of the final image only: it filters every pixel with some twenty taps per
+        // direction at each of several exposures, many times the cost of the per-pass
+        // metrics, too much to repeat after every pass of a long render.
+        let flip = recorder
+            .reference
+            .map(|r| hdr_flip(r, &out.image, DEFAULT_PPD))
+            .transpose()?;
+        if let (Some(reference), Some(f)) = (recorder.reference, &flip) {
             let e = errors(&out.image, reference);
             lines.push(format!(
-                "against the reference: relMSE {:.3e}, RMSE {:.3e}, MAPE {:.3e}, spikes {:.2e}",
-                e.relmse, e.rmse, e.mape, e.spikes
+                "against the reference: relMSE {:.3e}, RMSE {:.3e}, MAPE {:.3e}, spikes {:.2e}, \
+                 HDR-FLIP {:.4}",
+                e.relmse, e.rmse, e.mape, e.spikes, f.mean
             ));
         }
         lines.push(format!(
@@ -150,10 +164,13 @@ pub fn write_render(
             files.image.display(),
             files.preview.display()
         ));
-        if recorder.reference.is_some() {
+        if let Some(flip) = &flip {
             let [csv, json, png, svg] = files.convergence();
             write_csv(&recorder.records, &csv)?;
-            write_report(config, &out.stats, &recorder.records, &json)?;
+            let summary = flip.summary(DEFAULT_PPD);
+            write_report(config, &out.stats, &recorder.records, Some(&summary), &json)?;
+            let map = files.flip_map();
+            write_map_png(flip, &map)?;
             let curve = Curve {
                 label: config.method.name().into(),
                 points: recorder.relmse_curve(),
@@ -166,11 +183,12 @@ pub fn write_render(
             );
             plot_relmse(&[curve], &title, &png, &svg)?;
             lines.push(format!(
-                "wrote {}, {}, {} and {}",
+                "wrote {}, {}, {}, {} and {}",
                 csv.display(),
                 json.display(),
                 png.display(),
-                svg.display()
+                svg.display(),
+                map.display()
             ));
         }
     }
@@ -274,6 +292,7 @@ mod tests {
             (csv, json),
             ("box.convergence.csv".into(), "box.report.json".into())
         );
+        assert_eq!(plain.flip_map(), PathBuf::from("box.flip.png"));
     }
 
     #[test]
