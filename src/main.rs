@@ -344,7 +344,8 @@ struct FlipArgs {
     reference: PathBuf,
     /// The EXR to measure against it.
     test: PathBuf,
-    /// Write the FLIP map as a PNG in the magma colour map.
+    /// Write the FLIP map: a PNG in the magma colour map, or, for a name ending in .exr, the
+    /// values themselves (in all three channels).
     #[arg(short, long)]
     output: Option<PathBuf>,
     /// Pixels per degree of visual angle (default: FLIP's, a 3840-pixel monitor 0.7 m wide seen
@@ -609,7 +610,16 @@ fn run_flip(args: FlipArgs) -> Result<()> {
         say!("exposures={}", e.count);
     }
     if let Some(o) = &args.output {
-        flip::write_map_png(&result, o)?;
+        if o.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+            let map = wisp::film::Image {
+                width: result.width,
+                height: result.height,
+                pixels: result.map.iter().map(|&v| glam::Vec3::splat(v)).collect(),
+            };
+            map.write_exr(o)?;
+        } else {
+            flip::write_map_png(&result, o)?;
+        }
         say!("wrote={}", o.display());
     }
     Ok(())
