@@ -11,7 +11,7 @@
 //! | scene | [`scene`], [`material`] | TOML/OBJ/MTL loading, camera, emitters; one file per material |
 //! | transport | [`transport`] | shooting, the path classes, the path tracer, one file per VPL estimator, the planner |
 //! | render | [`render`] | configuration, passes over tiles, progress, statistics, shards |
-//! | report | [`report`] | metrics, convergence records, references, comparisons, plots, output files, benchmarks |
+//! | report | [`report`] | metrics, HDR-FLIP, convergence records, references, comparisons, plots, output files, benchmarks |
 //! | CLI | `main.rs` | clap structs and one short function per command |
 
 #![deny(unsafe_code)]
