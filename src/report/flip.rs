@@ -28,8 +28,8 @@ use std::path::Path;
 /// showing 3840 pixels across (about 67.02).
 pub const DEFAULT_PPD: f32 = 0.7 * (3840.0 / 0.7) * (std::f32::consts::PI / 180.0);
 
-/// The exposures, in stops, at which [`hdr_flip`] evaluates LDR-FLIP: `count` of them, evenly
-/// spaced from `start` to `stop`.
+/// The exposures, in stops, at which [`hdr_flip`] evaluates LDR-FLIP: `count` of them (at least
+/// 2, so both ends are evaluated even when they coincide), evenly spaced from `start` to `stop`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Exposures {
     pub start: f32,
