@@ -49,6 +49,8 @@ enum Command {
     Merge(MergeArgs),
     /// Run several methods with one time budget each against the scene's reference.
     Compare(CompareArgs),
+    /// HDR-FLIP of a test EXR against a reference EXR: print the mean (key=value), write the map.
+    Flip(FlipArgs),
 }
 
 #[derive(Args, Clone)]
@@ -76,7 +78,7 @@ struct RenderArgs {
     #[arg(long, value_name = "WxH")]
     resolution: Option<wisp::scene::camera::Resolution>,
     /// Reference image to measure the error against after every pass (writes
-    /// OUT.convergence.csv and OUT.report.json).
+    /// OUT.convergence.csv and OUT.report.json), and the final image's HDR-FLIP (OUT.flip.png).
     #[arg(long)]
     reference: Option<PathBuf>,
     /// Stop once the relMSE estimated from the even and odd half buffers falls below this.
@@ -336,6 +338,22 @@ struct CompareArgs {
     common: CommonArgs,
 }
 
+#[derive(Args, Clone)]
+struct FlipArgs {
+    /// The reference EXR (it sets the exposure range).
+    reference: PathBuf,
+    /// The EXR to measure against it.
+    test: PathBuf,
+    /// Write the FLIP map: a PNG in the magma colour map, or, for a name ending in .exr, the
+    /// values themselves (in all three channels).
+    #[arg(short, long)]
+    output: Option<PathBuf>,
+    /// Pixels per degree of visual angle (default: FLIP's, a 3840-pixel monitor 0.7 m wide seen
+    /// from 0.7 m).
+    #[arg(long, default_value_t = wisp::report::flip::DEFAULT_PPD)]
+    ppd: f32,
+}
+
 /// One `compare --with` configuration: a method and VPL options of its own.
 #[derive(Parser)]
 #[command(no_binary_name = true, name = "wisp compare --with")]
@@ -563,10 +581,47 @@ fn run_compare(args: CompareArgs) -> Result<()> {
     };
     let summary = wisp::report::compare::compare(&scene, &reference, &config, &out_dir)?;
     say!("{}", wisp::report::compare::markdown(&summary));
+    let maps: Vec<String> = config
+        .methods
+        .iter()
+        .map(|m| wisp::report::compare::flip_map_name(&m.label))
+        .collect();
     say!(
-        "wrote {0}/convergence.png, {0}/convergence.svg, {0}/images.png, {0}/summary.md and {0}/summary.json",
-        out_dir.display()
+        "wrote {0}/convergence.png, {0}/convergence.svg, {0}/images.png, {0}/summary.md, {0}/summary.json and the FLIP maps {0}/{{{1}}}",
+        out_dir.display(),
+        maps.join(",")
     );
+    Ok(())
+}
+
+fn run_flip(args: FlipArgs) -> Result<()> {
+    use wisp::report::flip;
+    if let Some(o) = &args.output {
+        output::check_writable(o, "output")?;
+    }
+    let reference = wisp::film::Image::read_exr(&args.reference)?;
+    let test = wisp::film::Image::read_exr(&args.test)?;
+    let result = flip::hdr_flip(&reference, &test, args.ppd)?;
+    say!("mean_flip={:.6}", result.mean);
+    say!("ppd={}", args.ppd);
+    if let Some(e) = result.exposures {
+        say!("start_exposure={:.6}", e.start);
+        say!("stop_exposure={:.6}", e.stop);
+        say!("exposures={}", e.count);
+    }
+    if let Some(o) = &args.output {
+        if o.extension().is_some_and(|e| e.eq_ignore_ascii_case("exr")) {
+            let map = wisp::film::Image {
+                width: result.width,
+                height: result.height,
+                pixels: result.map.iter().map(|&v| glam::Vec3::splat(v)).collect(),
+            };
+            map.write_exr(o)?;
+        } else {
+            flip::write_map_png(&result, o)?;
+        }
+        say!("wrote={}", o.display());
+    }
     Ok(())
 }
 
@@ -578,6 +633,7 @@ fn main() {
         Some(Command::Bench(args)) => run_bench(args).map(|()| false),
         Some(Command::Merge(args)) => run_merge(args).map(|()| false),
         Some(Command::Compare(args)) => run_compare(args).map(|()| false),
+        Some(Command::Flip(args)) => run_flip(args).map(|()| false),
         None => run_render(DefaultRender::parse_from(["wisp"]).args),
     };
     match result {
