@@ -4,6 +4,7 @@
 //! Every stream is seeded from `(seed, pass, index, purpose)` by a hash (docs/design.md section 2), so
 //! the samples a pixel or light path sees never depend on which thread drew them.
 
+pub mod alias;
 pub mod sobol;
 
 use glam::{Vec2, Vec3};

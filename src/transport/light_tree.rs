@@ -20,6 +20,7 @@
 
 use crate::geometry::{luminance, reflect};
 use crate::material::Material;
+use crate::sampling::alias::{self, AliasSlot};
 use crate::sampling::Rng;
 use crate::transport::estimator::gather::Receiver;
 use crate::transport::vpl_set::VplSet;
@@ -191,9 +192,13 @@ pub struct LightTree {
     groups: Vec<Group>,
     /// The root (its bounds are never read by a descent).
     root: Option<Node>,
-    /// `prefix[i]`: the luminance of the power of the VPLs before `i` (far clusters are drawn
-    /// from by power).
-    prefix: Vec<f64>,
+    /// The cluster level: the first depth whose nodes hold at most [`CLUSTER_MAX`] VPLs, by the
+    /// smallest and largest count there (no other depth has counts in that span); `None` where
+    /// its nodes are leaves.
+    cluster_len: Option<(usize, usize)>,
+    /// An alias table over each cluster-level node's VPLs, by `lum(Phi)`, at those VPLs'
+    /// indices: a far cluster is drawn from by power in one slot read.
+    alias: Vec<AliasSlot>,
     /// VPLs under the root.
     pub len: usize,
 }
@@ -279,17 +284,38 @@ impl LightTree {
             }
         }
         let groups = nodes[1..].par_chunks(ARITY).map(Group::new).collect();
-        let mut prefix = Vec::with_capacity(n + 1);
-        let mut acc = 0.0f64;
-        prefix.push(0.0);
-        for &l in &lum {
-            acc += l as f64;
-            prefix.push(acc);
+        // The cluster level and its alias tables.
+        let level = levels
+            .iter()
+            .find(|l| {
+                ranges[l.start..l.end]
+                    .iter()
+                    .all(|r| r.len() <= CLUSTER_MAX)
+            })
+            .cloned()
+            .unwrap_or(0..1);
+        let lens = level.clone().map(|i| ranges[i].len());
+        let (lo, hi) = (lens.clone().min().unwrap_or(0), lens.max().unwrap_or(0));
+        let cluster_len = (lo > LEAF_SIZE).then_some((lo, hi));
+        let mut alias = vec![AliasSlot::default(); if cluster_len.is_some() { n } else { 0 }];
+        if cluster_len.is_some() {
+            // The level's ranges tile 0..n in order: split the table at their ends.
+            let mut rest: &mut [AliasSlot] = &mut alias;
+            let mut parts = Vec::with_capacity(level.len());
+            for i in level {
+                let (part, tail) = rest.split_at_mut(ranges[i].len());
+                parts.push((part, ranges[i].clone()));
+                rest = tail;
+            }
+            parts
+                .into_par_iter()
+                .for_each(|(part, r)| alias::build(&lum[r], part));
         }
         LightTree {
             groups,
             root: Some(nodes[0].finish()),
-            prefix,
+            cluster_len,
+            alias,
             len: n,
         }
     }
@@ -297,7 +323,7 @@ impl LightTree {
     /// Bytes the tree takes per VPL.
     pub fn bytes_per_vpl(&self) -> f64 {
         let bytes = self.groups.len() * std::mem::size_of::<Group>()
-            + self.prefix.len() * std::mem::size_of::<f64>()
+            + self.alias.len() * std::mem::size_of::<AliasSlot>()
             + std::mem::size_of::<Self>();
         bytes as f64 / self.len.max(1) as f64
     }
@@ -357,59 +383,69 @@ impl LightTree {
             q *= p;
             range = quarter(&range, k);
             at = group.child[k];
-            if is_cluster(at, &range, far, k) {
-                let (i, p) = self.cluster_draw(range, u)?;
+            if self.is_cluster(at, &range, far, k) {
+                let (i, p) = self.cluster_draw(vpls, group.power.as_array()[k], range, u)?;
                 return Some((i, q * p));
             }
         }
     }
 
-    /// One VPL of the far cluster `range` by power, with the uniform number `u`, and its
-    /// probability within the cluster, `lum(Phi_y) / sum lum(Phi)`.
-    fn cluster_draw(&self, range: Range<usize>, u: f64) -> Option<(usize, f64)> {
-        let (lo, hi) = (self.prefix[range.start], self.prefix[range.end]);
-        if !(hi > lo) {
-            return None;
-        }
-        let y = self.cluster_find(&range, lo + u * (hi - lo));
-        Some((y, (self.prefix[y + 1] - self.prefix[y]) / (hi - lo)))
-    }
-
-    /// The VPL of `range` whose share of the prefix sums holds `t`: the first whose end
-    /// exceeds it, else (where rounding put `t` at the end) the last of positive power.
+    /// Whether the child `at` (lane `lane` of its group, over `range`) is drawn from by power
+    /// alone: an internal node of the cluster level, far from `x` (`far`'s bit).
     #[inline]
-    fn cluster_find(&self, range: &Range<usize>, t: f64) -> usize {
-        let ends = &self.prefix[range.start + 1..=range.end];
-        let i = ends.partition_point(|&e| e <= t);
-        if i < range.len() {
-            return range.start + i;
+    fn is_cluster(&self, at: u32, range: &Range<usize>, far: u32, lane: usize) -> bool {
+        match self.cluster_len {
+            Some((lo, hi)) => {
+                at != LEAF && far & (1 << lane) != 0 && (lo..=hi).contains(&range.len())
+            }
+            None => false,
         }
-        let mut y = range.end - 1;
-        while y > range.start && !(self.prefix[y + 1] > self.prefix[y]) {
-            y -= 1;
-        }
-        y
     }
 
-    /// `count` draws from the far cluster `range` (reached with probability `q`) by power,
-    /// systematically: `count lum_y / sum lum` each on average, equal draws merged.
-    fn cluster_split(&self, range: Range<usize>, count: u32, q: f64, u: f64, out: &mut Vec<Drawn>) {
-        let (lo, hi) = (self.prefix[range.start], self.prefix[range.end]);
-        if !(hi > lo) {
-            return;
-        }
+    /// One VPL of the far cluster `range` (of total power `power`) by power, with the uniform
+    /// number `u`, and its probability within the cluster, `lum(Phi_y) / power`.
+    #[inline]
+    fn cluster_draw(
+        &self,
+        vpls: &VplSet,
+        power: f32,
+        range: Range<usize>,
+        u: f64,
+    ) -> Option<(usize, f64)> {
+        let y = range.start + alias::draw(&self.alias[range], u);
+        let p = cluster_probability(vpls, power, y);
+        (p > 0.0).then_some((y, p))
+    }
+
+    /// `count` draws from the far cluster `range` (of total power `power`, reached with
+    /// probability `q`) by power, stratified over the table's slots: `count lum_y / power`
+    /// each on average, equal draws merged.
+    #[allow(clippy::too_many_arguments)]
+    fn cluster_split(
+        &self,
+        vpls: &VplSet,
+        power: f32,
+        range: Range<usize>,
+        count: u32,
+        q: f64,
+        u: f64,
+        out: &mut Vec<Drawn>,
+    ) {
         let first = out.len();
+        let slots = &self.alias[range.clone()];
         for j in 0..count {
-            let t = lo + (j as f64 + u) / count as f64 * (hi - lo);
-            let y = self.cluster_find(&range, t);
-            let merged = out.len() > first;
-            match out.last_mut() {
-                Some(d) if merged && d.index == y => d.count += 1,
-                _ => out.push(Drawn {
+            let y = range.start + alias::draw(slots, (j as f64 + u) / count as f64);
+            if let Some(d) = out[first..].iter_mut().find(|d| d.index == y) {
+                d.count += 1;
+                continue;
+            }
+            let p = cluster_probability(vpls, power, y);
+            if p > 0.0 {
+                out.push(Drawn {
                     index: y,
                     count: 1,
-                    q: q * (self.prefix[y + 1] - self.prefix[y]) / (hi - lo),
-                }),
+                    q: q * p,
+                });
             }
         }
     }
@@ -473,9 +509,9 @@ impl LightTree {
                 if counts[lane] > 0 {
                     let r = quarter(&range, lane);
                     let child = group.child[lane];
-                    if is_cluster(child, &r, far, lane) {
-                        let u = rng.uniform_f64();
-                        self.cluster_split(r, counts[lane], q * p[lane], u, out);
+                    if self.is_cluster(child, &r, far, lane) {
+                        let (u, power) = (rng.uniform_f64(), group.power.as_array()[lane]);
+                        self.cluster_split(vpls, power, r, counts[lane], q * p[lane], u, out);
                     } else {
                         stack.push((child, r, counts[lane], q * p[lane]));
                     }
@@ -508,8 +544,9 @@ impl LightTree {
                     continue;
                 };
                 let r = quarter(&range, k);
-                if is_cluster(group.child[k], &r, far, k) {
-                    if let Some((index, pc)) = self.cluster_draw(r, u) {
+                if self.is_cluster(group.child[k], &r, far, k) {
+                    let power = group.power.as_array()[k];
+                    if let Some((index, pc)) = self.cluster_draw(vpls, power, r, u) {
                         let q = d.q * p * pc;
                         out.push(Drawn { index, count: 1, q });
                     }
@@ -551,24 +588,24 @@ impl LightTree {
             }
             q *= w[k] as f64 / total;
             range = quarter(&range, k);
-            at = self.groups[at as usize].child[k];
-            if is_cluster(at, &range, far, k) {
-                let (lo, hi) = (self.prefix[range.start], self.prefix[range.end]);
-                return if hi > lo {
-                    q * (self.prefix[index + 1] - self.prefix[index]) / (hi - lo)
-                } else {
-                    0.0
-                };
+            let group = &self.groups[at as usize];
+            at = group.child[k];
+            if self.is_cluster(at, &range, far, k) {
+                return q * cluster_probability(vpls, group.power.as_array()[k], index);
             }
         }
     }
 }
 
-/// Whether the child `at` (lane `lane` of its group, over `range`) is drawn from by power
-/// alone: an internal node of at most [`CLUSTER_MAX`] VPLs, far from `x` (`far`'s bit).
+/// The probability of VPL `y` within its far cluster of total power `power`.
 #[inline]
-fn is_cluster(at: u32, range: &Range<usize>, far: u32, lane: usize) -> bool {
-    at != LEAF && far & (1 << lane) != 0 && range.len() <= CLUSTER_MAX
+fn cluster_probability(vpls: &VplSet, power: f32, y: usize) -> f64 {
+    let lum = luminance(vpls.power[y]).max(0.0);
+    if power > 0.0 {
+        lum as f64 / power as f64
+    } else {
+        0.0
+    }
 }
 
 /// The lane of `w` that `u` falls in, by the cumulative weights, its probability, and `u`
@@ -978,10 +1015,10 @@ mod tests {
             (0..ARITY)
                 .map(|k| {
                     let (p, r) = (imp[k] as f64 / total, quarter(&r, k));
-                    if is_cluster(group.child[k], &r, far, k) {
-                        // Drawn from by power: a dead end only without power.
-                        let live = t.prefix[r.end] > t.prefix[r.start];
-                        return if live { 0.0 } else { q * p };
+                    if t.is_cluster(group.child[k], &r, far, k) {
+                        // Drawn from by power: never a dead end (its bound is positive, so
+                        // is its power).
+                        return 0.0;
                     }
                     walk(t, v, x, group.child[k], r, q * p)
                 })
@@ -1066,6 +1103,103 @@ mod tests {
             bins >= 10 && chi2 < limit,
             "chi2 {chi2:.1} over {bins} bins"
         );
+    }
+
+    /// VPLs on two walls of a 10-unit box (flat normals, so that cluster nodes have narrow
+    /// cones), of random power.
+    fn planar_set(n: usize, rng: &mut Rng) -> VplSet {
+        let mut set = VplSet::new(n as u32, VplFields::default());
+        for i in 0..n {
+            let (a, b) = (rng.uniform() * 10.0, rng.uniform() * 10.0);
+            let (p, normal) = if i % 2 == 0 {
+                (Vec3::new(a, 0.0, b), Vec3::Y)
+            } else {
+                (Vec3::new(a, b, 0.0), Vec3::Z)
+            };
+            set.position.push(p);
+            set.normal.push(normal);
+            set.target.push(p);
+            set.power
+                .push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) + 0.01);
+            set.material.push(0);
+            set.bounce.push(1);
+        }
+        set
+    }
+
+    /// Where far clusters are drawn from by power (receivers far from flat walls), the
+    /// probabilities still sum to one with the dead ends, every VPL that can light `x` can be
+    /// drawn, samples report their own probabilities, and stratified draws count `k q_y` on
+    /// average; and the cluster rule was taken.
+    #[test]
+    fn far_clusters_keep_the_probabilities() {
+        let mut rng = Rng::new(7, 0, 0, Purpose::Test);
+        let mut set = planar_set(4000, &mut rng);
+        let tree = LightTree::build(&mut set);
+        let (lo, hi) = tree.cluster_len.expect("a cluster level");
+        assert!(lo > LEAF_SIZE && hi <= CLUSTER_MAX);
+        let mut clustered = 0;
+        for trial in 0..6 {
+            let x = ReceiverBound {
+                p: Vec3::new(5.0, 5.0, 5.0)
+                    + Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 4.0
+                    + Vec3::new(1.0, 1.0, 1.0) * (20.0 + 10.0 * trial as f32),
+                n: -(uniform_sphere(rng.uniform2()) * 0.5 + Vec3::ONE.normalize()).normalize(),
+                lobe: None,
+            };
+            let q: Vec<f64> = (0..set.len())
+                .map(|i| tree.probability(&set, &x, i))
+                .collect();
+            // Power-proportional within a cluster: q / lum equal for VPLs of one node at the
+            // cluster level, where the leaf weights would have told them apart by distance.
+            for start in (0..set.len()).step_by(lo) {
+                let ratio = |i: usize| q[i] / luminance(set.power[i]) as f64;
+                if q[start] > 0.0
+                    && (start + 1..start + 4).all(|i| {
+                        i < set.len() && (ratio(i) - ratio(start)).abs() < 1e-6 * ratio(start)
+                    })
+                {
+                    clustered += 1;
+                }
+            }
+            for (i, &qi) in q.iter().enumerate() {
+                let d = (set.position[i] - x.p).normalize();
+                if x.n.dot(d) > 0.0 && -set.normal[i].dot(d) > 0.0 {
+                    assert!(qi > 0.0, "VPL {i} can light x but is never drawn");
+                }
+            }
+            let total: f64 = q.iter().sum();
+            let empty = dead_end_mass(&tree, &set, &x);
+            assert!((total + empty - 1.0).abs() < 1e-6, "{total} + {empty}");
+            for _ in 0..50 {
+                if let Some((i, p)) = tree.sample(&set, &x, rng.uniform_f64()) {
+                    assert!((p - q[i]).abs() <= 1e-9 * q[i], "{p} vs {}", q[i]);
+                }
+            }
+            let (k, trials) = (16u32, 20_000);
+            let mut sum = vec![0.0f64; set.len()];
+            let mut drawn = Vec::new();
+            for _ in 0..trials {
+                tree.sample_stratified(&set, &x, k, &mut rng, &mut drawn);
+                for d in &drawn {
+                    assert!((d.q - q[d.index]).abs() <= 1e-9 * q[d.index]);
+                    sum[d.index] += d.count as f64;
+                }
+            }
+            // Each VPL drawn often enough to test: its count against k q, within five
+            // Poisson standard errors (stratification only lowers the variance).
+            for (i, &qi) in q.iter().enumerate() {
+                let expected = qi * k as f64 * trials as f64;
+                if expected >= 50.0 {
+                    let got = sum[i];
+                    assert!(
+                        (got - expected).abs() <= 5.0 * expected.sqrt(),
+                        "{i}: {got} vs {expected}"
+                    );
+                }
+            }
+        }
+        assert!(clustered > 0, "no far cluster was drawn from by power");
     }
 
     /// Systematic splitting hands out every draw, never strays more than one from `count p`,
