@@ -822,8 +822,9 @@ def make_scenes():
             z = 20.0 + (559.2 - 40.0) * (j + 0.5) / rows
             lights.append(ceiling_light((round(x, 3), round(z, 3)), side))
     s.add("light", "light", lights)
-    s.render = [("method", '"vpl"'), ("glimit", "30.0"), ("compensate", "true"),
-                ("time", "10.0")]
+    # The path tracer measured best here at 6 and 30 s, ahead of the compensated VPL sum and of
+    # the light tree over VPLs (README, "Light tree").
+    s.render = [("method", '"pt"'), ("time", "10.0")]
     scenes.append(s)
 
     s = Scene("cornell-empty",

@@ -121,8 +121,11 @@ pub struct Counters {
     pub nonfinite: u64,
     /// Internal guards that fired.
     pub guards: Guards,
-    /// VPLs shot, over all passes.
+    /// VPLs shot (kept, where resampling thins them), over all passes.
     pub vpls: u64,
+    /// Light paths those VPLs came from (per pass, the allocation's count), over all passes.
+    #[serde(default)]
+    pub light_paths: u64,
     /// Shading points that gathered with a denominator, and the sums of `D` and of the escaped
     /// share over them.
     pub gather_points: u64,
@@ -150,6 +153,7 @@ impl AddAssign for Counters {
         self.nonfinite += o.nonfinite;
         self.guards += o.guards;
         self.vpls += o.vpls;
+        self.light_paths += o.light_paths;
         self.gather_points += o.gather_points;
         self.density_sum += o.density_sum;
         self.escaped_sum += o.escaped_sum;

@@ -744,3 +744,22 @@ fn flip_prints_the_mean_and_writes_the_map_and_refuses_images_of_two_sizes() {
     assert!(String::from_utf8_lossy(&bad.stderr).contains("one size"));
     assert!(!dir.path().join("bad.png").exists());
 }
+
+/// Without `--quiet`, a render long enough to show the progress bar still writes nothing but
+/// plain lines where stderr is not a terminal (here a pipe): no carriage returns, no escape
+/// sequences, nothing a log would garble.
+#[test]
+fn progress_stays_out_of_logs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = wisp(
+        dir.path(),
+        &["render", "--time", "1.5", "--resolution", "48x48"],
+    );
+    assert!(out.status.success());
+    for stream in [&out.stdout, &out.stderr] {
+        let text = String::from_utf8_lossy(stream);
+        assert!(!text.contains('\r') && !text.contains('\u{1b}'), "{text:?}");
+    }
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("wrote cornell-box.exr"), "{stdout}");
+}

@@ -499,3 +499,30 @@ fn material_guards_count_what_they_drop() {
     println!("{samples} finite samples, guards {guards:?}");
     assert!(samples > 500);
 }
+
+/// The warning that light misses the scene compares the VPLs with the light paths the passes
+/// actually shot: where the automatic allocation shoots far fewer than `light_paths`, a lit
+/// scene does not set it off (it did on the Cornell box at 16 x 16), while `light-away` still
+/// does.
+#[test]
+fn the_missed_light_warning_counts_the_light_paths_shot() {
+    let has_warning = |out: &RenderOutput| {
+        out.stats
+            .warnings
+            .iter()
+            .any(|w| w.contains("VPLs per pass"))
+    };
+    let config = RenderConfig {
+        auto_allocate: true,
+        ..Run::new(Method::Vpl, 4, 16384).config()
+    };
+    let lit = render(&cornell(16), &config).unwrap();
+    assert!(
+        lit.stats.vpls_per_pass < 0.1 * 16384.0,
+        "the allocation shot {} VPLs per pass: the case is not exercised",
+        lit.stats.vpls_per_pass
+    );
+    assert!(!has_warning(&lit), "{:?}", lit.stats.warnings);
+    let away = render(&stiff("light-away", 16), &config).unwrap();
+    assert!(has_warning(&away), "{:?}", away.stats.warnings);
+}

@@ -1,6 +1,8 @@
-//! A progress bar that appears only once a render has run for a second. Without a time budget
-//! it counts passes; with one it shows the share done, the larger of the time used and the
-//! passes done, since whichever runs out first ends the render.
+//! A progress bar that appears only once a render has run for a second, on a terminal only
+//! (indicatif draws nothing where stderr is a file or a pipe, so logs stay clean). Without a
+//! time budget it counts passes; with one it shows the share done, the larger of the time used
+//! and the passes done, since whichever runs out first ends the render, and the seconds left.
+//! Its message gives the passes done and the running error estimate.
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -25,6 +27,17 @@ pub fn describe(
     format!("{done} passes ({per_pass} per pass, {how}), {detail}")
 }
 
+/// The seconds of a budget of `budget` left after `elapsed` ("0 s left" once it is spent: the
+/// render ends with the pass under way).
+pub fn time_left(elapsed: f64, budget: f64) -> String {
+    let left = (budget - elapsed).max(0.0);
+    if left >= 10.0 {
+        format!("{left:.0} s left")
+    } else {
+        format!("{left:.1} s left")
+    }
+}
+
 /// Progress of a render.
 pub struct Progress {
     bar: Option<ProgressBar>,
@@ -42,7 +55,7 @@ impl Progress {
             let (len, template) = match time {
                 Some(_) => (
                     PER_MILLE,
-                    "{bar:40} {percent}% of the budget, {elapsed} elapsed {msg}",
+                    "{bar:40} {percent}% of the budget, {elapsed} elapsed, {prefix} {msg}",
                 ),
                 None => (
                     passes,
@@ -75,6 +88,7 @@ impl Progress {
                 Some(t) => {
                     let share = (elapsed / t).max(done as f64 / self.passes as f64);
                     bar.set_position((share.min(1.0) * PER_MILLE as f64) as u64);
+                    bar.set_prefix(time_left(elapsed, t));
                 }
                 None => bar.inc(1),
             }
@@ -93,5 +107,17 @@ impl Progress {
         if let Some(bar) = &self.bar {
             bar.finish_and_clear();
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::time_left;
+
+    #[test]
+    fn time_left_counts_down_to_zero() {
+        assert_eq!(time_left(2.5, 30.0), "28 s left");
+        assert_eq!(time_left(25.25, 30.0), "4.8 s left");
+        assert_eq!(time_left(31.0, 30.0), "0.0 s left");
     }
 }

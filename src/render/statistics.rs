@@ -318,14 +318,16 @@ fn warnings(f: &Finished, vpls_per_pass: f64) -> Vec<String> {
         }
     }
     // Fewer VPLs than light paths: most light paths never reach the scene (a light far larger
-    // than the scene, or one facing away from it).
-    if config.method.uses_vpls() && f.has_lights && vpls_per_pass < 0.1 * config.light_paths as f64
-    {
+    // than the scene, or one facing away from it). Against the light paths the passes shot,
+    // which the automatic allocation may set below `--light-paths`.
+    let passes = f.accumulator.passes().max(1) as f64;
+    let light_paths = f.counters.light_paths as f64 / passes;
+    if config.method.uses_vpls() && f.has_lights && vpls_per_pass < 0.1 * light_paths {
         out.push(format!(
-            "{}: only {:.1} VPLs per pass of {} light paths: most of the light never \
+            "{}: only {:.1} VPLs per pass of {:.0} light paths: most of the light never \
              reaches the scene, so the VPL methods have little to gather; pt does not \
              depend on it",
-            scene.name, vpls_per_pass, config.light_paths
+            scene.name, vpls_per_pass, light_paths
         ));
     }
     out

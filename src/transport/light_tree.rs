@@ -216,6 +216,13 @@ pub struct Drawn {
 /// draws it carries and the probability of reaching it.
 type Pending = (u32, Range<usize>, u32, f64);
 
+/// Where one level of a lone draw leaves it.
+enum Step {
+    /// At its VPL and probability, or `None` at a dead end.
+    Done(Option<(usize, f64)>),
+    Next(Single),
+}
+
 /// A draw descending alone: its node, range, probability so far and uniform number.
 #[derive(Clone, Copy)]
 struct Single {
@@ -355,39 +362,47 @@ impl LightTree {
     /// `vpls` (as sorted by [`LightTree::build`]) and its probability `q_y(x)`. `None` where
     /// the descent ends at a node none of whose children (or VPLs) can light `x`.
     pub fn sample(&self, vpls: &VplSet, x: &ReceiverBound, u: f64) -> Option<(usize, f64)> {
-        let root = if self.groups.is_empty() { LEAF } else { 0 };
-        self.descend(vpls, x, (root, 0..self.len, 1, 1.0), u)
-    }
-
-    /// One draw from the node `at` (reached with probability `q`) down, `u` reused level by
-    /// level: at each node it picks the child its share falls in, then is stretched over that
-    /// share.
-    #[inline]
-    fn descend(
-        &self,
-        vpls: &VplSet,
-        x: &ReceiverBound,
-        (mut at, mut range, _, mut q): Pending,
-        mut u: f64,
-    ) -> Option<(usize, f64)> {
+        let mut draw = Single {
+            at: if self.groups.is_empty() { LEAF } else { 0 },
+            start: 0,
+            len: self.len,
+            q: 1.0,
+            u,
+        };
         loop {
-            if at == LEAF {
-                let w = leaf_weights(vpls, range.clone(), x);
-                let (k, p, _) = choose(&w, u)?;
-                return Some((range.start + k, q * p));
-            }
-            let group = &self.groups[at as usize];
-            let (w, far) = x.bound(group);
-            let (k, p, next) = choose(&w, u)?;
-            u = next;
-            q *= p;
-            range = quarter(&range, k);
-            at = group.child[k];
-            if self.is_cluster(at, &range, far, k) {
-                let (i, p) = self.cluster_draw(vpls, group.power.as_array()[k], range, u)?;
-                return Some((i, q * p));
+            match self.step(vpls, x, draw) {
+                Step::Done(found) => return found,
+                Step::Next(next) => draw = next,
             }
         }
+    }
+
+    /// One level of a lone draw: `u` picks the child its share falls in, then is stretched
+    /// over that share for the next level. Ends in a leaf, in a far cluster or at a dead end.
+    #[inline]
+    fn step(&self, vpls: &VplSet, x: &ReceiverBound, d: Single) -> Step {
+        let range = d.start..d.start + d.len;
+        if d.at == LEAF {
+            let w = leaf_weights(vpls, range.clone(), x);
+            return Step::Done(choose(&w, d.u).map(|(k, p, _)| (range.start + k, d.q * p)));
+        }
+        let group = &self.groups[d.at as usize];
+        let (w, far) = x.bound(group);
+        let Some((k, p, u)) = choose(&w, d.u) else {
+            return Step::Done(None);
+        };
+        let (r, q) = (quarter(&range, k), d.q * p);
+        if self.is_cluster(group.child[k], &r, far, k) {
+            let found = self.cluster_draw(vpls, group.power.as_array()[k], r, u);
+            return Step::Done(found.map(|(i, pc)| (i, q * pc)));
+        }
+        Step::Next(Single {
+            at: group.child[k],
+            start: r.start,
+            len: r.len(),
+            q,
+            u,
+        })
     }
 
     /// Whether the child `at` (lane `lane` of its group, over `range`) is drawn from by power
@@ -518,49 +533,23 @@ impl LightTree {
                 }
             }
         }
-        // The single draws a level at a time, all of them: their node loads are independent,
+        // The lone draws a level at a time, all of them: their node loads are independent,
         // so the misses of one overlap the arithmetic of the others.
         while !singles.is_empty() {
             let mut i = 0;
             while i < singles.len() {
-                let d = singles[i];
-                let range = d.start..d.start + d.len;
-                if d.at == LEAF {
-                    let w = leaf_weights(vpls, range.clone(), x);
-                    if let Some((k, p, _)) = choose(&w, d.u) {
-                        out.push(Drawn {
-                            index: range.start + k,
-                            count: 1,
-                            q: d.q * p,
-                        });
+                match self.step(vpls, x, singles[i]) {
+                    Step::Next(next) => {
+                        singles[i] = next;
+                        i += 1;
                     }
-                    singles.swap_remove(i);
-                    continue;
-                }
-                let group = &self.groups[d.at as usize];
-                let (w, far) = x.bound(group);
-                let Some((k, p, u)) = choose(&w, d.u) else {
-                    singles.swap_remove(i);
-                    continue;
-                };
-                let r = quarter(&range, k);
-                if self.is_cluster(group.child[k], &r, far, k) {
-                    let power = group.power.as_array()[k];
-                    if let Some((index, pc)) = self.cluster_draw(vpls, power, r, u) {
-                        let q = d.q * p * pc;
-                        out.push(Drawn { index, count: 1, q });
+                    Step::Done(found) => {
+                        if let Some((index, q)) = found {
+                            out.push(Drawn { index, count: 1, q });
+                        }
+                        singles.swap_remove(i);
                     }
-                    singles.swap_remove(i);
-                    continue;
                 }
-                singles[i] = Single {
-                    at: group.child[k],
-                    start: r.start,
-                    len: r.len(),
-                    q: d.q * p,
-                    u,
-                };
-                i += 1;
             }
         }
     }

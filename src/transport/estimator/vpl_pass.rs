@@ -167,6 +167,7 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
             self.resample(ctx, &mut vpls, oversample, spec, counters);
         }
         counters.vpls += vpls.len() as u64;
+        counters.light_paths += spec.light_paths as u64;
         counters.seconds_shoot += t.elapsed().as_secs_f64();
         self.weighting.prepare(ctx, &mut vpls, seed, pass, counters);
         let coverage = match self.weighting.walk_model(&vpls) {
