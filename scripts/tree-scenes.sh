@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The light tree with a million VPLs per pass on the dense scenes of issue 13, for the README's
-# "Light tree": for each scene, the default render against --gather tree with about 1M VPLs per
-# pass (K = 32 draws per camera sample), each for SECONDS (default 30): passes, seconds per
-# pass, VPLs per pass and relMSE against the scene's reference. One seed, one run.
+# "Light tree": for each scene, its default render, the compensated VPL sum (full sum, the
+# allocation's light paths) and the same through the tree with about 1M VPLs per pass (K = 32
+# draws per camera sample), each for SECONDS (default 30): passes, seconds per pass, VPLs per
+# pass and relMSE against the scene's reference. One seed, one run.
 #   scripts/tree-scenes.sh [SECONDS] [SCENE...]   (about 2 minutes at 30 s)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -17,7 +18,8 @@ echo "| scene | configuration | passes | s per pass | VPLs per pass | relMSE |"
 echo "| --- | --- | ---: | ---: | ---: | ---: |"
 for name in "${scenes[@]}"; do
   scene=scenes/$name
-  for args in "" "--gather tree --light-paths 530000"; do
+  vpl="--method vpl --glimit 30 --compensate"
+  for args in "" "$vpl" "$vpl --gather tree --light-paths 530000"; do
     # shellcheck disable=SC2086
     out=$("$wisp" render "$scene" $args --time "$seconds" --seed 1 --quiet \
           --reference "$scene/reference.exr" --stats "$work/s.json" -o "$work/o.exr" 2>&1)
