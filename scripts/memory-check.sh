@@ -31,7 +31,8 @@ case_ cornell-box --method wis-path --light-paths 1000000 --passes 1 --resolutio
 case_ cornell-box --method vpl --light-paths 200000 --oversample 8 --passes 1 --resolution 4x4
 case_ cornell-box --method pt --resolution 1024x1024 --samples-per-pass 1 --passes 2
 case_ cornell-sphere-1m --method vpl --light-paths 300000 --passes 1 --resolution 4x4
-for args in "--light-paths 200000000 --max-memory 8G" "--light-paths 2000000000"; do
+for args in "--light-paths 200000000 --max-memory 8G" "--light-paths 200000000 --max-memory 8G --gather all" \
+    "--light-paths 2000000000"; do
   # shellcheck disable=SC2086
   "$wisp" render --method vpl --passes 1 $args -o "$work/x.exr" 2>&1 | sed "s/^/$args: /" || true
 done
