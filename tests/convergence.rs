@@ -196,6 +196,12 @@ fn compare_writes_plot_images_and_a_summary_that_tells_bias_apart() {
     assert!(summary.rows.iter().all(|r| r.flip > 0.0 && r.flip < 1.0));
     let md = std::fs::read_to_string(dir.path().join("summary.md")).unwrap();
     assert!(md.contains("HDR-FLIP"), "{md}");
+    // The page inlines the three images, two error maps, two FLIP maps and the plot, and
+    // carries a button and a table row per picture and method.
+    let page = std::fs::read_to_string(dir.path().join("index.html")).unwrap();
+    assert_eq!(page.matches("data:image/png;base64,").count(), 8);
+    assert_eq!(page.matches("class=\"pick\"").count(), 3);
+    assert_eq!(page.matches("<tr>").count(), 3);
     // Unbiased: averaging seeds removes most of the error. Biased (unnormalised full-path WIS
     // on an open scene, +37%): it does not.
     let share = |r: &Row| r.bias_estimate.unwrap() / r.relmse_of_mean;

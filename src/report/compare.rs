@@ -7,9 +7,10 @@
 //! reference as seeds are added).
 
 use super::convergence::Recorder;
-use super::flip::{hdr_flip, write_map_png, FlipResult, DEFAULT_PPD};
+use super::flip::{hdr_flip, map_image, write_map_png, FlipResult, DEFAULT_PPD};
 use super::metrics::errors;
-use super::montage::montage;
+use super::montage::{montage, relative_error_map, tone_map};
+use super::page::{comparison_page, PageEntry};
 use super::plot::{plot_relmse, Curve};
 use crate::film::{write_atomically, Image};
 use crate::options::{Method, VplOptions};
@@ -227,6 +228,7 @@ pub fn compare(
         target_relmse: target,
         rows,
     };
+    write_page(dir, &summary, reference, &runs)?;
     let md = markdown(&summary);
     write_atomically(&dir.join("summary.md"), |tmp| Ok(std::fs::write(tmp, &md)?))?;
     let json = serde_json::to_string_pretty(&summary)?;
@@ -292,33 +294,100 @@ fn interpolate(curve: &[(f64, f64)], t: f64) -> f64 {
         .map_or(curve[0].1, |p| p.1)
 }
 
+/// Writes the comparison page, `index.html` (beside the plot, which it inlines).
+fn write_page(
+    dir: &Path,
+    summary: &Summary,
+    reference: &Image,
+    runs: &[(&str, Vec<SeedRun>)],
+) -> Result<()> {
+    let mut entries = vec![PageEntry {
+        label: "reference".into(),
+        image: tone_map(reference, 0.0),
+        error: None,
+        flip: None,
+    }];
+    for (method, per_seed) in runs {
+        let first = &per_seed[0];
+        entries.push(PageEntry {
+            label: method.to_string(),
+            image: tone_map(&first.image, 0.0),
+            error: Some(relative_error_map(&first.image, reference, 1.0)),
+            flip: Some(map_image(&first.flip)),
+        });
+    }
+    let plot = std::fs::read(dir.join("convergence.png")).ok();
+    let rows = table_rows(summary);
+    let page = comparison_page(
+        &heading(summary),
+        &entries,
+        plot.as_deref(),
+        &COLUMNS,
+        &rows,
+    )?;
+    write_atomically(&dir.join("index.html"), |tmp| {
+        Ok(std::fs::write(tmp, &page)?)
+    })
+}
+
+/// The summary table's column names.
+const COLUMNS: [&str; 8] = [
+    "method",
+    "relMSE at budget (min-max)",
+    "passes",
+    "time to target",
+    "spikes",
+    "HDR-FLIP",
+    "relMSE of seed mean",
+    "bias^2 estimate",
+];
+
+/// The summary table's rows, one per method, as text cells under [`COLUMNS`].
+fn table_rows(s: &Summary) -> Vec<Vec<String>> {
+    s.rows
+        .iter()
+        .map(|r| {
+            let reach = r
+                .seconds_to_target
+                .map_or("not reached".into(), |t| format!("{t:.2} s"));
+            let bias = r
+                .bias_estimate
+                .map_or("needs 2+ seeds".into(), |b| format!("{b:.2e}"));
+            vec![
+                r.method.clone(),
+                format!(
+                    "{:.2e} ({:.2e}-{:.2e})",
+                    r.relmse, r.relmse_min, r.relmse_max
+                ),
+                format!("{:.0}", r.passes),
+                reach,
+                format!("{:.1e}", r.spikes),
+                format!("{:.4}", r.flip),
+                format!("{:.2e}", r.relmse_of_mean),
+                bias,
+            ]
+        })
+        .collect()
+}
+
+/// The summary's heading line.
+fn heading(s: &Summary) -> String {
+    format!(
+        "{}, {} s per method, target relMSE {:.2e}",
+        s.scene, s.seconds, s.target_relmse
+    )
+}
+
 /// The summary as a Markdown table.
 pub fn markdown(s: &Summary) -> String {
     let mut out = format!(
-        "{}, {} s per method, target relMSE {:.2e}\n\n| method | relMSE at budget (min-max) | passes | time to target | spikes | HDR-FLIP | relMSE of seed mean | bias^2 estimate |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n",
-        s.scene, s.seconds, s.target_relmse
+        "{}\n\n| {} |\n|{}\n",
+        heading(s),
+        COLUMNS.join(" | "),
+        " --- |".to_string() + &" ---: |".repeat(COLUMNS.len() - 1)
     );
-    for r in &s.rows {
-        let reach = r
-            .seconds_to_target
-            .map_or("not reached".into(), |t| format!("{t:.2} s"));
-        let bias = r
-            .bias_estimate
-            .map_or("needs 2+ seeds".into(), |b| format!("{b:.2e}"));
-        let _ = writeln!(
-            out,
-            "| {} | {:.2e} ({:.2e}-{:.2e}) | {:.0} | {} | {:.1e} | {:.4} | {:.2e} | {} |",
-            r.method,
-            r.relmse,
-            r.relmse_min,
-            r.relmse_max,
-            r.passes,
-            reach,
-            r.spikes,
-            r.flip,
-            r.relmse_of_mean,
-            bias
-        );
+    for row in table_rows(s) {
+        let _ = writeln!(out, "| {} |", row.join(" | "));
     }
     out
 }

@@ -601,13 +601,18 @@ pub fn magma(value: f32) -> [u8; 3] {
 
 /// Writes the FLIP map of `result` as a PNG in [`magma`] colours (atomically).
 pub fn write_map_png(result: &FlipResult, path: &Path) -> Result<()> {
-    let (w, h) = (result.width, result.height);
-    let img = image::RgbImage::from_fn(w, h, |x, y| {
-        image::Rgb(magma(result.map[(y * w + x) as usize]))
-    });
+    let img = map_image(result);
     write_atomically(path, |tmp| {
         img.save_with_format(tmp, image::ImageFormat::Png)
             .map_err(|e| anyhow!("{e}"))
+    })
+}
+
+/// The FLIP map in magma colours.
+pub fn map_image(result: &FlipResult) -> image::RgbImage {
+    let (w, h) = (result.width, result.height);
+    image::RgbImage::from_fn(w, h, |x, y| {
+        image::Rgb(magma(result.map[(y * w + x) as usize]))
     })
 }
 

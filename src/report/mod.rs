@@ -26,6 +26,7 @@ pub mod flip;
 pub mod metrics;
 pub mod montage;
 pub mod output;
+pub mod page;
 pub mod plot;
 pub mod reference;
 

@@ -84,7 +84,7 @@ pub fn relative_error_map(image: &Image, reference: &Image, max: f32) -> Image8 
 }
 
 /// The image scaled by `2^exposure` and encoded as 8-bit sRGB.
-fn tone_map(image: &Image, exposure: f32) -> Image8 {
+pub fn tone_map(image: &Image, exposure: f32) -> Image8 {
     let scale = exposure.exp2();
     Image8::from_fn(image.width, image.height, |x, y| {
         let p = image.get(x, y) * scale;
