@@ -925,16 +925,21 @@ mod tests {
         let mut set = VplSet::new(n as u32, VplFields::default());
         for _ in 0..n {
             let p = Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 10.0;
-            set.position.push(p);
             let normal = uniform_sphere(rng.uniform2());
-            set.normal.push(normal);
-            set.target.push(p);
-            set.power
-                .push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) + 0.01);
-            set.material.push(0);
-            set.bounce.push(1);
+            push_vpl(&mut set, p, normal, rng);
         }
         set
+    }
+
+    /// Appends a VPL at `p` with `normal` and a random power.
+    fn push_vpl(set: &mut VplSet, p: Vec3, normal: Vec3, rng: &mut Rng) {
+        set.position.push(p);
+        set.normal.push(normal);
+        set.target.push(p);
+        set.power
+            .push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) + 0.01);
+        set.material.push(0);
+        set.bounce.push(1);
     }
 
     fn random_receiver(rng: &mut Rng) -> ReceiverBound {
@@ -1105,13 +1110,7 @@ mod tests {
             } else {
                 (Vec3::new(a, b, 0.0), Vec3::Z)
             };
-            set.position.push(p);
-            set.normal.push(normal);
-            set.target.push(p);
-            set.power
-                .push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) + 0.01);
-            set.material.push(0);
-            set.bounce.push(1);
+            push_vpl(&mut set, p, normal, rng);
         }
         set
     }
