@@ -7,8 +7,10 @@
 //! down to leaves of at most [`LEAF_SIZE`]. The ranges follow from the VPL count alone, so
 //! nodes store none; the four children of a node are adjacent (breadth-first order), so a level
 //! of a descent reads one run of memory. Each node keeps its bounding box, a cone bounding its
-//! VPLs' normals and their total power (luminance). A sample descends from the root, choosing a
-//! child with probability proportional to an importance bound at the shading point `x`,
+//! VPLs' normals and their total power (luminance), the four children of a node stored field by
+//! field so that one pass of 4-lane arithmetic bounds them all. A sample descends from the
+//! root, choosing a child with probability proportional to an importance bound at the shading
+//! point `x`,
 //!
 //! `I(node, x) = Phi * cos_x^bound * cos_y^bound * f_x^bound / max(d^2, r^2)`,
 //!
@@ -16,7 +18,8 @@
 //! probability proportional to its own `lum(Phi) cos_x cos_y f_x / d^2`. The cosine and lobe
 //! bounds hold for every point of the box, so a node's importance is 0 only where none of its
 //! VPLs can light `x`: `q_y(x) > 0` wherever `c_y(x) > 0`, and `c_y / q_y` is unbiased for the sum
-//! over all VPLs.
+//! over all VPLs. The `K` draws of a shading point share one stratified descent, and a node far
+//! from `x` at the cluster level is drawn from by power through an alias table (design doc 13).
 
 use crate::geometry::{luminance, reflect};
 use crate::material::Material;
