@@ -16,7 +16,7 @@ use wisp::render::Resume;
 use wisp::render::{render_observed, RenderConfig};
 use wisp::report::convergence::Recorder;
 use wisp::report::output::{self, RenderFiles};
-use wisp::scene::{builtin_cornell_box, load_scene, RenderDefaults, Scene};
+use wisp::scene::{builtin_cornell_box, load_scene_with, RenderDefaults, Scene};
 
 /// Prints a line to stdout, ignoring a closed pipe (`wisp render | head` must not panic).
 macro_rules! say {
@@ -51,6 +51,20 @@ enum Command {
     Compare(CompareArgs),
     /// HDR-FLIP of a test EXR against a reference EXR: print the mean (key=value), write the map.
     Flip(FlipArgs),
+    /// Write a scene (TOML or Mitsuba XML) as a Mitsuba 3 scene: DIR/scene.xml and its meshes.
+    Export(ExportArgs),
+}
+
+#[derive(Args, Clone)]
+struct ExportArgs {
+    /// A scene directory, its scene.toml, or a Mitsuba XML file.
+    scene: PathBuf,
+    /// The directory to write scene.xml and meshes/ into (created if missing).
+    #[arg(long, value_name = "DIR")]
+    mitsuba: PathBuf,
+    /// Read a Mitsuba scene's unsupported parts approximately (with a warning for each).
+    #[arg(long)]
+    approximate: bool,
 }
 
 #[derive(Args, Clone)]
@@ -136,6 +150,10 @@ struct CommonArgs {
     /// Do not show a progress bar.
     #[arg(long)]
     quiet: bool,
+    /// Mitsuba XML scenes: substitute what wisp cannot render exactly (a warning says what)
+    /// instead of refusing the scene.
+    #[arg(long)]
+    approximate: bool,
 }
 
 impl CommonArgs {
@@ -382,9 +400,32 @@ struct DefaultRender {
     args: RenderArgs,
 }
 
-/// The scene at `path`, or the built-in Cornell box.
-fn load(path: Option<&Path>) -> Result<Scene> {
-    path.map_or_else(builtin_cornell_box, load_scene)
+/// The scene at `path`, or the built-in Cornell box; prints the approximations made.
+fn load(path: Option<&Path>, approximate: bool) -> Result<Scene> {
+    let Some(path) = path else {
+        return builtin_cornell_box();
+    };
+    let (scene, warnings) = load_scene_with(path, approximate)?;
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(scene)
+}
+
+fn run_export(args: ExportArgs) -> Result<()> {
+    wisp::scene::export::check_export_dir(&args.mitsuba)?;
+    let scene = load(Some(&args.scene), args.approximate)?;
+    let (written, warnings) = wisp::scene::export::export_mitsuba(&scene, &args.mitsuba)?;
+    for w in warnings {
+        eprintln!("warning: {w}");
+    }
+    say!(
+        "wrote {} ({} meshes, {} triangles)",
+        args.mitsuba.join("scene.xml").display(),
+        written.len() - 1,
+        scene.triangle_count()
+    );
+    Ok(())
 }
 
 /// Exit status of a render ended by SIGINT or SIGTERM (after writing the passes done, if any).
@@ -420,7 +461,7 @@ fn run_render(args: RenderArgs) -> Result<bool> {
     let writing = Arc::new(AtomicBool::new(false));
     install_interrupt_handler(stop.clone(), writing.clone());
     let t_load = Instant::now();
-    let mut scene = load(args.scene.as_deref())?;
+    let mut scene = load(args.scene.as_deref(), args.common.approximate)?;
     if let Some(r) = args.resolution {
         scene.camera =
             (scene.camera.with_resolution(r.width, r.height)).map_err(anyhow::Error::msg)?;
@@ -515,7 +556,7 @@ fn run_render(args: RenderArgs) -> Result<bool> {
 }
 
 fn run_reference(args: ReferenceArgs) -> Result<()> {
-    let scene = load_scene(&args.scene)?;
+    let scene = load(Some(&args.scene), args.common.approximate)?;
     let config = RenderConfig {
         method: args.method,
         passes: args.passes,
@@ -533,7 +574,7 @@ fn run_reference(args: ReferenceArgs) -> Result<()> {
 }
 
 fn run_bench(args: BenchArgs) -> Result<()> {
-    let scene = load(args.scene.as_deref())?;
+    let scene = load(args.scene.as_deref(), false)?;
     let config = wisp::report::bench::BenchConfig {
         light_paths: args.light_paths,
         threads: args.threads,
@@ -556,7 +597,7 @@ fn run_merge(args: MergeArgs) -> Result<()> {
 }
 
 fn run_compare(args: CompareArgs) -> Result<()> {
-    let scene = load_scene(&args.scene)?;
+    let scene = load(Some(&args.scene), args.common.approximate)?;
     let reference =
         wisp::report::reference::of_scene(&args.scene, args.reference.as_deref(), &scene)?;
     let out_dir = args
@@ -634,6 +675,7 @@ fn main() {
         Some(Command::Merge(args)) => run_merge(args).map(|()| false),
         Some(Command::Compare(args)) => run_compare(args).map(|()| false),
         Some(Command::Flip(args)) => run_flip(args).map(|()| false),
+        Some(Command::Export(args)) => run_export(args).map(|()| false),
         None => run_render(DefaultRender::parse_from(["wisp"]).args),
     };
     match result {

@@ -119,6 +119,59 @@ impl Camera {
         })
     }
 
+    /// A camera from its frame as given (a Mitsuba `to_world`): `forward`, `right` and `up`
+    /// must be orthonormal and right-handed (`right = forward x up`) within `1e-5`; they are
+    /// kept bit for bit, so that a camera written out exactly is read back exactly.
+    pub fn from_frame(
+        position: Vec3,
+        forward: Vec3,
+        right: Vec3,
+        up: Vec3,
+        fov_degrees: f32,
+        width: u32,
+        height: u32,
+    ) -> Result<Camera, String> {
+        const TOL: f32 = 1e-5;
+        let unit = |v: Vec3| (v.length() - 1.0).abs() <= TOL;
+        if !(position.is_finite() && unit(forward) && unit(right) && unit(up)) {
+            return Err(format!(
+                "the camera's axes must be unit vectors (no scale), got lengths {} {} {}",
+                right.length(),
+                up.length(),
+                forward.length()
+            ));
+        }
+        let skew = forward
+            .dot(right)
+            .abs()
+            .max(forward.dot(up).abs())
+            .max(right.dot(up).abs());
+        if skew > TOL {
+            return Err(format!(
+                "the camera's axes must be orthogonal (no shear), got cosines up to {skew}"
+            ));
+        }
+        if (forward.cross(up) - right).length() > 10.0 * TOL {
+            return Err("the camera's frame is mirrored (its determinant is negative)".into());
+        }
+        if !(fov_degrees > 0.0 && fov_degrees < 180.0) {
+            return Err(format!(
+                "camera fov must be in (0, 180) degrees, got {fov_degrees}"
+            ));
+        }
+        check_resolution(width, height)?;
+        Ok(Camera {
+            position,
+            forward,
+            right,
+            up,
+            fov_degrees,
+            width,
+            height,
+            tan_half: (0.5 * fov_degrees.to_radians()).tan(),
+        })
+    }
+
     /// The same camera with another raster (tests and previews render at lower resolution;
     /// the image mean, an integral over the image plane, does not depend on it).
     pub fn with_resolution(&self, width: u32, height: u32) -> Result<Camera, String> {

@@ -100,8 +100,27 @@ pub fn builtin_cornell_box() -> Result<Scene> {
     load_with("cornell-box", &EmbeddedFiles(BUILTIN_CORNELL))
 }
 
-/// Loads a scene from its directory or its `scene.toml`.
+/// Loads a scene from its directory or its `scene.toml`, or a Mitsuba 3 XML scene (a `.xml`
+/// file, or a directory with a `scene.xml` and no `scene.toml`), refusing what it cannot
+/// render exactly.
 pub fn load_scene(path: &Path) -> Result<Scene> {
+    load_scene_with(path, false).map(|(scene, _)| scene)
+}
+
+/// As [`load_scene`]; with `approximate`, a Mitsuba scene's unsupported parts are substituted
+/// (the returned warnings say how) instead of refused.
+pub fn load_scene_with(path: &Path, approximate: bool) -> Result<(Scene, Vec<String>)> {
+    let is_xml = |p: &Path| p.extension().is_some_and(|e| e.eq_ignore_ascii_case("xml"));
+    if is_xml(path) {
+        return super::mitsuba::load_xml(path, approximate);
+    }
+    if path.is_dir() && !path.join("scene.toml").exists() && path.join("scene.xml").is_file() {
+        return super::mitsuba::load_xml(&path.join("scene.xml"), approximate);
+    }
+    load_toml(path).map(|scene| (scene, Vec::new()))
+}
+
+fn load_toml(path: &Path) -> Result<Scene> {
     let toml_path = if path.is_dir() {
         path.join("scene.toml")
     } else {
@@ -213,7 +232,7 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
 }
 
 /// Refuses a scene whose bounding box diagonal overflows f32 (clamping and ray offsets use it).
-fn check_extent(scene: &Scene, label: &str) -> Result<()> {
+pub(crate) fn check_extent(scene: &Scene, label: &str) -> Result<()> {
     if !(scene.bounds_max - scene.bounds_min).length().is_finite() {
         bail!(
             "{label}: the scene's extent overflows f32 (bounding box {} to {})",
@@ -266,7 +285,7 @@ fn check_render_defaults(r: &RenderDefaults, label: &str) -> Result<()> {
 }
 
 /// Checks the numbers of every `v` and `f` line, so that errors carry line numbers.
-fn check_obj_lines(text: &str, label: &str) -> Result<()> {
+pub(crate) fn check_obj_lines(text: &str, label: &str) -> Result<()> {
     // Face indices are checked against the file's positions, texture coordinates and normals
     // (relative ones against those before the face), so that errors carry lines, and because
     // tobj's own range checks overflow on indices near i64::MAX (a panic where overflow is

@@ -4,13 +4,16 @@
 //! and barycentrics, and [`Scene::surface`] turns them into a point, a normal and a material.
 
 pub mod camera;
+pub mod export;
 pub mod lights;
 pub mod loader;
+pub mod mitsuba;
+pub mod ply;
 pub mod procedural;
 
 pub use camera::Camera;
 pub use lights::{EmissionSample, LightSample, Lights};
-pub use loader::{builtin_cornell_box, load_scene};
+pub use loader::{builtin_cornell_box, load_scene, load_scene_with};
 
 use crate::accel::{Hit, TriangleSoup};
 use crate::material::Material;
