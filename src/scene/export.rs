@@ -32,9 +32,10 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path) -> Result<(Vec<PathBuf>, Warnin
     let _ = write!(
         xml,
         "<?xml version=\"1.0\" encoding=\"utf-8\"?>\n\
-         <!-- {} exported by wisp {} (wisp export --mitsuba). Units and conventions:\n     \
+         <!-- {} exported by wisp {} (wisp export). Units and conventions:\n     \
          docs/design.md, \"Mitsuba scenes\". -->\n\
          <scene version=\"3.0.0\">\n    \
+         <!-- wisp:render {} -->\n    \
          <integrator type=\"path\">\n        <integer name=\"max_depth\" value=\"-1\"/>\n    </integrator>\n    \
          <sensor type=\"perspective\">\n        \
          <float name=\"fov\" value=\"{}\"/>\n        \
@@ -51,6 +52,8 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path) -> Result<(Vec<PathBuf>, Warnin
          <rfilter type=\"box\"/>\n        </film>\n    </sensor>\n",
         xml_text(&scene.name),
         env!("CARGO_PKG_VERSION"),
+        // The scene's render defaults, which Mitsuba has no place for (read back by wisp).
+        serde_json::to_string(&scene.defaults).expect("plain data"),
         num(c.fov_degrees),
         camera_matrix(scene),
         c.width,

@@ -247,7 +247,7 @@ pub(crate) fn check_extent(scene: &Scene, label: &str) -> Result<()> {
 /// angular width, about `1/sqrt(n)` = 1e-3 rad, is still far above f32 direction rounding.
 pub const MAX_PHONG_EXPONENT: f32 = 1e6;
 
-fn check_render_defaults(r: &RenderDefaults, label: &str) -> Result<()> {
+pub(crate) fn check_render_defaults(r: &RenderDefaults, label: &str) -> Result<()> {
     if r.passes == Some(0) {
         bail!("{label}: render.passes must be at least 1");
     }

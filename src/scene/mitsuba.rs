@@ -81,6 +81,14 @@ pub fn parse_xml(
             ctx.defaults.entry(n.to_string()).or_insert(v.to_string());
         }
     }
+    let mut defaults = RenderDefaults::default();
+    for c in root.children().filter(|c| c.is_comment()) {
+        if let Some(json) = c.text().and_then(|t| t.trim().strip_prefix("wisp:render ")) {
+            defaults = serde_json::from_str(json)
+                .map_err(|e| ctx.err(c, &format!("wisp:render comment: {e}")))?;
+            super::loader::check_render_defaults(&defaults, &ctx.at(c))?;
+        }
+    }
     let mut builder = Builder::default();
     let mut camera = None;
     for node in root.children().filter(Node::is_element) {
@@ -114,6 +122,7 @@ pub fn parse_xml(
     }
     let camera = camera.ok_or_else(|| anyhow!("{label}: the scene has no <sensor>"))?;
     let mut scene = builder.finish(name, label, camera);
+    scene.defaults = defaults;
     if scene.indices.is_empty() {
         bail!("{label}: the scene has no (non-degenerate) triangles");
     }

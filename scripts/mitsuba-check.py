@@ -1,0 +1,176 @@
+#!/usr/bin/env python3
+"""Render one Mitsuba 3 XML file with Mitsuba 3 (`path`) and with `wisp render --method pt`, and
+compare them within their noise (run by scripts/mitsuba-check.sh, which sets up the venv).
+
+Each renderer makes K independent runs of S samples per pixel (different seeds). From the runs:
+
+- per channel, the image mean of each renderer, its standard error (the spread of the K run
+  means), and the difference in units of the combined standard error (z) and relative;
+- per pixel and channel, Welch's t of the two mean images (variances from the runs), its
+  two-sided p-value under Student's t with the Welch degrees of freedom; reported: the number of
+  |t| > 3 against the number expected (the sum of the per-pixel tail probabilities) and the
+  Kolmogorov-Smirnov distance of the p-values from uniform, with the distance that a sample of
+  that size exceeds with probability 0.001.
+
+Prints a Markdown report (and writes it with -o).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+
+def t_tail(t: float, nu: float) -> float:
+    """P(|T| > t) for Student's t with nu degrees of freedom: I_{nu/(nu+t^2)}(nu/2, 1/2)."""
+    x = nu / (nu + t * t)
+    return betainc(nu / 2.0, 0.5, x)
+
+
+def betainc(a: float, b: float, x: float) -> float:
+    """Regularised incomplete beta I_x(a, b) (continued fraction, Numerical Recipes 6.4)."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    ln = math.lgamma(a + b) - math.lgamma(a) - math.lgamma(b) + a * math.log(x) + b * math.log1p(-x)
+    front = math.exp(ln)
+    if x < (a + 1.0) / (a + b + 2.0):
+        return front * _cf(a, b, x) / a
+    return 1.0 - front * _cf(b, a, 1.0 - x) / b
+
+
+def _cf(a, b, x):
+    tiny = 1e-300
+    c, d = 1.0, 1.0 - (a + b) * x / (a + 1.0)
+    d = 1.0 / (d if abs(d) > tiny else tiny)
+    h = d
+    for m in range(1, 300):
+        m2 = 2 * m
+        for num in (m * (b - m) * x / ((a + m2 - 1) * (a + m2)),
+                    -(a + m) * (a + b + m) * x / ((a + m2) * (a + m2 + 1))):
+            d = 1.0 + num * d
+            d = 1.0 / (d if abs(d) > tiny else tiny)
+            c = 1.0 + num / c
+            c = c if abs(c) > tiny else tiny
+            h *= d * c
+        if abs(d * c - 1.0) < 1e-12:
+            break
+    return h
+
+
+def read_exr(mi, path):
+    return np.array(mi.Bitmap(str(path)).convert(mi.Bitmap.PixelFormat.RGB,
+                                                   mi.Struct.Type.Float32, False))[..., :3].astype(np.float64)
+
+
+def main(argv):
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
+    p.add_argument("scene", help="a Mitsuba 3 XML file")
+    p.add_argument("--wisp", default="target/release/wisp")
+    p.add_argument("--runs", type=int, default=8)
+    p.add_argument("--spp", type=int, default=64, help="samples per pixel of each run")
+    p.add_argument("--variant", default=os.environ.get("WISP_PEER_VARIANT", "llvm_ad_rgb"))
+    p.add_argument("--title", default=None)
+    p.add_argument("-o", "--output")
+    a = p.parse_args(argv)
+
+    import mitsuba as mi
+
+    try:
+        mi.set_variant(a.variant)
+    except Exception as e:  # no LLVM: the scalar variant renders the same, slower
+        print(f"variant {a.variant} unavailable ({e}); using scalar_rgb", file=sys.stderr)
+        a.variant = "scalar_rgb"
+        mi.set_variant(a.variant)
+    scene = mi.load_file(a.scene)
+    runs_m, runs_w = [], []
+    t0 = time.time()
+    for i in range(a.runs):
+        runs_m.append(np.array(mi.render(scene, seed=i, spp=a.spp), dtype=np.float64)[..., :3])
+    t_m = time.time() - t0
+    t0 = time.time()
+    with tempfile.TemporaryDirectory(prefix="wisp-mitsuba-check-") as tmp:
+        for i in range(a.runs):
+            out = Path(tmp) / f"w{i}.exr"
+            subprocess.run([a.wisp, "render", a.scene, "--method", "pt", "--passes", str(a.spp),
+                            "--samples-per-pass", "1", "--seed", str(1000 + i), "--quiet",
+                            "-o", str(out)], check=True, stdout=subprocess.DEVNULL)
+            runs_w.append(read_exr(mi, out))
+    t_w = time.time() - t0
+    M, W = np.stack(runs_m), np.stack(runs_w)
+    if M.shape != W.shape:
+        sys.exit(f"image sizes differ: Mitsuba {M.shape[1:]}, wisp {W.shape[1:]}")
+    k = a.runs
+    lines = []
+    say = lines.append
+    title = a.title or Path(a.scene).parent.name
+    h, w = M.shape[1:3]
+    say(f"### {title}: {a.scene}")
+    say("")
+    say(f"{w} x {h} pixels; {k} independent runs of {a.spp} samples per pixel each; Mitsuba "
+        f"{mi.__version__} `{a.variant}` `path` ({t_m:.0f} s), wisp `pt` ({t_w:.0f} s).")
+    say("")
+    say("| channel | Mitsuba mean | wisp mean | wisp / Mitsuba - 1 | combined s.e. (relative) | z |")
+    say("| --- | --- | --- | --- | --- | --- |")
+    zs = []
+    for c, name in enumerate("RGB"):
+        mm, mw = M[:, :, :, c].mean(axis=(1, 2)), W[:, :, :, c].mean(axis=(1, 2))
+        se = math.sqrt(mm.var(ddof=1) / k + mw.var(ddof=1) / k)
+        d = mw.mean() - mm.mean()
+        z = d / se if se > 0 else float("inf") * np.sign(d)
+        zs.append(z)
+        say(f"| {name} | {mm.mean():.6f} | {mw.mean():.6f} | {d / mm.mean():+.4%} | "
+            f"{se / mm.mean():.4%} | {z:+.2f} |")
+    say("")
+    vm, vw = M.var(axis=0, ddof=1) / k, W.var(axis=0, ddof=1) / k
+    diff = W.mean(axis=0) - M.mean(axis=0)
+    s2 = vm + vw
+    ok = s2 > 0
+    t = np.zeros_like(diff)
+    t[ok] = diff[ok] / np.sqrt(s2[ok])
+    nu = np.full_like(diff, 2.0 * (k - 1))
+    den = vm**2 / (k - 1) + vw**2 / (k - 1)
+    nu[ok & (den > 0)] = (s2**2)[ok & (den > 0)] / den[ok & (den > 0)]
+    nu = np.clip(nu, k - 1, 2 * (k - 1))
+    # Tail probabilities through a table over the degrees of freedom (rounded to 0.05).
+    tt, nn = np.abs(t[ok]), np.round(nu[ok] * 20) / 20
+    pvals = np.empty_like(tt)
+    cache3 = {}
+    for key in np.unique(nn):
+        sel = nn == key
+        pvals[sel] = [t_tail(float(x), float(key)) for x in tt[sel]]
+        cache3[key] = t_tail(3.0, float(key))
+    expected = float(sum(cache3[key] * np.count_nonzero(nn == key) for key in cache3))
+    observed = int(np.count_nonzero(tt > 3.0))
+    n = pvals.size
+    ps = np.sort(pvals)
+    ks = float(np.max(np.maximum(np.arange(1, n + 1) / n - ps, ps - np.arange(n) / n)))
+    ks_crit = math.sqrt(-0.5 * math.log(0.001 / 2)) / math.sqrt(n)
+    say(f"Per pixel ({n} pixel channels with any variance; {diff.size - n} black in both): "
+        f"|t| > 3 in {observed}, expected {expected:.1f} (Poisson s.d. {math.sqrt(expected):.1f}); "
+        f"Kolmogorov-Smirnov distance of the p-values from uniform {ks:.4f} "
+        f"(0.1% critical value {ks_crit:.4f}).")
+    ok_means = all(abs(z) < 3.0 for z in zs)
+    ok_pixels = observed <= expected + 4.0 * math.sqrt(expected) + 3 and ks < ks_crit
+    say("")
+    say(f"Verdict: means {'agree' if ok_means else 'DIFFER'} (|z| < 3 in every channel); "
+        f"pixels {'agree' if ok_pixels else 'DIFFER'} (exceedances within 4 s.d. of expected "
+        f"and KS below its 0.1% critical value).")
+    report = "\n".join(lines) + "\n"
+    print(report)
+    if a.output:
+        Path(a.output).write_text(report)
+    return 0 if ok_means and ok_pixels else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
