@@ -1272,10 +1272,18 @@ fn shading_normal_deviation(
     let mut smooth = Vec::new();
     if normals.is_none() {
         smooth = vec![DVec3::ZERO; positions.len()];
+        // Weighted by the corner's angle, as Mitsuba's `recompute_vertex_normals` does.
         for t in tris {
             let f = face(t);
-            for &i in t {
-                smooth[i as usize] += f;
+            let p = t.map(|i| positions[i as usize].as_dvec3());
+            for c in 0..3 {
+                let (u, v) = (p[(c + 1) % 3] - p[c], p[(c + 2) % 3] - p[c]);
+                let angle = u
+                    .normalize_or_zero()
+                    .dot(v.normalize_or_zero())
+                    .clamp(-1.0, 1.0)
+                    .acos();
+                smooth[t[c] as usize] += angle * f;
             }
         }
         smooth.iter_mut().for_each(|s| *s = s.normalize_or_zero());

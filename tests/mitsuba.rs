@@ -1,0 +1,523 @@
+//! Mitsuba 3 XML scenes and PLY meshes: what the reader makes of them (against numbers worked
+//! out here from Mitsuba's definitions), `wisp export --mitsuba` read back bit for bit, and
+//! bad input (a message naming the file and line, a non-zero exit, no output).
+
+use glam::{DVec3, Vec3};
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use wisp::material::{Lambert, Material, Phong};
+use wisp::scene::{load_scene, load_scene_with, Scene};
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
+}
+
+fn wisp(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wisp"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The triangles of the object named `name`.
+fn object_vertices(scene: &Scene, name: &str) -> Vec<Vec3> {
+    let object = scene
+        .objects
+        .iter()
+        .position(|o| o == name)
+        .unwrap_or_else(|| panic!("no object {name} in {:?}", scene.objects))
+        as u32;
+    (0..scene.triangle_count())
+        .filter(|&t| scene.tri_object[t] == object)
+        .flat_map(|t| scene.triangle(t as u32))
+        .collect()
+}
+
+fn object_normals(scene: &Scene, name: &str) -> Vec<Vec3> {
+    let object = scene.objects.iter().position(|o| o == name).unwrap() as u32;
+    (0..scene.triangle_count())
+        .filter(|&t| scene.tri_object[t] == object)
+        .map(|t| scene.normals[t])
+        .collect()
+}
+
+fn hand() -> Scene {
+    load_scene(&root().join("scenes/mitsuba-hand/scene.xml")).unwrap()
+}
+
+#[test]
+fn the_hand_written_scene_reads_as_mitsuba_defines_it() {
+    let s = hand();
+    // Camera: lookat as given; a 52 degree fov along x of a 160 x 120 film is vertically
+    // 2 atan(tan 26 * 120 / 160).
+    let c = &s.camera;
+    assert_eq!((c.width, c.height), (160, 120));
+    assert_eq!(c.position, Vec3::new(0.0, 1.0, 3.6));
+    let fov_y = (2.0 * (26f64.to_radians().tan() * 0.75).atan()).to_degrees();
+    assert!(
+        (c.fov_degrees as f64 - fov_y).abs() < 1e-4,
+        "{}",
+        c.fov_degrees
+    );
+    // Mitsuba's look_at puts +x of the world on the image's right here (looking down -z).
+    assert!(c.right.x > 0.999, "{:?}", c.right);
+
+    // Rectangles turned inwards: rotate x -90 makes +z the floor's +y.
+    for (name, n) in [
+        ("floor", Vec3::Y),
+        ("ceiling", -Vec3::Y),
+        ("back", Vec3::Z),
+        ("left", Vec3::X),
+        ("right", -Vec3::X),
+        ("light", -Vec3::Y),
+    ] {
+        for m in object_normals(&s, name) {
+            assert!((m - n).length() < 1e-6, "{name}: {m} instead of {n}");
+        }
+    }
+    // The light: scale (0.25, 0.2) of [-1, 1]^2 is 0.5 m x 0.4 m, then at y = 1.99.
+    let light = object_vertices(&s, "light");
+    let (lo, hi) = light.iter().fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(a, b), &v| (a.min(v), b.max(v)),
+    );
+    assert!((hi - lo - Vec3::new(0.5, 0.0, 0.4)).abs().max_element() < 1e-6);
+    assert!((lo.y - 1.99).abs() < 1e-6);
+    let emitters: Vec<_> = s.materials.iter().filter(|m| m.is_emitter()).collect();
+    assert_eq!(emitters.len(), 1);
+    assert_eq!(emitters[0].emission, Vec3::new(17.0, 12.0, 4.0));
+    assert_eq!(
+        emitters[0].bsdf,
+        Material::Lambert(Lambert {
+            kd: Vec3::splat(0.78)
+        })
+    );
+    // `ref`s: the left wall is the red BSDF, a float reflectance is grey.
+    let left = s.tri_material[(0..s.triangle_count())
+        .find(|&t| s.tri_object[t] == s.objects.iter().position(|o| o == "left").unwrap() as u32)
+        .unwrap()];
+    assert_eq!(
+        s.materials[left as usize].bsdf,
+        Material::Lambert(Lambert {
+            kd: Vec3::new(0.63, 0.07, 0.05)
+        })
+    );
+
+    // The PLY block: scale, then rotate about y by $block_angle (-25), then translate, applied
+    // in that order (each operation left-multiplies).
+    let block = s
+        .objects
+        .iter()
+        .find(|o| o.starts_with("ply-line"))
+        .unwrap()
+        .clone();
+    let got = object_vertices(&s, &block);
+    assert_eq!(got.len(), 36);
+    let (sin, cos) = (-25f64).to_radians().sin_cos();
+    let place = |p: DVec3| {
+        let q = p * DVec3::new(0.5, 1.1, 0.5);
+        DVec3::new(q.x * cos + q.z * sin, q.y, -q.x * sin + q.z * cos) + DVec3::new(0.42, 0.0, 0.05)
+    };
+    let corner = place(DVec3::new(0.5, 1.0, 0.5)).as_vec3();
+    assert!(
+        got.iter().any(|v| (*v - corner).length() < 1e-6),
+        "{corner} not among the block's vertices"
+    );
+    // Wound outwards: every face normal points away from the block's centre.
+    let centre = place(DVec3::new(0.0, 0.5, 0.0)).as_vec3();
+    let object = s.objects.iter().position(|o| *o == block).unwrap() as u32;
+    for t in (0..s.triangle_count()).filter(|&t| s.tri_object[t] == object) {
+        let [a, b, c] = s.triangle(t as u32);
+        assert!(s.normals[t].dot((a + b + c) / 3.0 - centre) > 0.0);
+    }
+
+    // The sphere: tessellated, outward, its area that of the sphere of radius 0.36.
+    let sphere = s
+        .objects
+        .iter()
+        .position(|o| o.starts_with("sphere"))
+        .unwrap() as u32;
+    let centre = Vec3::new(-0.42, 0.36, -0.15);
+    let mut area = 0.0f64;
+    for t in (0..s.triangle_count()).filter(|&t| s.tri_object[t] == sphere) {
+        let [a, b, c] = s.triangle(t as u32);
+        assert!(s.normals[t].dot((a + b + c) / 3.0 - centre) > 0.0);
+        for v in [a, b, c] {
+            let r = (v - centre).length();
+            assert!((r / 0.36 - 1.0).abs() < 2e-3, "vertex at radius {r}");
+        }
+        area += s.areas[t] as f64;
+    }
+    let exact = 4.0 * std::f64::consts::PI * 0.36 * 0.36;
+    assert!(
+        (area / exact - 1.0).abs() < 1e-5,
+        "area {area} against {exact}"
+    );
+}
+
+fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// A scene around one shape and one BSDF, with a camera of the given `sensor` body.
+fn scene_xml(sensor: &str, body: &str) -> String {
+    format!(
+        "<scene version=\"3.0.0\">\n<sensor type=\"perspective\">\n{sensor}\n\
+         <film type=\"hdrfilm\"><integer name=\"width\" value=\"64\"/><integer name=\"height\" value=\"32\"/></film>\n\
+         </sensor>\n{body}\n</scene>\n"
+    )
+}
+
+const CAMERA: &str = "<float name=\"fov\" value=\"40\"/><transform name=\"to_world\"><lookat origin=\"0, 0, 5\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform>";
+const QUAD: &str = "<shape type=\"rectangle\"><bsdf type=\"diffuse\"/></shape>";
+
+fn load_text(text: &str) -> anyhow::Result<Scene> {
+    let dir = tempfile::tempdir().unwrap();
+    load_scene(&write(dir.path(), "s.xml", text))
+}
+
+#[test]
+fn fov_axes_convert_to_the_vertical_fov() {
+    // 64 x 32: aspect 2. tan(v/2) = tan(f/2) * k with k = 1/2 (x), 1 (y), 1/sqrt(5)
+    // (diagonal), and smaller = y, larger = x for a wide film.
+    let half = 30f64.to_radians().tan();
+    for (axis, k) in [
+        ("x", 0.5),
+        ("y", 1.0),
+        ("diagonal", 1.0 / 5f64.sqrt()),
+        ("smaller", 1.0),
+        ("larger", 0.5),
+    ] {
+        let sensor = format!(
+            "<float name=\"fov\" value=\"60\"/><string name=\"fov_axis\" value=\"{axis}\"/>"
+        );
+        let s = load_text(&scene_xml(&sensor, QUAD)).unwrap();
+        let want = (2.0 * (half * k).atan()).to_degrees();
+        assert!(
+            (s.camera.fov_degrees as f64 - want).abs() < 1e-4,
+            "{axis}: {} instead of {want}",
+            s.camera.fov_degrees
+        );
+        // Without to_world the camera sits at the origin looking down +z, +x on the left.
+        assert_eq!(s.camera.forward, Vec3::Z);
+        assert_eq!(s.camera.right, -Vec3::X);
+    }
+}
+
+#[test]
+fn a_matrix_camera_equals_its_lookat() {
+    // Mitsuba's look_at(origin (1,2,3), target (1,2,-1), up y) is the matrix with columns
+    // left = -x... here: dir = -z, left = up x dir = -x, up = y.
+    let m = "<float name=\"fov\" value=\"40\"/><transform name=\"to_world\"><matrix value=\"-1 0 0 1  0 1 0 2  0 0 -1 3  0 0 0 1\"/></transform>";
+    let l = "<float name=\"fov\" value=\"40\"/><transform name=\"to_world\"><lookat origin=\"1, 2, 3\" target=\"1, 2, -1\" up=\"0, 1, 0\"/></transform>";
+    let a = load_text(&scene_xml(m, QUAD)).unwrap().camera;
+    let b = load_text(&scene_xml(l, QUAD)).unwrap().camera;
+    assert_eq!(a.position, b.position);
+    for (u, v) in [(a.forward, b.forward), (a.right, b.right), (a.up, b.up)] {
+        assert!((u - v).length() < 1e-7, "{u} against {v}");
+    }
+    // A scaled camera matrix is refused, naming the transform's line.
+    let scaled = "<float name=\"fov\" value=\"40\"/><transform name=\"to_world\"><scale value=\"2\"/></transform>";
+    let e = format!("{:#}", load_text(&scene_xml(scaled, QUAD)).unwrap_err());
+    assert!(e.contains("s.xml:3:") && e.contains("bad to_world"), "{e}");
+}
+
+#[test]
+fn cubes_and_flipped_shapes_face_the_way_mitsuba_says() {
+    let body = "<shape type=\"cube\" id=\"c\"><transform name=\"to_world\"><scale value=\"2\"/></transform></shape>\
+                <shape type=\"rectangle\" id=\"r\"><boolean name=\"flip_normals\" value=\"true\"/></shape>\
+                <shape type=\"rectangle\" id=\"m\"><transform name=\"to_world\"><scale x=\"-1\"/><translate z=\"-3\"/></transform></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    let cube = object_vertices(&s, "c");
+    assert_eq!(cube.len(), 36);
+    assert!(cube.iter().all(|v| v.abs().max_element() == 2.0));
+    let object = s.objects.iter().position(|o| o == "c").unwrap() as u32;
+    for t in (0..s.triangle_count()).filter(|&t| s.tri_object[t] == object) {
+        let [a, b, c] = s.triangle(t as u32);
+        assert!(s.normals[t].dot(a + b + c) > 0.0, "inward cube face");
+    }
+    assert!(object_normals(&s, "r").iter().all(|n| *n == -Vec3::Z));
+    // A mirroring to_world keeps an analytic shape's normal (transformed as a normal).
+    assert!(object_normals(&s, "m").iter().all(|n| *n == Vec3::Z));
+    // The default BSDF is Mitsuba's: diffuse 0.5.
+    assert_eq!(
+        s.materials[0].bsdf,
+        Material::Lambert(Lambert {
+            kd: Vec3::splat(0.5)
+        })
+    );
+}
+
+#[test]
+fn smooth_shading_normals_need_face_normals_or_approximate() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("scenes/mitsuba-hand/block.ply"),
+        dir.path().join("block.ply"),
+    )
+    .unwrap();
+    let shape = |face: &str| {
+        scene_xml(
+            CAMERA,
+            &format!(
+                "<shape type=\"ply\"><string name=\"filename\" value=\"block.ply\"/>{face}</shape>"
+            ),
+        )
+    };
+    // Mitsuba gives a mesh without normals smooth vertex normals: across the block's edges
+    // they are 54.7 degrees off the faces, which wisp cannot shade.
+    let path = write(dir.path(), "smooth.xml", &shape(""));
+    let e = format!("{:#}", load_scene(&path).unwrap_err());
+    assert!(
+        e.contains("smooth.xml:6:") && e.contains("54.7") && e.contains("--approximate"),
+        "{e}"
+    );
+    let (s, warnings) = load_scene_with(&path, true).unwrap();
+    assert_eq!(s.triangle_count(), 12);
+    assert!(warnings.len() == 1 && warnings[0].contains("substituted face normals"));
+    let flat = write(
+        dir.path(),
+        "flat.xml",
+        &shape("<boolean name=\"face_normals\" value=\"true\"/>"),
+    );
+    assert!(load_scene_with(&flat, false).unwrap().1.is_empty());
+}
+
+#[test]
+fn approximations_are_refused_or_substituted_with_a_warning() {
+    let body = "<shape type=\"rectangle\"><bsdf type=\"roughplastic\"><float name=\"alpha\" value=\"0.2\"/><rgb name=\"diffuse_reflectance\" value=\"0.5\"/></bsdf></shape>";
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(dir.path(), "p.xml", &scene_xml(CAMERA, body));
+    let e = format!("{:#}", load_scene(&path).unwrap_err());
+    assert!(
+        e.contains("p.xml:6: <bsdf type=\"roughplastic\">") && e.contains("--approximate"),
+        "{e}"
+    );
+    let (s, w) = load_scene_with(&path, true).unwrap();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("modified Phong"), "{w:?}");
+    // F0 of index 1.49 / 1.000277, alpha 0.2 gives n = 1 / (2 alpha^2) - 1/2 = 12 (the inverse
+    // of the peer converter's lobe-width match).
+    let eta = 1.49f64 / 1.000277;
+    let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2) as f32;
+    match &s.materials[0].bsdf {
+        Material::Phong(Phong { kd, ks, exponent }) => {
+            assert!((*exponent - 12.0).abs() < 1e-4, "{exponent}");
+            assert!((ks.x - f0).abs() < 1e-6 && (kd.x - 0.5 * (1.0 - f0)).abs() < 1e-6);
+        }
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn defaults_substitute_and_a_missing_default_is_named() {
+    let body = "<default name=\"r\" value=\"0.25\"/><shape type=\"rectangle\"><bsdf type=\"diffuse\"><float name=\"reflectance\" value=\"$r\"/></bsdf></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    assert_eq!(
+        s.materials[0].bsdf,
+        Material::Lambert(Lambert {
+            kd: Vec3::splat(0.25)
+        })
+    );
+    let e = format!(
+        "{:#}",
+        load_text(&scene_xml(CAMERA, &body.replace("$r", "$q"))).unwrap_err()
+    );
+    assert!(
+        e.contains("s.xml:6:") && e.contains("$q has no <default>"),
+        "{e}"
+    );
+}
+
+#[test]
+fn point_emitters_and_dielectrics_and_mirrors() {
+    let body = "<emitter type=\"point\"><point name=\"position\" value=\"1, 2, 3\"/><rgb name=\"intensity\" value=\"5, 6, 7\"/></emitter>\
+        <shape type=\"rectangle\" id=\"g\"><bsdf type=\"dielectric\"><string name=\"int_ior\" value=\"water\"/><float name=\"ext_ior\" value=\"1\"/></bsdf></shape>\
+        <shape type=\"rectangle\" id=\"m\"><transform name=\"to_world\"><translate z=\"-1\"/></transform><bsdf type=\"twosided\"><bsdf type=\"conductor\"><rgb name=\"specular_reflectance\" value=\"0.9\"/></bsdf></bsdf></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    assert_eq!(s.point_lights.len(), 1);
+    assert_eq!(s.point_lights[0].position, [1.0, 2.0, 3.0]);
+    assert_eq!(s.point_lights[0].intensity, [5.0, 6.0, 7.0]);
+    assert!(s
+        .materials
+        .iter()
+        .any(|m| m.bsdf == Material::Dielectric(wisp::material::Dielectric { ior: 1.333 })));
+    assert!(s.materials.iter().any(|m| m.bsdf
+        == Material::Mirror(wisp::material::Mirror {
+            ks: Vec3::splat(0.9)
+        })));
+}
+
+/// Renders `scene` with `args` into `out` and returns the pixels.
+fn render(dir: &Path, scene: &str, out: &str, args: &[&str]) -> Vec<Vec3> {
+    let mut all = vec![
+        "render",
+        scene,
+        "-o",
+        out,
+        "--quiet",
+        "--resolution",
+        "40x40",
+    ];
+    all.extend_from_slice(args);
+    ok(&wisp(dir, &all));
+    wisp::film::Image::read_exr(&dir.join(out)).unwrap().pixels
+}
+
+#[test]
+fn export_then_import_renders_the_same_image_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    for name in ["cornell-box", "cornell-glossy", "cornell-closed-point"] {
+        let original = root().join("scenes").join(name).display().to_string();
+        let stdout = ok(&wisp(d, &["export", &original, "--mitsuba", name]));
+        assert!(stdout.contains("scene.xml"), "{stdout}");
+        let xml = d.join(name).join("scene.xml").display().to_string();
+        // The scene's own [render] defaults (cornell-box: the compensated VPL sum) travel with
+        // the export; pt as well, and a second seed, which must change the image.
+        for (k, args) in [
+            &["--passes", "2", "--light-paths", "300", "--seed", "5"][..],
+            &["--method", "pt", "--passes", "3", "--seed", "5"][..],
+        ]
+        .iter()
+        .enumerate()
+        {
+            let a = render(d, &original, &format!("{name}-a{k}.exr"), args);
+            let b = render(d, &xml, &format!("{name}-b{k}.exr"), args);
+            assert!(a.iter().any(|p| p.max_element() > 0.0), "{name}: black");
+            assert!(
+                a.iter()
+                    .zip(&b)
+                    .all(|(p, q)| p.to_array().map(f32::to_bits) == q.to_array().map(f32::to_bits)),
+                "{name} {args:?}: the imported export renders differently"
+            );
+            let mut other = args.to_vec();
+            *other.last_mut().unwrap() = "6";
+            let c = render(d, &xml, &format!("{name}-c{k}.exr"), &other);
+            assert!(a != c, "{name}: the seed does not change the image");
+        }
+        // The scene itself: geometry, materials, lights and camera equal.
+        let s = load_scene(Path::new(&original)).unwrap();
+        let t = load_scene(Path::new(&xml)).unwrap();
+        assert_eq!(s.camera, t.camera);
+        assert_eq!(s.point_lights, t.point_lights);
+        assert_eq!(s.defaults, t.defaults);
+        assert_eq!(s.triangle_count(), t.triangle_count());
+        for i in 0..s.triangle_count() as u32 {
+            assert_eq!(s.triangle(i), t.triangle(i));
+            let (m, n) = (
+                &s.materials[s.tri_material[i as usize] as usize],
+                &t.materials[t.tri_material[i as usize] as usize],
+            );
+            assert_eq!((&m.bsdf, m.emission), (&n.bsdf, n.emission));
+        }
+    }
+}
+
+/// Runs `args` in a fresh directory holding `files`; it must fail naming `needles`, leaving no
+/// file beside the inputs.
+fn assert_refused(files: &[(&str, &[u8])], args: &[&str], needles: &[&str]) {
+    let dir = tempfile::tempdir().unwrap();
+    for (name, bytes) in files {
+        std::fs::write(dir.path().join(name), bytes).unwrap();
+    }
+    let out = wisp(dir.path(), args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} succeeded");
+    for n in needles {
+        assert!(stderr.contains(n), "{args:?}: expected '{n}' in: {stderr}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    let mut left: Vec<String> = std::fs::read_dir(dir.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| !files.iter().any(|(f, _)| f == n))
+        .collect();
+    left.sort();
+    assert!(left.is_empty(), "{args:?} left {left:?}");
+}
+
+const PLY: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\n\
+    property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n\
+    0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+
+#[test]
+fn bad_scenes_fail_naming_file_and_line_and_write_nothing() {
+    let mesh = "<shape type=\"ply\"><string name=\"filename\" value=\"m.ply\"/><boolean name=\"face_normals\" value=\"true\"/></shape>";
+    let cases: Vec<(String, String, Vec<&str>)> = vec![
+        // Unknown plugin.
+        (
+            scene_xml(CAMERA, "<shape type=\"rectangle\"><bsdf type=\"principled\"/></shape>"),
+            PLY.into(),
+            vec!["s.xml:6: <bsdf type=\"principled\">", "not supported"],
+        ),
+        (
+            scene_xml(CAMERA, "<shape type=\"disk\"/>"),
+            PLY.into(),
+            vec!["s.xml:6: <shape type=\"disk\">"],
+        ),
+        // Missing ref.
+        (
+            scene_xml(CAMERA, "<shape type=\"rectangle\">\n<ref id=\"nothing\"/></shape>"),
+            PLY.into(),
+            vec!["s.xml:7: <ref>", "'nothing'"],
+        ),
+        // Bad to_world: singular, and not a number.
+        (
+            scene_xml(CAMERA, "<shape type=\"rectangle\"><transform name=\"to_world\"><scale x=\"0\"/></transform></shape>"),
+            PLY.into(),
+            vec!["s.xml:6: <transform name=\"to_world\">", "singular"],
+        ),
+        (
+            scene_xml(CAMERA, "<shape type=\"rectangle\"><transform name=\"to_world\"><translate x=\"one\"/></transform></shape>"),
+            PLY.into(),
+            vec!["s.xml:6: <translate>", "'one'"],
+        ),
+        // A PLY face index out of range, and a truncated PLY.
+        (
+            scene_xml(CAMERA, mesh),
+            PLY.replace("3 0 1 2", "3 0 1 3"),
+            vec!["m.ply:13:", "out of range", "s.xml:6: <shape type=\"ply\">"],
+        ),
+        (
+            scene_xml(CAMERA, mesh),
+            PLY[..PLY.len() - 4].into(),
+            vec!["m.ply:13:", "ends before"],
+        ),
+        // Malformed XML.
+        (
+            scene_xml(CAMERA, "<shape type=\"rectangle\">"),
+            PLY.into(),
+            vec!["s.xml: malformed XML", "7:"],
+        ),
+        // Mitsuba 0.6 syntax.
+        (
+            scene_xml(CAMERA, QUAD).replace("3.0.0", "0.6.0"),
+            PLY.into(),
+            vec!["s.xml:1: <scene>", "0.6.0"],
+        ),
+    ];
+    for (xml, ply, needles) in &cases {
+        let files: [(&str, &[u8]); 2] = [("s.xml", xml.as_bytes()), ("m.ply", ply.as_bytes())];
+        assert_refused(
+            &files,
+            &["render", "s.xml", "--passes", "1", "--quiet"],
+            needles,
+        );
+        assert_refused(&files, &["export", "s.xml", "--mitsuba", "out"], needles);
+    }
+    // The same files with the good PLY load, so the refusals above are the edits' doing.
+    assert!(load_text(&scene_xml(CAMERA, QUAD)).is_ok());
+}
