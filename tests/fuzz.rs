@@ -12,6 +12,9 @@
 //!    indices, missing files). `load_scene` must not panic; it either returns a scene whose
 //!    invariants hold or an error that names the offending file. Single edits that make a scene
 //!    certainly invalid must be refused.
+//! 3. The Mitsuba XML and PLY readers (section at the end): mutations of the hand-written
+//!    Mitsuba scene and its PLY mesh (ASCII and binary): the same promise, the error naming
+//!    the XML or the PLY file; a face index out of range and a `ref` to nothing are refused.
 //! 2. The materials: `sample`, `eval`, `pdf` and `albedo` on arbitrary normals, exactly and
 //!    nearly grazing directions, directions below the surface and the ends of `[0, 1)`.
 
@@ -26,7 +29,7 @@ use proptest::prelude::*;
 use proptest::sample::{select, Index};
 use proptest::test_runner::{Config, RngAlgorithm, TestCaseError, TestError, TestRng, TestRunner};
 use wisp::material::{BsdfSample, Dielectric, Lambert, Material, Mirror, Phong};
-use wisp::scene::{load_scene, Scene};
+use wisp::scene::{load_scene, load_scene_with, Scene};
 
 // ---------------------------------------------------------------------------------------------
 // Running a property.
@@ -1603,4 +1606,302 @@ fn regression_grazing_wo_has_no_sample_and_no_density() {
             }
         }
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// The Mitsuba XML and PLY readers.
+// ---------------------------------------------------------------------------------------------
+
+/// An edit of the XML file (0) or the PLY mesh (1).
+#[derive(Clone, Debug)]
+enum MitsubaEdit {
+    /// Replace the `k`-th number (modulo their count) by a token.
+    Number(usize, usize, String),
+    /// Replace the `k`-th word by a token.
+    Word(usize, usize, String),
+    /// Set the byte at this fraction of the file.
+    Byte(usize, f64, u8),
+    /// Cut the file at this fraction.
+    Truncate(usize, f64),
+    /// Delete or repeat line `k`.
+    DeleteLine(usize, usize),
+    RepeatLine(usize, usize),
+    /// Certainly invalid: a face index beyond the vertices, a `ref` to no element.
+    FaceOutOfRange(usize),
+    MissingRef,
+}
+
+const MITSUBA_WORDS: &[&str] = &[
+    "",
+    "<",
+    ">",
+    "&",
+    "\"",
+    "$",
+    "$spp",
+    "$nothing",
+    "scene",
+    "shape",
+    "bsdf",
+    "ref",
+    "twosided",
+    "diffuse",
+    "plastic",
+    "principled",
+    "rectangle",
+    "sphere",
+    "cube",
+    "obj",
+    "ply",
+    "white",
+    "red",
+    "light",
+    "to_world",
+    "lookat",
+    "matrix",
+    "scale",
+    "rotate",
+    "translate",
+    "fov_axis",
+    "diagonal",
+    "area",
+    "point",
+    "radiance",
+    "filename",
+    "block.ply",
+    "nothing.ply",
+    "face_normals",
+    "true",
+    "false",
+    "element",
+    "property",
+    "list",
+    "uchar",
+    "double",
+    "vertex",
+    "face",
+    "end_header",
+    "binary_big_endian",
+    "ascii",
+];
+
+fn mitsuba_edit() -> BoxedStrategy<MitsubaEdit> {
+    let file = 0..2usize;
+    prop_oneof![
+        4 => (file.clone(), any::<usize>(), select(NUMBERS)).prop_map(|(f, k, t)| MitsubaEdit::Number(f, k, t.to_string())),
+        2 => (file.clone(), any::<usize>(), select(FACE_TOKENS)).prop_map(|(f, k, t)| MitsubaEdit::Number(f, k, t.to_string())),
+        3 => (file.clone(), any::<usize>(), select(MITSUBA_WORDS)).prop_map(|(f, k, t)| MitsubaEdit::Word(f, k, t.to_string())),
+        2 => (file.clone(), 0.0..1.0f64, any::<u8>()).prop_map(|(f, x, b)| MitsubaEdit::Byte(f, x, b)),
+        1 => (file.clone(), 0.0..1.0f64).prop_map(|(f, x)| MitsubaEdit::Truncate(f, x)),
+        1 => (file.clone(), any::<usize>()).prop_map(|(f, k)| MitsubaEdit::DeleteLine(f, k)),
+        1 => (file, any::<usize>()).prop_map(|(f, k)| MitsubaEdit::RepeatLine(f, k)),
+        1 => any::<usize>().prop_map(MitsubaEdit::FaceOutOfRange),
+        1 => Just(MitsubaEdit::MissingRef),
+    ]
+    .boxed()
+}
+
+/// Applies an edit to the files (XML, ASCII PLY); returns whether the result is certainly
+/// invalid.
+fn apply_mitsuba(edit: &MitsubaEdit, files: &mut [Vec<u8>; 2]) -> bool {
+    let replace_span = |bytes: &mut Vec<u8>, spans: Vec<Span>, k: usize, token: &str| {
+        let text = String::from_utf8_lossy(bytes).into_owned();
+        let mut lines: Vec<String> = text.split('\n').map(String::from).collect();
+        if spans.is_empty() {
+            return;
+        }
+        let s = &spans[k % spans.len()];
+        lines[s.line].replace_range(s.start..s.end, token);
+        *bytes = lines.join("\n").into_bytes();
+    };
+    let lines_of = |bytes: &[u8]| -> Vec<String> {
+        String::from_utf8_lossy(bytes)
+            .split('\n')
+            .map(String::from)
+            .collect()
+    };
+    match edit {
+        MitsubaEdit::Number(f, k, t) => {
+            let spans = numbers(&lines_of(&files[*f]));
+            replace_span(&mut files[*f], spans, *k, t);
+        }
+        MitsubaEdit::Word(f, k, t) => {
+            let spans = words(&lines_of(&files[*f]));
+            replace_span(&mut files[*f], spans, *k, t);
+        }
+        MitsubaEdit::Byte(f, x, b) => {
+            let n = files[*f].len();
+            let i = ((n as f64 * x) as usize).min(n - 1);
+            files[*f][i] = *b;
+        }
+        MitsubaEdit::Truncate(f, x) => {
+            let n = files[*f].len();
+            files[*f].truncate((n as f64 * x) as usize);
+        }
+        MitsubaEdit::DeleteLine(f, k) | MitsubaEdit::RepeatLine(f, k) => {
+            let mut lines = lines_of(&files[*f]);
+            let i = k % lines.len();
+            if matches!(edit, MitsubaEdit::DeleteLine(..)) {
+                lines.remove(i);
+            } else {
+                let l = lines[i].clone();
+                lines.insert(i, l);
+            }
+            files[*f] = lines.join("\n").into_bytes();
+        }
+        MitsubaEdit::FaceOutOfRange(k) => {
+            // The PLY's face lines are its last 12: "3 a b c"; index 8 is one past the end.
+            let mut lines = lines_of(&files[1]);
+            let faces: Vec<usize> = (0..lines.len())
+                .filter(|&i| lines[i].starts_with("3 "))
+                .collect();
+            let i = faces[k % faces.len()];
+            let mut w: Vec<String> = lines[i].split(' ').map(String::from).collect();
+            w[1 + k % 3] = ["8", "9", "4294967295"][k / 3 % 3].to_string();
+            lines[i] = w.join(" ");
+            files[1] = lines.join("\n").into_bytes();
+            return true;
+        }
+        MitsubaEdit::MissingRef => {
+            let text = String::from_utf8_lossy(&files[0]).replacen(
+                "<ref id=\"red\"/>",
+                "<ref id=\"nothing\"/>",
+                1,
+            );
+            files[0] = text.into_bytes();
+            return true;
+        }
+    }
+    false
+}
+
+#[test]
+fn fuzz_mitsuba_reader() {
+    const CASES: u32 = 1500;
+    let hand = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes/mitsuba-hand");
+    let xml = std::fs::read_to_string(hand.join("scene.xml")).unwrap();
+    let ply = std::fs::read(hand.join("block.ply")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("scene.xml"), &xml).unwrap();
+    std::fs::write(dir.path().join("block.ply"), &ply).unwrap();
+    check_scene(&load_scene(&dir.path().join("scene.xml")).unwrap()).unwrap();
+    let refused = AtomicUsize::new(0);
+    let accepted = AtomicUsize::new(0);
+    let strategy = (mitsuba_edit(), any::<bool>());
+    run_property(
+        "mitsuba reader",
+        CASES,
+        0x3175b4,
+        strategy,
+        |(edit, approximate)| {
+            let mut files = [xml.clone().into_bytes(), ply.clone()];
+            let must_fail = apply_mitsuba(&edit, &mut files);
+            let case = tempfile::tempdir().map_err(|e| e.to_string())?;
+            let path = case.path().join("scene.xml");
+            std::fs::write(&path, &files[0]).map_err(|e| e.to_string())?;
+            std::fs::write(case.path().join("block.ply"), &files[1]).map_err(|e| e.to_string())?;
+            let result = catch_unwind(AssertUnwindSafe(|| load_scene_with(&path, approximate)));
+            let shown = || {
+                String::from_utf8_lossy(
+                    &files[if matches!(edit, MitsubaEdit::FaceOutOfRange(_)) {
+                        1
+                    } else {
+                        0
+                    }],
+                )
+                .into_owned()
+            };
+            match result {
+                Err(_) => Err(format!("the reader panicked on {edit:?}:\n{}", shown())),
+                Ok(Ok((scene, _))) => {
+                    accepted.fetch_add(1, Ordering::Relaxed);
+                    if must_fail {
+                        return Err(format!("accepted an invalid scene ({edit:?})"));
+                    }
+                    check_scene(&scene).map_err(|e| format!("{e} after {edit:?}"))
+                }
+                Ok(Err(e)) => {
+                    refused.fetch_add(1, Ordering::Relaxed);
+                    let msg = format!("{e:#}");
+                    if msg.contains("scene.xml") || msg.contains("block.ply") {
+                        Ok(())
+                    } else {
+                        Err(format!("the error names no file: {msg} ({edit:?})"))
+                    }
+                }
+            }
+        },
+    );
+    let (a, r) = (accepted.into_inner(), refused.into_inner());
+    println!("mitsuba reader: {a} accepted, {r} refused");
+    assert!(
+        a > 50 && r > 50,
+        "{a} accepted, {r} refused: the edits test too little"
+    );
+}
+
+#[test]
+fn fuzz_ply_reader() {
+    // Binary files: a mesh written by wisp, mutated byte-wise; parse_ply must not panic, and a
+    // mesh it accepts has finite vertices and indices in range.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.ply");
+    let positions: Vec<Vec3> = (0..20)
+        .map(|i| Vec3::new(i as f32, (i * i) as f32, 1.0))
+        .collect();
+    let tris: Vec<[u32; 3]> = (0..18).map(|i| [i, i + 1, i + 2]).collect();
+    wisp::scene::ply::write_ply(&path, &positions, &tris).unwrap();
+    let base = std::fs::read(&path).unwrap();
+    let header_end = base.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    let strategy = (
+        proptest::collection::vec((any::<Index>(), any::<u8>()), 1..4),
+        any::<Index>(),
+        any::<bool>(),
+    );
+    run_property(
+        "ply reader",
+        3000,
+        0x91e5,
+        strategy,
+        |(flips, cut, truncate)| {
+            let mut bytes = base.clone();
+            for (i, b) in &flips {
+                // Mostly the body, whose every byte is data; sometimes the header.
+                let at = i.index(bytes.len());
+                bytes[at] = *b;
+            }
+            if truncate {
+                bytes.truncate(cut.index(bytes.len()));
+            }
+            match catch_unwind(AssertUnwindSafe(|| {
+                wisp::scene::ply::parse_ply(&bytes, "m.ply")
+            })) {
+                Err(_) => Err(format!(
+                    "parse_ply panicked on {flips:?} (header ends at {header_end})"
+                )),
+                Ok(Ok(mesh)) => {
+                    if !mesh.positions.iter().all(|p| p.is_finite()) {
+                        return Err("a non-finite vertex was accepted".into());
+                    }
+                    if mesh
+                        .triangles
+                        .iter()
+                        .flatten()
+                        .any(|&i| i as usize >= mesh.positions.len())
+                    {
+                        return Err("an index out of range was accepted".into());
+                    }
+                    Ok(())
+                }
+                Ok(Err(e)) => {
+                    let msg = format!("{e:#}");
+                    if msg.starts_with("m.ply") {
+                        Ok(())
+                    } else {
+                        Err(format!("the error does not name the file: {msg}"))
+                    }
+                }
+            }
+        },
+    );
 }

@@ -1,0 +1,59 @@
+#!/usr/bin/env bash
+# Checks wisp's Mitsuba 3 reader against Mitsuba 3 itself: renders Mitsuba XML scenes with
+# Mitsuba (`path`) and with `wisp render --method pt`, and compares their means per channel and
+# their pixels within the two renders' noise (scripts/mitsuba-check.py says how). The scenes:
+# scenes/mitsuba-hand (written by hand: a PLY mesh, a rectangle light, a sphere) and, exported
+# by `wisp export --mitsuba`, cornell-box and cornell-closed-point (a point light). Writes
+# docs/mitsuba-check.md; exit status 1 if any scene disagrees.
+#
+#   scripts/mitsuba-check.sh [RUNS] [SPP]     (defaults 8 runs of 256 samples per pixel)
+#
+# Mitsuba comes from the venv scripts/peer.sh sets up (${WISP_PEER_VENV:-~/.cache/wisp-peer/venv},
+# mitsuba 3.9.1 and numpy; run scripts/peer.sh --help once to create it). The llvm_ad_rgb
+# variant needs Debian's libLLVM 19 (DRJIT_LIBLLVM_PATH); without it scalar_rgb is used.
+# Everything runs at nice 19: the machine is shared.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+runs=${1:-8}
+spp=${2:-256}
+venv=${WISP_PEER_VENV:-$HOME/.cache/wisp-peer/venv}
+if ! "$venv/bin/python" -c 'import mitsuba, numpy' 2>/dev/null; then
+    echo "mitsuba-check: no venv with mitsuba at $venv (scripts/peer.sh creates it)" >&2
+    exit 2
+fi
+if [[ -z "${DRJIT_LIBLLVM_PATH:-}" ]]; then
+    llvm=$({ ldconfig -p 2>/dev/null | grep -E 'libLLVM(\.so\.|-)19' || true; } | head -n1 | sed 's/.*=> //')
+    [[ -n "$llvm" ]] && export DRJIT_LIBLLVM_PATH=$llvm
+fi
+export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target}
+nice -n 19 cargo build --release -q
+wisp=$CARGO_TARGET_DIR/release/wisp
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+out=$tmp/report.md
+{
+    echo "# wisp against Mitsuba 3 on Mitsuba XML scenes"
+    echo
+    echo "Written by \`scripts/mitsuba-check.sh $runs $spp\` ($(date -u +%Y-%m-%d), wisp $(git rev-parse --short HEAD))."
+    echo "Each scene is rendered by Mitsuba from the XML file and by \`wisp render FILE --method pt\`;"
+    echo "z is the difference of the means in units of its standard error (from the spread of the"
+    echo "independent runs); per pixel, Welch's t of the two mean images (see scripts/mitsuba-check.py)."
+    echo
+} > "$out"
+status=0
+check() {
+    nice -n 19 "$venv/bin/python" scripts/mitsuba-check.py "$1" --wisp "$wisp" --runs "$runs" \
+        --spp "$spp" --title "$2" -o "$tmp/part.md" || status=1
+    cat "$tmp/part.md" >> "$out"
+    echo >> "$out"
+}
+check scenes/mitsuba-hand/scene.xml "mitsuba-hand (written by hand)"
+for s in cornell-box cornell-closed-point; do
+    "$wisp" export "scenes/$s" --mitsuba "$tmp/$s" > /dev/null
+    check "$tmp/$s/scene.xml" "$s (exported by wisp export --mitsuba)"
+done
+# Temporary paths say nothing to a reader: name the exports by their scenes.
+sed -e "s|$tmp/\([a-z-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/mitsuba-check.md
+cat docs/mitsuba-check.md
+exit $status
