@@ -59,8 +59,10 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path) -> Result<(Vec<PathBuf>, Warnin
         c.width,
         c.height
     );
-    // Materials as named BSDFs; an emitter's own is written inline (one-sided, as Mitsuba's
-    // area lights are, so that its back reflects nothing there either: see the design doc).
+    // Materials as named BSDFs, emitters' too: wisp's emitters scatter on both sides with their
+    // material and emit on the front, which is a `twosided` BSDF under Mitsuba's (one-sided)
+    // area emitter. (scripts/peer/mitsuba_scene.py gives emitters a one-sided diffuse, black
+    // from behind; the difference is the light the back of an emitter reflects.)
     let ids: Vec<String> = scene
         .materials
         .iter()
@@ -73,16 +75,8 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path) -> Result<(Vec<PathBuf>, Warnin
         .iter()
         .for_each(|&m| used[m as usize] = true);
     for (i, m) in scene.materials.iter().enumerate() {
-        if used[i] && !m.is_emitter() {
-            bsdf_xml(
-                &mut xml,
-                &m.bsdf,
-                Some(&ids[i]),
-                true,
-                1,
-                &mut warnings,
-                &m.name,
-            );
+        if used[i] {
+            bsdf_xml(&mut xml, &m.bsdf, &ids[i], &mut warnings, &m.name);
         }
     }
     let mut start = 0;
@@ -123,15 +117,13 @@ pub fn export_mitsuba(scene: &Scene, dir: &Path) -> Result<(Vec<PathBuf>, Warnin
              <boolean name=\"face_normals\" value=\"true\"/>\n",
             xml_text(&file)
         );
+        let _ = writeln!(xml, "        <ref id=\"{}\"/>", ids[material as usize]);
         if m.is_emitter() {
-            bsdf_xml(&mut xml, &m.bsdf, None, false, 2, &mut warnings, &m.name);
             let _ = writeln!(
                 xml,
                 "        <emitter type=\"area\">\n            <rgb name=\"radiance\" value=\"{}\"/>\n        </emitter>",
                 rgb(m.emission)
             );
-        } else {
-            let _ = writeln!(xml, "        <ref id=\"{}\"/>", ids[material as usize]);
         }
         xml.push_str("    </shape>\n");
         start = end;
@@ -206,19 +198,11 @@ fn xml_text(s: &str) -> String {
         .replace("--", "- -")
 }
 
-/// Writes a BSDF element. `twosided` wraps reflective materials (wisp's are two-sided);
-/// emitters' are written one-sided as the peer converter does.
-fn bsdf_xml(
-    xml: &mut String,
-    m: &Material,
-    id: Option<&str>,
-    twosided: bool,
-    indent: usize,
-    warnings: &mut Warnings,
-    name: &str,
-) {
-    let pad = "    ".repeat(indent);
-    let id_attr = id.map(|i| format!(" id=\"{i}\"")).unwrap_or_default();
+/// Writes a BSDF element with id `id`, reflective ones inside `twosided` (wisp's materials are
+/// two-sided; glass is two-sided in Mitsuba already).
+fn bsdf_xml(xml: &mut String, m: &Material, id: &str, warnings: &mut Warnings, name: &str) {
+    let pad = "    ";
+    let id_attr = format!(" id=\"{id}\"");
     let inner = match m {
         Material::Lambert(l) => format!(
             "<bsdf type=\"diffuse\">\n{pad}        <rgb name=\"reflectance\" value=\"{}\"/>\n{pad}    </bsdf>",
@@ -268,20 +252,11 @@ fn bsdf_xml(
             )
         }
     };
-    if twosided {
-        // (A Phong material's comment stays inside, right before the element it describes.)
-        let _ = writeln!(
-            xml,
-            "{pad}<bsdf type=\"twosided\"{id_attr}>\n{pad}    {inner}\n{pad}</bsdf>"
-        );
-    } else {
-        let inner = inner.replacen("<bsdf type=", &format!("<bsdf{id_attr} type="), 1);
-        let _ = writeln!(
-            xml,
-            "{pad}{}",
-            inner.replace(&format!("\n{pad}    "), &format!("\n{pad}"))
-        );
-    }
+    // (A Phong material's comment stays inside, right before the element it describes.)
+    let _ = writeln!(
+        xml,
+        "{pad}<bsdf type=\"twosided\"{id_attr}>\n{pad}    {inner}\n{pad}</bsdf>"
+    );
 }
 
 /// Refuses to export into a file that is not a directory.
