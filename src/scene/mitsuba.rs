@@ -137,11 +137,17 @@ fn plugin_suffix(node: Node) -> String {
         .unwrap_or_default()
 }
 
+/// A shape as read: its name, material, vertices and triangles.
+type Shape = (String, u32, Vec<Vec3>, Vec<[u32; 3]>);
+
+/// A mesh file's vertices, triangles, and corner normals if it has them.
+type MeshData = (Vec<Vec3>, Vec<[u32; 3]>, Option<CornerNormals>);
+
 /// Triangles, materials and lights as they are read.
 #[derive(Default)]
 struct Builder {
     /// Name, material, vertices and triangles of each shape, in the file's order.
-    objects: Vec<(String, u32, Vec<Vec3>, Vec<[u32; 3]>)>,
+    objects: Vec<Shape>,
     materials: Vec<SceneMaterial>,
     point_lights: Vec<PointLight>,
 }
@@ -863,15 +869,13 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 let f0 = (((eta - 1.0) / (eta + 1.0)).powi(2)) as f32;
                 let ks = spec * f0;
                 let kd = kd * (1.0 - f0);
-                self.approx(node, &format!("{kind}"), &format!("modified Phong with Kd {kd} (diffuse_reflectance times 1 - F0), Ks {ks} (F0 = {f0}), exponent {exponent}"))?;
+                self.approx(node, &kind, &format!("modified Phong with Kd {kd} (diffuse_reflectance times 1 - F0), Ks {ks} (F0 = {f0}), exponent {exponent}"))?;
                 Material::Phong(Phong { kd, ks, exponent })
             }
             "blendbsdf" if wisp_phong(node).is_some() => {
                 // wisp's own export of a modified Phong material: the comment before the
                 // element holds the exact numbers, the blend is Mitsuba's approximation of it.
-                for key in ["weight"] {
-                    self.take(&mut p, key);
-                }
+                self.take(&mut p, "weight");
                 let (kd, ks, exponent) = wisp_phong(node).expect("checked");
                 self.finish(p, &["bsdf"])?;
                 return self.check_material(node, Material::Phong(Phong { kd, ks, exponent }));
@@ -1329,8 +1333,9 @@ fn cube() -> (Vec<DVec3>, Vec<[u32; 3]>) {
 pub const SPHERE_RINGS: u32 = 64;
 
 /// A unit sphere tessellated into `SPHERE_RINGS` rings of `2 SPHERE_RINGS` segments, wound
-/// outwards, its radius scaled so that its area is `4 pi` (an emitting sphere keeps its power,
-/// a lit one its projected area to within the tessellation's 0.03% in outline).
+/// outwards, its radius scaled so that its area is `4 pi`: an emitting sphere keeps its power,
+/// and the surface stays within 4e-4 of the unit sphere (vertices 2.5e-4 outside, faces at
+/// most 3.5e-4 inside).
 fn sphere() -> (Vec<DVec3>, Vec<[u32; 3]>) {
     let rings = SPHERE_RINGS;
     let segs = 2 * rings;
@@ -1376,7 +1381,7 @@ type CornerNormals = Vec<[Vec3; 3]>;
 
 /// The geometry of an OBJ file (Mitsuba's `obj` shape ignores its materials): positions,
 /// fanned triangles, and each corner's normal when every corner has one.
-fn read_obj(path: &Path) -> Result<(Vec<Vec3>, Vec<[u32; 3]>, Option<CornerNormals>)> {
+fn read_obj(path: &Path) -> Result<MeshData> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("{label}: cannot read"))?;
     super::loader::check_obj_lines(&text, &label)?;
