@@ -6,11 +6,12 @@ Each renderer makes K independent runs of S samples per pixel (different seeds).
 
 - per channel, the image mean of each renderer, its standard error (the spread of the K run
   means), and the difference in units of the combined standard error (z) and relative;
-- per pixel and channel, Welch's t of the two mean images (variances from the runs), its
-  two-sided p-value under Student's t with the Welch degrees of freedom; reported: the number of
-  |t| > 3 against the number expected (the sum of the per-pixel tail probabilities) and the
-  Kolmogorov-Smirnov distance of the p-values from uniform, with the distance that a sample of
-  that size exceeds with probability 0.001.
+- per pixel and channel, Welch's t of the two mean images (variances from the runs), summarised
+  by the number of |t| > 3, the mean of t^2 and the largest |t|; each is compared with its
+  values when the 2K run images are relabelled at random (a permutation test: exact under the
+  hypothesis that both renderers draw their images from one distribution, with no assumption
+  about the pixels' distributions; Student's t, which assumes normal run means, is printed for
+  scale only).
 
 Prints a Markdown report (and writes it with -o).
 """
@@ -80,6 +81,8 @@ def main(argv):
     p.add_argument("--spp", type=int, default=64, help="samples per pixel of each run")
     p.add_argument("--variant", default=os.environ.get("WISP_PEER_VARIANT", "llvm_ad_rgb"))
     p.add_argument("--title", default=None)
+    p.add_argument("--permutations", type=int, default=199)
+    p.add_argument("--wisp-scene", help="render this file with wisp instead (a negative control)")
     p.add_argument("-o", "--output")
     a = p.parse_args(argv)
 
@@ -101,7 +104,7 @@ def main(argv):
     with tempfile.TemporaryDirectory(prefix="wisp-mitsuba-check-") as tmp:
         for i in range(a.runs):
             out = Path(tmp) / f"w{i}.exr"
-            subprocess.run([a.wisp, "render", a.scene, "--method", "pt", "--passes", str(a.spp),
+            subprocess.run([a.wisp, "render", a.wisp_scene or a.scene, "--method", "pt", "--passes", str(a.spp),
                             "--samples-per-pass", "1", "--seed", str(1000 + i), "--quiet",
                             "-o", str(out)], check=True, stdout=subprocess.DEVNULL)
             runs_w.append(read_exr(mi, out))
@@ -114,7 +117,7 @@ def main(argv):
     say = lines.append
     title = a.title or Path(a.scene).parent.name
     h, w = M.shape[1:3]
-    say(f"### {title}: {a.scene}")
+    say(f"### {title}: {a.scene}" + (f" (wisp: {a.wisp_scene})" if a.wisp_scene else ""))
     say("")
     say(f"{w} x {h} pixels; {k} independent runs of {a.spp} samples per pixel each; Mitsuba "
         f"{mi.__version__} `{a.variant}` `path` ({t_m:.0f} s), wisp `pt` ({t_w:.0f} s).")
@@ -131,40 +134,63 @@ def main(argv):
         say(f"| {name} | {mm.mean():.6f} | {mw.mean():.6f} | {d / mm.mean():+.4%} | "
             f"{se / mm.mean():.4%} | {z:+.2f} |")
     say("")
-    vm, vw = M.var(axis=0, ddof=1) / k, W.var(axis=0, ddof=1) / k
-    diff = W.mean(axis=0) - M.mean(axis=0)
+    # Per pixel: Welch's t of the two mean images. Its null distribution is taken from the data
+    # themselves: under "both renderers draw their images from one distribution" the 2K run
+    # images are exchangeable, so relabelling them at random gives exact reference values for
+    # any statistic of the t field (Student's t alone is too light-tailed or too heavy for
+    # pixels whose 'spp'-sample means are still skewed, e.g. next to the light).
+    X = np.concatenate([M, W])
+    rng = np.random.default_rng(12345)
+
+    def t_field(a, b):
+        va, vb = a.var(axis=0, ddof=1) / k, b.var(axis=0, ddof=1) / k
+        s2 = va + vb
+        ok = s2 > 0
+        t = (b.mean(axis=0) - a.mean(axis=0))[ok] / np.sqrt(s2[ok])
+        return t, va[ok], vb[ok], ok
+
+    def statistics(t):
+        at = np.abs(t)
+        return {
+            "|t| > 3": float(np.count_nonzero(at > 3.0)),
+            "mean t^2": float(np.mean(t * t)),
+            "max |t|": float(at.max()),
+        }
+
+    t, vm, vw, ok = t_field(M, W)
+    observed = statistics(t)
+    n = t.size
+    perms = []
+    for _ in range(a.permutations):
+        order = rng.permutation(2 * k)
+        tp, *_ = t_field(X[order[:k]], X[order[k:]])
+        perms.append(statistics(tp))
+    # Student's t with Welch's degrees of freedom, for scale only.
     s2 = vm + vw
-    ok = s2 > 0
-    t = np.zeros_like(diff)
-    t[ok] = diff[ok] / np.sqrt(s2[ok])
-    nu = np.full_like(diff, 2.0 * (k - 1))
-    den = vm**2 / (k - 1) + vw**2 / (k - 1)
-    nu[ok & (den > 0)] = (s2**2)[ok & (den > 0)] / den[ok & (den > 0)]
-    nu = np.clip(nu, k - 1, 2 * (k - 1))
-    # Tail probabilities through a table over the degrees of freedom (rounded to 0.05).
-    tt, nn = np.abs(t[ok]), np.round(nu[ok] * 20) / 20
-    pvals = np.empty_like(tt)
-    cache3 = {}
-    for key in np.unique(nn):
-        sel = nn == key
-        pvals[sel] = [t_tail(float(x), float(key)) for x in tt[sel]]
-        cache3[key] = t_tail(3.0, float(key))
-    expected = float(sum(cache3[key] * np.count_nonzero(nn == key) for key in cache3))
-    observed = int(np.count_nonzero(tt > 3.0))
-    n = pvals.size
-    ps = np.sort(pvals)
-    ks = float(np.max(np.maximum(np.arange(1, n + 1) / n - ps, ps - np.arange(n) / n)))
-    ks_crit = math.sqrt(-0.5 * math.log(0.001 / 2)) / math.sqrt(n)
-    say(f"Per pixel ({n} pixel channels with any variance; {diff.size - n} black in both): "
-        f"|t| > 3 in {observed}, expected {expected:.1f} (Poisson s.d. {math.sqrt(expected):.1f}); "
-        f"Kolmogorov-Smirnov distance of the p-values from uniform {ks:.4f} "
-        f"(0.1% critical value {ks_crit:.4f}).")
+    nu = np.clip(s2**2 / np.maximum((vm**2 + vw**2) / (k - 1), 1e-300), k - 1, 2 * (k - 1))
+    keys, counts = np.unique(np.round(nu * 20) / 20, return_counts=True)
+    student = sum(t_tail(3.0, float(key)) * c for key, c in zip(keys, counts))
+    say(f"Per pixel ({n} pixel channels with any variance; {ok.size - n} black in both), "
+        f"Welch's t of the mean images against {a.permutations} random relabellings of the "
+        f"{2 * k} runs (p: the share of relabellings at least as extreme):")
+    say("")
+    say("| statistic | observed | relabelled: mean (min to max) | p |")
+    say("| --- | --- | --- | --- |")
+    pmin = 1.0
+    for key, value in observed.items():
+        ref = np.array([q[key] for q in perms])
+        p_value = (1 + np.count_nonzero(ref >= value)) / (1 + len(ref))
+        pmin = min(pmin, p_value)
+        fmt = (lambda x: f"{x:.0f}") if key.startswith("|t|") else (lambda x: f"{x:.4f}")
+        say(f"| {key.replace('|', chr(92) + '|')} | {fmt(value)} | {fmt(ref.mean())} ({fmt(ref.min())} to {fmt(ref.max())}) "
+            f"| {p_value:.3f} |")
+    say("")
+    say(f"(Student's t would expect {student:.0f} channels beyond |t| = 3.)")
     ok_means = all(abs(z) < 3.0 for z in zs)
-    ok_pixels = observed <= expected + 4.0 * math.sqrt(expected) + 3 and ks < ks_crit
+    ok_pixels = pmin > 0.01
     say("")
     say(f"Verdict: means {'agree' if ok_means else 'DIFFER'} (|z| < 3 in every channel); "
-        f"pixels {'agree' if ok_pixels else 'DIFFER'} (exceedances within 4 s.d. of expected "
-        f"and KS below its 0.1% critical value).")
+        f"pixels {'agree' if ok_pixels else 'DIFFER'} (every relabelling p above 0.01).")
     report = "\n".join(lines) + "\n"
     print(report)
     if a.output:

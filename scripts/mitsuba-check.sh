@@ -3,8 +3,10 @@
 # Mitsuba (`path`) and with `wisp render --method pt`, and compares their means per channel and
 # their pixels within the two renders' noise (scripts/mitsuba-check.py says how). The scenes:
 # scenes/mitsuba-hand (written by hand: a PLY mesh, a rectangle light, a sphere) and, exported
-# by `wisp export --mitsuba`, cornell-box and cornell-closed-point (a point light). Writes
-# docs/mitsuba-check.md; exit status 1 if any scene disagrees.
+# by `wisp export --mitsuba`, cornell-box and cornell-closed-point (a point light); and, as a
+# negative control that must be told apart, Mitsuba's mitsuba-hand against wisp's render of it
+# with the block's reflectance 0.6 made 0.62. Writes docs/mitsuba-check.md; exit status 1 if a
+# scene disagrees or the control does not.
 #
 #   scripts/mitsuba-check.sh [RUNS] [SPP]     (defaults 8 runs of 256 samples per pixel)
 #
@@ -30,7 +32,7 @@ export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target}
 nice -n 19 cargo build --release -q
 wisp=$CARGO_TARGET_DIR/release/wisp
 tmp=$(mktemp -d)
-trap 'rm -rf "$tmp"' EXIT
+trap 'rm -rf "$tmp" scenes/mitsuba-hand/.control.xml' EXIT
 out=$tmp/report.md
 {
     echo "# wisp against Mitsuba 3 on Mitsuba XML scenes"
@@ -43,16 +45,29 @@ out=$tmp/report.md
 } > "$out"
 status=0
 check() {
-    nice -n 19 "$venv/bin/python" scripts/mitsuba-check.py "$1" --wisp "$wisp" --runs "$runs" \
-        --spp "$spp" --title "$2" -o "$tmp/part.md" || status=1
-    cat "$tmp/part.md" >> "$out"
-    echo >> "$out"
+    local scene=$1 title=$2
+    shift 2
+    nice -n 19 "$venv/bin/python" scripts/mitsuba-check.py "$scene" --wisp "$wisp" --runs "$runs" \
+        --spp "$spp" --title "$title" -o "$tmp/part.md" "$@"
 }
-check scenes/mitsuba-hand/scene.xml "mitsuba-hand (written by hand)"
+append() { cat "$tmp/part.md" >> "$out"; echo >> "$out"; }
+check scenes/mitsuba-hand/scene.xml "mitsuba-hand (written by hand)" || status=1
+append
 for s in cornell-box cornell-closed-point; do
     "$wisp" export "scenes/$s" --mitsuba "$tmp/$s" > /dev/null
-    check "$tmp/$s/scene.xml" "$s (exported by wisp export --mitsuba)"
+    check "$tmp/$s/scene.xml" "$s (exported by wisp export --mitsuba)" || status=1
+    append
 done
+sed 's/<float name="reflectance" value="0.6"\/>/<float name="reflectance" value="0.62"\/>/' \
+    scenes/mitsuba-hand/scene.xml > scenes/mitsuba-hand/.control.xml
+grep -q 'value="0.62"' scenes/mitsuba-hand/.control.xml
+if check scenes/mitsuba-hand/scene.xml "negative control: the block's reflectance 0.62 for wisp" \
+    --wisp-scene scenes/mitsuba-hand/.control.xml; then
+    echo "mitsuba-check: the negative control was not detected" >&2
+    status=1
+fi
+rm -f scenes/mitsuba-hand/.control.xml
+append
 # Temporary paths say nothing to a reader: name the exports by their scenes.
 sed -e "s|$tmp/\([a-z-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/mitsuba-check.md
 cat docs/mitsuba-check.md

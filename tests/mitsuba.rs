@@ -521,3 +521,28 @@ fn bad_scenes_fail_naming_file_and_line_and_write_nothing() {
     // The same files with the good PLY load, so the refusals above are the edits' doing.
     assert!(load_text(&scene_xml(CAMERA, QUAD)).is_ok());
 }
+
+#[test]
+fn approximate_renders_with_a_warning_on_the_command_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let body = "<shape type=\"rectangle\"><bsdf type=\"plastic\"/></shape>\
+                <emitter type=\"point\"><point name=\"position\" value=\"0, 0, 2\"/></emitter>";
+    write(dir.path(), "p.xml", &scene_xml(CAMERA, body));
+    let args = ["render", "p.xml", "--passes", "1", "--quiet", "-o", "p.exr"];
+    let refused = wisp(dir.path(), &args);
+    assert!(!refused.status.success());
+    assert!(!dir.path().join("p.exr").exists());
+    let mut approximate = args.to_vec();
+    approximate.push("--approximate");
+    let out = wisp(dir.path(), &approximate);
+    ok(&out);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains(
+            "warning: p.xml:6: <bsdf type=\"plastic\">: plastic; substituted modified Phong"
+        ),
+        "{stderr}"
+    );
+    let img = wisp::film::Image::read_exr(&dir.path().join("p.exr")).unwrap();
+    assert!(img.pixels.iter().any(|p| p.max_element() > 0.0));
+}

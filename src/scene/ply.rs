@@ -17,6 +17,7 @@ use std::path::Path;
 /// A mesh read from a PLY file.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PlyMesh {
+    /// Vertex positions (doubles rounded to f32), all finite.
     pub positions: Vec<Vec3>,
     /// Per-vertex normals, when the file has `nx`, `ny`, `nz`.
     pub normals: Option<Vec<Vec3>>,
