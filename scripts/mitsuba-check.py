@@ -189,8 +189,8 @@ def main(argv):
     ok_means = all(abs(z) < 3.0 for z in zs)
     ok_pixels = pmin > 0.01
     say("")
-    say(f"Verdict: means {'agree' if ok_means else 'DIFFER'} (|z| < 3 in every channel); "
-        f"pixels {'agree' if ok_pixels else 'DIFFER'} (every relabelling p above 0.01).")
+    say(f"Verdict: means {'agree' if ok_means else 'DIFFER'} (criterion: |z| < 3 in every channel); "
+        f"pixels {'agree' if ok_pixels else 'DIFFER'} (criterion: every relabelling p above 0.01).")
     report = "\n".join(lines) + "\n"
     print(report)
     if a.output:

@@ -41,6 +41,8 @@ out=$tmp/report.md
     echo "Each scene is rendered by Mitsuba from the XML file and by \`wisp render FILE --method pt\`;"
     echo "z is the difference of the means in units of its standard error (from the spread of the"
     echo "independent runs); per pixel, Welch's t of the two mean images (see scripts/mitsuba-check.py)."
+    echo "The last section is a negative control (wisp renders the scene with one reflectance"
+    echo "changed by 0.02): there the check must say DIFFER."
     echo
 } > "$out"
 status=0

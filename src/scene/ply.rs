@@ -346,6 +346,10 @@ pub fn parse_ply(data: &[u8], label: &str) -> Result<PlyMesh> {
                 element.line
             );
         }
+        // Records without properties take no bytes: a count of 1e18 of them would only spin.
+        if element.properties.is_empty() {
+            continue;
+        }
         // Lengths are not trusted for allocation: a count of 1e18 must fail at the file's end.
         for record in 0..element.count {
             let mut values = [0.0f64; 6];
@@ -540,6 +544,17 @@ mod tests {
         assert!(e.contains("not a PLY file"), "{e}");
         let huge = QUAD_ASCII.replace("element face 1", "element face 18446744073709551615");
         assert!(parse_ply(huge.as_bytes(), "q.ply").is_err());
+        let empty = QUAD_ASCII.replace(
+            "element face 1",
+            "element nothing 18446744073709551615\nelement face 1",
+        );
+        assert_eq!(
+            parse_ply(empty.as_bytes(), "q.ply")
+                .unwrap()
+                .triangles
+                .len(),
+            2
+        );
         let word = QUAD_ASCII.replace("1 1 0", "1 x 0");
         let e = parse_ply(word.as_bytes(), "q.ply").unwrap_err().to_string();
         assert!(e.contains("q.ply:13:") && e.contains("'x'"), "{e}");
