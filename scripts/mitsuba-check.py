@@ -82,6 +82,7 @@ def main(argv):
     p.add_argument("--variant", default=os.environ.get("WISP_PEER_VARIANT", "llvm_ad_rgb"))
     p.add_argument("--title", default=None)
     p.add_argument("--permutations", type=int, default=199)
+    p.add_argument("--seed-offset", type=int, default=0, help="first run's seed (for a repeat)")
     p.add_argument("--wisp-scene", help="render this file with wisp instead (a negative control)")
     p.add_argument("-o", "--output")
     a = p.parse_args(argv)
@@ -98,14 +99,14 @@ def main(argv):
     runs_m, runs_w = [], []
     t0 = time.time()
     for i in range(a.runs):
-        runs_m.append(np.array(mi.render(scene, seed=i, spp=a.spp), dtype=np.float64)[..., :3])
+        runs_m.append(np.array(mi.render(scene, seed=a.seed_offset + i, spp=a.spp), dtype=np.float64)[..., :3])
     t_m = time.time() - t0
     t0 = time.time()
     with tempfile.TemporaryDirectory(prefix="wisp-mitsuba-check-") as tmp:
         for i in range(a.runs):
             out = Path(tmp) / f"w{i}.exr"
             subprocess.run([a.wisp, "render", a.wisp_scene or a.scene, "--method", "pt", "--passes", str(a.spp),
-                            "--samples-per-pass", "1", "--seed", str(1000 + i), "--quiet",
+                            "--samples-per-pass", "1", "--seed", str(1000 + a.seed_offset + i), "--quiet",
                             "-o", str(out)], check=True, stdout=subprocess.DEVNULL)
             runs_w.append(read_exr(mi, out))
     t_w = time.time() - t0

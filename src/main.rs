@@ -69,7 +69,7 @@ struct ExportArgs {
 
 #[derive(Args, Clone)]
 struct RenderArgs {
-    /// A scene directory or its scene.toml (default: the built-in Cornell box).
+    /// A scene directory, its scene.toml or a Mitsuba XML file (default: the built-in Cornell box).
     scene: Option<PathBuf>,
     /// Rendering method (default: the scene's, else pt).
     #[arg(long, value_enum)]
@@ -256,7 +256,7 @@ impl VplArgs {
 
 #[derive(Args, Clone)]
 struct ReferenceArgs {
-    /// A scene directory or its scene.toml.
+    /// A scene directory, its scene.toml or a Mitsuba XML file.
     scene: PathBuf,
     /// An unbiased method: pt, or vpl (far less noise at equal time on scenes lit through a
     /// gap).
@@ -282,7 +282,7 @@ struct ReferenceArgs {
 
 #[derive(Args, Clone)]
 struct BenchArgs {
-    /// A scene directory or its scene.toml (default: the built-in Cornell box).
+    /// A scene directory, its scene.toml or a Mitsuba XML file (default: the built-in Cornell box).
     scene: Option<PathBuf>,
     /// Light paths of the benchmark's VPL set.
     #[arg(long, default_value_t = DEFAULT_LIGHT_PATHS)]
@@ -319,7 +319,7 @@ struct MergeArgs {
 
 #[derive(Args, Clone)]
 struct CompareArgs {
-    /// A scene directory (its reference.exr is the reference) or its scene.toml.
+    /// A scene directory (its reference.exr is the reference) or its scene.toml or Mitsuba XML file.
     scene: PathBuf,
     /// Methods, comma-separated.
     #[arg(
