@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
 # Equal-time comparison of wisp against Mitsuba 3 (path tracer) on the same machine, in one run.
+# Each scene reaches Mitsuba through `wisp export --mitsuba` (--converter python: the earlier
+# converter, scripts/peer/mitsuba_scene.py).
 #
 #   scripts/peer.sh [--scenes cornell-box,cornell-occluded,ajar-door] [--seconds 1,6,30]
 #                   [--wisp-args "--method pt"] [more options: scripts/peer.sh --help]

@@ -124,6 +124,27 @@ class Mitsuba:
         return a, b
 
 
+def load_exported(wisp, scene_dir, mi, phong):
+    """The scene as `wisp export --mitsuba` writes it, loaded by Mitsuba: (scene, Converted)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="wisp-peer-export-") as tmp:
+        r = subprocess.run([str(wisp), "export", str(scene_dir), "--mitsuba", tmp],
+                           capture_output=True, text=True)
+        if r.returncode != 0:
+            raise mitsuba_scene.SceneError(f"wisp export: {r.stderr.strip()}")
+        warnings = [line.split("warning: ", 1)[1] for line in r.stderr.splitlines()
+                    if "warning: " in line]
+        if warnings and phong == "refuse":
+            raise mitsuba_scene.SceneError("approximate export: " + "; ".join(warnings))
+        scene = mi.load_file(str(Path(tmp) / "scene.xml"))
+    width, height = (int(v) for v in scene.sensors()[0].film().crop_size())
+    triangles = sum(int(shape.face_count()) for shape in scene.shapes())
+    conv = mitsuba_scene.Converted(scene=None, width=width, height=height, exact=not warnings,
+                                   warnings=warnings, triangles=triangles, name=scene_dir.name)
+    return scene, conv
+
+
 def run_wisp(wisp, scene_dir, T, extra, seed, out_dir, tag):
     out = out_dir / f"wisp-{tag}.exr"
     stats = out_dir / f"wisp-{tag}.json"
@@ -175,6 +196,10 @@ def main(argv):
                         "includes compiling its kernels, about 0.1-0.3 s)")
     p.add_argument("--phong", choices=["approx", "refuse"], default="approx",
                    help="modified Phong materials: approximate with a warning, or skip the scene")
+    p.add_argument("--converter", choices=["export", "python"], default="export",
+                   help="how a wisp scene becomes Mitsuba's: `wisp export --mitsuba` (default; "
+                        "validated by scripts/mitsuba-check.sh) or this directory's "
+                        "mitsuba_scene.py (the converter of the earlier runs)")
     p.add_argument("--seed-base", type=int, default=None,
                    help="first seed (default: from the clock); each render gets the next one")
     p.add_argument("--out", default=None,
@@ -275,7 +300,10 @@ def main(argv):
             continue
         try:
             t0 = time.perf_counter()
-            scene, conv = mitsuba_scene.load(scene_dir, mi, a.phong)
+            if a.converter == "export":
+                scene, conv = load_exported(wisp, scene_dir, mi, a.phong)
+            else:
+                scene, conv = mitsuba_scene.load(scene_dir, mi, a.phong)
             load_s = time.perf_counter() - t0
         except (mitsuba_scene.SceneError, OSError, KeyError) as e:
             log(f"{name}: cannot convert: {e}: skipped")
