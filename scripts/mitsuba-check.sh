@@ -3,12 +3,14 @@
 # Mitsuba (`path`) and with `wisp render --method pt`, and compares their means per channel and
 # their pixels within the two renders' noise (scripts/mitsuba-check.py says how). The scenes:
 # scenes/mitsuba-hand (written by hand: a PLY mesh, a rectangle light, a sphere) and, exported
-# by `wisp export --mitsuba`, cornell-box and cornell-closed-point (a point light); and, as a
-# negative control that must be told apart, Mitsuba's mitsuba-hand against wisp's render of it
-# with the block's reflectance 0.6 made 0.62. Writes docs/mitsuba-check.md; exit status 1 if a
-# scene disagrees or the control does not.
+# by `wisp export --mitsuba`, the shipped scenes SCENE... (default: every scene under scenes/
+# but the modified-Phong ones, which Mitsuba has no equivalent of; the report lists what it
+# leaves out); and, as a negative control that must be told apart, Mitsuba's mitsuba-hand
+# against wisp's render of it with the block's reflectance 0.6 made 0.62. Writes
+# docs/mitsuba-check.md; exit status 1 if a scene disagrees or the control does not.
 #
-#   scripts/mitsuba-check.sh [RUNS] [SPP]     (defaults 8 runs of 256 samples per pixel)
+#   scripts/mitsuba-check.sh [RUNS] [SPP] [SCENE...]   (defaults 8 runs of 256 samples per
+#                                                      pixel; a minute or two per scene)
 #
 # Mitsuba comes from the venv scripts/peer.sh sets up (${WISP_PEER_VENV:-~/.cache/wisp-peer/venv},
 # mitsuba 3.9.1 and numpy; run scripts/peer.sh --help once to create it). The llvm_ad_rgb
@@ -19,6 +21,13 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 runs=${1:-8}
 spp=${2:-256}
+shift 2 || shift $#
+scenes=("$@")
+if [[ ${#scenes[@]} -eq 0 ]]; then
+    scenes=(cornell-box cornell-empty cornell-occluded cornell-closed cornell-closed-point
+            cornell-caustic cornell-bunny cornell-many-lights cornell-sphere-1m ajar-door
+            furnace furnace-0.9)
+fi
 venv=${WISP_PEER_VENV:-$HOME/.cache/wisp-peer/venv}
 if ! "$venv/bin/python" -c 'import mitsuba, numpy' 2>/dev/null; then
     echo "mitsuba-check: no venv with mitsuba at $venv (scripts/peer.sh creates it)" >&2
@@ -55,11 +64,17 @@ check() {
 append() { cat "$tmp/part.md" >> "$out"; echo >> "$out"; }
 check scenes/mitsuba-hand/scene.xml "mitsuba-hand (written by hand)" || status=1
 append
-for s in cornell-box cornell-closed-point; do
+for s in "${scenes[@]}"; do
     "$wisp" export "scenes/$s" --mitsuba "$tmp/$s" > /dev/null
     check "$tmp/$s/scene.xml" "$s (exported by wisp export --mitsuba)" || status=1
     append
 done
+{
+    echo "Not compared: cornell-glossy and cornell-glossy-50 (modified Phong, which Mitsuba has no"
+    echo "equivalent of: the exporter approximates it, with a warning), and the stiff set under"
+    echo "scenes/stiff/ (numerical-stability cases, checked by tests/stiff.rs)."
+    echo
+} >> "$out"
 sed 's/<float name="reflectance" value="0.6"\/>/<float name="reflectance" value="0.62"\/>/' \
     scenes/mitsuba-hand/scene.xml > scenes/mitsuba-hand/.control.xml
 grep -q 'value="0.62"' scenes/mitsuba-hand/.control.xml
@@ -71,6 +86,6 @@ fi
 rm -f scenes/mitsuba-hand/.control.xml
 append
 # Temporary paths say nothing to a reader: name the exports by their scenes.
-sed -e "s|$tmp/\([a-z-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/mitsuba-check.md
+sed -e "s|$tmp/\([a-z0-9.-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/mitsuba-check.md
 cat docs/mitsuba-check.md
 exit $status
