@@ -101,6 +101,22 @@ impl Camera {
         if right == Vec3::ZERO {
             return Err("camera up is parallel to the viewing direction".into());
         }
+        Camera::checked(
+            position,
+            [forward, right, right.cross(forward)],
+            fov_degrees,
+            (width, height),
+        )
+    }
+
+    /// The camera of an orthonormal frame `[forward, right, up]`, once its field of view and
+    /// resolution are checked.
+    fn checked(
+        position: Vec3,
+        [forward, right, up]: [Vec3; 3],
+        fov_degrees: f32,
+        (width, height): (u32, u32),
+    ) -> Result<Camera, String> {
         if !(fov_degrees > 0.0 && fov_degrees < 180.0) {
             return Err(format!(
                 "camera fov must be in (0, 180) degrees, got {fov_degrees}"
@@ -111,7 +127,7 @@ impl Camera {
             position,
             forward,
             right,
-            up: right.cross(forward),
+            up,
             fov_degrees,
             width,
             height,
@@ -154,22 +170,7 @@ impl Camera {
         if (forward.cross(up) - right).length() > 10.0 * TOL {
             return Err("the camera's frame is mirrored (its determinant is negative)".into());
         }
-        if !(fov_degrees > 0.0 && fov_degrees < 180.0) {
-            return Err(format!(
-                "camera fov must be in (0, 180) degrees, got {fov_degrees}"
-            ));
-        }
-        check_resolution(width, height)?;
-        Ok(Camera {
-            position,
-            forward,
-            right,
-            up,
-            fov_degrees,
-            width,
-            height,
-            tan_half: (0.5 * fov_degrees.to_radians()).tan(),
-        })
+        Camera::checked(position, [forward, right, up], fov_degrees, (width, height))
     }
 
     /// The same camera with another raster (tests and previews render at lower resolution;

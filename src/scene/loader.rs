@@ -14,7 +14,7 @@
 //! non-finite numbers.
 
 use super::procedural::Procedural;
-use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial, SkippedTriangles};
+use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial};
 use crate::material::{Dielectric, Lambert, Material, Mirror, Phong};
 use anyhow::{anyhow, bail, Context, Result};
 use glam::Vec3;
@@ -542,24 +542,8 @@ fn load_obj(
         emission: Vec3::ZERO,
     });
 
-    let mut scene = Scene {
-        name: name.to_string(),
-        source: String::new(),
-        positions: Vec::new(),
-        indices: Vec::new(),
-        normals: Vec::new(),
-        areas: Vec::new(),
-        tri_material: Vec::new(),
-        tri_object: Vec::new(),
-        objects: Vec::new(),
-        materials: scene_materials,
-        point_lights: Vec::new(),
-        camera: Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Y, 45.0, 1, 1).map_err(|e| anyhow!(e))?,
-        defaults: RenderDefaults::default(),
-        bounds_min: Vec3::splat(f32::INFINITY),
-        bounds_max: Vec3::splat(f32::NEG_INFINITY),
-        skipped: SkippedTriangles::default(),
-    };
+    let camera = Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Y, 45.0, 1, 1).map_err(|e| anyhow!(e))?;
+    let mut scene = Scene::empty(name, "", scene_materials, Vec::new(), camera);
     for model in &models {
         let mesh = &model.mesh;
         let base = scene.positions.len() as u32;

@@ -12,7 +12,7 @@
 //! file, the line and the element.
 
 use super::ply::read_ply;
-use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial, SkippedTriangles};
+use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial};
 use crate::material::{Dielectric, Lambert, Material, Mirror, Phong};
 use anyhow::{anyhow, bail, Context, Result};
 use glam::{DMat4, DVec3, DVec4, Vec3};
@@ -167,24 +167,7 @@ impl Builder {
     }
 
     fn finish(self, name: &str, label: &str, camera: Camera) -> Scene {
-        let mut scene = Scene {
-            name: name.to_string(),
-            source: label.to_string(),
-            positions: Vec::new(),
-            indices: Vec::new(),
-            normals: Vec::new(),
-            areas: Vec::new(),
-            tri_material: Vec::new(),
-            tri_object: Vec::new(),
-            objects: Vec::new(),
-            materials: self.materials,
-            point_lights: self.point_lights,
-            camera,
-            defaults: RenderDefaults::default(),
-            bounds_min: Vec3::splat(f32::INFINITY),
-            bounds_max: Vec3::splat(f32::NEG_INFINITY),
-            skipped: SkippedTriangles::default(),
-        };
+        let mut scene = Scene::empty(name, label, self.materials, self.point_lights, camera);
         for (object, material, positions, tris) in &self.objects {
             scene.append_mesh(object, *material, positions, tris);
         }

@@ -106,6 +106,34 @@ pub struct Scene {
 }
 
 impl Scene {
+    /// A scene of no triangles yet: its materials, point lights and camera, empty bounds.
+    pub fn empty(
+        name: &str,
+        source: &str,
+        materials: Vec<SceneMaterial>,
+        point_lights: Vec<PointLight>,
+        camera: Camera,
+    ) -> Scene {
+        Scene {
+            name: name.to_string(),
+            source: source.to_string(),
+            positions: Vec::new(),
+            indices: Vec::new(),
+            normals: Vec::new(),
+            areas: Vec::new(),
+            tri_material: Vec::new(),
+            tri_object: Vec::new(),
+            objects: Vec::new(),
+            materials,
+            point_lights,
+            camera,
+            defaults: RenderDefaults::default(),
+            bounds_min: Vec3::splat(f32::INFINITY),
+            bounds_max: Vec3::splat(f32::NEG_INFINITY),
+            skipped: SkippedTriangles::default(),
+        }
+    }
+
     /// A hash of everything the scene renders from (geometry, materials, lights, camera),
     /// not of its name or source: partial renders of one scene carry it, so that a merge can
     /// tell them from another scene's.
