@@ -63,6 +63,54 @@ pub fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z
 }
 
+/// `cos(max(0, a - b))` from `cos a` and the cosine and sine of `b`, `0 <= b < pi`: 1 when the
+/// angle `a` is within `b`.
+#[inline]
+pub fn cos_minus(cos_a: f32, cos_b: f32, sin_b: f32) -> f32 {
+    if cos_a >= cos_b {
+        1.0
+    } else {
+        let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
+        cos_a * cos_b + sin_a * sin_b
+    }
+}
+
+/// The smallest cone holding two cones `(axis, cos of half-angle)` (pbrt-v4's
+/// `DirectionCone::Union`), widened by a thousandth of a radian against rounding.
+pub fn cone_union(a: (Vec3, f32), b: (Vec3, f32)) -> (Vec3, f32) {
+    const SLACK: f32 = 1e-3;
+    let angle = |c: f32| c.clamp(-1.0, 1.0).acos();
+    let (mut a, mut b) = (a, b);
+    if a.1 <= -1.0 || b.1 <= -1.0 {
+        return (a.0, -1.0);
+    }
+    let (mut ta, mut tb) = (angle(a.1), angle(b.1));
+    if tb > ta {
+        std::mem::swap(&mut a, &mut b);
+        std::mem::swap(&mut ta, &mut tb);
+    }
+    let td = angle(a.0.dot(b.0));
+    if td + tb <= ta {
+        return (a.0, (ta + SLACK).min(std::f32::consts::PI).cos());
+    }
+    let to = 0.5 * (ta + td + tb);
+    if to + SLACK >= std::f32::consts::PI {
+        return (a.0, -1.0);
+    }
+    // Rotate a's axis towards b's by to - ta.
+    let tr = to - ta;
+    let perp = a.0.cross(b.0);
+    let axis = if perp.length_squared() < 1e-12 {
+        // Parallel axes were handled above; opposite ones leave no direction to rotate about.
+        return (a.0, -1.0);
+    } else {
+        let k = perp.normalize();
+        // Rodrigues' rotation of a.0 about k by tr.
+        a.0 * tr.cos() + k.cross(a.0) * tr.sin() + k * k.dot(a.0) * (1.0 - tr.cos())
+    };
+    (axis.normalize(), (to + SLACK).cos())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -8,7 +8,8 @@ use std::sync::Arc;
 use std::time::Instant;
 use wisp::accel::BackendKind;
 use wisp::options::{
-    GatherMode, GatherModel, Method, Normalize, Sampler, Shard, TileOrder, VplOptions,
+    GatherMode, GatherModel, LightSelection, Method, Normalize, Sampler, Shard, TileOrder,
+    VplOptions,
 };
 use wisp::render::config::DEFAULT_LIGHT_PATHS;
 use wisp::render::shard::{read_checkpoint, Provenance};
@@ -147,6 +148,10 @@ struct CommonArgs {
     /// Where camera samples draw their first 2D samples from (independent: for ablations).
     #[arg(long, value_enum, default_value = "sobol")]
     sampler: Sampler,
+    /// How next-event estimation picks an emitter: through a light tree by its importance at
+    /// the shading point, or by power; auto: the tree from 64 emitters on.
+    #[arg(long, value_enum, default_value = "auto")]
+    light_selection: LightSelection,
     /// Do not show a progress bar.
     #[arg(long)]
     quiet: bool,
@@ -165,6 +170,7 @@ impl CommonArgs {
             backend: self.backend,
             tile_order: self.tile_order,
             sampler: self.sampler,
+            light_selection: self.light_selection,
             progress: !self.quiet,
             ..RenderConfig::default()
         }

@@ -126,6 +126,36 @@ pub enum GatherMode {
 /// noisier; README, "Performance").
 pub const AUTO_TREE_FACTOR: u32 = 4096;
 
+/// How next-event estimation picks the emitter it samples (`--light-selection`, docs/design.md
+/// section 13).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum LightSelection {
+    /// `tree` for a scene with at least [`TREE_MIN_EMITTERS`] emitters, else `power`.
+    #[default]
+    Auto,
+    /// By emitted power alone, the same for every shading point.
+    Power,
+    /// Through a light tree over the emitters, by their importance at the shading point.
+    Tree,
+}
+
+/// `--light-selection auto` uses the tree from this many emitters (triangles and point lights)
+/// on. Below, the power distribution, whose one stratified number covers all emitters together,
+/// is as good: the shipped scenes with a light quad have 2 emitter triangles, the furnaces 12.
+pub const TREE_MIN_EMITTERS: usize = 64;
+
+impl LightSelection {
+    /// Whether next-event estimation goes through the tree on a scene with `emitters` emitters.
+    pub fn uses_tree(self, emitters: usize) -> bool {
+        match self {
+            LightSelection::Auto => emitters >= TREE_MIN_EMITTERS,
+            LightSelection::Power => false,
+            LightSelection::Tree => emitters > 0,
+        }
+    }
+}
+
 /// The order in which tiles are handed to the worker threads (`--tile-order`). Every pixel's
 /// random numbers depend only on the seed, the pass and the pixel, and per-pass sums are formed
 /// per pixel, so the image is bit-identical for every order (tested); the order only changes

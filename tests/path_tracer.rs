@@ -5,7 +5,7 @@ mod common;
 
 use common::scene;
 use wisp::film::Image;
-use wisp::options::Method;
+use wisp::options::{LightSelection, Method};
 use wisp::render::{render, render_with, RenderConfig, RenderOutput};
 use wisp::scene::Scene;
 use wisp::transport::classes::{ClassEstimator, PathClass};
@@ -202,5 +202,38 @@ fn path_classes_sum_to_the_path_tracer_on_the_caustic_scene() {
     assert!(
         z < 5.0,
         "image means of the classes and pt are {z} sigma apart"
+    );
+}
+
+/// Next-event estimation through the light tree over the emitters (docs/design.md section 13)
+/// renders the same image as picking them by power, within the noise, on the 1,000-light
+/// ceiling: the tree's probabilities and the MIS weights of emission found by BSDF sampling
+/// agree. The unit tests of `scene::emitter_tree` check the probabilities themselves exactly;
+/// this one checks how the renderer uses them (area densities, MIS weights, the oriented
+/// normal): pick probabilities 10% off for the far clusters' draws (most draws here) moved the
+/// means 7 standard errors when planted.
+#[test]
+fn light_tree_and_power_selection_agree() {
+    let s = common::scene_at("cornell-many-lights", 64);
+    let run = |selection, seed| {
+        let config = RenderConfig {
+            method: Method::Pt,
+            passes: 96,
+            seed,
+            light_selection: selection,
+            ..RenderConfig::default()
+        };
+        render(&s, &config).unwrap()
+    };
+    let power = run(LightSelection::Power, 5);
+    let tree = run(LightSelection::Tree, 6);
+    let uses_tree = |o: &RenderOutput| o.stats.plan.as_ref().unwrap().emitter_tree;
+    assert!(uses_tree(&tree) && !uses_tree(&power));
+    let z = mean_z(&power, &tree);
+    assert!(z < 4.0, "image means are {z} sigma apart");
+    let ratio = difference_in_noise_units(&power, &tree);
+    assert!(
+        (0.8..1.2).contains(&ratio),
+        "difference is {ratio} times the noise"
     );
 }

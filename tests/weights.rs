@@ -6,7 +6,7 @@ mod common;
 use glam::Vec3;
 use std::f32::consts::PI;
 use wisp::material::Material;
-use wisp::options::GatherModel;
+use wisp::options::{GatherModel, LightSelection};
 use wisp::scene::{load_scene, Lights, Scene};
 use wisp::transport::estimator::compensation;
 use wisp::transport::estimator::gather::{gather, gather_with, GatherOptions, Receiver, Scratch};
@@ -65,7 +65,7 @@ impl Built {
     fn new(scene: &Scene) -> Built {
         Built {
             accel: wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap(),
-            lights: Lights::new(scene),
+            lights: Lights::new(scene, LightSelection::Auto),
         }
     }
 

@@ -3,7 +3,7 @@
 //! checked in one place ([`RenderConfig::validate`]).
 
 use crate::accel::BackendKind;
-use crate::options::{Method, Sampler, Shard, TileOrder, VplOptions};
+use crate::options::{LightSelection, Method, Sampler, Shard, TileOrder, VplOptions};
 use crate::scene::RenderDefaults;
 use anyhow::Result;
 
@@ -41,6 +41,8 @@ pub struct RenderConfig {
     pub tile_order: TileOrder,
     /// Sobol points or the random stream for camera samples.
     pub sampler: Sampler,
+    /// How next-event estimation picks its emitter.
+    pub light_selection: LightSelection,
     /// Show a progress bar on renders that take longer than a second.
     pub progress: bool,
     pub vpl: VplOptions,
@@ -72,6 +74,7 @@ impl Default for RenderConfig {
             backend: BackendKind::Embree,
             tile_order: TileOrder::Scanline,
             sampler: Sampler::Sobol,
+            light_selection: LightSelection::Auto,
             progress: false,
             vpl: VplOptions::default(),
             shard: None,

@@ -112,7 +112,7 @@ fn run(
     observer: &mut dyn Observer,
 ) -> Result<RenderOutput> {
     config.validate()?;
-    let plan = plan(scene, config.method, &config.vpl);
+    let plan = plan(scene, config.method, &config.vpl, config.light_selection);
     let own;
     let estimator = match estimator {
         Some(e) => e,
@@ -128,7 +128,7 @@ fn run(
 
     let t_build = Instant::now();
     let accel = accel::build(config.backend, &scene.soup(), threads)?;
-    let lights = Lights::new(scene);
+    let lights = Lights::new(scene, config.light_selection);
     let build_seconds = t_build.elapsed().as_secs_f64();
     let ctx = Context {
         scene,

@@ -10,7 +10,7 @@
 use crate::accel::{build_embree, Accel, Hit, Ray};
 use crate::film::{Accumulator, PixelSample};
 use crate::geometry::facing;
-use crate::options::{GatherMode, Method, VplOptions};
+use crate::options::{GatherMode, LightSelection, Method, VplOptions};
 use crate::render::{render, RenderConfig};
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene, SurfacePoint};
@@ -77,7 +77,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         "embree_build_seconds",
         format!("{:.4}", t.elapsed().as_secs_f64()),
     );
-    let lights = Lights::new(scene);
+    let lights = Lights::new(scene, LightSelection::Auto);
     let ctx = Context {
         scene,
         accel: &embree,
@@ -86,7 +86,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
 
     // One pass of VPLs, as wis-step shoots them.
     let options = VplOptions::default();
-    let p = plan(scene, Method::WisStep, &options);
+    let p = plan(scene, Method::WisStep, &options, LightSelection::Auto);
     let settings = ShootSettings {
         light_paths: config.light_paths,
         fields: p.vpl_fields,
@@ -427,7 +427,7 @@ fn tree_tables(
 
     // Build against shooting, and bytes per VPL, at the largest count.
     let options = VplOptions::default();
-    let p = plan(scene, Method::Vpl, &options);
+    let p = plan(scene, Method::Vpl, &options, LightSelection::Auto);
     let light_paths = (*TREE_VPLS.last().unwrap() as f64 / vpls_per_path).ceil() as u32;
     let settings = ShootSettings {
         light_paths,

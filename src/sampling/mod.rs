@@ -5,6 +5,7 @@
 //! the samples a pixel or light path sees never depend on which thread drew them.
 
 pub mod alias;
+pub mod light_bounds;
 pub mod sobol;
 
 use glam::{Vec2, Vec3};

@@ -1,9 +1,13 @@
-//! Emitters: every emissive triangle and every point light, in one distribution by power.
+//! Emitters: every emissive triangle and every point light, in one distribution by power and,
+//! for scenes with many emitters, in a light tree.
 //!
-//! The same object serves next-event estimation (a point with its area pdf) and photon shooting
-//! (a point and a cosine-distributed direction, with both pdfs).
+//! The same object serves next-event estimation (a point with its area pdf, the emitter picked
+//! by power or, through the tree, by its importance at the shading point) and photon shooting
+//! (a point and a cosine-distributed direction, with both pdfs; always by power).
 
+use super::emitter_tree::{EmitterBounds, EmitterTree};
 use super::Scene;
+use crate::options::LightSelection;
 use crate::sampling::{cosine_hemisphere, uniform_sphere, uniform_triangle, Distribution1D, Frame};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
@@ -26,6 +30,10 @@ pub struct Lights {
     distribution: Option<Distribution1D>,
     /// Selection probability divided by area, per triangle (0 for non-emitters).
     triangle_pdf_area: Vec<f32>,
+    /// The light tree next-event estimation picks through (`None`: by power).
+    tree: Option<EmitterTree>,
+    /// Per triangle, its index in `emitters` (`u32::MAX` for non-emitters).
+    emitter_of: Vec<u32>,
 }
 
 /// A point sampled on an emitter for next-event estimation.
@@ -58,25 +66,52 @@ pub struct EmissionSample {
 }
 
 impl Lights {
-    /// Collects the emitters of `scene`, weighted by emitted power.
-    pub fn new(scene: &Scene) -> Lights {
+    /// Collects the emitters of `scene`, weighted by emitted power, and builds the light tree
+    /// if `selection` asks for it on this many emitters.
+    pub fn new(scene: &Scene, selection: LightSelection) -> Lights {
         let mut emitters = Vec::new();
         let mut weights = Vec::new();
+        let mut bounds = Vec::new();
+        let mut emitter_of = vec![u32::MAX; scene.triangle_count()];
         for (i, &m) in scene.tri_material.iter().enumerate() {
             let le = scene.materials[m as usize].emission;
             if le.max_element() > 0.0 {
+                emitter_of[i] = emitters.len() as u32;
                 emitters.push(Emitter::Triangle(i as u32));
-                weights.push(le.element_sum() as f64 * scene.areas[i] as f64 * PI as f64);
+                let power = le.element_sum() as f64 * scene.areas[i] as f64 * PI as f64;
+                weights.push(power);
+                let [a, b, c] = scene.triangle(i as u32);
+                bounds.push(EmitterBounds {
+                    lo: a.min(b).min(c),
+                    hi: a.max(b).max(c),
+                    power: power as f32,
+                    axis: scene.normals[i],
+                    cos_spread: 1.0,
+                });
             }
         }
         for (i, light) in scene.point_lights.iter().enumerate() {
             let intensity = Vec3::from_array(light.intensity);
             if intensity.max_element() > 0.0 {
                 emitters.push(Emitter::Point(i as u32));
-                weights.push(intensity.element_sum() as f64 * 4.0 * PI as f64);
+                let power = intensity.element_sum() as f64 * 4.0 * PI as f64;
+                weights.push(power);
+                let at = Vec3::from_array(light.position);
+                bounds.push(EmitterBounds {
+                    lo: at,
+                    hi: at,
+                    power: power as f32,
+                    axis: Vec3::Z,
+                    cos_spread: -1.0,
+                });
             }
         }
         let distribution = Distribution1D::new(&weights);
+        let tree = if selection.uses_tree(emitters.len()) {
+            EmitterTree::build(&bounds)
+        } else {
+            None
+        };
         let mut triangle_pdf_area = vec![0.0; scene.triangle_count()];
         if let Some(d) = &distribution {
             for (k, e) in emitters.iter().enumerate() {
@@ -90,7 +125,14 @@ impl Lights {
             emitters,
             distribution,
             triangle_pdf_area,
+            tree,
+            emitter_of,
         }
+    }
+
+    /// Whether next-event estimation picks emitters through the light tree.
+    pub fn has_tree(&self) -> bool {
+        self.tree.is_some()
     }
 
     /// Whether there is nothing to sample.
@@ -103,10 +145,27 @@ impl Lights {
         self.emitters.len()
     }
 
-    /// `pL` of a point on emissive triangle `prim` (0 for other triangles).
+    /// `pL` of a point on emissive triangle `prim` (0 for other triangles), as photon shooting
+    /// samples it.
     #[inline]
     pub fn pdf_area(&self, prim: u32) -> f32 {
         self.triangle_pdf_area[prim as usize]
+    }
+
+    /// `pL` of a point on emissive triangle `prim` as next-event estimation at `p` (normal `n`,
+    /// facing the side light is gathered on) samples it: [`Lights::pdf_area`] without the tree.
+    #[inline]
+    pub fn pdf_area_at(&self, scene: &Scene, prim: u32, p: Vec3, n: Vec3) -> f32 {
+        match &self.tree {
+            None => self.pdf_area(prim),
+            Some(tree) => {
+                let k = self.emitter_of[prim as usize];
+                if k == u32::MAX {
+                    return 0.0;
+                }
+                (tree.pmf(p, n, k as usize) / scene.areas[prim as usize] as f64) as f32
+            }
+        }
     }
 
     /// Samples an emitter by power and a point on it uniformly, from one 2D sample: `u.x` picks
@@ -130,6 +189,30 @@ impl Lights {
         Some(self.sample_emitter(scene, k, pmf, Vec2::new(first, u.y)))
     }
 
+    /// Samples an emitter point for next-event estimation at `p` (normal `n`, facing the side
+    /// light is gathered on): through the light tree if there is one, else as
+    /// [`Lights::sample`]. The tree's pick spends `u.x` the same way.
+    pub fn sample_at(
+        &self,
+        scene: &Scene,
+        p: Vec3,
+        n: Vec3,
+        u: Vec2,
+        u_spare: impl FnOnce() -> f32,
+    ) -> Option<LightSample> {
+        let Some(tree) = &self.tree else {
+            return self.sample(scene, u, u_spare);
+        };
+        let (k, pmf, rest) = tree.sample(p, n, u.x as f64)?;
+        let first = if pmf >= MIN_REUSED_PMF {
+            (rest as f32).min(crate::sampling::ONE_MINUS_EPSILON)
+        } else {
+            u_spare()
+        };
+        Some(self.sample_emitter(scene, k, pmf, Vec2::new(first, u.y)))
+    }
+
+    /// A point on emitter `k`, picked with probability `pmf`.
     fn sample_emitter(&self, scene: &Scene, k: usize, pmf: f64, u_pos: Vec2) -> LightSample {
         match self.emitters[k] {
             Emitter::Triangle(t) => {
@@ -139,7 +222,7 @@ impl Lights {
                     position: a * (1.0 - bary.x - bary.y) + b * bary.x + c * bary.y,
                     normal: Some(scene.normals[t as usize]),
                     emission: scene.materials[scene.tri_material[t as usize] as usize].emission,
-                    pdf: self.triangle_pdf_area[t as usize],
+                    pdf: (pmf / scene.areas[t as usize] as f64) as f32,
                 }
             }
             Emitter::Point(i) => {

@@ -4,6 +4,7 @@
 //! and barycentrics, and [`Scene::surface`] turns them into a point, a normal and a material.
 
 pub mod camera;
+pub mod emitter_tree;
 pub mod export;
 pub mod lights;
 pub mod loader;
@@ -334,6 +335,22 @@ impl Scene {
     /// Whether the scene has any emitter (emissive triangle or point light).
     pub fn has_emitters(&self) -> bool {
         !self.point_lights.is_empty() || self.used_materials().any(|m| m.is_emitter())
+    }
+
+    /// Number of emitters next-event estimation picks among: emissive triangles and point
+    /// lights with positive intensity (as [`Lights::new`] collects them).
+    pub fn emitter_count(&self) -> usize {
+        let triangles = self
+            .tri_material
+            .iter()
+            .filter(|&&m| self.materials[m as usize].is_emitter())
+            .count();
+        let points = self
+            .point_lights
+            .iter()
+            .filter(|l| Vec3::from_array(l.intensity).max_element() > 0.0)
+            .count();
+        triangles + points
     }
 
     fn used_materials(&self) -> impl Iterator<Item = &SceneMaterial> {

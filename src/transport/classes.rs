@@ -14,6 +14,7 @@ use super::pt::{radiance, PathState};
 use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_DIRAC_CHAIN};
 use crate::accel::Ray;
 use crate::film::PixelSample;
+use crate::geometry::facing;
 use crate::scene::SurfacePoint;
 use glam::Vec3;
 
@@ -134,7 +135,8 @@ pub fn gather_classes(
             // Light sampling at x cannot reach emission behind a Dirac chain: count it in full.
             out.caustic += beta * le;
         } else if le != Vec3::ZERO {
-            out.direct += beta * le * emission_mis_weight(ctx, x.p, &y, wo_y, s.pdf);
+            out.direct +=
+                beta * le * emission_mis_weight(ctx, x.p, facing(x.n, wo), &y, wo_y, s.pdf);
         }
         if !bsdf_y.is_dirac() {
             if continues && (through_dirac || indirect == Indirect::PathTraced) {
@@ -143,6 +145,7 @@ pub fn gather_classes(
                     specular: through_dirac,
                     prev_pdf: s.pdf,
                     prev_p: x.p,
+                    prev_n: facing(x.n, wo),
                     depth: 1,
                 };
                 let reflected = radiance(ctx, ray, state, Some(Some((hit, y))), true, worker);

@@ -2,6 +2,7 @@
 //! heuristic (docs/design.md section 4). Shared by the path tracer and the VPL methods.
 
 use super::{Context, Worker};
+use crate::geometry::facing;
 use crate::material::Material;
 use crate::sampling::power_heuristic;
 use crate::scene::SurfacePoint;
@@ -18,7 +19,11 @@ pub fn sample_light(
 ) -> Vec3 {
     let u = worker.sample_2d();
     let rng = &mut worker.rng;
-    let Some(ls) = ctx.lights.sample(ctx.scene, u, || rng.uniform()) else {
+    let n_gather = facing(x.n, wo);
+    let Some(ls) = ctx
+        .lights
+        .sample_at(ctx.scene, x.p, n_gather, u, || rng.uniform())
+    else {
         return Vec3::ZERO;
     };
     let to_light = ls.position - x.p;
@@ -57,12 +62,13 @@ pub fn sample_light(
     }
 }
 
-/// MIS weight of emission found by a BSDF sample from `from` (pdf `pdf_bsdf`) at the emitter
-/// point `hit` (triangle `prim`, normal `n`), against light sampling.
+/// MIS weight of emission found by a BSDF sample from `from` (pdf `pdf_bsdf`; `from_n` its
+/// normal facing the side it gathers on) at the emitter point `hit`, against light sampling.
 #[inline]
 pub fn emission_mis_weight(
     ctx: &Context,
     from: Vec3,
+    from_n: Vec3,
     hit: &SurfacePoint,
     wo_at_hit: Vec3,
     pdf_bsdf: f32,
@@ -72,7 +78,7 @@ pub fn emission_mis_weight(
         return 0.0;
     }
     let dist2 = (hit.p - from).length_squared();
-    let pdf_light = ctx.lights.pdf_area(hit.prim) * dist2 / cos_l;
+    let pdf_light = ctx.lights.pdf_area_at(ctx.scene, hit.prim, from, from_n) * dist2 / cos_l;
     power_heuristic(pdf_bsdf, pdf_light)
 }
 

@@ -21,134 +21,22 @@
 //! over all VPLs. The `K` draws of a shading point share one stratified descent, and a node far
 //! from `x` at the cluster level is drawn from by power through an alias table (design doc 13).
 
-use crate::geometry::{luminance, reflect};
-use crate::material::Material;
+use crate::geometry::{cone_union, luminance};
 use crate::sampling::alias::{self, AliasSlot};
+use crate::sampling::light_bounds::{choose, Group, LEAF};
+pub use crate::sampling::light_bounds::{Node, ReceiverBound, ARITY};
 use crate::sampling::Rng;
-use crate::transport::estimator::gather::Receiver;
 use crate::transport::vpl_set::VplSet;
 use glam::Vec3;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 use std::ops::Range;
-use wide::f32x4;
 
 /// Most VPLs in a leaf.
 pub const LEAF_SIZE: usize = 4;
 
-/// Children of an internal node.
-pub const ARITY: usize = 4;
-
 /// Most VPLs of a node that a far receiver draws from by power alone.
 pub const CLUSTER_MAX: usize = 256;
-
-/// A node is far from `x` when `r^2 < FAR_RADIUS2 d^2` (it subtends a cone of half-angle
-/// under 5.7 degrees) and its normals lie within `acos(FAR_CONE)` (18 degrees) of their axis:
-/// the cosines and the distance then vary little over its VPLs, and drawing among them by
-/// power alone costs little variance while it saves the descent's lowest levels.
-const FAR_RADIUS2: f32 = 0.01;
-const FAR_CONE: f32 = 0.95;
-
-/// One node, as [`LightTree::for_each_node`] shows it: what the importance bound reads.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Node {
-    /// Centre and squared radius of a sphere around the VPLs' bounding box.
-    pub centre: Vec3,
-    pub radius2: f32,
-    /// Axis, cosine and sine of the half-angle of a cone holding every VPL normal below the
-    /// node (cosine -1: any direction).
-    pub axis: Vec3,
-    pub cos_spread: f32,
-    pub sin_spread: f32,
-    /// Total luminance of the VPLs' power.
-    pub power: f32,
-    /// Whether the node is a leaf.
-    pub leaf: bool,
-}
-
-impl Node {
-    /// Whether the node is a leaf.
-    #[inline]
-    pub fn is_leaf(&self) -> bool {
-        self.leaf
-    }
-}
-
-/// The four children of one node, field by field (176 bytes), so that a level of a descent
-/// reads one run of memory and bounds all four in one pass of 4-lane arithmetic.
-#[derive(Clone, Copy, Debug)]
-struct Group {
-    cx: f32x4,
-    cy: f32x4,
-    cz: f32x4,
-    radius2: f32x4,
-    ax: f32x4,
-    ay: f32x4,
-    az: f32x4,
-    cos_spread: f32x4,
-    sin_spread: f32x4,
-    power: f32x4,
-    /// The group of each lane's children; [`LEAF`] for a leaf.
-    child: [u32; ARITY],
-}
-
-impl Group {
-    fn node(&self, k: usize) -> Node {
-        let at = |v: &f32x4| v.as_array()[k];
-        Node {
-            centre: Vec3::new(at(&self.cx), at(&self.cy), at(&self.cz)),
-            radius2: at(&self.radius2),
-            axis: Vec3::new(at(&self.ax), at(&self.ay), at(&self.az)),
-            cos_spread: at(&self.cos_spread),
-            sin_spread: at(&self.sin_spread),
-            power: at(&self.power),
-            leaf: self.child[k] == LEAF,
-        }
-    }
-
-    /// The group of the (up to four) `nodes`, lanes past them empty (no power).
-    fn new(nodes: &[BuildNode]) -> Group {
-        let mut lanes = [[0.0f32; ARITY]; 10];
-        let mut child = [LEAF; ARITY];
-        for (k, b) in nodes.iter().enumerate() {
-            let n = b.finish();
-            let fields = [
-                n.centre.x,
-                n.centre.y,
-                n.centre.z,
-                n.radius2,
-                n.axis.x,
-                n.axis.y,
-                n.axis.z,
-                n.cos_spread,
-                n.sin_spread,
-                n.power,
-            ];
-            for (lane, v) in lanes.iter_mut().zip(fields) {
-                lane[k] = v;
-            }
-            child[k] = match b.child {
-                LEAF => LEAF,
-                c => (c - 1) / ARITY as u32,
-            };
-        }
-        let [cx, cy, cz, radius2, ax, ay, az, cos_spread, sin_spread, power] =
-            lanes.map(f32x4::from_array);
-        Group {
-            cx,
-            cy,
-            cz,
-            radius2,
-            ax,
-            ay,
-            az,
-            cos_spread,
-            sin_spread,
-            power,
-            child,
-        }
-    }
-}
 
 /// A node while the tree is built: its box instead of the sphere, its first child's index in
 /// the breadth-first order.
@@ -176,9 +64,6 @@ impl BuildNode {
         }
     }
 }
-
-/// The child index of a leaf.
-const LEAF: u32 = u32::MAX;
 
 /// The `k`-th of the [`ARITY`] quarters of `range`.
 #[inline]
@@ -293,7 +178,18 @@ impl LightTree {
                 nodes[i] = node;
             }
         }
-        let groups = nodes[1..].par_chunks(ARITY).map(Group::new).collect();
+        let groups = nodes[1..]
+            .par_chunks(ARITY)
+            .map(|chunk| {
+                Group::new(chunk.iter().map(|b| {
+                    let child = match b.child {
+                        LEAF => LEAF,
+                        c => (c - 1) / ARITY as u32,
+                    };
+                    (b.finish(), child)
+                }))
+            })
+            .collect();
         // The cluster level and its alias tables.
         let level = levels
             .iter()
@@ -396,7 +292,7 @@ impl LightTree {
         };
         let (r, q) = (quarter(&range, k), d.q * p);
         if self.is_cluster(group.child[k], &r, far, k) {
-            let found = self.cluster_draw(vpls, group.power.as_array()[k], r, u);
+            let found = self.cluster_draw(vpls, group.power(k), r, u);
             return Step::Done(found.map(|(i, pc)| (i, q * pc)));
         }
         Step::Next(Single {
@@ -528,7 +424,7 @@ impl LightTree {
                     let r = quarter(&range, lane);
                     let child = group.child[lane];
                     if self.is_cluster(child, &r, far, lane) {
-                        let (u, power) = (rng.uniform_f64(), group.power.as_array()[lane]);
+                        let (u, power) = (rng.uniform_f64(), group.power(lane));
                         self.cluster_split(vpls, power, r, counts[lane], q * p[lane], u, out);
                     } else {
                         stack.push((child, r, counts[lane], q * p[lane]));
@@ -583,7 +479,7 @@ impl LightTree {
             let group = &self.groups[at as usize];
             at = group.child[k];
             if self.is_cluster(at, &range, far, k) {
-                return q * cluster_probability(vpls, group.power.as_array()[k], index);
+                return q * cluster_probability(vpls, group.power(k), index);
             }
         }
     }
@@ -598,30 +494,6 @@ fn cluster_probability(vpls: &VplSet, power: f32, y: usize) -> f64 {
     } else {
         0.0
     }
-}
-
-/// The lane of `w` that `u` falls in, by the cumulative weights, its probability, and `u`
-/// stretched over the lane's share to `[0, 1)` (for the next level); `None` where every weight
-/// is 0.
-#[inline]
-fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64, f64)> {
-    let w = w.map(|v| v as f64);
-    let total = w[0] + w[1] + w[2] + w[3];
-    if !(total > 0.0) {
-        return None;
-    }
-    let target = u * total;
-    // The last lane of positive weight takes what rounding leaves.
-    let last = (0..ARITY).rev().find(|&k| w[k] > 0.0)?;
-    let mut below = 0.0;
-    for (k, &wk) in w.iter().enumerate() {
-        if wk > 0.0 && (target < below + wk || k == last) {
-            let next = ((target - below) / wk).clamp(0.0, 1.0 - f64::EPSILON);
-            return Some((k, wk / total, next));
-        }
-        below += wk;
-    }
-    None
 }
 
 /// `count` draws split among the lanes of `w` by systematic sampling with the uniform `u`:
@@ -742,124 +614,6 @@ fn merge(nodes: &[BuildNode], first: usize) -> BuildNode {
     node
 }
 
-/// What the importance bounds need of the shading point, computed once per point.
-#[derive(Clone, Copy, Debug)]
-pub struct ReceiverBound {
-    pub p: Vec3,
-    pub n: Vec3,
-    /// A Phong receiver's lobe: the mirror direction of `wo`, the exponent, and the
-    /// luminances of `Kd / pi` and of `Ks (n + 2) / (2 pi)`.
-    lobe: Option<(Vec3, f32, f32, f32)>,
-}
-
-impl ReceiverBound {
-    /// The bound of receiver `x`.
-    pub fn new(x: &Receiver) -> ReceiverBound {
-        let lobe = match x.bsdf {
-            Material::Phong(m) => Some((
-                reflect(x.wo, x.n),
-                m.exponent,
-                luminance(m.kd) * std::f32::consts::FRAC_1_PI,
-                luminance(m.ks) * (m.exponent + 2.0) * 0.5 * std::f32::consts::FRAC_1_PI,
-            )),
-            _ => None,
-        };
-        ReceiverBound {
-            p: x.p,
-            n: x.n,
-            lobe,
-        }
-    }
-
-    /// An upper bound of `f_x` over the directions within the angle whose cosine and sine are
-    /// `(cos_b, sin_b)` of the unit direction `w` (1 for a Lambert receiver, whose `f` is
-    /// constant and cancels in the probabilities).
-    #[inline]
-    fn lobe_bound(&self, w: Vec3, cos_b: f32, sin_b: f32) -> f32 {
-        match self.lobe {
-            None => 1.0,
-            Some((mirror, exponent, diffuse, specular)) => {
-                let c = cos_minus(mirror.dot(w), cos_b, sin_b).max(0.0);
-                diffuse + specular * c.powf(exponent)
-            }
-        }
-    }
-
-    /// `I(node, x)` (module documentation) of the four nodes of `g` at once, in 4-lane
-    /// arithmetic without branches, and which of them are far from `x` (bit `k` for lane `k`;
-    /// [`FAR_RADIUS2`]).
-    #[inline]
-    fn bound(&self, g: &Group) -> ([f32; ARITY], u32) {
-        let (zero, one) = (f32x4::ZERO, f32x4::ONE);
-        let dx = g.cx - f32x4::splat(self.p.x);
-        let dy = g.cy - f32x4::splat(self.p.y);
-        let dz = g.cz - f32x4::splat(self.p.z);
-        let d2 = dx * dx + dy * dy + dz * dz;
-        let r2 = g.radius2;
-        let inv_d2 = one / d2;
-        // The box seen from x subtends a cone of half-angle theta_b, sin = r / d.
-        let sin2_b = (r2 * inv_d2).fast_min(one);
-        let (sin_b, cos_b) = (sin2_b.sqrt(), (one - sin2_b).sqrt());
-        let inv_d = inv_d2.sqrt();
-        let (wx, wy, wz) = (dx * inv_d, dy * inv_d, dz * inv_d);
-        let cos_a =
-            f32x4::splat(self.n.x) * wx + f32x4::splat(self.n.y) * wy + f32x4::splat(self.n.z) * wz;
-        let cos_x = cos_minus4(cos_a, cos_b, sin_b);
-        // The normals' cone widened by the box's cone: half-angle theta_n + theta_b < pi.
-        let (cos_n, sin_n) = (g.cos_spread, g.sin_spread);
-        let cos_t = cos_n * cos_b - sin_n * sin_b;
-        let sin_t = sin_n * cos_b + cos_n * sin_b;
-        let axis_dot = zero - (g.ax * wx + g.ay * wy + g.az * wz);
-        let cos_y = cos_n
-            .simd_le(zero)
-            .select(one, cos_minus4(axis_dot, cos_t, sin_t));
-        let outside = g.power * cos_x.fast_max(zero) * cos_y.fast_max(zero) * inv_d2;
-        // x inside the box: no direction can be excluded.
-        let inside = d2.simd_le(r2) & r2.simd_gt(zero);
-        let v = inside.select(
-            g.power / r2.fast_max(f32x4::splat(f32::MIN_POSITIVE)),
-            outside,
-        );
-        let valid = g.power.simd_gt(zero) & d2.simd_gt(zero);
-        let far = (r2.simd_lt(f32x4::splat(FAR_RADIUS2) * d2)
-            & cos_n.simd_gt(f32x4::splat(FAR_CONE)))
-        .to_bitmask();
-        let mut out = valid.select(v, zero).to_array();
-        if self.lobe.is_some() {
-            // From inside, the lobe is bounded over every direction (a cone of half-angle pi).
-            let cos_b = inside.select(f32x4::splat(-1.0), cos_b).to_array();
-            let sin_b = inside.select(zero, sin_b).to_array();
-            let (wx, wy, wz) = (wx.to_array(), wy.to_array(), wz.to_array());
-            for k in 0..ARITY {
-                let w = Vec3::new(wx[k], wy[k], wz[k]);
-                out[k] *= self.lobe_bound(w, cos_b[k], sin_b[k]);
-            }
-        }
-        (out, far)
-    }
-}
-
-/// [`cos_minus`] in four lanes.
-#[inline]
-fn cos_minus4(cos_a: f32x4, cos_b: f32x4, sin_b: f32x4) -> f32x4 {
-    let sin_a = (f32x4::ONE - cos_a * cos_a).fast_max(f32x4::ZERO).sqrt();
-    cos_a
-        .simd_ge(cos_b)
-        .select(f32x4::ONE, cos_a * cos_b + sin_a * sin_b)
-}
-
-/// `cos(max(0, a - b))` from `cos a` and the cosine and sine of `b`, `0 <= b < pi`: 1 when the
-/// angle `a` is within `b`.
-#[inline]
-fn cos_minus(cos_a: f32, cos_b: f32, sin_b: f32) -> f32 {
-    if cos_a >= cos_b {
-        1.0
-    } else {
-        let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
-        cos_a * cos_b + sin_a * sin_b
-    }
-}
-
 /// The weights of the VPLs of a leaf's `range` for `x`: `lum(Phi) cos_x cos_y f_x / d^2`, 0 where
 /// culled (and in the lanes past the range's end).
 #[inline]
@@ -880,42 +634,6 @@ fn leaf_weights(vpls: &VplSet, range: Range<usize>, x: &ReceiverBound) -> [f32; 
         *slot = lum * cos_x * cos_y * x.lobe_bound(dir, 1.0, 0.0) / d2;
     }
     w
-}
-
-/// The smallest cone holding two cones `(axis, cos of half-angle)` (pbrt-v4's
-/// `DirectionCone::Union`), widened by a thousandth of a radian against rounding.
-pub fn cone_union(a: (Vec3, f32), b: (Vec3, f32)) -> (Vec3, f32) {
-    const SLACK: f32 = 1e-3;
-    let angle = |c: f32| c.clamp(-1.0, 1.0).acos();
-    let (mut a, mut b) = (a, b);
-    if a.1 <= -1.0 || b.1 <= -1.0 {
-        return (a.0, -1.0);
-    }
-    let (mut ta, mut tb) = (angle(a.1), angle(b.1));
-    if tb > ta {
-        std::mem::swap(&mut a, &mut b);
-        std::mem::swap(&mut ta, &mut tb);
-    }
-    let td = angle(a.0.dot(b.0));
-    if td + tb <= ta {
-        return (a.0, (ta + SLACK).min(std::f32::consts::PI).cos());
-    }
-    let to = 0.5 * (ta + td + tb);
-    if to + SLACK >= std::f32::consts::PI {
-        return (a.0, -1.0);
-    }
-    // Rotate a's axis towards b's by to - ta.
-    let tr = to - ta;
-    let perp = a.0.cross(b.0);
-    let axis = if perp.length_squared() < 1e-12 {
-        // Parallel axes were handled above; opposite ones leave no direction to rotate about.
-        return (a.0, -1.0);
-    } else {
-        let k = perp.normalize();
-        // Rodrigues' rotation of a.0 about k by tr.
-        a.0 * tr.cos() + k.cross(a.0) * tr.sin() + k * k.dot(a.0) * (1.0 - tr.cos())
-    };
-    (axis.normalize(), (to + SLACK).cos())
 }
 
 #[cfg(test)]

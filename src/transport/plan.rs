@@ -4,7 +4,9 @@
 //! why, so a profile never shows work that the scene did not need.
 
 use super::vpl_set::{VplFields, VplSet};
-use crate::options::{GatherMode, GatherModel, Method, Normalize, VplOptions};
+use crate::options::{
+    GatherMode, GatherModel, LightSelection, Method, Normalize, VplOptions, TREE_MIN_EMITTERS,
+};
 use crate::scene::Scene;
 use serde::Serialize;
 
@@ -41,11 +43,19 @@ pub struct Plan {
     /// samples would each gather more than `AUTO_TREE_FACTOR x --tree-samples` VPLs; the
     /// statistics count the passes that used it).
     pub light_tree: bool,
+    /// A light tree over the emitters for next-event estimation (`--light-selection`).
+    pub emitter_tree: bool,
     pub left_out: Vec<LeftOut>,
 }
 
-/// Decides what `method` needs on `scene`.
-pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
+/// Decides what `method` needs on `scene`, its emitters picked as `selection` says.
+pub fn plan(
+    scene: &Scene,
+    method: Method,
+    options: &VplOptions,
+    selection: LightSelection,
+) -> Plan {
+    let emitters = scene.emitter_count();
     let vpls = method.uses_vpls();
     let weighted = method.is_weighted();
     let glossy = scene.has_glossy();
@@ -67,6 +77,7 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         resample: matches!(method, Method::Vpl | Method::WisHybrid | Method::Vsl)
             && options.oversample > 1,
         light_tree: vpls && options.gather != GatherMode::All,
+        emitter_tree: selection.uses_tree(emitters),
         left_out: Vec::new(),
     };
     let mut leave = |on: bool, what: &str, why: String| {
@@ -124,6 +135,18 @@ pub fn plan(scene: &Scene, method: Method, options: &VplOptions) -> Plan {
         plan.resample,
         "VPL resampling by importance to the camera",
         "only vpl, wis-hybrid and vsl with --oversample F, F > 1, use it".into(),
+    );
+    leave(
+        plan.emitter_tree,
+        "light tree over the emitters",
+        match selection {
+            LightSelection::Power => "--light-selection power".into(),
+            _ if emitters == 0 => "the scene has no emitters".into(),
+            _ => format!(
+                "{emitters} emitter(s), fewer than {TREE_MIN_EMITTERS}: picked by power, \
+                 one stratified number over all of them"
+            ),
+        },
     );
     if vpls {
         leave(

@@ -9,6 +9,7 @@ use super::direct::{emission_mis_weight, emitted, sample_light};
 use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_PATH_LENGTH};
 use crate::accel::{Hit, Ray};
 use crate::film::PixelSample;
+use crate::geometry::facing;
 use crate::scene::SurfacePoint;
 use glam::Vec3;
 
@@ -42,8 +43,10 @@ pub struct PathState {
     pub specular: bool,
     /// Solid-angle pdf of the last BSDF sample, for the MIS weight of emission found next.
     pub prev_pdf: f32,
-    /// The vertex the ray leaves from.
+    /// The vertex the ray leaves from, and its normal facing the side it scattered on (where
+    /// light sampling there would have gathered: the MIS weight needs its light-tree pick).
     pub prev_p: Vec3,
+    pub prev_n: Vec3,
     /// Number of vertices already on the path.
     pub depth: u32,
 }
@@ -56,6 +59,7 @@ impl PathState {
             specular: true,
             prev_pdf: 0.0,
             prev_p: origin,
+            prev_n: Vec3::Z,
             depth: 0,
         }
     }
@@ -100,7 +104,7 @@ pub fn radiance(
                 let w = if state.specular {
                     1.0
                 } else {
-                    emission_mis_weight(ctx, state.prev_p, &x, wo, state.prev_pdf)
+                    emission_mis_weight(ctx, state.prev_p, state.prev_n, &x, wo, state.prev_pdf)
                 };
                 l += state.beta * le * w;
             }
@@ -124,6 +128,7 @@ pub fn radiance(
         state.specular = s.dirac;
         state.prev_pdf = s.pdf;
         state.prev_p = x.p;
+        state.prev_n = facing(x.n, wo);
         state.depth += 1;
         ray = spawn_ray(x.p, x.n, s.wi);
     }

@@ -155,7 +155,7 @@ pub fn gather_tree<W: Weighting + ?Sized>(
     scratch.rays.clear();
     scratch.connections.clear();
     scratch.weights.clear();
-    let bound = ReceiverBound::new(x);
+    let bound = ReceiverBound::new(x.p, x.n, x.wo, x.bsdf);
     let origin = offset_ray_origin(x.p, x.n, x.n);
     tree.sample_stratified(vpls, &bound, k, rng, &mut scratch.drawn);
     for d in &scratch.drawn {
