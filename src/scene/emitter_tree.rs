@@ -45,7 +45,7 @@ pub struct EmitterTree {
     /// emitter.
     groups: Vec<Group>,
     /// Per emitter, the lanes from the root down to it, two bits per level (the root's lowest),
-    /// and the number of levels.
+    /// and the number of levels (0 for an emitter without power, which the tree leaves out).
     trail: Vec<(u64, u32)>,
     /// Per group and lane, the lane's emitters as a range of the tree order.
     ranges: Vec<[(u32, u32); ARITY]>,
@@ -168,8 +168,11 @@ impl EmitterTree {
     /// The probability that [`EmitterTree::sample`] picks emitter `index` at `p` with normal
     /// `n`.
     pub fn pmf(&self, p: Vec3, n: Vec3, index: usize) -> f64 {
-        let x = receiver(p, n);
         let (bits, depth) = self.trail[index];
+        if depth == 0 {
+            return 0.0; // Not in the tree: no power.
+        }
+        let x = receiver(p, n);
         let (mut g, mut pmf) = (0usize, 1.0f64);
         for level in 0..depth {
             let group = &self.groups[g];
@@ -350,8 +353,11 @@ mod tests {
                 }
             })
             .collect();
+        let mut ceiling = ceiling;
+        ceiling[17].power = 0.0; // left out of the tree, never drawn
         let tree = EmitterTree::build(&ceiling).unwrap();
         let p = Vec3::new(4.5, 0.0, 4.5);
+        assert_eq!(tree.pmf(p, Vec3::Y, 17), 0.0);
         let sum: f64 = (0..100).map(|i| tree.pmf(p, Vec3::Y, i)).sum();
         assert!((sum - 1.0).abs() < 1e-9, "sum {sum}");
         // Above the ceiling nothing is lit.

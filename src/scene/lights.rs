@@ -130,11 +130,6 @@ impl Lights {
         }
     }
 
-    /// Whether next-event estimation picks emitters through the light tree.
-    pub fn has_tree(&self) -> bool {
-        self.tree.is_some()
-    }
-
     /// Whether there is nothing to sample.
     pub fn is_empty(&self) -> bool {
         self.distribution.is_none()
