@@ -1,13 +1,18 @@
 #!/usr/bin/env bash
 # Checks wisp's Mitsuba 3 reader against Mitsuba 3 itself: renders Mitsuba XML scenes with
-# Mitsuba (`path`) and with `wisp render --method pt`, and compares their means per channel and
-# their pixels within the two renders' noise (scripts/mitsuba-check.py says how). The scenes:
+# Mitsuba (`path`) and with `wisp render --method pt`, and tests whether their expected images
+# are equal: the means per channel and blocks of 8 to 64 pixels, each with a p value
+# (scripts/mitsuba-check.py says how and why they are calibrated), all the tests of the report
+# judged together by Holm's procedure at family-wise level 0.01. The scenes:
 # scenes/mitsuba-hand (written by hand: a PLY mesh, a rectangle light, a sphere) and, exported
 # by `wisp export --mitsuba`, the shipped scenes SCENE... (default: every scene under scenes/
 # but the modified-Phong ones, which Mitsuba has no equivalent of; the report lists what it
 # leaves out); and, as a negative control that must be told apart, Mitsuba's mitsuba-hand
-# against wisp's render of it with the block's reflectance 0.6 made 0.62. Writes
-# docs/mitsuba-check.md; exit status 1 if a scene disagrees or the control does not.
+# against wisp's render of it with the block's reflectance 0.6 made 0.62 (judged on its own, Holm
+# over its four tests at 0.01). Writes docs/mitsuba-check.md; exit status 1 if a scene disagrees
+# or the control does not. Runs are cached in ${MITSUBA_CHECK_CACHE:-~/.cache/wisp-mitsuba-check}
+# (keyed by the scene's files, the wisp binary or Mitsuba's version, samples and seed), which
+# scripts/mitsuba-calibration.sh reuses.
 #
 #   scripts/mitsuba-check.sh [RUNS] [SPP] [SCENE...]   (defaults 8 runs of 256 samples per
 #                                                      pixel; a minute or two per scene)
@@ -48,27 +53,38 @@ out=$tmp/report.md
     echo
     echo "Written by \`scripts/mitsuba-check.sh $runs $spp\` ($(date -u +%Y-%m-%d), wisp $(git rev-parse --short HEAD))."
     echo "Each scene is rendered by Mitsuba from the XML file and by \`wisp render FILE --method pt\`;"
-    echo "z is the difference of the means in units of its standard error (from the spread of the"
-    echo "independent runs); per pixel, Welch's t of the two mean images (see scripts/mitsuba-check.py)."
-    echo "The last section is a negative control (wisp renders the scene with one reflectance"
-    echo "changed by 0.02): there the check must say DIFFER."
+    echo "Means: Welch's t of the run means per channel, Welch-Satterthwaite degrees of freedom, p from"
+    echo "Student's t. Blocks: the same for the block means of blocks of 8 to 64 pixels (variances from the"
+    echo "runs' per-pixel variances), the smallest p times the number of blocks (Bonferroni). The section"
+    echo "'Verdicts' judges all the tests together (Holm, family-wise level 0.01); see"
+    echo "scripts/mitsuba-check.py. The last section is a negative control (wisp renders the scene with"
+    echo "one reflectance changed by 0.02), judged on its own: there the check must say DIFFER."
     echo
 } > "$out"
 status=0
+cache=${MITSUBA_CHECK_CACHE:-$HOME/.cache/wisp-mitsuba-check}
+n=0
+jsons=()
 check() {
     local scene=$1 title=$2
     shift 2
+    n=$((n + 1))
     nice -n 19 "$venv/bin/python" scripts/mitsuba-check.py "$scene" --wisp "$wisp" --runs "$runs" \
-        --spp "$spp" --title "$title" -o "$tmp/part.md" "$@"
+        --spp "$spp" --title "$title" --cache "$cache" --json "$tmp/$n.json" -o "$tmp/part.md" "$@"
 }
 append() { cat "$tmp/part.md" >> "$out"; echo >> "$out"; }
-check scenes/mitsuba-hand/scene.xml "mitsuba-hand (written by hand)" || status=1
+# A scene's own verdict (exit status) is not the report's: the family step below decides.
+check scenes/mitsuba-hand/scene.xml "mitsuba-hand (written by hand)" || true
+jsons+=("$tmp/$n.json")
 append
 for s in "${scenes[@]}"; do
     "$wisp" export "scenes/$s" --mitsuba "$tmp/$s" > /dev/null
-    check "$tmp/$s/scene.xml" "$s (exported by wisp export --mitsuba)" || status=1
+    check "$tmp/$s/scene.xml" "$s (exported by wisp export --mitsuba)" || true
+    jsons+=("$tmp/$n.json")
     append
 done
+"$venv/bin/python" scripts/mitsuba-check.py family "$tmp/part.md" "${jsons[@]}" || status=1
+append
 {
     echo "Not compared: cornell-glossy and cornell-glossy-50 (modified Phong, which Mitsuba has no"
     echo "equivalent of: the exporter approximates it, with a warning), and the stiff set under"

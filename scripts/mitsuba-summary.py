@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """The README's table of wisp against Mitsuba 3, printed from docs/mitsuba-check.md (the output
-of scripts/mitsuba-check.sh): per scene the relative difference of the means and its z per
-channel, the per-pixel p values and the verdict.
+of scripts/mitsuba-check.sh): per scene the relative difference of the means and its p per
+channel (Welch's t, Student's p), the block test's smallest p and its corrected p, and the
+verdict of the report's Holm procedure (the negative control, outside that family: its own).
 
     python3 scripts/mitsuba-summary.py docs/mitsuba-check.md
 """
@@ -11,19 +12,26 @@ import sys
 
 def main(path):
     text = open(path, encoding="utf-8").read()
-    print("| scene | wisp / Mitsuba - 1 (z), R G B | per pixel: p of \\|t\\| > 3, mean t^2, max \\|t\\| | verdict |")
+    blocks = text.split("### ")[1:]
+    verdicts = {}
+    for block in blocks:
+        if block.startswith("Verdicts"):
+            for title, verdict in re.findall(r"^\| ([^|]+?) \| [^|]+\| [^|]+\| ([^|]+?) \|$", block, re.M):
+                verdicts[title] = verdict
+    print("| scene | wisp / Mitsuba - 1 (p), R G B | blocks: smallest p, corrected | verdict |")
     print("| --- | --- | --- | --- |")
-    for block in text.split("### ")[1:]:
+    for block in blocks:
         title = block.split(":", 1)[0].strip()
-        means = re.findall(r"^\| [RGB] \| [^|]+\| [^|]+\| ([^|]+)\| [^|]+\| ([^|]+)\|", block, re.M)
-        ps = re.findall(r"^\| (?:\\\|t\\\| > 3|mean t\^2|max \\\|t\\\|) \|[^|]+\|[^|]+\| ([0-9.]+) \|",
-                        block, re.M)
-        verdict = re.search(r"Verdict: means (\w+)[^;]*; pixels (\w+)", block)
-        if not means or not verdict:
+        means = re.findall(r"^\| [RGB] \| [^|]+\| [^|]+\| ([^|]+)\| [^|]+\| [^|]+\| [^|]+\| ([^|]+)\|", block, re.M)
+        b = re.search(r"smallest p ([0-9.e-]+), corrected \(Sidak\) ([0-9.e-]+)", block)
+        if not means or not b:
             continue
-        cells = ", ".join(f"{d.strip()} ({z.strip()})" for d, z in means)
-        v = f"means {verdict.group(1).lower()}, pixels {verdict.group(2).lower()}"
-        print(f"| {title} | {cells} | {', '.join(ps)} | {v} |")
+        verdict = verdicts.get(title)
+        if verdict is None:
+            own = re.search(r"Verdict on its own[^:]*: ([^.]+)\.", block)
+            verdict = (own.group(1) + " (on its own)") if own else "?"
+        cells = ", ".join(f"{d.strip()} ({p.strip()})" for d, p in means)
+        print(f"| {title} | {cells} | {b.group(1)}, {b.group(2)} | {verdict} |")
 
 
 if __name__ == "__main__":
