@@ -12,7 +12,8 @@
 #    independent tests the overlapping block tests are worth.
 # 3. A planted local bias: a Mitsuba self-check with side B's runs scaled by 1.01 in a 16 x 16
 #    patch, which the block test must find (on the low-noise closed box, and on a noisy scene,
-#    where 1% is below what 8 runs can see, also with 5%).
+#    where 1% is far below what 8 runs can see: a 16 x 16 patch there has a standard error of
+#    about 4%; also with 20%).
 #
 #   scripts/mitsuba-calibration.sh [SPP]   (default 128; renders reuse the runs cached by
 #                                          scripts/mitsuba-check.sh)
@@ -76,13 +77,13 @@ for s in cornell-occluded cornell-many-lights ajar-door; do
 done
 self_last=$n
 {
-    echo "## Planted bias (Mitsuba against itself, side B x 1.01 or 1.05 in a 16 x 16 patch)"
+    echo "## Planted bias (Mitsuba against itself, side B x 1.01 or 1.2 in a 16 x 16 patch)"
     echo
 } >> "$out"
 run "planted 1%, cornell-closed-point, 16 runs" cornell-closed-point --self mitsuba --runs 16 --seed-offset 500 --plant 100,100,16,1.01
 run "planted 1%, cornell-closed-point, 8 runs" cornell-closed-point --self mitsuba --runs 8 --seed-offset 500 --plant 100,100,16,1.01
 run "planted 1%, cornell-occluded, 8 runs" cornell-occluded --self mitsuba --runs 8 --seed-offset 0 --plant 100,100,16,1.01
-run "planted 5%, cornell-occluded, 8 runs" cornell-occluded --self mitsuba --runs 8 --seed-offset 0 --plant 100,100,16,1.05
+run "planted 20%, cornell-occluded, 8 runs" cornell-occluded --self mitsuba --runs 8 --seed-offset 0 --plant 100,100,16,1.2
 # The self-checks' p values together: under the null each is uniform on (0, 1).
 nice -n 19 "$venv/bin/python" - "$out" "$confirm_last" "$self_last" "$n" "$tmp" <<'EOF'
 import json, sys
@@ -113,8 +114,8 @@ lines += ["", f"The {k} mean p values of the {s - c} self-checks, sorted: "
           + ", ".join(f"{p:.2f}" for p in means) + f" (uniform on (0, 1) if calibrated: mean {means.mean():.2f}, "
           f"expected 0.5; share below 0.1 {np.mean(means < 0.1):.2f}; Kolmogorov-Smirnov distance {ks:.2f}, "
           f"the 5% critical value for {k} values is about {1.36 / np.sqrt(k):.2f}; the three channels of one "
-          "check are correlated, so fewer are independent). Their block p values (Bonferroni, so "
-          "conservative: mostly 1): " + ", ".join(f"{p:.3g}" for p in sorted(blocks)) + "."]
+          "check are correlated, so fewer are independent). Their block p values (Sidak over all m "
+          "block tests, which are worth fewer independent ones, so these lean towards 1): " + ", ".join(f"{p:.3g}" for p in sorted(blocks)) + "."]
 open(out, "a").write("\n".join(lines) + "\n")
 EOF
 sed -e "s|$tmp/\([a-z0-9.-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/mitsuba-calibration.md

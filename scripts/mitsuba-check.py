@@ -29,10 +29,12 @@ offset+i, wisp seed 1000+offset+i). Two tests, each with a p value:
   tests: p = 1 - (1 - p_min)^m (Sidak; valid for these two-sided tests of correlated normal
   statistics, and barely less conservative than Bonferroni). It is not much too conservative
   although the blocks overlap and the channels are correlated: at p ~ 1/m normal statistics
-  with correlation below 1 exceed their thresholds nearly independently. --sims N measures it:
+  with correlation below 1 exceed their thresholds nearly independently. --sims N measures how
+  much:
   null simulations with the data's own per-pixel channel covariances (each pixel's difference
   redrawn as a Gaussian mix of its runs' residuals), whose smallest p are Beta(1, m_eff) for
-  m_eff independent tests; the estimate of m_eff came out close to m (docs/mitsuba-calibration.md).
+  m_eff independent tests; on cornell-occluded m_eff came out at about 60% of m
+  (docs/mitsuba-calibration.md), so the correction errs on the safe side, by less than a factor 2.
 
   This replaces a per-pixel Welch's t summarised over the whole image (count of |t| > 3, mean
   t^2, max |t|) and calibrated by relabelling the 2K runs. Relabelling is exact only if both
@@ -202,7 +204,7 @@ def block_tests(A, B, sims=0, seed=1):
         for by, bx, c in zip(*np.nonzero(live)):
             rows.append((s, oy, ox, by, bx, c, drel[by, bx, c], t[by, bx, c], nu[by, bx, c], p[by, bx, c]))
         with np.errstate(divide="ignore"):
-            ses.append(np.where(s2 > 0, n / np.sqrt(s2), 0.0))  # 1 / (standard error of the block sum / n)
+            ses.append(np.where(s2 > 0, 1.0 / np.sqrt(s2), 0.0))  # 1 / standard error of the block mean
         if oy == 0 and ox == 0:
             # design factor: variance of the runs' block means over the summed pixel variances
             fa, fb = blocks(A, g, np.mean), blocks(B, g, np.mean)
@@ -357,8 +359,8 @@ def family(argv):
             owner.append(i)
     adj = holm(ps)
     lines = ["### Verdicts (Holm over the whole report)", "",
-             f"All {len(ps)} tests of this report ({len(parts)} scenes x: the means of R, G, B and the "
-             f"blocks) are one family: Holm's step-down procedure at family-wise level {ALPHA} (if every "
+             f"All {len(ps)} tests of this report ({len(parts)} scenes, four tests each: the means of R, G "
+             f"and B, and the blocks) are one family: Holm's step-down procedure at family-wise level {ALPHA} (if every "
              f"scene agrees, some scene is called DIFFER with probability at most {ALPHA:.0%}). A scene "
              f"differs if any of its tests is rejected.", "",
              "| scene | smallest p (test) | Holm-adjusted | verdict |", "| --- | --- | --- | --- |"]
@@ -474,6 +476,19 @@ def main(argv):
         + "; ".join(f"{s} px {fa:.3f}, {fb:.3f}" for s, (fa, fb) in design.items()) + ".")
     say("")
     tests.append({"name": "blocks", "p": p_blocks, "p_min": float(ps.min()), "m": m, "m_eff": m_eff})
+    if planted:
+        x, y, size, factor = planted
+        sl = (slice(None), slice(y, y + size), slice(x, x + size))
+        pa, pb = A[sl].mean(axis=(1, 2)), B[sl].mean(axis=(1, 2))
+        vpa = (A[sl].var(axis=0, ddof=1) / k).sum(axis=(0, 1)) / size**4
+        vpb = (B[sl].var(axis=0, ddof=1) / k).sum(axis=(0, 1)) / size**4
+        ref = pa.mean(axis=0)
+        d = pb.mean(axis=0) - ref
+        se = np.sqrt(vpa + vpb)
+        say("The planted patch itself, as one block (R, G, B): " + "; ".join(
+            f"{d[c] / ref[c]:+.2%} +- {se[c] / ref[c]:.2%} (t {d[c] / se[c]:+.1f})" for c in range(3))
+            + ": the standard error says what size of bias a patch this big can show.")
+        say("")
     if a.tmap:
         s = a.tmap
         for c, name in enumerate("RGB"):

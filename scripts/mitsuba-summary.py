@@ -23,7 +23,7 @@ def main(path):
     for block in blocks:
         title = block.split(":", 1)[0].strip()
         means = re.findall(r"^\| [RGB] \| [^|]+\| [^|]+\| ([^|]+)\| [^|]+\| [^|]+\| [^|]+\| ([^|]+)\|", block, re.M)
-        b = re.search(r"smallest p ([0-9.e-]+), corrected \(Sidak\) ([0-9.e-]+)", block)
+        b = re.search(r"smallest p ([0-9][0-9.e-]*[0-9]), corrected \(Sidak\) ([0-9][0-9.e-]*[0-9])", block)
         if not means or not b:
             continue
         verdict = verdicts.get(title)
@@ -31,7 +31,8 @@ def main(path):
             own = re.search(r"Verdict on its own[^:]*: ([^.]+)\.", block)
             verdict = (own.group(1) + " (on its own)") if own else "?"
         cells = ", ".join(f"{d.strip()} ({p.strip()})" for d, p in means)
-        print(f"| {title} | {cells} | {b.group(1)}, {b.group(2)} | {verdict} |")
+        short = title.replace(" by wisp export --mitsuba", "").split(":")[0]
+        print(f"| {short} | {cells} | {b.group(1)}, {b.group(2)} | {verdict} |")
 
 
 if __name__ == "__main__":
