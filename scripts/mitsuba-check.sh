@@ -55,7 +55,7 @@ out=$tmp/report.md
     echo "Each scene is rendered by Mitsuba from the XML file and by \`wisp render FILE --method pt\`;"
     echo "Means: Welch's t of the run means per channel, Welch-Satterthwaite degrees of freedom, p from"
     echo "Student's t. Blocks: the same for the block means of blocks of 8 to 64 pixels (variances from the"
-    echo "runs' per-pixel variances), the smallest p times the number of blocks (Bonferroni). The section"
+    echo "runs' per-pixel variances), the smallest p corrected for the number of blocks (Sidak). The section"
     echo "'Verdicts' judges all the tests together (Holm, family-wise level 0.01); see"
     echo "scripts/mitsuba-check.py. The last section is a negative control (wisp renders the scene with"
     echo "one reflectance changed by 0.02), judged on its own: there the check must say DIFFER."
