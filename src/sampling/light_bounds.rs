@@ -40,7 +40,7 @@ pub struct Node {
     pub axis: Vec3,
     pub cos_spread: f32,
     pub sin_spread: f32,
-    /// Total luminance of the lights' power.
+    /// Total power of the lights, on a scale common to the tree (the VPL tree's is luminance).
     pub power: f32,
     /// Whether the node is a leaf.
     pub leaf: bool,
