@@ -21,14 +21,7 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 spp=${1:-128}
-venv=${WISP_PEER_VENV:-$HOME/.cache/wisp-peer/venv}
-if [[ -z "${DRJIT_LIBLLVM_PATH:-}" ]]; then
-    llvm=$({ ldconfig -p 2>/dev/null | grep -E 'libLLVM(\.so\.|-)19' || true; } | head -n1 | sed 's/.*=> //')
-    [[ -n "$llvm" ]] && export DRJIT_LIBLLVM_PATH=$llvm
-fi
-export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target}
-nice -n 19 cargo build --release -q
-wisp=$CARGO_TARGET_DIR/release/wisp
+source scripts/mitsuba-env.sh
 cache=${MITSUBA_CHECK_CACHE:-$HOME/.cache/wisp-mitsuba-check}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT

@@ -33,18 +33,7 @@ if [[ ${#scenes[@]} -eq 0 ]]; then
             cornell-caustic cornell-bunny cornell-many-lights cornell-sphere-1m ajar-door
             furnace furnace-0.9)
 fi
-venv=${WISP_PEER_VENV:-$HOME/.cache/wisp-peer/venv}
-if ! "$venv/bin/python" -c 'import mitsuba, numpy' 2>/dev/null; then
-    echo "mitsuba-check: no venv with mitsuba at $venv (scripts/peer.sh creates it)" >&2
-    exit 2
-fi
-if [[ -z "${DRJIT_LIBLLVM_PATH:-}" ]]; then
-    llvm=$({ ldconfig -p 2>/dev/null | grep -E 'libLLVM(\.so\.|-)19' || true; } | head -n1 | sed 's/.*=> //')
-    [[ -n "$llvm" ]] && export DRJIT_LIBLLVM_PATH=$llvm
-fi
-export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$root/target}
-nice -n 19 cargo build --release -q
-wisp=$CARGO_TARGET_DIR/release/wisp
+source scripts/mitsuba-env.sh
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp" scenes/mitsuba-hand/.control.xml' EXIT
 out=$tmp/report.md

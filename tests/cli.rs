@@ -1,22 +1,13 @@
 //! The `wisp` binary: default render, outputs, and bad input (non-zero exit, no output file).
 
+mod common;
+
+use common::wisp;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn wisp(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wisp"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
-}
-
 fn scene(name: &str) -> String {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("scenes")
-        .join(name)
-        .display()
-        .to_string()
+    common::scene_dir(name).display().to_string()
 }
 
 fn files(dir: &Path) -> Vec<PathBuf> {

@@ -2,22 +2,17 @@
 //! out here from Mitsuba's definitions), `wisp export --mitsuba` read back bit for bit, and
 //! bad input (a message naming the file and line, a non-zero exit, no output).
 
+mod common;
+
+use common::wisp;
 use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 use wisp::material::{Lambert, Material, Phong};
 use wisp::scene::{load_scene, load_scene_with, Scene};
 
 fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).to_path_buf()
-}
-
-fn wisp(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_wisp"))
-        .args(args)
-        .current_dir(dir)
-        .output()
-        .expect("the binary runs")
 }
 
 fn ok(out: &Output) -> String {

@@ -242,8 +242,7 @@ fn cos_minus4(cos_a: f32x4, cos_b: f32x4, sin_b: f32x4) -> f32x4 {
 /// is 0.
 #[inline]
 pub fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64, f64)> {
-    let w = w.map(|v| v as f64);
-    let total = w[0] + w[1] + w[2] + w[3];
+    let (w, total) = in_f64(w);
     if !(total > 0.0) {
         return None;
     }
@@ -259,4 +258,23 @@ pub fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64, f64)> {
         below += wk;
     }
     None
+}
+
+/// The lane weights in f64 and their sum, as [`choose`] forms them (so that a probability
+/// recomputed later, [`lane_probability`], is the one the draw used).
+#[inline]
+fn in_f64(w: &[f32; ARITY]) -> ([f64; ARITY], f64) {
+    let w = w.map(|v| v as f64);
+    (w, w[0] + w[1] + w[2] + w[3])
+}
+
+/// The probability with which [`choose`] takes lane `k` of `w` (0 where it cannot).
+#[inline]
+pub fn lane_probability(w: &[f32; ARITY], k: usize) -> f64 {
+    let (w, total) = in_f64(w);
+    if w[k] > 0.0 {
+        w[k] / total
+    } else {
+        0.0
+    }
 }

@@ -18,7 +18,7 @@
 //! would tell its emitters little apart.
 
 use crate::geometry::cone_union;
-use crate::sampling::light_bounds::{choose, Group, Node, ReceiverBound, ARITY};
+use crate::sampling::light_bounds::{choose, lane_probability, Group, Node, ReceiverBound, ARITY};
 use glam::Vec3;
 
 /// What the tree needs of one emitter.
@@ -178,13 +178,11 @@ impl EmitterTree {
             let group = &self.groups[g];
             let k = (bits >> (2 * level) & 3) as usize;
             let (w, far) = x.bound(group);
-            let w = w.map(|v| v as f64);
-            // As `choose` forms it.
-            let total = w[0] + w[1] + w[2] + w[3];
-            if !(w[k] > 0.0) {
+            let q = lane_probability(&w, k);
+            if q == 0.0 {
                 return 0.0;
             }
-            pmf *= w[k] / total;
+            pmf *= q;
             if level + 1 < depth && far >> k & 1 != 0 {
                 let at = self.place[index] as usize;
                 return pmf * self.power_share(self.ranges[g][k], at);

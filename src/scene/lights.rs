@@ -176,12 +176,7 @@ impl Lights {
     ) -> Option<LightSample> {
         let d = self.distribution.as_ref()?;
         let (k, pmf, rest) = d.sample_remapped(u.x);
-        let first = if pmf >= MIN_REUSED_PMF {
-            rest
-        } else {
-            u_spare()
-        };
-        Some(self.sample_emitter(scene, k, pmf, Vec2::new(first, u.y)))
+        Some(self.point_on(scene, k, pmf, rest, u.y, u_spare))
     }
 
     /// Samples an emitter point for next-event estimation at `p` (normal `n`, facing the side
@@ -199,12 +194,28 @@ impl Lights {
             return self.sample(scene, u, u_spare);
         };
         let (k, pmf, rest) = tree.sample(p, n, u.x as f64)?;
+        let rest = (rest as f32).min(crate::sampling::ONE_MINUS_EPSILON);
+        Some(self.point_on(scene, k, pmf, rest, u.y, u_spare))
+    }
+
+    /// The point on emitter `k` (picked with probability `pmf`) from the pick's leftover
+    /// `rest` of `u.x` and `u_y`: `rest` serves as the point's first coordinate where the pick
+    /// left it at least [`MIN_REUSED_BITS`] bits, else a number from `u_spare` does.
+    fn point_on(
+        &self,
+        scene: &Scene,
+        k: usize,
+        pmf: f64,
+        rest: f32,
+        u_y: f32,
+        u_spare: impl FnOnce() -> f32,
+    ) -> LightSample {
         let first = if pmf >= MIN_REUSED_PMF {
-            (rest as f32).min(crate::sampling::ONE_MINUS_EPSILON)
+            rest
         } else {
             u_spare()
         };
-        Some(self.sample_emitter(scene, k, pmf, Vec2::new(first, u.y)))
+        self.sample_emitter(scene, k, pmf, Vec2::new(first, u_y))
     }
 
     /// A point on emitter `k`, picked with probability `pmf`.

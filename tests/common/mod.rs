@@ -3,6 +3,7 @@
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
 use wisp::film::Image;
 use wisp::options::{Method, VplOptions};
 use wisp::render::{render, render_with, PassMeans, RenderConfig, RenderOutput};
@@ -10,6 +11,15 @@ use wisp::report::reference::ReferenceInfo;
 use wisp::scene::{load_scene, Scene};
 use wisp::transport::classes::{ClassEstimator, PathClass};
 use wisp::transport::estimator::Stateless;
+
+/// Runs the `wisp` binary with `args` in `dir`.
+pub fn wisp(dir: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wisp"))
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the binary runs")
+}
 
 /// `scenes/` of the repository.
 pub fn scenes_root() -> PathBuf {
