@@ -305,6 +305,10 @@ struct BenchArgs {
     /// Also measure render time against VPL count and resolution (tens of seconds).
     #[arg(long)]
     scaling: bool,
+    /// Measure only the light tree's table: time per pass against VPL count, build against
+    /// shooting, bytes per VPL (`--scaling` includes it).
+    #[arg(long, conflicts_with = "scaling")]
+    tree: bool,
 }
 
 #[derive(Args, Clone)]
@@ -587,6 +591,7 @@ fn run_bench(args: BenchArgs) -> Result<()> {
         grid: args.grid,
         repeats: args.repeats,
         scaling: args.scaling,
+        tree_only: args.tree,
     };
     for (key, value) in wisp::report::bench::run(&scene, &config)? {
         say!("{key}={value}");

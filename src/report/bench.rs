@@ -39,6 +39,8 @@ pub struct BenchConfig {
     pub repeats: u32,
     /// Also print the scaling tables (slow: tens of seconds).
     pub scaling: bool,
+    /// Print only the light tree's table.
+    pub tree_only: bool,
 }
 
 /// The figures, in print order.
@@ -83,6 +85,10 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         accel: &embree,
         lights: &lights,
     };
+    if config.tree_only {
+        tree_tables(&ctx, scene, config, &mut put)?;
+        return Ok(out);
+    }
 
     // One pass of VPLs, as wis-step shoots them.
     let options = VplOptions::default();
@@ -398,27 +404,54 @@ fn tree_tables(
         "tree_bench_resolution",
         format!("{TREE_BENCH_SIZE}x{TREE_BENCH_SIZE}"),
     );
-    let pass = |vpls: u64, gather: GatherMode| -> Result<(f64, f64)> {
-        let light_paths = ((vpls as f64 / vpls_per_path).ceil() as u32).max(1);
-        let out = render(&s, &tree_config(config, light_paths, gather))?;
-        Ok((out.stats.phases["render"], out.stats.vpls_per_pass))
-    };
-    let mut first = None;
-    for vpls in TREE_VPLS {
-        let (seconds, got) = pass(vpls, GatherMode::Tree)?;
+    let light_paths = |vpls: u64| ((vpls as f64 / vpls_per_path).ceil() as u32).max(1);
+    // The tree's passes round-robin over the counts, `repeats` times, the fastest of each
+    // counting: a drift of the shared machine then touches every count alike, not the last
+    // one measured.
+    let mut best = vec![(f64::INFINITY, Phases::default(), 0.0); TREE_VPLS.len()];
+    for _ in 0..config.repeats.max(1) {
+        for (slot, &vpls) in best.iter_mut().zip(&TREE_VPLS) {
+            let out = render(
+                &s,
+                &tree_config(config, light_paths(vpls), GatherMode::Tree),
+            )?;
+            let seconds = out.stats.phases["render"];
+            if seconds < slot.0 {
+                *slot = (
+                    seconds,
+                    Phases::of(&out.stats.phases),
+                    out.stats.vpls_per_pass,
+                );
+            }
+        }
+    }
+    let base = best[0].0;
+    for (&vpls, (seconds, phases, got)) in TREE_VPLS.iter().zip(&best) {
         put(
             &format!("tree_pass_seconds_vpls_{vpls}"),
             format!("{seconds:.3}"),
         );
         put(&format!("tree_pass_vpls_{vpls}"), format!("{got:.0}"));
-        let base = *first.get_or_insert(seconds);
         put(
             &format!("tree_pass_growth_vpls_{vpls}"),
             format!("{:.2}", seconds / base),
         );
+        put(
+            &format!("tree_pass_phases_vpls_{vpls}"),
+            format!(
+                "shooting {:.3} s, tree {:.3} s, gather {:.3} s",
+                phases.shooting, phases.tree, phases.gather
+            ),
+        );
     }
-    for vpls in &TREE_VPLS[..2] {
-        let (seconds, _) = pass(*vpls, GatherMode::All)?;
+    // The full sum's 10k pass takes tens of seconds: only with the scaling tables.
+    let full = if config.scaling { 2 } else { 1 };
+    for vpls in &TREE_VPLS[..full] {
+        let out = render(
+            &s,
+            &tree_config(config, light_paths(*vpls), GatherMode::All),
+        )?;
+        let seconds = out.stats.phases["render"];
         put(
             &format!("full_pass_seconds_vpls_{vpls}"),
             format!("{seconds:.3}"),
@@ -453,6 +486,25 @@ fn tree_tables(
         format!("{:.1}", p.vpl_bytes as f64 + tree_bytes),
     );
     Ok(())
+}
+
+/// The phases of one pass that the VPL count drives.
+#[derive(Clone, Copy, Debug, Default)]
+struct Phases {
+    shooting: f64,
+    tree: f64,
+    gather: f64,
+}
+
+impl Phases {
+    fn of(phases: &std::collections::BTreeMap<String, f64>) -> Phases {
+        let at = |k: &str| phases.get(k).copied().unwrap_or(0.0);
+        Phases {
+            shooting: at("shooting"),
+            tree: at("tree"),
+            gather: at("gather"),
+        }
+    }
 }
 
 fn tree_config(config: &BenchConfig, light_paths: u32, gather: GatherMode) -> RenderConfig {

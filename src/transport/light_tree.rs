@@ -564,7 +564,7 @@ fn morton_sort(vpls: &mut VplSet) {
         })
         .collect();
     keys.par_sort_unstable();
-    let order: Vec<usize> = keys.into_iter().map(|(_, i)| i as usize).collect();
+    let order: Vec<usize> = keys.into_par_iter().map(|(_, i)| i as usize).collect();
     vpls.retain(&order);
 }
 
@@ -656,7 +656,6 @@ mod tests {
     fn push_vpl(set: &mut VplSet, p: Vec3, normal: Vec3, rng: &mut Rng) {
         set.position.push(p);
         set.normal.push(normal);
-        set.target.push(p);
         set.power
             .push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) + 0.01);
         set.material.push(0);

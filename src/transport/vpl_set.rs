@@ -4,8 +4,10 @@
 //! materials are glossy, `ratio` only for full-path weighting, `area` only for single-step
 //! weighting. [`VplSet::bytes_for`] reports what a VPL costs.
 
+use crate::geometry::offset_ray_origin;
 use crate::sampling::Rng;
 use glam::Vec3;
+use rayon::prelude::*;
 
 /// What the VPL records of a pass carry besides position, normal, power and material.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
@@ -27,9 +29,6 @@ pub struct VplSet {
     pub position: Vec<Vec3>,
     /// Unit geometric normal flipped to the side the photon arrived from.
     pub normal: Vec<Vec3>,
-    /// The shadow-ray target: the position offset off the surface along `normal` (every
-    /// connection that survives culling arrives from that side).
-    pub target: Vec<Vec3>,
     /// Incident power `Phi_y`, already divided by `N_L`.
     pub power: Vec<Vec3>,
     pub material: Vec<u32>,
@@ -55,6 +54,15 @@ impl VplSet {
         }
     }
 
+    /// The shadow-ray target of VPL `i`: its position offset off the surface along its normal
+    /// (every connection that survives culling arrives from that side). Computed where it is
+    /// needed rather than stored: the gather reads the position and normal anyway, and 12
+    /// bytes less per VPL is one cache line less per connection.
+    #[inline]
+    pub fn target(&self, i: usize) -> Vec3 {
+        offset_ray_origin(self.position[i], self.normal[i], self.normal[i])
+    }
+
     /// Number of VPLs.
     pub fn len(&self) -> usize {
         self.position.len()
@@ -68,7 +76,7 @@ impl VplSet {
     /// Bytes one VPL occupies with `fields`.
     pub fn bytes_for(fields: VplFields) -> usize {
         let v3 = std::mem::size_of::<Vec3>();
-        let mut bytes = 4 * v3 + std::mem::size_of::<u32>() + std::mem::size_of::<u16>();
+        let mut bytes = 3 * v3 + std::mem::size_of::<u32>() + std::mem::size_of::<u16>();
         if fields.w_in {
             bytes += v3;
         }
@@ -95,14 +103,13 @@ impl VplSet {
 
     /// Keeps the VPLs `indices`, in that order.
     pub fn retain(&mut self, indices: &[usize]) {
-        fn pick<T: Copy>(v: &mut Vec<T>, indices: &[usize]) {
+        fn pick<T: Copy + Send + Sync>(v: &mut Vec<T>, indices: &[usize]) {
             if !v.is_empty() {
-                *v = indices.iter().map(|&i| v[i]).collect();
+                *v = indices.par_iter().map(|&i| v[i]).collect();
             }
         }
         pick(&mut self.position, indices);
         pick(&mut self.normal, indices);
-        pick(&mut self.target, indices);
         pick(&mut self.power, indices);
         pick(&mut self.material, indices);
         pick(&mut self.bounce, indices);
@@ -117,7 +124,6 @@ impl VplSet {
         let f = self.fields;
         self.position.reserve(n);
         self.normal.reserve(n);
-        self.target.reserve(n);
         self.power.reserve(n);
         self.material.reserve(n);
         self.bounce.reserve(n);
@@ -136,7 +142,6 @@ impl VplSet {
     pub fn append(&mut self, other: &mut VplSet) {
         self.position.append(&mut other.position);
         self.normal.append(&mut other.normal);
-        self.target.append(&mut other.target);
         self.power.append(&mut other.power);
         self.material.append(&mut other.material);
         self.bounce.append(&mut other.bounce);
