@@ -2,12 +2,16 @@
 //! constant time, one slot read, where a cumulative table needs a binary search.
 
 /// One slot of an alias table over `n` outcomes: outcome `i` itself with probability `keep`,
-/// else `alias`, once slot `i` is chosen uniformly.
+/// else `alias`, once slot `i` is chosen uniformly. The slot also carries the weights of both
+/// its outcomes, so that a draw knows its outcome's probability without reading anything else.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct AliasSlot {
     pub keep: f32,
     /// Index of the other outcome, relative to the table's start.
     pub alias: u32,
+    /// The weights (as given to [`build`]) of outcome `i` and of `alias`.
+    pub weight: f32,
+    pub alias_weight: f32,
 }
 
 /// Fills `slots` (one per weight) with the alias table of `weights` (non-negative, not all 0;
@@ -33,6 +37,8 @@ pub fn build(weights: &[f32], slots: &mut [AliasSlot]) {
         slots[s] = AliasSlot {
             keep: scaled[s] as f32,
             alias: l as u32,
+            weight: weights[s],
+            alias_weight: weights[l],
         };
         scaled[l] -= 1.0 - scaled[s];
         if scaled[l] < 1.0 {
@@ -45,23 +51,31 @@ pub fn build(weights: &[f32], slots: &mut [AliasSlot]) {
         slots[i] = AliasSlot {
             keep: 1.0,
             alias: i as u32,
+            weight: weights[i],
+            alias_weight: weights[i],
         };
     }
 }
 
-/// The outcome of `slots` for the uniform number `u`: slot `floor(u n)`, then the fraction of
-/// `u n` left decides between the slot and its alias.
+/// The outcome of `slots` for the uniform number `u` and its weight: slot `floor(u n)`, then
+/// the fraction of `u n` left decides between the slot and its alias.
 #[inline]
-pub fn draw(slots: &[AliasSlot], u: f64) -> usize {
+pub fn draw(slots: &[AliasSlot], u: f64) -> (usize, f32) {
     let n = slots.len();
     let x = u * n as f64;
-    let i = (x as usize).min(n - 1);
+    let i = slot_index(n, u);
     let slot = slots[i];
     if ((x - i as f64) as f32) < slot.keep {
-        i
+        (i, slot.weight)
     } else {
-        slot.alias as usize
+        (slot.alias as usize, slot.alias_weight)
     }
+}
+
+/// The slot that [`draw`] reads for the uniform number `u` in a table of `n` slots.
+#[inline]
+pub fn slot_index(n: usize, u: f64) -> usize {
+    ((u * n as f64) as usize).min(n - 1)
 }
 
 #[cfg(test)]
@@ -109,7 +123,9 @@ mod tests {
         let steps = 100_000;
         let mut counts = [0usize; 5];
         for j in 0..steps {
-            counts[draw(&slots, (j as f64 + 0.5) / steps as f64)] += 1;
+            let (i, weight) = draw(&slots, (j as f64 + 0.5) / steps as f64);
+            assert_eq!(weight, w[i]);
+            counts[i] += 1;
         }
         assert_eq!(counts[1], 0);
         for (i, &c) in counts.iter().enumerate() {

@@ -80,6 +80,13 @@ impl Group {
         self.power.as_array()[k]
     }
 
+    /// The sum of one number from each cache line of the group: reading it brings the group
+    /// into cache (its value means nothing).
+    #[inline]
+    pub fn touch(&self) -> f32 {
+        self.cx.as_array()[0] + self.az.as_array()[0] + self.power.as_array()[0]
+    }
+
     /// The node in lane `k`.
     pub fn node(&self, k: usize) -> Node {
         let at = |v: &f32x4| v.as_array()[k];
@@ -241,14 +248,14 @@ fn cos_minus4(cos_a: f32x4, cos_b: f32x4, sin_b: f32x4) -> f32x4 {
 /// stretched over the lane's share to `[0, 1)` (for the next level); `None` where every weight
 /// is 0.
 #[inline]
-pub fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64, f64)> {
+pub fn choose<const N: usize>(w: &[f32; N], u: f64) -> Option<(usize, f64, f64)> {
     let (w, total) = in_f64(w);
     if !(total > 0.0) {
         return None;
     }
     let target = u * total;
     // The last lane of positive weight takes what rounding leaves.
-    let last = (0..ARITY).rev().find(|&k| w[k] > 0.0)?;
+    let last = (0..N).rev().find(|&k| w[k] > 0.0)?;
     let mut below = 0.0;
     for (k, &wk) in w.iter().enumerate() {
         if wk > 0.0 && (target < below + wk || k == last) {
@@ -263,14 +270,16 @@ pub fn choose(w: &[f32; ARITY], u: f64) -> Option<(usize, f64, f64)> {
 /// The lane weights in f64 and their sum, as [`choose`] forms them (so that a probability
 /// recomputed later, [`lane_probability`], is the one the draw used).
 #[inline]
-fn in_f64(w: &[f32; ARITY]) -> ([f64; ARITY], f64) {
+fn in_f64<const N: usize>(w: &[f32; N]) -> ([f64; N], f64) {
     let w = w.map(|v| v as f64);
-    (w, w[0] + w[1] + w[2] + w[3])
+    // Summed left to right from the first lane: ((w0 + w1) + w2) + ...
+    let total = w[1..].iter().fold(w[0], |a, &b| a + b);
+    (w, total)
 }
 
 /// The probability with which [`choose`] takes lane `k` of `w` (0 where it cannot).
 #[inline]
-pub fn lane_probability(w: &[f32; ARITY], k: usize) -> f64 {
+pub fn lane_probability<const N: usize>(w: &[f32; N], k: usize) -> f64 {
     let (w, total) = in_f64(w);
     if w[k] > 0.0 {
         w[k] / total

@@ -23,7 +23,7 @@
 
 use crate::geometry::{cone_union, luminance};
 use crate::sampling::alias::{self, AliasSlot};
-use crate::sampling::light_bounds::{choose, Group, LEAF};
+use crate::sampling::light_bounds::{choose, lane_probability, Group, LEAF};
 pub use crate::sampling::light_bounds::{Node, ReceiverBound, ARITY};
 use crate::sampling::Rng;
 use crate::transport::vpl_set::VplSet;
@@ -111,7 +111,8 @@ enum Step {
     Next(Single),
 }
 
-/// A draw descending alone: its node, range, probability so far and uniform number.
+/// A draw descending alone: its node (a group, [`LEAF`] or [`CLUSTER`]), range, probability
+/// so far and uniform number, and the power of its far cluster.
 #[derive(Clone, Copy)]
 struct Single {
     at: u32,
@@ -119,7 +120,12 @@ struct Single {
     len: usize,
     q: f64,
     u: f64,
+    power: f32,
 }
+
+/// Where a lone draw has reached a far cluster: it draws by power in the next step, so that
+/// [`LightTree::touch`] loads the alias slot with the other draws' nodes.
+const CLUSTER: u32 = LEAF - 1;
 
 impl LightTree {
     /// Sorts `vpls` along a Morton curve and builds the tree over them.
@@ -267,6 +273,7 @@ impl LightTree {
             len: self.len,
             q: 1.0,
             u,
+            power: 0.0,
         };
         loop {
             match self.step(vpls, x, draw) {
@@ -281,6 +288,10 @@ impl LightTree {
     #[inline]
     fn step(&self, vpls: &VplSet, x: &ReceiverBound, d: Single) -> Step {
         let range = d.start..d.start + d.len;
+        if d.at == CLUSTER {
+            let found = self.cluster_draw(d.power, range, d.u);
+            return Step::Done(found.map(|(i, pc)| (i, d.q * pc)));
+        }
         if d.at == LEAF {
             let w = leaf_weights(vpls, range.clone(), x);
             return Step::Done(choose(&w, d.u).map(|(k, p, _)| (range.start + k, d.q * p)));
@@ -291,16 +302,18 @@ impl LightTree {
             return Step::Done(None);
         };
         let (r, q) = (quarter(&range, k), d.q * p);
-        if self.is_cluster(group.child[k], &r, far, k) {
-            let found = self.cluster_draw(vpls, group.power(k), r, u);
-            return Step::Done(found.map(|(i, pc)| (i, q * pc)));
-        }
+        let (at, power) = if self.is_cluster(group.child[k], &r, far, k) {
+            (CLUSTER, group.power(k))
+        } else {
+            (group.child[k], 0.0)
+        };
         Step::Next(Single {
-            at: group.child[k],
+            at,
             start: r.start,
             len: r.len(),
             q,
             u,
+            power,
         })
     }
 
@@ -319,25 +332,17 @@ impl LightTree {
     /// One VPL of the far cluster `range` (of total power `power`) by power, with the uniform
     /// number `u`, and its probability within the cluster, `lum(Phi_y) / power`.
     #[inline]
-    fn cluster_draw(
-        &self,
-        vpls: &VplSet,
-        power: f32,
-        range: Range<usize>,
-        u: f64,
-    ) -> Option<(usize, f64)> {
-        let y = range.start + alias::draw(&self.alias[range], u);
-        let p = cluster_probability(vpls, power, y);
-        (p > 0.0).then_some((y, p))
+    fn cluster_draw(&self, power: f32, range: Range<usize>, u: f64) -> Option<(usize, f64)> {
+        let (y, lum) = alias::draw(&self.alias[range.clone()], u);
+        let p = within_cluster(lum, power);
+        (p > 0.0).then_some((range.start + y, p))
     }
 
     /// `count` draws from the far cluster `range` (of total power `power`, reached with
     /// probability `q`) by power, stratified over the table's slots: `count lum_y / power`
     /// each on average, equal draws merged.
-    #[allow(clippy::too_many_arguments)]
     fn cluster_split(
         &self,
-        vpls: &VplSet,
         power: f32,
         range: Range<usize>,
         count: u32,
@@ -348,12 +353,13 @@ impl LightTree {
         let first = out.len();
         let slots = &self.alias[range.clone()];
         for j in 0..count {
-            let y = range.start + alias::draw(slots, (j as f64 + u) / count as f64);
+            let (y, lum) = alias::draw(slots, (j as f64 + u) / count as f64);
+            let y = range.start + y;
             if let Some(d) = out[first..].iter_mut().find(|d| d.index == y) {
                 d.count += 1;
                 continue;
             }
-            let p = cluster_probability(vpls, power, y);
+            let p = within_cluster(lum, power);
             if p > 0.0 {
                 out.push(Drawn {
                     index: y,
@@ -399,6 +405,7 @@ impl LightTree {
                     len: range.len(),
                     q,
                     u: rng.uniform_f64(),
+                    power: 0.0,
                 });
                 continue;
             }
@@ -425,7 +432,7 @@ impl LightTree {
                     let child = group.child[lane];
                     if self.is_cluster(child, &r, far, lane) {
                         let (u, power) = (rng.uniform_f64(), group.power(lane));
-                        self.cluster_split(vpls, power, r, counts[lane], q * p[lane], u, out);
+                        self.cluster_split(power, r, counts[lane], q * p[lane], u, out);
                     } else {
                         stack.push((child, r, counts[lane], q * p[lane]));
                     }
@@ -435,6 +442,7 @@ impl LightTree {
         // The lone draws a level at a time, all of them: their node loads are independent,
         // so the misses of one overlap the arithmetic of the others.
         while !singles.is_empty() {
+            self.touch(vpls, &singles);
             let mut i = 0;
             while i < singles.len() {
                 match self.step(vpls, x, singles[i]) {
@@ -453,30 +461,45 @@ impl LightTree {
         }
     }
 
+    /// Loads the first word of each cache line that the next level of `singles` reads, all
+    /// before any of them is bounded: the loads are independent, so their misses overlap each
+    /// other instead of each stalling the arithmetic that needs it (a prefetch without
+    /// `unsafe`).
+    #[inline]
+    fn touch(&self, vpls: &VplSet, singles: &[Single]) {
+        let mut sum = 0.0f32;
+        for d in singles {
+            if d.at == CLUSTER {
+                sum += self.alias[d.start + alias::slot_index(d.len, d.u)].keep;
+            } else if d.at == LEAF {
+                sum += vpls.position[d.start].x + vpls.normal[d.start].x + vpls.power[d.start].x;
+            } else {
+                sum += self.groups[d.at as usize].touch();
+            }
+        }
+        std::hint::black_box(sum);
+    }
+
     /// `q_y(x)` of VPL `index`: the probability that [`LightTree::sample`] returns it.
     pub fn probability(&self, vpls: &VplSet, x: &ReceiverBound, index: usize) -> f64 {
         let mut range = 0..self.len;
         let mut q = 1.0f64;
         let mut at = if self.groups.is_empty() { LEAF } else { 0 };
         loop {
-            let (w, far) = if at == LEAF {
-                (leaf_weights(vpls, range.clone(), x), 0)
-            } else {
-                x.bound(&self.groups[at as usize])
-            };
-            let total: f64 = w.iter().map(|&v| v as f64).sum();
-            if !(total > 0.0) {
-                return 0.0;
+            if at == LEAF {
+                let w = leaf_weights(vpls, range.clone(), x);
+                return q * lane_probability(&w, index - range.start);
             }
+            let group = &self.groups[at as usize];
+            let (w, far) = x.bound(group);
             let k = (0..ARITY)
                 .find(|&k| quarter(&range, k).contains(&index))
                 .unwrap_or(ARITY - 1);
-            if at == LEAF {
-                return q * w[index - range.start] as f64 / total;
+            q *= lane_probability(&w, k);
+            if !(q > 0.0) {
+                return 0.0;
             }
-            q *= w[k] as f64 / total;
             range = quarter(&range, k);
-            let group = &self.groups[at as usize];
             at = group.child[k];
             if self.is_cluster(at, &range, far, k) {
                 return q * cluster_probability(vpls, group.power(k), index);
@@ -488,7 +511,13 @@ impl LightTree {
 /// The probability of VPL `y` within its far cluster of total power `power`.
 #[inline]
 fn cluster_probability(vpls: &VplSet, power: f32, y: usize) -> f64 {
-    let lum = luminance(vpls.power[y]).max(0.0);
+    within_cluster(luminance(vpls.power[y]).max(0.0), power)
+}
+
+/// `lum / power`: the probability of a VPL of luminance `lum` within a far cluster of total
+/// power `power` (as the alias tables draw it).
+#[inline]
+fn within_cluster(lum: f32, power: f32) -> f64 {
     if power > 0.0 {
         lum as f64 / power as f64
     } else {
@@ -501,14 +530,14 @@ fn cluster_probability(vpls: &VplSet, power: f32, y: usize) -> f64 {
 /// probabilities), `count p_j` in expectation and within one of it always; and the
 /// probabilities `p`. No draws where every weight is 0.
 #[inline]
-pub fn split(w: &[f32; ARITY], count: u32, u: f64) -> ([u32; ARITY], [f64; ARITY]) {
-    let mut counts = [0u32; ARITY];
-    let mut p = [0.0f64; ARITY];
+pub fn split<const N: usize>(w: &[f32; N], count: u32, u: f64) -> ([u32; N], [f64; N]) {
+    let mut counts = [0u32; N];
+    let mut p = [0.0f64; N];
     let total: f64 = w.iter().map(|&v| v as f64).sum();
     if !(total > 0.0) {
         return (counts, p);
     }
-    let Some(last) = (0..ARITY).rev().find(|&k| w[k] > 0.0) else {
+    let Some(last) = (0..N).rev().find(|&k| w[k] > 0.0) else {
         return (counts, p);
     };
     let n = count as f64;
