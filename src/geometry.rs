@@ -111,9 +111,106 @@ pub fn cone_union(a: (Vec3, f32), b: (Vec3, f32)) -> (Vec3, f32) {
     (axis.normalize(), (to + SLACK).cos())
 }
 
+/// A cone `(axis, cos of half-angle)` holding every cone of `cones`, about the normalized
+/// sum of their axes, widened by a thousandth of a radian against rounding: looser than
+/// [`cone_union`]'s smallest cone where the cones differ in width, but without a
+/// trigonometric call (`cos(a + t) = cos a cos t - sin a sin t`), which the light tree's
+/// build over a million VPLs notices.
+pub fn cone_about(cones: &[(Vec3, f32)]) -> (Vec3, f32) {
+    const SLACK_COS: f32 = 0.999_999_5; // cos(1e-3)
+    const SLACK_SIN: f32 = 1e-3;
+    let Some(&(first, _)) = cones.first() else {
+        return (Vec3::Z, -1.0);
+    };
+    let sum: Vec3 = cones.iter().map(|c| c.0).sum();
+    let axis = if cones.iter().all(|c| c.0 == first) {
+        first
+    } else if sum.length_squared() > 1e-12 {
+        sum.normalize()
+    } else {
+        return (first, -1.0);
+    };
+    let mut cos = 1.0f32;
+    for &(a, cos_t) in cones {
+        let cos_a = axis.dot(a).clamp(-1.0, 1.0);
+        let cos_t = cos_t.clamp(-1.0, 1.0);
+        // The angle to a's axis plus a's half-angle reaches pi: nothing is excluded.
+        if cos_a + cos_t <= 0.0 {
+            return (axis, -1.0);
+        }
+        let sin = |c: f32| (1.0 - c * c).max(0.0).sqrt();
+        cos = cos.min(cos_a * cos_t - sin(cos_a) * sin(cos_t));
+    }
+    if cos <= -SLACK_COS {
+        return (axis, -1.0);
+    }
+    let widened = cos * SLACK_COS - (1.0 - cos * cos).max(0.0).sqrt() * SLACK_SIN;
+    (axis, widened.min(cos))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cone_union_holds_both_cones() {
+        use crate::sampling::{uniform_sphere, Purpose, Rng};
+        let mut rng = Rng::new(4, 0, 0, Purpose::Test);
+        for _ in 0..1000 {
+            let a = (uniform_sphere(rng.uniform2()), rng.uniform() * 2.0 - 1.0);
+            let b = (uniform_sphere(rng.uniform2()), rng.uniform() * 2.0 - 1.0);
+            let (axis, cos) = cone_union(a, b);
+            for (c, cos_c) in [a, b] {
+                // The cone's boundary directions lie inside the union: angle(axis, c) + its
+                // half-angle within the union's half-angle.
+                let inner = axis.dot(c).clamp(-1.0, 1.0).acos() + cos_c.clamp(-1.0, 1.0).acos();
+                assert!(
+                    cos <= -1.0 || inner <= cos.clamp(-1.0, 1.0).acos() + 1e-3,
+                    "{a:?} {b:?} -> {axis:?} {cos}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn cone_about_holds_every_cone() {
+        use crate::sampling::{uniform_sphere, Purpose, Rng};
+        let mut rng = Rng::new(5, 0, 0, Purpose::Test);
+        for trial in 0..2000 {
+            // Narrow cones about nearby axes (a flat cluster's normals) and arbitrary ones.
+            let spread = if trial % 2 == 0 { 0.05 } else { 2.0 };
+            let centre = uniform_sphere(rng.uniform2());
+            let n = 1 + trial % 5;
+            let cones: Vec<(Vec3, f32)> = (0..n)
+                .map(|_| {
+                    let a = (centre + spread * uniform_sphere(rng.uniform2())).normalize();
+                    let cos_t = if trial % 3 == 0 {
+                        1.0
+                    } else {
+                        1.0 - rng.uniform() * spread
+                    };
+                    (a, cos_t)
+                })
+                .collect();
+            let (axis, cos) = cone_about(&cones);
+            assert!((axis.length() - 1.0).abs() < 1e-5);
+            for &(a, cos_t) in &cones {
+                // The cone's farthest direction from the axis lies inside.
+                let outer = axis.dot(a).clamp(-1.0, 1.0).acos() + cos_t.clamp(-1.0, 1.0).acos();
+                assert!(
+                    cos <= -1.0 || outer <= cos.clamp(-1.0, 1.0).acos(),
+                    "{cones:?} -> {axis:?} {cos}"
+                );
+            }
+        }
+        // Equal normals keep their axis and only the slack.
+        let n = Vec3::new(0.0, 1.0, 0.0);
+        let (axis, cos) = cone_about(&[(n, 1.0); 4]);
+        assert_eq!(axis, n);
+        assert!(cos < 1.0 && cos > 0.9999);
+        // Opposite normals: any direction.
+        assert_eq!(cone_about(&[(n, 1.0), (-n, 1.0)]).1, -1.0);
+    }
 
     #[test]
     fn offset_moves_to_the_side_of_dir_at_every_scale() {

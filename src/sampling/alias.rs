@@ -17,21 +17,45 @@ pub struct AliasSlot {
 /// Fills `slots` (one per weight) with the alias table of `weights` (non-negative, not all 0;
 /// all-0 weights give a table that draws uniformly, which callers must not use).
 pub fn build(weights: &[f32], slots: &mut [AliasSlot]) {
+    build_with(weights, slots, &mut Scratch::default());
+}
+
+/// The working lists of [`build_with`], kept by a caller that builds many small tables.
+#[derive(Default)]
+pub struct Scratch {
+    scaled: Vec<f64>,
+    small: Vec<usize>,
+    large: Vec<usize>,
+}
+
+/// [`build`] with its working lists in `scratch`.
+pub fn build_with(weights: &[f32], slots: &mut [AliasSlot], scratch: &mut Scratch) {
     let n = weights.len();
     debug_assert_eq!(slots.len(), n);
     let total: f64 = weights.iter().map(|&w| w.max(0.0) as f64).sum();
     // Each weight scaled so that the mean is 1: slots above 1 give their excess to those below.
-    let mut scaled: Vec<f64> = weights
-        .iter()
-        .map(|&w| {
-            if total > 0.0 {
-                w.max(0.0) as f64 * n as f64 / total
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let (mut small, mut large): (Vec<usize>, Vec<usize>) = (0..n).partition(|&i| scaled[i] < 1.0);
+    let Scratch {
+        scaled,
+        small,
+        large,
+    } = scratch;
+    scaled.clear();
+    scaled.extend(weights.iter().map(|&w| {
+        if total > 0.0 {
+            w.max(0.0) as f64 * n as f64 / total
+        } else {
+            1.0
+        }
+    }));
+    small.clear();
+    large.clear();
+    for (i, &v) in scaled.iter().enumerate() {
+        if v < 1.0 {
+            small.push(i);
+        } else {
+            large.push(i);
+        }
+    }
     while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
         small.pop();
         slots[s] = AliasSlot {
@@ -47,7 +71,7 @@ pub fn build(weights: &[f32], slots: &mut [AliasSlot]) {
         }
     }
     // What remains is 1 up to rounding: kept whole.
-    for i in small.into_iter().chain(large) {
+    for &i in small.iter().chain(large.iter()) {
         slots[i] = AliasSlot {
             keep: 1.0,
             alias: i as u32,

@@ -21,7 +21,7 @@
 //! over all VPLs. The `K` draws of a shading point share one stratified descent, and a node far
 //! from `x` at the cluster level is drawn from by power through an alias table (design doc 13).
 
-use crate::geometry::{cone_union, luminance};
+use crate::geometry::{cone_about, luminance};
 use crate::sampling::alias::{self, AliasSlot};
 use crate::sampling::light_bounds::{choose, lane_probability, Group, LEAF};
 pub use crate::sampling::light_bounds::{Node, ReceiverBound, ARITY};
@@ -221,7 +221,9 @@ impl LightTree {
             }
             parts
                 .into_par_iter()
-                .for_each(|(part, r)| alias::build(&lum[r], part));
+                .for_each_init(alias::Scratch::default, |scratch, (part, r)| {
+                    alias::build_with(&lum[r], part, scratch)
+                });
         }
         LightTree {
             groups,
@@ -611,16 +613,15 @@ fn spread(v: u64) -> u64 {
 
 fn leaf(vpls: &VplSet, lum: &[f32], range: Range<usize>) -> BuildNode {
     let mut node = EMPTY;
-    let mut cone = (vpls.normal[range.start], 1.0);
-    for i in range {
+    let mut cones = [(Vec3::Z, 1.0); LEAF_SIZE];
+    for (cone, i) in cones.iter_mut().zip(range.clone()) {
         let p = vpls.position[i];
         node.lo = node.lo.min(p);
         node.hi = node.hi.max(p);
         node.power += lum[i];
-        cone = cone_union(cone, (vpls.normal[i], 1.0));
+        cone.0 = vpls.normal[i];
     }
-    node.axis = cone.0;
-    node.cos_spread = cone.1;
+    (node.axis, node.cos_spread) = cone_about(&cones[..range.len()]);
     node
 }
 
@@ -631,15 +632,14 @@ fn merge(nodes: &[BuildNode], first: usize) -> BuildNode {
         child: first as u32,
         ..EMPTY
     };
-    let mut cone = (children[0].axis, children[0].cos_spread);
-    for c in children {
+    let mut cones = [(Vec3::Z, 1.0); ARITY];
+    for (cone, c) in cones.iter_mut().zip(children) {
         node.lo = node.lo.min(c.lo);
         node.hi = node.hi.max(c.hi);
         node.power += c.power;
-        cone = cone_union(cone, (c.axis, c.cos_spread));
+        *cone = (c.axis, c.cos_spread);
     }
-    node.axis = cone.0;
-    node.cos_spread = cone.1;
+    (node.axis, node.cos_spread) = cone_about(&cones);
     node
 }
 
@@ -1031,25 +1031,6 @@ mod tests {
             let live = 1.0 - dead_end_mass(&tree, &set, &x);
             let expected = k as f64 * live * trials as f64;
             assert!((kept as f64 - expected).abs() <= 0.02 * expected + 1.0);
-        }
-    }
-
-    #[test]
-    fn cone_union_holds_both_cones() {
-        let mut rng = Rng::new(4, 0, 0, Purpose::Test);
-        for _ in 0..1000 {
-            let a = (uniform_sphere(rng.uniform2()), rng.uniform() * 2.0 - 1.0);
-            let b = (uniform_sphere(rng.uniform2()), rng.uniform() * 2.0 - 1.0);
-            let (axis, cos) = cone_union(a, b);
-            for (c, cos_c) in [a, b] {
-                // The cone's boundary directions lie inside the union: angle(axis, c) + its
-                // half-angle within the union's half-angle.
-                let inner = axis.dot(c).clamp(-1.0, 1.0).acos() + cos_c.clamp(-1.0, 1.0).acos();
-                assert!(
-                    cos <= -1.0 || inner <= cos.clamp(-1.0, 1.0).acos() + 1e-3,
-                    "{a:?} {b:?} -> {axis:?} {cos}"
-                );
-            }
         }
     }
 
