@@ -7,8 +7,8 @@
 //! - [`SCENE_BYTES_PER_TRIANGLE`] for the loaded scene and its BVH at their peak (the loader's
 //!   buffers, the triangle data, Embree's build);
 //! - the film: the accumulator's two halves and one pass's samples per pixel;
-//! - the VPLs of a pass at their size (shooting holds only one wave of blocks besides the
-//!   pass's set), plus [`KD_TREE_BYTES_PER_VPL`] for the kd-tree and densities of single-step
+//! - the VPLs of a pass at their size (shooting holds two waves of blocks besides the pass's
+//!   set: one appended while the next is shot), plus [`KD_TREE_BYTES_PER_VPL`] for the kd-tree and densities of single-step
 //!   weighting, [`RESAMPLE_BYTES_PER_VPL`] per shot VPL for resampling's importances and
 //!   [`LIGHT_TREE_BYTES_PER_VPL`] for a light tree and its build.
 //!

@@ -46,11 +46,12 @@ pub fn shoot(
 ) -> VplSet {
     // Blocks are shot a wave at a time and appended to the set as each wave ends, so that
     // besides the set only one wave's blocks are held: shooting all blocks first held the
-    // pass's VPLs about 2.35 times at the peak (render/memory.rs).
+    // pass's VPLs about 2.35 times at the peak (render/memory.rs). A wave is appended while
+    // the next is shot: the copy is serial, and the other threads would otherwise wait on it.
     let blocks = settings.light_paths.div_ceil(BLOCK);
     let mut set = VplSet::new(settings.light_paths, settings.fields);
-    for wave in (0..blocks).step_by(WAVE as usize) {
-        let shot: Vec<(VplSet, Counters)> = (wave..(wave + WAVE).min(blocks))
+    let shoot_wave = |wave: u32| -> Vec<(VplSet, Counters)> {
+        (wave..(wave + WAVE).min(blocks))
             .into_par_iter()
             .map(|b| {
                 let mut set = VplSet::new(settings.light_paths, settings.fields);
@@ -62,13 +63,21 @@ pub fn shoot(
                 }
                 (set, worker.counters)
             })
-            .collect();
+            .collect()
+    };
+    let append = |set: &mut VplSet, counters: &mut Counters, shot: Vec<(VplSet, Counters)>| {
         set.reserve(shot.iter().map(|(b, _)| b.len()).sum());
         for (mut block, local) in shot {
             set.append(&mut block);
             *counters += local;
         }
+    };
+    let mut shot = Vec::new();
+    for wave in (0..blocks).step_by(WAVE as usize) {
+        let last = std::mem::take(&mut shot);
+        (shot, ()) = rayon::join(|| shoot_wave(wave), || append(&mut set, counters, last));
     }
+    append(&mut set, counters, shot);
     set
 }
 
