@@ -50,11 +50,13 @@ pub fn shoot(
     // the next is shot: the copy is serial, and the other threads would otherwise wait on it.
     let blocks = settings.light_paths.div_ceil(BLOCK);
     let mut set = VplSet::new(settings.light_paths, settings.fields);
-    let shoot_wave = |wave: u32| -> Vec<(VplSet, Counters)> {
+    let shoot_wave = |wave: u32, per_path: f64| -> Vec<(VplSet, Counters)> {
+        let capacity = (per_path * 1.25 * BLOCK as f64) as usize + 16;
         (wave..(wave + WAVE).min(blocks))
             .into_par_iter()
             .map(|b| {
                 let mut set = VplSet::new(settings.light_paths, settings.fields);
+                set.reserve(capacity);
                 set.objects_with_vpls = vec![false; ctx.scene.objects.len()];
                 let mut worker = Worker::new(Rng::new(seed, pass as u64, 0, Purpose::LightPath));
                 for i in b * BLOCK..((b + 1) * BLOCK).min(settings.light_paths) {
@@ -72,10 +74,23 @@ pub fn shoot(
             *counters += local;
         }
     };
-    let mut shot = Vec::new();
+    let mut shot: Vec<(VplSet, Counters)> = Vec::new();
     for wave in (0..blocks).step_by(WAVE as usize) {
+        // VPLs per light path so far, to size the blocks and the set ahead: a vector that
+        // grows by doubling copies itself and touches fresh pages at each step.
+        let shot_vpls = set.len() + shot.iter().map(|(b, _)| b.len()).sum::<usize>();
+        let per_path = shot_vpls as f64 / (wave * BLOCK).clamp(1, settings.light_paths) as f64;
+        if wave == WAVE {
+            // After the first wave, the whole set at once, a little over its expected size
+            // (pages never written cost no memory).
+            let expected = (per_path * 1.1 * settings.light_paths as f64) as usize;
+            set.reserve(expected);
+        }
         let last = std::mem::take(&mut shot);
-        (shot, ()) = rayon::join(|| shoot_wave(wave), || append(&mut set, counters, last));
+        (shot, ()) = rayon::join(
+            || shoot_wave(wave, per_path),
+            || append(&mut set, counters, last),
+        );
     }
     append(&mut set, counters, shot);
     set

@@ -103,19 +103,24 @@ impl VplSet {
 
     /// Keeps the VPLs `indices`, in that order.
     pub fn retain(&mut self, indices: &[usize]) {
-        fn pick<T: Copy + Send + Sync>(v: &mut Vec<T>, indices: &[usize]) {
+        /// `v` gathered at `indices` into `spare`, which then holds `v`'s old buffer: the
+        /// fields of one type share one new buffer, and fresh pages cost a fault each.
+        fn pick<T: Copy + Send + Sync>(v: &mut Vec<T>, spare: &mut Vec<T>, indices: &[usize]) {
             if !v.is_empty() {
-                *v = indices.par_iter().map(|&i| v[i]).collect();
+                spare.clear();
+                spare.par_extend(indices.par_iter().map(|&i| v[i]));
+                std::mem::swap(v, spare);
             }
         }
-        pick(&mut self.position, indices);
-        pick(&mut self.normal, indices);
-        pick(&mut self.power, indices);
-        pick(&mut self.material, indices);
-        pick(&mut self.bounce, indices);
-        pick(&mut self.w_in, indices);
-        pick(&mut self.ratio, indices);
-        pick(&mut self.area, indices);
+        let mut spare = Vec::new();
+        pick(&mut self.position, &mut spare, indices);
+        pick(&mut self.normal, &mut spare, indices);
+        pick(&mut self.power, &mut spare, indices);
+        pick(&mut self.w_in, &mut spare, indices);
+        pick(&mut self.material, &mut Vec::new(), indices);
+        pick(&mut self.bounce, &mut Vec::new(), indices);
+        pick(&mut self.ratio, &mut Vec::new(), indices);
+        pick(&mut self.area, &mut Vec::new(), indices);
     }
 
     /// Makes room for `n` more VPLs (in the fields the set keeps), so that appending them
