@@ -105,6 +105,11 @@ fn vpl_set(
     );
     set.position = positions.to_vec();
     set.normal = normals.to_vec();
+    set.target = positions
+        .iter()
+        .zip(normals)
+        .map(|(&p, &n)| wisp::geometry::offset_ray_origin(p, n, n))
+        .collect();
     set.power = powers.to_vec();
     set.material = vec![1; positions.len()];
     set.bounce = vec![2; positions.len()];

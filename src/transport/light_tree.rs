@@ -685,6 +685,7 @@ mod tests {
     fn push_vpl(set: &mut VplSet, p: Vec3, normal: Vec3, rng: &mut Rng) {
         set.position.push(p);
         set.normal.push(normal);
+        set.target.push(p);
         set.power
             .push(Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) + 0.01);
         set.material.push(0);

@@ -173,6 +173,7 @@ fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set:
             }
             set.position.push(z.p);
             set.normal.push(n);
+            set.target.push(offset_ray_origin(z.p, n, n));
             set.power.push(power);
             set.material.push(z.material);
             set.bounce.push(bounce);

@@ -4,7 +4,6 @@
 //! materials are glossy, `ratio` only for full-path weighting, `area` only for single-step
 //! weighting. [`VplSet::bytes_for`] reports what a VPL costs.
 
-use crate::geometry::offset_ray_origin;
 use crate::sampling::Rng;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -29,6 +28,10 @@ pub struct VplSet {
     pub position: Vec<Vec3>,
     /// Unit geometric normal flipped to the side the photon arrived from.
     pub normal: Vec<Vec3>,
+    /// The shadow-ray target: the position offset off the surface along `normal` (every
+    /// connection that survives culling arrives from that side). Stored, not computed where
+    /// needed: computing it per connection made the full sum's gather 6% slower.
+    pub target: Vec<Vec3>,
     /// Incident power `Phi_y`, already divided by `N_L`.
     pub power: Vec<Vec3>,
     pub material: Vec<u32>,
@@ -54,15 +57,6 @@ impl VplSet {
         }
     }
 
-    /// The shadow-ray target of VPL `i`: its position offset off the surface along its normal
-    /// (every connection that survives culling arrives from that side). Computed where it is
-    /// needed rather than stored: the gather reads the position and normal anyway, and 12
-    /// bytes less per VPL is one cache line less per connection.
-    #[inline]
-    pub fn target(&self, i: usize) -> Vec3 {
-        offset_ray_origin(self.position[i], self.normal[i], self.normal[i])
-    }
-
     /// Number of VPLs.
     pub fn len(&self) -> usize {
         self.position.len()
@@ -76,7 +70,7 @@ impl VplSet {
     /// Bytes one VPL occupies with `fields`.
     pub fn bytes_for(fields: VplFields) -> usize {
         let v3 = std::mem::size_of::<Vec3>();
-        let mut bytes = 3 * v3 + std::mem::size_of::<u32>() + std::mem::size_of::<u16>();
+        let mut bytes = 4 * v3 + std::mem::size_of::<u32>() + std::mem::size_of::<u16>();
         if fields.w_in {
             bytes += v3;
         }
@@ -115,6 +109,7 @@ impl VplSet {
         let mut spare = Vec::new();
         pick(&mut self.position, &mut spare, indices);
         pick(&mut self.normal, &mut spare, indices);
+        pick(&mut self.target, &mut spare, indices);
         pick(&mut self.power, &mut spare, indices);
         pick(&mut self.w_in, &mut spare, indices);
         pick(&mut self.material, &mut Vec::new(), indices);
@@ -129,6 +124,7 @@ impl VplSet {
         let f = self.fields;
         self.position.reserve(n);
         self.normal.reserve(n);
+        self.target.reserve(n);
         self.power.reserve(n);
         self.material.reserve(n);
         self.bounce.reserve(n);
@@ -147,6 +143,7 @@ impl VplSet {
     pub fn append(&mut self, other: &mut VplSet) {
         self.position.append(&mut other.position);
         self.normal.append(&mut other.normal);
+        self.target.append(&mut other.target);
         self.power.append(&mut other.power);
         self.material.append(&mut other.material);
         self.bounce.append(&mut other.bounce);

@@ -124,7 +124,7 @@ fn connect(vpls: &VplSet, i: usize, x: &Receiver, origin: Vec3) -> Option<(Ray, 
     if cos_x <= 0.0 || cos_y <= 0.0 {
         return None;
     }
-    let ray = Ray::new(origin, vpls.target(i) - origin, SHADOW_TFAR);
+    let ray = Ray::new(origin, vpls.target[i] - origin, SHADOW_TFAR);
     let c = Connection {
         vpl: i as u32,
         w,
