@@ -426,11 +426,14 @@ fn an_interrupt_keeps_the_passes_done() {
 #[test]
 fn a_second_interrupt_exits_at_once_without_output() {
     let dir = tempfile::tempdir().unwrap();
-    // One pass of a million light paths gathered at every pixel: a minute of work.
+    // One pass of a million light paths, every VPL gathered at every pixel (`--gather all`:
+    // through the light tree the pass takes under a second): a minute of work.
     let args = [
         "render",
         "--method",
         "vpl",
+        "--gather",
+        "all",
         "--light-paths",
         "1000000",
         "--passes",
