@@ -297,6 +297,28 @@ mod tests {
             .collect()
     }
 
+    /// `count` downward-facing 0.2 x 0.2 emitters on a grid `width` wide at height `y`, the
+    /// `i`-th of power `power(i)`.
+    fn ceiling(
+        width: usize,
+        count: usize,
+        y: f32,
+        mut power: impl FnMut(usize) -> f32,
+    ) -> Vec<EmitterBounds> {
+        (0..count)
+            .map(|i| {
+                let c = Vec3::new((i % width) as f32, y, (i / width) as f32);
+                EmitterBounds {
+                    lo: c - Vec3::new(0.1, 0.0, 0.1),
+                    hi: c + Vec3::new(0.1, 0.0, 0.1),
+                    power: power(i),
+                    axis: -Vec3::Y,
+                    cos_spread: 1.0,
+                }
+            })
+            .collect()
+    }
+
     fn random_receiver(rng: &mut Rng) -> (Vec3, Vec3) {
         (
             Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) * 12.0 - 1.0,
@@ -339,19 +361,7 @@ mod tests {
         }
         // A receiver below a ceiling of downward-facing emitters is lit by all of them: no
         // mass is lost in dead ends.
-        let ceiling: Vec<EmitterBounds> = (0..100)
-            .map(|i| {
-                let c = Vec3::new((i % 10) as f32, 5.0, (i / 10) as f32);
-                EmitterBounds {
-                    lo: c - Vec3::new(0.1, 0.0, 0.1),
-                    hi: c + Vec3::new(0.1, 0.0, 0.1),
-                    power: 1.0 + (i % 7) as f32,
-                    axis: -Vec3::Y,
-                    cos_spread: 1.0,
-                }
-            })
-            .collect();
-        let mut ceiling = ceiling;
+        let mut ceiling = ceiling(10, 100, 5.0, |i| 1.0 + (i % 7) as f32);
         ceiling[17].power = 0.0; // left out of the tree, never drawn
         let tree = EmitterTree::build(&ceiling).unwrap();
         let p = Vec3::new(4.5, 0.0, 4.5);
@@ -420,18 +430,7 @@ mod tests {
     #[test]
     fn far_clusters_keep_the_probabilities() {
         let mut rng = Rng::new(6, 0, 0, Purpose::Test);
-        let ceiling: Vec<EmitterBounds> = (0..400)
-            .map(|i| {
-                let c = Vec3::new((i % 20) as f32, 100.0, (i / 20) as f32);
-                EmitterBounds {
-                    lo: c - Vec3::new(0.1, 0.0, 0.1),
-                    hi: c + Vec3::new(0.1, 0.0, 0.1),
-                    power: 0.5 + rng.uniform(),
-                    axis: -Vec3::Y,
-                    cos_spread: 1.0,
-                }
-            })
-            .collect();
+        let ceiling = ceiling(20, 400, 100.0, |_| 0.5 + rng.uniform());
         let tree = EmitterTree::build(&ceiling).unwrap();
         let (p, n) = (Vec3::new(3.0, 0.0, 12.0), Vec3::Y);
         let x = receiver(p, n);
