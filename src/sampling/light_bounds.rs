@@ -54,9 +54,12 @@ impl Node {
     }
 }
 
-/// The four children of one node, field by field (176 bytes), so that a level of a descent
-/// reads one run of memory and bounds all four in one pass of 4-lane arithmetic.
+/// The four children of one node, field by field (176 bytes padded to 192, aligned to a cache
+/// line so that a group spans exactly three and [`Group::touch`] reads one word of each), so
+/// that a level of a descent reads one run of memory and bounds all four in one pass of 4-lane
+/// arithmetic.
 #[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
 pub struct Group {
     cx: f32x4,
     cy: f32x4,

@@ -4,7 +4,6 @@
 //! Every stream is seeded from `(seed, pass, index, purpose)` by a hash (docs/design.md section 2), so
 //! the samples a pixel or light path sees never depend on which thread drew them.
 
-pub mod alias;
 pub mod light_bounds;
 pub mod sobol;
 

@@ -19,10 +19,10 @@
 //! bounds hold for every point of the box, so a node's importance is 0 only where none of its
 //! VPLs can light `x`: `q_y(x) > 0` wherever `c_y(x) > 0`, and `c_y / q_y` is unbiased for the sum
 //! over all VPLs. The `K` draws of a shading point share one stratified descent, and a node far
-//! from `x` at the cluster level is drawn from by power through an alias table (design doc 13).
+//! from `x` at or below the cluster level is drawn from by power through a binary search over
+//! prefix sums of its VPLs' power (design doc 13).
 
 use crate::geometry::{cone_about, luminance};
-use crate::sampling::alias::{self, AliasSlot};
 use crate::sampling::light_bounds::{choose, lane_probability, Group, LEAF};
 pub use crate::sampling::light_bounds::{Node, ReceiverBound, ARITY};
 use crate::sampling::Rng;
@@ -81,12 +81,14 @@ pub struct LightTree {
     /// The root (its bounds are never read by a descent).
     root: Option<Node>,
     /// The cluster level: the first depth whose nodes hold at most [`CLUSTER_MAX`] VPLs, by the
-    /// smallest and largest count there (no other depth has counts in that span); `None` where
-    /// its nodes are leaves.
+    /// smallest and largest count there (no other depth has counts in that span, so a node is
+    /// at or below that level exactly where it holds at most the largest); `None` where its
+    /// nodes are leaves.
     cluster_len: Option<(usize, usize)>,
-    /// An alias table over each cluster-level node's VPLs, by `lum(Phi)`, at those VPLs'
-    /// indices: a far cluster is drawn from by power in one slot read.
-    alias: Vec<AliasSlot>,
+    /// `prefix[i]`: the summed `lum(Phi)` of the VPLs before `i` in its cluster-level node, so
+    /// that any far node at or below that level is drawn from by power with a binary search
+    /// over its own range.
+    prefix: Vec<f32>,
     /// VPLs under the root.
     pub len: usize,
 }
@@ -124,7 +126,7 @@ struct Single {
 }
 
 /// Where a lone draw has reached a far cluster: it draws by power in the next step, so that
-/// [`LightTree::touch`] loads the alias slot with the other draws' nodes.
+/// [`LightTree::touch`] loads the prefix sums it searches with the other draws' nodes.
 const CLUSTER: u32 = LEAF - 1;
 
 impl LightTree {
@@ -196,7 +198,7 @@ impl LightTree {
                 }))
             })
             .collect();
-        // The cluster level and its alias tables.
+        // The cluster level and its nodes' prefix sums.
         let level = levels
             .iter()
             .find(|l| {
@@ -209,27 +211,29 @@ impl LightTree {
         let lens = level.clone().map(|i| ranges[i].len());
         let (lo, hi) = (lens.clone().min().unwrap_or(0), lens.max().unwrap_or(0));
         let cluster_len = (lo > LEAF_SIZE).then_some((lo, hi));
-        let mut alias = vec![AliasSlot::default(); if cluster_len.is_some() { n } else { 0 }];
+        let mut prefix = vec![0.0f32; if cluster_len.is_some() { n } else { 0 }];
         if cluster_len.is_some() {
-            // The level's ranges tile 0..n in order: split the table at their ends.
-            let mut rest: &mut [AliasSlot] = &mut alias;
+            // The level's ranges tile 0..n in order: split the sums at their ends.
+            let mut rest: &mut [f32] = &mut prefix;
             let mut parts = Vec::with_capacity(level.len());
             for i in level {
                 let (part, tail) = rest.split_at_mut(ranges[i].len());
-                parts.push((part, ranges[i].clone()));
+                parts.push((part, &lum[ranges[i].clone()]));
                 rest = tail;
             }
-            parts
-                .into_par_iter()
-                .for_each_init(alias::Scratch::default, |scratch, (part, r)| {
-                    alias::build_with(&lum[r], part, scratch)
-                });
+            parts.into_par_iter().for_each(|(part, lum)| {
+                let mut sum = 0.0f64;
+                for (p, &l) in part.iter_mut().zip(lum) {
+                    *p = sum as f32;
+                    sum += l as f64;
+                }
+            });
         }
         LightTree {
             groups,
             root: Some(nodes[0].finish()),
             cluster_len,
-            alias,
+            prefix,
             len: n,
         }
     }
@@ -237,7 +241,7 @@ impl LightTree {
     /// Bytes the tree takes per VPL.
     pub fn bytes_per_vpl(&self) -> f64 {
         let bytes = self.groups.len() * std::mem::size_of::<Group>()
-            + self.alias.len() * std::mem::size_of::<AliasSlot>()
+            + self.prefix.len() * std::mem::size_of::<f32>()
             + std::mem::size_of::<Self>();
         bytes as f64 / self.len.max(1) as f64
     }
@@ -320,28 +324,47 @@ impl LightTree {
     }
 
     /// Whether the child `at` (lane `lane` of its group, over `range`) is drawn from by power
-    /// alone: an internal node of the cluster level, far from `x` (`far`'s bit).
+    /// alone: an internal node at or below the cluster level, far from `x` (`far`'s bit).
     #[inline]
     fn is_cluster(&self, at: u32, range: &Range<usize>, far: u32, lane: usize) -> bool {
         match self.cluster_len {
-            Some((lo, hi)) => {
-                at != LEAF && far & (1 << lane) != 0 && (lo..=hi).contains(&range.len())
-            }
+            Some((_, hi)) => at != LEAF && far & (1 << lane) != 0 && range.len() <= hi,
             None => false,
         }
     }
 
-    /// One VPL of the far cluster `range` (of total power `power`) by power, with the uniform
-    /// number `u`, and its probability within the cluster, `lum(Phi_y) / power`.
+    /// The VPL of the far cluster `range` (of total power `power`) whose share of the
+    /// cumulative power holds `u`, and its probability within the cluster: its share,
+    /// `(prefix[y + 1] - prefix[y]) / power` (the last one's ends at `prefix[start] + power`),
+    /// which is `lum(Phi_y) / power` up to rounding and exactly what the search draws.
     #[inline]
     fn cluster_draw(&self, power: f32, range: Range<usize>, u: f64) -> Option<(usize, f64)> {
-        let (y, lum) = alias::draw(&self.alias[range.clone()], u);
-        let p = within_cluster(lum, power);
+        let sums = &self.prefix[range.clone()];
+        let base = sums[0] as f64;
+        let target = (base + u * power as f64) as f32;
+        let y = sums.partition_point(|&s| s <= target).max(1) - 1;
+        let p = self.within_cluster(power, range.clone(), y);
         (p > 0.0).then_some((range.start + y, p))
     }
 
+    /// The probability of the `y`-th VPL of the far cluster `range` (of total power `power`)
+    /// within it, as [`LightTree::cluster_draw`] draws it.
+    #[inline]
+    fn within_cluster(&self, power: f32, range: Range<usize>, y: usize) -> f64 {
+        let sums = &self.prefix[range];
+        let end = match sums.get(y + 1) {
+            Some(&s) => s as f64,
+            None => sums[0] as f64 + power as f64,
+        };
+        if power > 0.0 {
+            ((end - sums[y] as f64) / power as f64).max(0.0)
+        } else {
+            0.0
+        }
+    }
+
     /// `count` draws from the far cluster `range` (of total power `power`, reached with
-    /// probability `q`) by power, stratified over the table's slots: `count lum_y / power`
+    /// probability `q`) by power, stratified over its cumulative power: `count lum_y / power`
     /// each on average, equal draws merged.
     fn cluster_split(
         &self,
@@ -353,21 +376,20 @@ impl LightTree {
         out: &mut Vec<Drawn>,
     ) {
         let first = out.len();
-        let slots = &self.alias[range.clone()];
         for j in 0..count {
-            let (y, lum) = alias::draw(slots, (j as f64 + u) / count as f64);
-            let y = range.start + y;
-            if let Some(d) = out[first..].iter_mut().find(|d| d.index == y) {
-                d.count += 1;
+            let Some((y, p)) =
+                self.cluster_draw(power, range.clone(), (j as f64 + u) / count as f64)
+            else {
                 continue;
-            }
-            let p = within_cluster(lum, power);
-            if p > 0.0 {
-                out.push(Drawn {
+            };
+            // The targets increase with j: an equal draw is the last one pushed.
+            match out[first..].last_mut() {
+                Some(d) if d.index == y => d.count += 1,
+                _ => out.push(Drawn {
                     index: y,
                     count: 1,
                     q: q * p,
-                });
+                }),
             }
         }
     }
@@ -472,7 +494,10 @@ impl LightTree {
         let mut sum = 0.0f32;
         for d in singles {
             if d.at == CLUSTER {
-                sum += self.alias[d.start + alias::slot_index(d.len, d.u)].keep;
+                // The binary search's first three levels of probes.
+                for k in 0..8 {
+                    sum += self.prefix[d.start + d.len * k / 8];
+                }
             } else if d.at == LEAF {
                 sum += vpls.position[d.start].x + vpls.normal[d.start].x + vpls.power[d.start].x;
             } else {
@@ -504,26 +529,10 @@ impl LightTree {
             range = quarter(&range, k);
             at = group.child[k];
             if self.is_cluster(at, &range, far, k) {
-                return q * cluster_probability(vpls, group.power(k), index);
+                let y = index - range.start;
+                return q * self.within_cluster(group.power(k), range, y);
             }
         }
-    }
-}
-
-/// The probability of VPL `y` within its far cluster of total power `power`.
-#[inline]
-fn cluster_probability(vpls: &VplSet, power: f32, y: usize) -> f64 {
-    within_cluster(luminance(vpls.power[y]).max(0.0), power)
-}
-
-/// `lum / power`: the probability of a VPL of luminance `lum` within a far cluster of total
-/// power `power` (as the alias tables draw it).
-#[inline]
-fn within_cluster(lum: f32, power: f32) -> f64 {
-    if power > 0.0 {
-        lum as f64 / power as f64
-    } else {
-        0.0
     }
 }
 
@@ -865,10 +874,72 @@ mod tests {
         set
     }
 
-    /// Where far clusters are drawn from by power (receivers far from flat walls), the
-    /// probabilities still sum to one with the dead ends, every VPL that can light `x` can be
-    /// drawn, samples report their own probabilities, and stratified draws count `k q_y` on
-    /// average; and the cluster rule was taken.
+    /// The checks every receiver passes: the probabilities sum to one with the dead ends,
+    /// every VPL that can light `x` can be drawn, samples report their own probabilities, and
+    /// stratified draws count `k q_y` on average. Returns `q_y(x)` for every VPL.
+    fn assert_draws_follow_q(
+        tree: &LightTree,
+        set: &VplSet,
+        x: &ReceiverBound,
+        rng: &mut Rng,
+    ) -> Vec<f64> {
+        let q: Vec<f64> = (0..set.len())
+            .map(|i| tree.probability(set, x, i))
+            .collect();
+        for (i, &qi) in q.iter().enumerate() {
+            let d = (set.position[i] - x.p).normalize();
+            if x.n.dot(d) > 0.0 && -set.normal[i].dot(d) > 0.0 {
+                assert!(qi > 0.0, "VPL {i} can light x but is never drawn");
+            }
+        }
+        let total: f64 = q.iter().sum();
+        let empty = dead_end_mass(tree, set, x);
+        assert!((total + empty - 1.0).abs() < 1e-6, "{total} + {empty}");
+        for _ in 0..50 {
+            if let Some((i, p)) = tree.sample(set, x, rng.uniform_f64()) {
+                assert!((p - q[i]).abs() <= 1e-9 * q[i], "{p} vs {}", q[i]);
+            }
+        }
+        let (k, trials) = (16u32, 20_000);
+        let mut sum = vec![0.0f64; set.len()];
+        let mut drawn = Vec::new();
+        for _ in 0..trials {
+            tree.sample_stratified(set, x, k, rng, &mut drawn);
+            for d in &drawn {
+                assert!((d.q - q[d.index]).abs() <= 1e-9 * q[d.index]);
+                sum[d.index] += d.count as f64;
+            }
+        }
+        // Each VPL drawn often enough to test: its count against k q, within five Poisson
+        // standard errors (stratification only lowers the variance).
+        for (i, &qi) in q.iter().enumerate() {
+            let expected = qi * k as f64 * trials as f64;
+            if expected >= 50.0 {
+                let got = sum[i];
+                assert!(
+                    (got - expected).abs() <= 5.0 * expected.sqrt(),
+                    "{i}: {got} vs {expected}"
+                );
+            }
+        }
+        q
+    }
+
+    /// Whether the VPLs of `range` are drawn in proportion to their power (`q / lum` equal up
+    /// to the f32 rounding of the prefix sums), as in a far cluster, and can be drawn at all.
+    fn by_power(set: &VplSet, q: &[f64], range: Range<usize>) -> bool {
+        let ratio = |i: usize| q[i] / luminance(set.power[i]) as f64;
+        let first = ratio(range.start);
+        first > 0.0
+            && range
+                .clone()
+                .all(|i| (ratio(i) - first).abs() < 1e-4 * first)
+    }
+
+    /// Where far clusters are drawn from by power (receivers far from flat walls), the draws
+    /// still follow their probabilities, and the cluster rule was taken: `q / lum` equal over
+    /// a node at the cluster level, where the leaf weights would have told its VPLs apart by
+    /// distance.
     #[test]
     fn far_clusters_keep_the_probabilities() {
         let mut rng = Rng::new(7, 0, 0, Purpose::Test);
@@ -885,59 +956,60 @@ mod tests {
                 n: -(uniform_sphere(rng.uniform2()) * 0.5 + Vec3::ONE.normalize()).normalize(),
                 lobe: None,
             };
-            let q: Vec<f64> = (0..set.len())
-                .map(|i| tree.probability(&set, &x, i))
-                .collect();
-            // Power-proportional within a cluster: q / lum equal for VPLs of one node at the
-            // cluster level, where the leaf weights would have told them apart by distance.
-            for start in (0..set.len()).step_by(lo) {
-                let ratio = |i: usize| q[i] / luminance(set.power[i]) as f64;
-                if q[start] > 0.0
-                    && (start + 1..start + 4).all(|i| {
-                        i < set.len() && (ratio(i) - ratio(start)).abs() < 1e-6 * ratio(start)
-                    })
-                {
+            let q = assert_draws_follow_q(&tree, &set, &x, &mut rng);
+            tree.for_each_node(|_, _, r| {
+                if (lo..=hi).contains(&r.len()) && by_power(&set, &q, r) {
                     clustered += 1;
                 }
-            }
-            for (i, &qi) in q.iter().enumerate() {
-                let d = (set.position[i] - x.p).normalize();
-                if x.n.dot(d) > 0.0 && -set.normal[i].dot(d) > 0.0 {
-                    assert!(qi > 0.0, "VPL {i} can light x but is never drawn");
-                }
-            }
-            let total: f64 = q.iter().sum();
-            let empty = dead_end_mass(&tree, &set, &x);
-            assert!((total + empty - 1.0).abs() < 1e-6, "{total} + {empty}");
-            for _ in 0..50 {
-                if let Some((i, p)) = tree.sample(&set, &x, rng.uniform_f64()) {
-                    assert!((p - q[i]).abs() <= 1e-9 * q[i], "{p} vs {}", q[i]);
-                }
-            }
-            let (k, trials) = (16u32, 20_000);
-            let mut sum = vec![0.0f64; set.len()];
-            let mut drawn = Vec::new();
-            for _ in 0..trials {
-                tree.sample_stratified(&set, &x, k, &mut rng, &mut drawn);
-                for d in &drawn {
-                    assert!((d.q - q[d.index]).abs() <= 1e-9 * q[d.index]);
-                    sum[d.index] += d.count as f64;
-                }
-            }
-            // Each VPL drawn often enough to test: its count against k q, within five
-            // Poisson standard errors (stratification only lowers the variance).
-            for (i, &qi) in q.iter().enumerate() {
-                let expected = qi * k as f64 * trials as f64;
-                if expected >= 50.0 {
-                    let got = sum[i];
-                    assert!(
-                        (got - expected).abs() <= 5.0 * expected.sqrt(),
-                        "{i}: {got} vs {expected}"
-                    );
-                }
-            }
+            });
         }
         assert!(clustered > 0, "no far cluster was drawn from by power");
+    }
+
+    /// Nearer the walls, where the cluster level's nodes are too wide to be far, their far
+    /// descendants are drawn from by power (through the same prefix sums), and the draws still
+    /// follow their probabilities.
+    #[test]
+    fn far_nodes_below_the_cluster_level_draw_by_power() {
+        let mut rng = Rng::new(8, 0, 0, Purpose::Test);
+        let mut set = planar_set(4000, &mut rng);
+        let tree = LightTree::build(&mut set);
+        let (lo, hi) = tree.cluster_len.expect("a cluster level");
+        let mut below = 0;
+        for trial in 0..6 {
+            // 8 to 18 units above the floor's middle, looking down: the cluster level's nodes
+            // (about 250 VPLs, 3.5 units across) are not far, those of 15 or 60 VPLs can be.
+            let x = ReceiverBound {
+                p: Vec3::new(
+                    5.0 + rng.uniform(),
+                    8.0 + 2.0 * trial as f32,
+                    5.0 + rng.uniform(),
+                ),
+                n: -Vec3::Y,
+                lobe: None,
+            };
+            let q = assert_draws_follow_q(&tree, &set, &x, &mut rng);
+            let mut cluster_level = Vec::new();
+            let mut smaller = Vec::new();
+            tree.for_each_node(|_, _, r| {
+                if (lo..=hi).contains(&r.len()) {
+                    cluster_level.push(r);
+                } else if r.len() < lo && r.len() > LEAF_SIZE {
+                    smaller.push(r);
+                }
+            });
+            below += smaller
+                .into_iter()
+                .filter(|r| {
+                    let parent = cluster_level.iter().find(|c| c.contains(&r.start)).unwrap();
+                    by_power(&set, &q, r.clone()) && !by_power(&set, &q, parent.clone())
+                })
+                .count();
+        }
+        assert!(
+            below > 0,
+            "no node below the cluster level was drawn from by power"
+        );
     }
 
     /// Systematic splitting hands out every draw, never strays more than one from `count p`,
