@@ -483,7 +483,7 @@ fn tree_tables(
     put("tree_node_bytes_per_vpl", format!("{tree_bytes:.1}"));
     put(
         "vpl_bytes_with_tree",
-        format!("{:.1}", p.vpl_bytes as f64 + tree_bytes),
+        format!("{:.1}", vpls.bytes_per_vpl() as f64 + tree_bytes),
     );
     Ok(())
 }

@@ -130,12 +130,14 @@ struct Single {
 const CLUSTER: u32 = LEAF - 1;
 
 impl LightTree {
-    /// Sorts `vpls` along a Morton curve and builds the tree over them.
+    /// Sorts `vpls` along a Morton curve and builds the tree over them. Drops their stored
+    /// shadow-ray targets first ([`VplSet::drop_targets`]): a draw computes its VPL's.
     pub fn build(vpls: &mut VplSet) -> LightTree {
         let n = vpls.len();
         if n == 0 {
             return LightTree::default();
         }
+        vpls.drop_targets();
         morton_sort(vpls);
         // Breadth-first layout: each level's ranges, children appended four at a time, so
         // that node `j > 0` is lane `(j - 1) % 4` of group `(j - 1) / 4`.
@@ -499,7 +501,7 @@ impl LightTree {
                     sum += self.prefix[d.start + d.len * k / 8];
                 }
             } else if d.at == LEAF {
-                sum += vpls.position[d.start].x + vpls.normal[d.start].x + vpls.power[d.start].x;
+                sum += vpls.touch(d.start);
             } else {
                 sum += self.groups[d.at as usize].touch();
             }

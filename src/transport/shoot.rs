@@ -6,7 +6,7 @@
 //! `Phi_{j+1} = Phi_j f cos / (pdf q)`. Dirac vertices are passed through.
 
 use super::path_ratio::{PathRatio, PathStart};
-use super::vpl_set::{VplFields, VplSet};
+use super::vpl_set::{target_of, VplFields, VplSet};
 use super::{Context, Worker, MAX_PATH_LENGTH};
 use crate::accel::Ray;
 use crate::geometry::{facing, offset_ray_origin};
@@ -173,7 +173,7 @@ fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set:
             }
             set.position.push(z.p);
             set.normal.push(n);
-            set.target.push(offset_ray_origin(z.p, n, n));
+            set.target.push(target_of(z.p, n));
             set.power.push(power);
             set.material.push(z.material);
             set.bounce.push(bounce);

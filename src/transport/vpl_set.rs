@@ -2,8 +2,10 @@
 //!
 //! Only the arrays the plan needs are filled (docs/design.md section 7): `w_in` only where VPL
 //! materials are glossy, `ratio` only for full-path weighting, `area` only for single-step
-//! weighting. [`VplSet::bytes_for`] reports what a VPL costs.
+//! weighting. [`VplSet::bytes_for`] reports what a VPL costs. A set gathered through a light
+//! tree drops its stored shadow-ray targets ([`VplSet::drop_targets`]).
 
+use crate::geometry::offset_ray_origin;
 use crate::sampling::Rng;
 use glam::Vec3;
 use rayon::prelude::*;
@@ -19,6 +21,13 @@ pub struct VplFields {
     pub area: bool,
 }
 
+/// The shadow-ray target of a VPL at `position` with `normal`: the position offset off the
+/// surface along the normal. Shooting stores it, [`VplSet::shadow_target`] recomputes it.
+#[inline]
+pub fn target_of(position: Vec3, normal: Vec3) -> Vec3 {
+    offset_ray_origin(position, normal, normal)
+}
+
 /// The VPLs of one pass.
 #[derive(Clone, Debug, Default)]
 pub struct VplSet {
@@ -30,7 +39,8 @@ pub struct VplSet {
     pub normal: Vec<Vec3>,
     /// The shadow-ray target: the position offset off the surface along `normal` (every
     /// connection that survives culling arrives from that side). Stored, not computed where
-    /// needed: computing it per connection made the full sum's gather 6% slower.
+    /// needed: computing it per connection made the full sum's gather 6% slower. Empty once
+    /// [`VplSet::drop_targets`] has run; read it through [`VplSet::shadow_target`].
     pub target: Vec<Vec3>,
     /// Incident power `Phi_y`, already divided by `N_L`.
     pub power: Vec<Vec3>,
@@ -60,6 +70,50 @@ impl VplSet {
     /// Number of VPLs.
     pub fn len(&self) -> usize {
         self.position.len()
+    }
+
+    /// The sum of the first word of each field that a connection to VPL `i` reads (position,
+    /// normal, shadow-ray target where stored, power, material): reading it brings the record
+    /// into cache (its value means nothing), so that a pass over several VPLs overlaps their
+    /// misses.
+    #[inline]
+    pub fn touch(&self, i: usize) -> f32 {
+        self.position[i].x
+            + self.normal[i].x
+            + self.target.get(i).map_or(0.0, |t| t.x)
+            + self.power[i].x
+            + self.material[i] as f32
+    }
+
+    /// The shadow-ray target of VPL `i`: the stored one, or where the set dropped them the
+    /// same value computed from the position and normal.
+    #[inline]
+    pub fn shadow_target(&self, i: usize) -> Vec3 {
+        match self.target.get(i) {
+            Some(&t) => t,
+            None => target_of(self.position[i], self.normal[i]),
+        }
+    }
+
+    /// Frees the stored shadow-ray targets. A gather through a light tree connects a few
+    /// VPLs per shading point, scattered over the set: computing their targets costs less
+    /// than a field to reorder, keep (12 bytes per VPL) and miss in cache.
+    pub fn drop_targets(&mut self) {
+        self.target = Vec::new();
+    }
+
+    /// Bytes one VPL occupies with the fields this set holds.
+    pub fn bytes_per_vpl(&self) -> usize {
+        let held = |len: usize, size: usize| if len > 0 { size } else { 0 };
+        let v3 = std::mem::size_of::<Vec3>();
+        2 * v3
+            + held(self.target.len(), v3)
+            + v3
+            + std::mem::size_of::<u32>()
+            + std::mem::size_of::<u16>()
+            + held(self.w_in.len(), v3)
+            + held(self.ratio.len(), std::mem::size_of::<f64>())
+            + held(self.area.len(), std::mem::size_of::<f32>())
     }
 
     /// Whether the set is empty.
@@ -161,5 +215,39 @@ impl VplSet {
         {
             *a |= *b;
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Dropping the stored targets changes no connection: `shadow_target` recomputes the same
+    /// values, the set reorders without them, and a VPL costs 12 bytes less.
+    #[test]
+    fn dropped_targets_are_recomputed_exactly() {
+        let mut set = VplSet::new(1, VplFields::default());
+        let mut rng = Rng::new(3, 0, 0, crate::sampling::Purpose::Test);
+        for _ in 0..100 {
+            // Some coordinates near 0, where the offset switches to its float form.
+            let p = (Vec3::new(rng.uniform(), rng.uniform(), rng.uniform()) - 0.5) * 0.1;
+            let n = crate::sampling::uniform_sphere(rng.uniform2());
+            set.position.push(p);
+            set.normal.push(n);
+            set.target.push(target_of(p, n));
+            set.power.push(Vec3::ONE);
+            set.material.push(0);
+            set.bounce.push(1);
+        }
+        let stored: Vec<Vec3> = (0..set.len()).map(|i| set.shadow_target(i)).collect();
+        let bytes = set.bytes_per_vpl();
+        set.drop_targets();
+        assert_eq!(set.bytes_per_vpl() + 12, bytes);
+        for (i, t) in stored.iter().enumerate() {
+            assert_eq!(set.shadow_target(i).to_array(), t.to_array());
+        }
+        let order: Vec<usize> = (0..set.len()).rev().collect();
+        set.retain(&order);
+        assert_eq!(set.shadow_target(0).to_array(), stored[99].to_array());
     }
 }

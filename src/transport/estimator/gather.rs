@@ -124,7 +124,7 @@ fn connect(vpls: &VplSet, i: usize, x: &Receiver, origin: Vec3) -> Option<(Ray, 
     if cos_x <= 0.0 || cos_y <= 0.0 {
         return None;
     }
-    let ray = Ray::new(origin, vpls.target[i] - origin, SHADOW_TFAR);
+    let ray = Ray::new(origin, vpls.shadow_target(i) - origin, SHADOW_TFAR);
     let c = Connection {
         vpl: i as u32,
         w,
@@ -158,6 +158,10 @@ pub fn gather_tree<W: Weighting + ?Sized>(
     let bound = ReceiverBound::new(x.p, x.n, x.wo, x.bsdf);
     let origin = offset_ray_origin(x.p, x.n, x.n);
     tree.sample_stratified(vpls, &bound, k, rng, &mut scratch.drawn);
+    // The drawn records are scattered over the set: load them all before the first is read,
+    // so that their misses overlap (a prefetch without `unsafe`).
+    let warm: f32 = scratch.drawn.iter().map(|d| vpls.touch(d.index)).sum();
+    std::hint::black_box(warm);
     for d in &scratch.drawn {
         if let Some((ray, c)) = connect(vpls, d.index, x, origin) {
             scratch.rays.push(ray);
