@@ -38,7 +38,7 @@ pub const KD_TREE_BYTES_PER_VPL: f64 = 32.0;
 pub const RESAMPLE_BYTES_PER_VPL: f64 = 16.0;
 
 /// A light tree (`--gather tree`), per VPL: its groups of four nodes (192 bytes each, about 17
-/// per VPL), its clusters' prefix sums (4) and the build's transient Morton keys, order,
+/// per VPL), its clusters' prefix sums (2) and the build's transient Morton keys, order,
 /// luminances, ranges and reordered field (measured 52 at the peak beyond the VPL before the
 /// cluster tables, 957k VPLs on the Cornell box).
 pub const LIGHT_TREE_BYTES_PER_VPL: f64 = 64.0;

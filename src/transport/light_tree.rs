@@ -38,6 +38,10 @@ pub const LEAF_SIZE: usize = 4;
 /// Most VPLs of a node that a far receiver draws from by power alone.
 pub const CLUSTER_MAX: usize = 256;
 
+/// The units of power each cluster-level node's VPLs share in its prefix sums: every VPL of
+/// positive power has at least one, and the node's shares add up to exactly this.
+const UNITS: u32 = u16::MAX as u32;
+
 /// A node while the tree is built: its box instead of the sphere, its first child's index in
 /// the breadth-first order.
 #[derive(Clone, Copy, Debug)]
@@ -85,10 +89,11 @@ pub struct LightTree {
     /// at or below that level exactly where it holds at most the largest); `None` where its
     /// nodes are leaves.
     cluster_len: Option<(usize, usize)>,
-    /// `prefix[i]`: the summed `lum(Phi)` of the VPLs before `i` in its cluster-level node, so
-    /// that any far node at or below that level is drawn from by power with a binary search
-    /// over its own range.
-    prefix: Vec<f32>,
+    /// `prefix[i]`: the units of power ([`UNITS`] per node, shared in proportion to
+    /// `lum(Phi)`) of the VPLs before `i` in its cluster-level node, so that any far node at or
+    /// below that level is drawn from by power with a binary search over its own range (two
+    /// bytes per VPL: the search's lines are few enough to load ahead).
+    prefix: Vec<u16>,
     /// VPLs under the root.
     pub len: usize,
 }
@@ -114,7 +119,7 @@ enum Step {
 }
 
 /// A draw descending alone: its node (a group, [`LEAF`] or [`CLUSTER`]), range, probability
-/// so far and uniform number, and the power of its far cluster.
+/// so far and uniform number.
 #[derive(Clone, Copy)]
 struct Single {
     at: u32,
@@ -122,7 +127,6 @@ struct Single {
     len: usize,
     q: f64,
     u: f64,
-    power: f32,
 }
 
 /// Where a lone draw has reached a far cluster: it draws by power in the next step, so that
@@ -213,23 +217,19 @@ impl LightTree {
         let lens = level.clone().map(|i| ranges[i].len());
         let (lo, hi) = (lens.clone().min().unwrap_or(0), lens.max().unwrap_or(0));
         let cluster_len = (lo > LEAF_SIZE).then_some((lo, hi));
-        let mut prefix = vec![0.0f32; if cluster_len.is_some() { n } else { 0 }];
+        let mut prefix = vec![0u16; if cluster_len.is_some() { n } else { 0 }];
         if cluster_len.is_some() {
             // The level's ranges tile 0..n in order: split the sums at their ends.
-            let mut rest: &mut [f32] = &mut prefix;
+            let mut rest: &mut [u16] = &mut prefix;
             let mut parts = Vec::with_capacity(level.len());
             for i in level {
                 let (part, tail) = rest.split_at_mut(ranges[i].len());
                 parts.push((part, &lum[ranges[i].clone()]));
                 rest = tail;
             }
-            parts.into_par_iter().for_each(|(part, lum)| {
-                let mut sum = 0.0f64;
-                for (p, &l) in part.iter_mut().zip(lum) {
-                    *p = sum as f32;
-                    sum += l as f64;
-                }
-            });
+            parts
+                .into_par_iter()
+                .for_each(|(part, lum)| unit_prefix(lum, part));
         }
         LightTree {
             groups,
@@ -243,7 +243,7 @@ impl LightTree {
     /// Bytes the tree takes per VPL.
     pub fn bytes_per_vpl(&self) -> f64 {
         let bytes = self.groups.len() * std::mem::size_of::<Group>()
-            + self.prefix.len() * std::mem::size_of::<f32>()
+            + self.prefix.len() * std::mem::size_of::<u16>()
             + std::mem::size_of::<Self>();
         bytes as f64 / self.len.max(1) as f64
     }
@@ -281,7 +281,6 @@ impl LightTree {
             len: self.len,
             q: 1.0,
             u,
-            power: 0.0,
         };
         loop {
             match self.step(vpls, x, draw) {
@@ -297,7 +296,7 @@ impl LightTree {
     fn step(&self, vpls: &VplSet, x: &ReceiverBound, d: Single) -> Step {
         let range = d.start..d.start + d.len;
         if d.at == CLUSTER {
-            let found = self.cluster_draw(d.power, range, d.u);
+            let found = self.cluster_draw(range, d.u);
             return Step::Done(found.map(|(i, pc)| (i, d.q * pc)));
         }
         if d.at == LEAF {
@@ -310,10 +309,10 @@ impl LightTree {
             return Step::Done(None);
         };
         let (r, q) = (quarter(&range, k), d.q * p);
-        let (at, power) = if self.is_cluster(group.child[k], &r, far, k) {
-            (CLUSTER, group.power(k))
+        let at = if self.is_cluster(group.child[k], &r, far, k) {
+            CLUSTER
         } else {
-            (group.child[k], 0.0)
+            group.child[k]
         };
         Step::Next(Single {
             at,
@@ -321,7 +320,6 @@ impl LightTree {
             len: r.len(),
             q,
             u,
-            power,
         })
     }
 
@@ -335,52 +333,60 @@ impl LightTree {
         }
     }
 
-    /// The VPL of the far cluster `range` (of total power `power`) whose share of the
-    /// cumulative power holds `u`, and its probability within the cluster: its share,
-    /// `(prefix[y + 1] - prefix[y]) / power` (the last one's ends at `prefix[start] + power`),
-    /// which is `lum(Phi_y) / power` up to rounding and exactly what the search draws.
+    /// The units of power before the far cluster `range` in its cluster-level node and up to
+    /// its end.
     #[inline]
-    fn cluster_draw(&self, power: f32, range: Range<usize>, u: f64) -> Option<(usize, f64)> {
+    fn units(&self, range: &Range<usize>) -> (u32, u32) {
+        let lo = self.prefix[range.start] as u32;
+        // The next node at the cluster level starts again from 0; a node inside one never
+        // ends at 0 units unless it holds no power, and then it is never drawn from.
+        let hi = match self.prefix.get(range.end) {
+            Some(&s) if s > 0 => s as u32,
+            _ => UNITS,
+        };
+        (lo, hi)
+    }
+
+    /// The VPL of the far cluster `range` whose units of power hold the uniform number `u`,
+    /// and its probability within the cluster, its units over the cluster's: about
+    /// `lum(Phi_y) / Phi_node`, and exactly what the search draws.
+    #[inline]
+    fn cluster_draw(&self, range: Range<usize>, u: f64) -> Option<(usize, f64)> {
+        let (lo, hi) = self.units(&range);
+        if hi <= lo {
+            return None;
+        }
+        let target = lo + ((u * (hi - lo) as f64) as u32).min(hi - lo - 1);
         let sums = &self.prefix[range.clone()];
-        let base = sums[0] as f64;
-        let target = (base + u * power as f64) as f32;
-        let y = sums.partition_point(|&s| s <= target).max(1) - 1;
-        let p = self.within_cluster(power, range.clone(), y);
+        let y = sums.partition_point(|&s| s as u32 <= target).max(1) - 1;
+        let p = self.within_cluster(range.clone(), y);
         (p > 0.0).then_some((range.start + y, p))
     }
 
-    /// The probability of the `y`-th VPL of the far cluster `range` (of total power `power`)
-    /// within it, as [`LightTree::cluster_draw`] draws it.
+    /// The probability of the `y`-th VPL of the far cluster `range` within it, as
+    /// [`LightTree::cluster_draw`] draws it.
     #[inline]
-    fn within_cluster(&self, power: f32, range: Range<usize>, y: usize) -> f64 {
-        let sums = &self.prefix[range];
-        let end = match sums.get(y + 1) {
-            Some(&s) => s as f64,
-            None => sums[0] as f64 + power as f64,
+    fn within_cluster(&self, range: Range<usize>, y: usize) -> f64 {
+        let (lo, hi) = self.units(&range);
+        let end = match y + 1 < range.len() {
+            true => self.prefix[range.start + y + 1] as u32,
+            false => hi,
         };
-        if power > 0.0 {
-            ((end - sums[y] as f64) / power as f64).max(0.0)
+        let units = end.saturating_sub(self.prefix[range.start + y] as u32);
+        if hi > lo {
+            units as f64 / (hi - lo) as f64
         } else {
             0.0
         }
     }
 
-    /// `count` draws from the far cluster `range` (of total power `power`, reached with
-    /// probability `q`) by power, stratified over its cumulative power: `count lum_y / power`
-    /// each on average, equal draws merged.
-    fn cluster_split(
-        &self,
-        power: f32,
-        range: Range<usize>,
-        count: u32,
-        q: f64,
-        u: f64,
-        out: &mut Vec<Drawn>,
-    ) {
+    /// `count` draws from the far cluster `range` (reached with probability `q`) by power,
+    /// stratified over its units of power: `count lum_y / Phi_node` each on average, equal
+    /// draws merged.
+    fn cluster_split(&self, range: Range<usize>, count: u32, q: f64, u: f64, out: &mut Vec<Drawn>) {
         let first = out.len();
         for j in 0..count {
-            let Some((y, p)) =
-                self.cluster_draw(power, range.clone(), (j as f64 + u) / count as f64)
+            let Some((y, p)) = self.cluster_draw(range.clone(), (j as f64 + u) / count as f64)
             else {
                 continue;
             };
@@ -431,7 +437,6 @@ impl LightTree {
                     len: range.len(),
                     q,
                     u: rng.uniform_f64(),
-                    power: 0.0,
                 });
                 continue;
             }
@@ -457,8 +462,8 @@ impl LightTree {
                     let r = quarter(&range, lane);
                     let child = group.child[lane];
                     if self.is_cluster(child, &r, far, lane) {
-                        let (u, power) = (rng.uniform_f64(), group.power(lane));
-                        self.cluster_split(power, r, counts[lane], q * p[lane], u, out);
+                        let u = rng.uniform_f64();
+                        self.cluster_split(r, counts[lane], q * p[lane], u, out);
                     } else {
                         stack.push((child, r, counts[lane], q * p[lane]));
                     }
@@ -496,9 +501,10 @@ impl LightTree {
         let mut sum = 0.0f32;
         for d in singles {
             if d.at == CLUSTER {
-                // The binary search's first three levels of probes.
+                // Eight words 32 apart: every line of the binary search's range (at most
+                // [`CLUSTER_MAX`] two-byte sums).
                 for k in 0..8 {
-                    sum += self.prefix[d.start + d.len * k / 8];
+                    sum += self.prefix[d.start + d.len * k / 8] as f32;
                 }
             } else if d.at == LEAF {
                 sum += vpls.touch(d.start);
@@ -532,7 +538,7 @@ impl LightTree {
             at = group.child[k];
             if self.is_cluster(at, &range, far, k) {
                 let y = index - range.start;
-                return q * self.within_cluster(group.power(k), range, y);
+                return q * self.within_cluster(range, y);
             }
         }
     }
@@ -568,6 +574,30 @@ pub fn split<const N: usize>(w: &[f32; N], count: u32, u: f64) -> ([u32; N], [f6
         below = below.max(upto);
     }
     (counts, p)
+}
+
+/// The exclusive prefix sums of one cluster-level node's units of power: `UNITS` shared in
+/// proportion to `lum`, one to every VPL of positive `lum` first (so that each can be drawn)
+/// and none to the others. The sums round the cumulative share, so every VPL's units are
+/// within one of `1 + spare lum / total` and they add up to `UNITS` exactly.
+fn unit_prefix(lum: &[f32], out: &mut [u16]) {
+    let total: f64 = lum.iter().map(|&l| l as f64).sum();
+    let positive = lum.iter().filter(|&&l| l > 0.0).count() as u32;
+    if !(total > 0.0) {
+        out.fill(0);
+        return;
+    }
+    debug_assert!(positive <= CLUSTER_MAX as u32);
+    let spare = (UNITS - positive) as f64;
+    let (mut cumulative, mut counted) = (0.0f64, 0u32);
+    for (p, &l) in out.iter_mut().zip(lum) {
+        // `cumulative / total` is at most 1 (exactly 1 once every VPL is summed).
+        *p = (counted + (spare * (cumulative / total)) as u32) as u16;
+        if l > 0.0 {
+            cumulative += l as f64;
+            counted += 1;
+        }
+    }
 }
 
 /// A node before its bounds are known.
@@ -927,15 +957,16 @@ mod tests {
         q
     }
 
-    /// Whether the VPLs of `range` are drawn in proportion to their power (`q / lum` equal up
-    /// to the f32 rounding of the prefix sums), as in a far cluster, and can be drawn at all.
-    fn by_power(set: &VplSet, q: &[f64], range: Range<usize>) -> bool {
-        let ratio = |i: usize| q[i] / luminance(set.power[i]) as f64;
-        let first = ratio(range.start);
-        first > 0.0
-            && range
-                .clone()
-                .all(|i| (ratio(i) - first).abs() < 1e-4 * first)
+    /// Whether the VPLs of `range` are drawn as a far cluster draws them: `q` within the
+    /// range in proportion to their units of power (which `unit_prefix` shares in proportion
+    /// to `lum`), where the leaf weights would have told them apart by distance.
+    fn by_power(tree: &LightTree, q: &[f64], range: Range<usize>) -> bool {
+        let total: f64 = q[range.clone()].iter().sum();
+        total > 0.0
+            && range.clone().all(|i| {
+                let share = tree.within_cluster(range.clone(), i - range.start);
+                (q[i] / total - share).abs() <= 1e-9
+            })
     }
 
     /// Where far clusters are drawn from by power (receivers far from flat walls), the draws
@@ -960,7 +991,7 @@ mod tests {
             };
             let q = assert_draws_follow_q(&tree, &set, &x, &mut rng);
             tree.for_each_node(|_, _, r| {
-                if (lo..=hi).contains(&r.len()) && by_power(&set, &q, r) {
+                if (lo..=hi).contains(&r.len()) && by_power(&tree, &q, r) {
                     clustered += 1;
                 }
             });
@@ -1004,7 +1035,7 @@ mod tests {
                 .into_iter()
                 .filter(|r| {
                     let parent = cluster_level.iter().find(|c| c.contains(&r.start)).unwrap();
-                    by_power(&set, &q, r.clone()) && !by_power(&set, &q, parent.clone())
+                    by_power(&tree, &q, r.clone()) && !by_power(&tree, &q, parent.clone())
                 })
                 .count();
         }
@@ -1012,6 +1043,49 @@ mod tests {
             below > 0,
             "no node below the cluster level was drawn from by power"
         );
+    }
+
+    /// The units of a cluster-level node: `UNITS` in all, at least one for every VPL of
+    /// positive power and none for the others, each within one of one plus its share of the
+    /// units left after those minimums.
+    #[test]
+    fn units_follow_the_power() {
+        let mut rng = Rng::new(9, 0, 0, Purpose::Test);
+        for trial in 0..200 {
+            let n = 1 + (rng.uniform() * CLUSTER_MAX as f32) as usize % CLUSTER_MAX;
+            let lum: Vec<f32> = (0..n)
+                .map(|_| match rng.uniform() {
+                    v if v < 0.2 => 0.0,
+                    // Some VPLs a million times dimmer than the rest.
+                    v if v < 0.3 => 1e-6 * rng.uniform(),
+                    _ => rng.uniform(),
+                })
+                .collect();
+            let mut prefix = vec![0u16; n];
+            unit_prefix(&lum, &mut prefix);
+            let total: f64 = lum.iter().map(|&l| l as f64).sum();
+            if total == 0.0 {
+                assert!(prefix.iter().all(|&p| p == 0));
+                continue;
+            }
+            let units: Vec<u32> = (0..n)
+                .map(|i| prefix.get(i + 1).map_or(UNITS, |&p| p as u32) - prefix[i] as u32)
+                .collect();
+            assert_eq!(units.iter().sum::<u32>(), UNITS, "trial {trial}");
+            let positive = lum.iter().filter(|&&l| l > 0.0).count() as u32;
+            let spare = (UNITS - positive) as f64;
+            for (&u, &l) in units.iter().zip(&lum) {
+                if l == 0.0 {
+                    assert_eq!(u, 0);
+                } else {
+                    let share = spare * l as f64 / total;
+                    assert!(
+                        u >= 1 && (u as f64 - 1.0 - share).abs() < 1.0,
+                        "{u} vs {share}"
+                    );
+                }
+            }
+        }
     }
 
     /// Systematic splitting hands out every draw, never strays more than one from `count p`,
