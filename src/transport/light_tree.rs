@@ -610,9 +610,12 @@ const EMPTY: BuildNode = BuildNode {
     child: LEAF,
 };
 
-/// Reorders `vpls` along a Morton curve (21 bits per axis) over their bounding box, so that
-/// contiguous ranges are compact in space.
+/// Reorders `vpls` along a Morton curve over their bounding box, so that contiguous ranges
+/// are compact in space. A VPL's code and index share one `u64`, sorted as a plain integer:
+/// the index in the low bits, the code above it with as many bits per axis as are left (14 at
+/// a million VPLs, 10 at four billion; at most 21).
 fn morton_sort(vpls: &mut VplSet) {
+    let n = vpls.len();
     let (lo, hi) = vpls
         .position
         .par_iter()
@@ -624,19 +627,23 @@ fn morton_sort(vpls: &mut VplSet) {
             || (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
             |a, b| (a.0.min(b.0), a.1.max(b.1)),
         );
-    let scale = ((1u32 << 21) - 1) as f32 / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
-    let mut keys: Vec<(u64, u32)> = vpls
+    let index_bits = usize::BITS - n.saturating_sub(1).leading_zeros();
+    let bits = ((64 - index_bits) / 3).min(21);
+    let top = ((1u64 << bits) - 1) as f32;
+    let scale = top / (hi - lo).max(Vec3::splat(f32::MIN_POSITIVE));
+    let mut keys: Vec<u64> = vpls
         .position
         .par_iter()
         .enumerate()
         .map(|(i, &p)| {
-            let c = ((p - lo) * scale).max(Vec3::ZERO);
+            let c = ((p - lo) * scale).clamp(Vec3::ZERO, Vec3::splat(top));
             let code = spread(c.x as u64) | (spread(c.y as u64) << 1) | (spread(c.z as u64) << 2);
-            (code, i as u32)
+            code << index_bits | i as u64
         })
         .collect();
     keys.par_sort_unstable();
-    let order: Vec<usize> = keys.into_par_iter().map(|(_, i)| i as usize).collect();
+    let mask = (1u64 << index_bits) - 1;
+    let order: Vec<usize> = keys.into_par_iter().map(|k| (k & mask) as usize).collect();
     vpls.retain(&order);
 }
 
