@@ -267,6 +267,11 @@ impl VplOptions {
         }
     }
 
+    /// Whether every pass gathers through the light tree, whatever its VPL count.
+    pub fn always_tree(&self) -> bool {
+        self.gather == GatherMode::Tree
+    }
+
     /// Rejects impossible settings.
     pub fn validate(&self) -> Result<()> {
         if let Some(c) = self.clamp {

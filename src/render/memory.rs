@@ -133,6 +133,7 @@ pub fn predict_render(ctx: &Context, config: &RenderConfig, plan: &Plan) -> Memo
                 fields: plan.vpl_fields,
                 model: config.vpl.gather_model,
                 visibility_rays: 0,
+                targets: true,
             };
             let mut counters = Counters::default();
             let pilot = shoot(ctx, &settings, config.seed, u32::MAX, &mut counters);

@@ -98,6 +98,7 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
         fields: p.vpl_fields,
         model: options.gather_model,
         visibility_rays: 0,
+        targets: true,
     };
     let mut counters = Counters::default();
     let mut vpls = shoot(&ctx, &settings, 1, 0, &mut counters);
@@ -467,6 +468,8 @@ fn tree_tables(
         fields: p.vpl_fields,
         model: options.gather_model,
         visibility_rays: 0,
+        // As a `--gather tree` pass shoots them.
+        targets: false,
     };
     let mut counters = Counters::default();
     let t = Instant::now();

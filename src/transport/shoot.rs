@@ -27,6 +27,9 @@ pub struct ShootSettings {
     pub model: GatherModel,
     /// Shadow rays per stored vertex estimating `v(z)` (0: not needed).
     pub visibility_rays: u32,
+    /// Whether to store each VPL's shadow-ray target (a pass known to gather through a light
+    /// tree needs none: it computes the few it connects to).
+    pub targets: bool,
 }
 
 /// Light paths are shot in blocks; each block is one task.
@@ -173,7 +176,9 @@ fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set:
             }
             set.position.push(z.p);
             set.normal.push(n);
-            set.target.push(target_of(z.p, n));
+            if settings.targets {
+                set.target.push(target_of(z.p, n));
+            }
             set.power.push(power);
             set.material.push(z.material);
             set.bounce.push(bounce);

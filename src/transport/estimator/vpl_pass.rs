@@ -161,6 +161,8 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
             } else {
                 0
             },
+            // A tree drops them (and `auto` decides on the VPL count, after shooting).
+            targets: !self.options.always_tree(),
         };
         let mut vpls = shoot(ctx, &settings, seed, pass, counters);
         if oversample > 1 {
