@@ -100,7 +100,7 @@ pub fn build_shadow_rays(
     // n_y, so both offsets are known without looking at the direction: x's once per pixel.
     let origin = offset_ray_origin(x.p, x.n, x.n);
     for i in range {
-        if let Some((ray, c)) = connect(vpls, i, x, origin) {
+        if let Some((ray, c)) = connect(vpls, i, vpls.target[i], x, origin) {
             scratch.rays.push(ray);
             scratch.connections.push(c);
         }
@@ -108,10 +108,17 @@ pub fn build_shadow_rays(
     scratch.rays.len()
 }
 
-/// The shadow ray from `origin` (the offset `x`) to VPL `i` and its connection, unless cosine
-/// culling removes it: `x` must see the front of `y` and `y` the front of `x`.
+/// The shadow ray from `origin` (the offset `x`) to VPL `i` (at its shadow-ray `target`) and
+/// its connection, unless cosine culling removes it: `x` must see the front of `y` and `y`
+/// the front of `x`.
 #[inline]
-fn connect(vpls: &VplSet, i: usize, x: &Receiver, origin: Vec3) -> Option<(Ray, Connection)> {
+fn connect(
+    vpls: &VplSet,
+    i: usize,
+    target: Vec3,
+    x: &Receiver,
+    origin: Vec3,
+) -> Option<(Ray, Connection)> {
     let y = vpls.position[i];
     let d = y - x.p;
     let dist2 = d.length_squared();
@@ -124,7 +131,7 @@ fn connect(vpls: &VplSet, i: usize, x: &Receiver, origin: Vec3) -> Option<(Ray, 
     if cos_x <= 0.0 || cos_y <= 0.0 {
         return None;
     }
-    let ray = Ray::new(origin, vpls.shadow_target(i) - origin, SHADOW_TFAR);
+    let ray = Ray::new(origin, target - origin, SHADOW_TFAR);
     let c = Connection {
         vpl: i as u32,
         w,
@@ -163,7 +170,9 @@ pub fn gather_tree<W: Weighting + ?Sized>(
     let warm: f32 = scratch.drawn.iter().map(|d| vpls.touch(d.index)).sum();
     std::hint::black_box(warm);
     for d in &scratch.drawn {
-        if let Some((ray, c)) = connect(vpls, d.index, x, origin) {
+        // The tree dropped the stored targets; the few drawn VPLs' are computed.
+        let target = vpls.shadow_target(d.index);
+        if let Some((ray, c)) = connect(vpls, d.index, target, x, origin) {
             scratch.rays.push(ray);
             scratch.connections.push(c);
             scratch
