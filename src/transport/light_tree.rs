@@ -501,10 +501,10 @@ impl LightTree {
         let mut sum = 0.0f32;
         for d in singles {
             if d.at == CLUSTER {
-                // Eight words 32 apart: every line of the binary search's range (at most
-                // [`CLUSTER_MAX`] two-byte sums).
-                for k in 0..8 {
-                    sum += self.prefix[d.start + d.len * k / 8] as f32;
+                // Sixteen words 16 apart: every line of the binary search's range (at most
+                // [`CLUSTER_MAX`] two-byte sums, which need not start on a line).
+                for k in 0..16 {
+                    sum += self.prefix[d.start + d.len * k / 16] as f32;
                 }
             } else if d.at == LEAF {
                 sum += vpls.touch(d.start);
