@@ -39,9 +39,10 @@ pub const RESAMPLE_BYTES_PER_VPL: f64 = 16.0;
 
 /// A light tree (`--gather tree`), per VPL: its groups of four nodes (192 bytes each, about 17
 /// per VPL), its clusters' prefix sums (2) and the build's transient Morton keys, order,
-/// luminances, ranges and reordered field (measured 52 at the peak beyond the VPL before the
-/// cluster tables, 957k VPLs on the Cornell box).
-pub const LIGHT_TREE_BYTES_PER_VPL: f64 = 64.0;
+/// luminances, ranges and reordered field, less the shadow-ray target the build drops (measured
+/// 40 at the peak beyond the 54-byte record, 3.9M VPLs on the Cornell box; 43 at 966k; but 85
+/// at 1.9M VPLs, a peak the model does not explain and misses by a quarter).
+pub const LIGHT_TREE_BYTES_PER_VPL: f64 = 44.0;
 
 /// What a VPL costs besides its record.
 #[derive(Clone, Copy, Debug)]
