@@ -237,6 +237,48 @@ struct VplArgs {
 }
 
 impl VplArgs {
+    /// The VPL-only flags this command line sets (to a value other than their default): a
+    /// method without VPLs ignores them, and says so.
+    fn given(&self) -> Vec<&'static str> {
+        let d = VplArgs::parse_from_defaults();
+        [
+            ("--clamp", self.clamp.is_some()),
+            ("--glimit", self.glimit.is_some()),
+            ("--compensate", self.compensate.is_some()),
+            ("--compensation-rays", self.compensation_rays.is_some()),
+            ("--shadow-roulette", self.shadow_roulette.is_some()),
+            ("--knn", self.knn != d.knn),
+            ("--gather-model", self.gather_model != d.gather_model),
+            ("--normalize", self.normalize != d.normalize),
+            ("--norm-rays", self.norm_rays != d.norm_rays),
+            ("--norm-walks", self.norm_walks != d.norm_walks),
+            (
+                "--visibility-rays",
+                self.visibility_rays != d.visibility_rays,
+            ),
+            (
+                "--boundary-probes",
+                self.boundary_probes != d.boundary_probes,
+            ),
+            ("--oversample", self.oversample.is_some()),
+            ("--gather", self.gather != d.gather),
+            ("--tree-samples", self.tree_samples != d.tree_samples),
+        ]
+        .into_iter()
+        .filter_map(|(name, set)| set.then_some(name))
+        .collect()
+    }
+
+    /// The flags' defaults, as clap gives them.
+    fn parse_from_defaults() -> VplArgs {
+        #[derive(Parser)]
+        struct Only {
+            #[command(flatten)]
+            vpl: VplArgs,
+        }
+        Only::parse_from(["wisp"]).vpl
+    }
+
     fn options(&self) -> VplOptions {
         VplOptions {
             clamp: self.clamp,
@@ -508,6 +550,15 @@ fn run_render(args: RenderArgs) -> Result<bool> {
         ..args.common.config()
     }
     .resolve(requested, &scene.defaults);
+    let ignored = args.vpl.given();
+    if !config.method.uses_vpls() && !ignored.is_empty() {
+        eprintln!(
+            "warning: {} ({}) has no VPLs and ignores {}",
+            config.method.name(),
+            config.method_origin,
+            ignored.join(", ")
+        );
+    }
     let shard = args.shard.unwrap_or(Shard { index: 0, count: 1 });
     let config = match &args.resume {
         Some(path) => {

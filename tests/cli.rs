@@ -80,6 +80,39 @@ fn stats_json_has_phases_and_rays() {
     assert!(json["rays"]["shadow_direct"].as_u64().unwrap() > 0);
 }
 
+/// A VPL-only flag given to a method without VPLs (here the scene's default `pt`) is named in a
+/// warning, and the render still runs; given to a VPL method, it draws no warning.
+#[test]
+fn vpl_flags_on_a_method_without_vpls_are_named() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene("cornell-many-lights");
+    let args = [
+        "render",
+        &scene,
+        "--gather",
+        "tree",
+        "--glimit",
+        "3",
+        "--passes",
+        "1",
+        "--resolution",
+        "8x8",
+        "--quiet",
+    ];
+    let out = wisp(dir.path(), &args);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("pt (the scene's [render] table")
+            && stderr.contains("ignores --glimit, --gather"),
+        "{stderr}"
+    );
+    let out = wisp(dir.path(), &[&args[..], &["--method", "vpl"]].concat());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(!stderr.contains("has no VPLs"), "{stderr}");
+}
+
 fn assert_fails_cleanly(args: &[&str], needle: &str) {
     let dir = tempfile::tempdir().unwrap();
     let out = wisp(dir.path(), args);
