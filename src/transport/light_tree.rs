@@ -333,10 +333,9 @@ impl LightTree {
         }
     }
 
-    /// The units of power before the far cluster `range` in its cluster-level node and up to
-    /// its end.
+    /// The far cluster `range` with its units of power, read once for all its draws.
     #[inline]
-    fn units(&self, range: &Range<usize>) -> (u32, u32) {
+    fn far(&self, range: Range<usize>) -> FarCluster<'_> {
         let lo = self.prefix[range.start] as u32;
         // The next node at the cluster level starts again from 0; a node inside one never
         // ends at 0 units unless it holds no power, and then it is never drawn from.
@@ -344,50 +343,35 @@ impl LightTree {
             Some(&s) if s > 0 => s as u32,
             _ => UNITS,
         };
-        (lo, hi)
+        FarCluster {
+            start: range.start,
+            sums: &self.prefix[range],
+            lo,
+            hi,
+        }
     }
 
-    /// The VPL of the far cluster `range` whose units of power hold the uniform number `u`,
-    /// and its probability within the cluster, its units over the cluster's: about
-    /// `lum(Phi_y) / Phi_node`, and exactly what the search draws.
+    /// One draw from the far cluster `range` by power: [`FarCluster::draw`].
     #[inline]
     fn cluster_draw(&self, range: Range<usize>, u: f64) -> Option<(usize, f64)> {
-        let (lo, hi) = self.units(&range);
-        if hi <= lo {
-            return None;
-        }
-        let target = lo + ((u * (hi - lo) as f64) as u32).min(hi - lo - 1);
-        let sums = &self.prefix[range.clone()];
-        let y = sums.partition_point(|&s| s as u32 <= target).max(1) - 1;
-        let p = self.within_cluster(range.clone(), y);
-        (p > 0.0).then_some((range.start + y, p))
+        self.far(range).draw(u)
     }
 
     /// The probability of the `y`-th VPL of the far cluster `range` within it, as
     /// [`LightTree::cluster_draw`] draws it.
     #[inline]
     fn within_cluster(&self, range: Range<usize>, y: usize) -> f64 {
-        let (lo, hi) = self.units(&range);
-        let end = match y + 1 < range.len() {
-            true => self.prefix[range.start + y + 1] as u32,
-            false => hi,
-        };
-        let units = end.saturating_sub(self.prefix[range.start + y] as u32);
-        if hi > lo {
-            units as f64 / (hi - lo) as f64
-        } else {
-            0.0
-        }
+        self.far(range).share(y)
     }
 
     /// `count` draws from the far cluster `range` (reached with probability `q`) by power,
     /// stratified over its units of power: `count lum_y / Phi_node` each on average, equal
     /// draws merged.
     fn cluster_split(&self, range: Range<usize>, count: u32, q: f64, u: f64, out: &mut Vec<Drawn>) {
+        let far = self.far(range);
         let first = out.len();
         for j in 0..count {
-            let Some((y, p)) = self.cluster_draw(range.clone(), (j as f64 + u) / count as f64)
-            else {
+            let Some((y, p)) = far.draw((j as f64 + u) / count as f64) else {
                 continue;
             };
             // The targets increase with j: an equal draw is the last one pushed.
@@ -574,6 +558,47 @@ pub fn split<const N: usize>(w: &[f32; N], count: u32, u: f64) -> ([u32; N], [f6
         below = below.max(upto);
     }
     (counts, p)
+}
+
+/// A far cluster's units of power: `sums` its VPLs' prefix sums (from `start` in the set),
+/// `lo..hi` the units it holds in its cluster-level node.
+struct FarCluster<'a> {
+    start: usize,
+    sums: &'a [u16],
+    lo: u32,
+    hi: u32,
+}
+
+impl FarCluster<'_> {
+    /// The VPL whose units of power hold the uniform number `u`, and its probability within
+    /// the cluster, its units over the cluster's: about `lum(Phi_y) / Phi_node`, and exactly
+    /// what the search draws.
+    #[inline]
+    fn draw(&self, u: f64) -> Option<(usize, f64)> {
+        let (lo, hi) = (self.lo, self.hi);
+        if hi <= lo {
+            return None;
+        }
+        let target = lo + ((u * (hi - lo) as f64) as u32).min(hi - lo - 1);
+        let y = self.sums.partition_point(|&s| s as u32 <= target).max(1) - 1;
+        let p = self.share(y);
+        (p > 0.0).then_some((self.start + y, p))
+    }
+
+    /// The probability of the `y`-th VPL within the cluster, as [`FarCluster::draw`] draws it.
+    #[inline]
+    fn share(&self, y: usize) -> f64 {
+        let end = match self.sums.get(y + 1) {
+            Some(&s) => s as u32,
+            None => self.hi,
+        };
+        let units = end.saturating_sub(self.sums[y] as u32);
+        if self.hi > self.lo {
+            units as f64 / (self.hi - self.lo) as f64
+        } else {
+            0.0
+        }
+    }
 }
 
 /// The exclusive prefix sums of one cluster-level node's units of power: `UNITS` shared in

@@ -72,17 +72,13 @@ impl VplSet {
         self.position.len()
     }
 
-    /// The sum of the first word of each field that a connection to VPL `i` reads (position,
-    /// normal, shadow-ray target where stored, power, material): reading it brings the record
-    /// into cache (its value means nothing), so that a pass over several VPLs overlaps their
-    /// misses.
+    /// The sum of the first word of each field that a light tree's connection to VPL `i`
+    /// reads (position, normal, power, material; the tree's set holds no targets): reading it
+    /// brings the record into cache (its value means nothing), so that a pass over several
+    /// VPLs overlaps their misses.
     #[inline]
     pub fn touch(&self, i: usize) -> f32 {
-        self.position[i].x
-            + self.normal[i].x
-            + self.target.get(i).map_or(0.0, |t| t.x)
-            + self.power[i].x
-            + self.material[i] as f32
+        self.position[i].x + self.normal[i].x + self.power[i].x + self.material[i] as f32
     }
 
     /// The shadow-ray target of VPL `i`: the stored one, or where the set dropped them the
@@ -102,18 +98,16 @@ impl VplSet {
         self.target = Vec::new();
     }
 
-    /// Bytes one VPL occupies with the fields this set holds.
+    /// Bytes one VPL occupies with the fields this set holds: [`VplSet::bytes_for`] its
+    /// fields, less the target where the set holds none.
     pub fn bytes_per_vpl(&self) -> usize {
-        let held = |len: usize, size: usize| if len > 0 { size } else { 0 };
-        let v3 = std::mem::size_of::<Vec3>();
-        2 * v3
-            + held(self.target.len(), v3)
-            + v3
-            + std::mem::size_of::<u32>()
-            + std::mem::size_of::<u16>()
-            + held(self.w_in.len(), v3)
-            + held(self.ratio.len(), std::mem::size_of::<f64>())
-            + held(self.area.len(), std::mem::size_of::<f32>())
+        let dropped = self.target.len() < self.position.len();
+        Self::bytes_for(self.fields)
+            - if dropped {
+                std::mem::size_of::<Vec3>()
+            } else {
+                0
+            }
     }
 
     /// Whether the set is empty.
