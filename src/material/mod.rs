@@ -1,21 +1,27 @@
 //! Materials of docs/design.md section 3, one file each, behind one enum.
 //!
 //! Conventions: directions point away from the surface; `wi` is towards the light side, `wo`
-//! towards the eye side; `n` is the unit geometric normal. Every material is two-sided: the
-//! side of `wo` is the front. Non-Dirac materials reflect only (`wi` on the side of `wo`) and
+//! towards the eye side; `n` is the unit shading normal. The lobes of wisp's own OBJ scenes
+//! (Lambert, modified Phong, mirror) are two-sided: the side of `wo` is the front. A Mitsuba
+//! material is one-sided unless wrapped in `twosided`: the scene hands out an [`Absorber`]
+//! for its back ([`crate::scene::Scene::bsdf`]). Non-Dirac materials reflect only (`wi` on the side of `wo`) and
 //! provide `eval`, `pdf` (solid angle, normalised over the whole sphere: samples that fall below
 //! the surface are rejected, not renormalised), `sample` and `albedo`. A `wo` exactly in the
 //! tangent plane (`n.dot(wo) == 0`) is on neither side: there `eval` and `pdf` are zero and
 //! `sample` gives `None`. Dirac materials only `sample`.
 
+pub mod absorber;
 pub mod dielectric;
 pub mod lambert;
 pub mod mirror;
+pub mod null;
 pub mod phong;
 
+pub use absorber::Absorber;
 pub use dielectric::Dielectric;
 pub use lambert::Lambert;
 pub use mirror::Mirror;
+pub use null::Null;
 pub use phong::Phong;
 
 use crate::stats::Guards;
@@ -48,27 +54,57 @@ pub trait Bsdf {
     fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3;
 }
 
-/// The scattering part of a material.
+/// The scattering part of a material. Every method matches every variant by name: a lobe
+/// added here does not compile until each of them says what it is.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Material {
     Lambert(Lambert),
     Phong(Phong),
     Mirror(Mirror),
     Dielectric(Dielectric),
+    Absorber(Absorber),
+    Null(Null),
 }
 
 impl Material {
     /// Whether scattering is a Dirac distribution (mirror, glass): such vertices store no VPL
-    /// and cannot be reached by light sampling.
+    /// and cannot be reached by light sampling. An absorber counts as Dirac: nothing reaches
+    /// it by light sampling either, and nothing leaves it.
     #[inline]
     pub fn is_dirac(&self) -> bool {
-        matches!(self, Material::Mirror(_) | Material::Dielectric(_))
+        match self {
+            Material::Mirror(_)
+            | Material::Dielectric(_)
+            | Material::Absorber(_)
+            | Material::Null(_) => true,
+            Material::Lambert(_) | Material::Phong(_) => false,
+        }
     }
 
     /// Whether the material has a glossy lobe (its VPLs need `w_in`).
     #[inline]
     pub fn is_glossy(&self) -> bool {
-        matches!(self, Material::Phong(_))
+        match self {
+            Material::Phong(_) => true,
+            Material::Lambert(_)
+            | Material::Mirror(_)
+            | Material::Dielectric(_)
+            | Material::Absorber(_)
+            | Material::Null(_) => false,
+        }
+    }
+
+    /// Whether light can cross the surface: such a material scatters from both sides by
+    /// itself, and `twosided` does not apply to it.
+    #[inline]
+    pub fn is_transmissive(&self) -> bool {
+        match self {
+            Material::Dielectric(_) | Material::Null(_) => true,
+            Material::Lambert(_)
+            | Material::Phong(_)
+            | Material::Mirror(_)
+            | Material::Absorber(_) => false,
+        }
     }
 
     /// Russian-roulette continuation probability `q`: the largest albedo over channels at normal
@@ -80,7 +116,8 @@ impl Material {
             Material::Lambert(m) => max(m.kd),
             Material::Phong(m) => max(m.kd + m.ks),
             Material::Mirror(m) => max(m.ks),
-            Material::Dielectric(_) => 1.0,
+            Material::Dielectric(_) | Material::Null(_) => 1.0,
+            Material::Absorber(_) => 0.0,
         }
     }
 
@@ -90,30 +127,27 @@ impl Material {
             Material::Phong(m) => m,
             Material::Mirror(m) => m,
             Material::Dielectric(m) => m,
+            Material::Absorber(m) => m,
+            Material::Null(m) => m,
         }
     }
 
     /// `f(x; wi, wo)`; zero for Dirac materials.
     #[inline]
     pub fn eval(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
-        match self {
-            Material::Lambert(m) => m.eval(n, wi, wo),
-            Material::Phong(m) => m.eval(n, wi, wo),
-            _ => Vec3::ZERO,
+        if self.is_dirac() {
+            return Vec3::ZERO;
         }
+        self.as_bsdf().eval(n, wi, wo)
     }
 
     /// Solid-angle pdf of sampling `wi` from `wo`; zero for Dirac materials.
     #[inline]
     pub fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
-        if in_tangent_plane(n, wo) {
+        if self.is_dirac() || in_tangent_plane(n, wo) {
             return 0.0;
         }
-        match self {
-            Material::Lambert(m) => m.pdf(n, wi, wo),
-            Material::Phong(m) => m.pdf(n, wi, wo),
-            _ => 0.0,
-        }
+        self.as_bsdf().pdf(n, wi, wo)
     }
 
     /// Samples `f cos` given `wo`. A sample whose pdf is not positive and finite (a direction

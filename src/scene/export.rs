@@ -208,6 +208,13 @@ fn bsdf_xml(xml: &mut String, m: &Material, id: &str, warnings: &mut Warnings, n
             "<bsdf type=\"diffuse\">\n{pad}        <rgb name=\"reflectance\" value=\"{}\"/>\n{pad}    </bsdf>",
             rgb(l.kd)
         ),
+        Material::Absorber(_) => format!(
+            "<bsdf type=\"diffuse\">\n{pad}        <rgb name=\"reflectance\" value=\"0\"/>\n{pad}    </bsdf>"
+        ),
+        Material::Null(_) => {
+            let _ = writeln!(xml, "{pad}<bsdf type=\"null\"{id_attr}/>");
+            return;
+        }
         Material::Mirror(r) => format!(
             "<bsdf type=\"conductor\">\n{pad}        <string name=\"material\" value=\"none\"/>\n{pad}        \
              <rgb name=\"specular_reflectance\" value=\"{}\"/>\n{pad}    </bsdf>",

@@ -480,6 +480,7 @@ fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Res
     Ok(SceneMaterial {
         name: m.name.clone(),
         bsdf,
+        twosided: true,
         emission: ke,
     })
 }
@@ -539,6 +540,7 @@ fn load_obj(
         bsdf: Material::Lambert(Lambert {
             kd: Vec3::splat(0.5),
         }),
+        twosided: true,
         emission: Vec3::ZERO,
     });
 

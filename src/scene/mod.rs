@@ -17,16 +17,21 @@ pub use lights::{EmissionSample, LightSample, Lights};
 pub use loader::{builtin_cornell_box, load_scene, load_scene_with};
 
 use crate::accel::{Hit, TriangleSoup};
-use crate::material::Material;
+use crate::material::{Absorber, Material};
 use crate::options::Method;
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// A named material: how it scatters and what it emits.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneMaterial {
     pub name: String,
     pub bsdf: Material,
+    /// Whether `bsdf` scatters on both sides (wisp's OBJ materials, Mitsuba's `twosided`);
+    /// a one-sided material absorbs what arrives from the back of its shading normal.
+    /// Transmissive lobes scatter on both sides whatever this says.
+    pub twosided: bool,
     /// Radiance emitted on the front side of the geometric normal (MTL `Ke`).
     pub emission: Vec3,
 }
@@ -71,11 +76,19 @@ pub struct RenderDefaults {
 }
 
 /// A point on a surface, found by a ray.
+///
+/// Two normals, as in Mitsuba and pbrt: `n` is the geometric normal (rays leave off it, and
+/// emitters emit on its front), `ns` the shading normal that scattering is evaluated about
+/// (interpolated vertex normals, or `n` itself where the mesh has none).
 #[derive(Clone, Copy, Debug)]
 pub struct SurfacePoint {
     pub p: Vec3,
     /// Unit geometric normal from the triangle's winding.
     pub n: Vec3,
+    /// Unit shading normal.
+    pub ns: Vec3,
+    /// Texture coordinates (zero where the mesh has none).
+    pub uv: Vec2,
     pub prim: u32,
     pub material: u32,
 }
@@ -88,6 +101,11 @@ pub struct Scene {
     /// Where it came from, for messages.
     pub source: String,
     pub positions: Vec<Vec3>,
+    /// Unit shading normal per vertex, or zero where a vertex has none (then its triangles
+    /// shade with their face normal). Empty when no mesh has vertex normals.
+    pub vertex_normals: Vec<Vec3>,
+    /// Texture coordinates per vertex; empty when no mesh has them.
+    pub uvs: Vec<Vec2>,
     pub indices: Vec<[u32; 3]>,
     /// Unit geometric normal per triangle, `normalize((v1-v0) x (v2-v0))`.
     pub normals: Vec<Vec3>,
@@ -119,6 +137,8 @@ impl Scene {
             name: name.to_string(),
             source: source.to_string(),
             positions: Vec::new(),
+            vertex_normals: Vec::new(),
+            uvs: Vec::new(),
             indices: Vec::new(),
             normals: Vec::new(),
             areas: Vec::new(),
@@ -150,6 +170,12 @@ impl Scene {
             eat(t[2] as u64);
         }
         self.tri_material.iter().for_each(|&m| eat(m as u64));
+        for n in &self.vertex_normals {
+            n.to_array().iter().for_each(|c| eat(c.to_bits() as u64));
+        }
+        for t in &self.uvs {
+            t.to_array().iter().for_each(|c| eat(c.to_bits() as u64));
+        }
         // The small parts through their Debug form: every field, floats exactly.
         let small = format!(
             "{:?}|{:?}|{:?}",
@@ -262,11 +288,47 @@ impl Scene {
         positions: &[Vec3],
         indices: &[[u32; 3]],
     ) {
+        self.append_mesh_with(name, material, positions, indices, None, None);
+    }
+
+    /// Appends a mesh as a new object with one material, with per-vertex shading normals
+    /// (unit, or zero where a vertex has none) and texture coordinates where it has them.
+    pub(crate) fn append_mesh_with(
+        &mut self,
+        name: &str,
+        material: u32,
+        positions: &[Vec3],
+        indices: &[[u32; 3]],
+        normals: Option<&[Vec3]>,
+        uvs: Option<&[Vec2]>,
+    ) {
+        debug_assert!(normals.is_none_or(|v| v.len() == positions.len()));
+        debug_assert!(uvs.is_none_or(|v| v.len() == positions.len()));
         let base = self.positions.len() as u32;
         for &p in positions {
             self.bounds_min = self.bounds_min.min(p);
             self.bounds_max = self.bounds_max.max(p);
         }
+        // The attribute arrays stay empty until a mesh brings one, then run beside positions.
+        fn extend<T: Copy>(all: &mut Vec<T>, base: usize, new: Option<&[T]>, n: usize, zero: T) {
+            if new.is_none() && all.is_empty() {
+                return;
+            }
+            all.resize(base, zero);
+            match new {
+                Some(v) => all.extend_from_slice(v),
+                None => all.resize(base + n, zero),
+            }
+        }
+        let n = positions.len();
+        extend(
+            &mut self.vertex_normals,
+            base as usize,
+            normals,
+            n,
+            Vec3::ZERO,
+        );
+        extend(&mut self.uvs, base as usize, uvs, n, Vec2::ZERO);
         self.positions.extend_from_slice(positions);
         let object = self.objects.len() as u32;
         self.objects.push(name.to_string());
@@ -303,18 +365,60 @@ impl Scene {
     #[inline]
     pub fn surface(&self, hit: &Hit) -> SurfacePoint {
         let [a, b, c] = self.triangle(hit.prim);
+        let corners = self.indices[hit.prim as usize];
+        let w = Vec3::new(1.0 - hit.u - hit.v, hit.u, hit.v);
+        let n = self.normals[hit.prim as usize];
         SurfacePoint {
-            p: a * (1.0 - hit.u - hit.v) + b * hit.u + c * hit.v,
-            n: self.normals[hit.prim as usize],
+            p: a * w.x + b * w.y + c * w.z,
+            n,
+            ns: self.shading_normal(corners, w).unwrap_or(n),
+            uv: self.uv_at(corners, w),
             prim: hit.prim,
             material: self.tri_material[hit.prim as usize],
         }
+    }
+
+    /// The interpolated vertex normal at barycentrics `w` of a triangle, if all three corners
+    /// have one and it does not vanish (Mitsuba's `sh_frame.n`).
+    #[inline]
+    fn shading_normal(&self, corners: [u32; 3], w: Vec3) -> Option<Vec3> {
+        if self.vertex_normals.is_empty() {
+            return None;
+        }
+        let [na, nb, nc] = corners.map(|i| self.vertex_normals[i as usize]);
+        if na == Vec3::ZERO || nb == Vec3::ZERO || nc == Vec3::ZERO {
+            return None;
+        }
+        (na * w.x + nb * w.y + nc * w.z).try_normalize()
+    }
+
+    /// The interpolated texture coordinates at barycentrics `w` (zero without UVs).
+    #[inline]
+    fn uv_at(&self, corners: [u32; 3], w: Vec3) -> Vec2 {
+        if self.uvs.is_empty() {
+            return Vec2::ZERO;
+        }
+        let [ta, tb, tc] = corners.map(|i| self.uvs[i as usize]);
+        ta * w.x + tb * w.y + tc * w.z
     }
 
     /// The material of a surface point.
     #[inline]
     pub fn material(&self, sp: &SurfacePoint) -> &SceneMaterial {
         &self.materials[sp.material as usize]
+    }
+
+    /// The scattering function at `sp` seen from `wo` (the direction towards the eye or the
+    /// previous vertex of a light path): the material's lobe, or an absorber where a one-sided
+    /// material is seen from the back of its shading normal (Mitsuba's convention).
+    #[inline]
+    pub fn bsdf(&self, sp: &SurfacePoint, wo: Vec3) -> Cow<'_, Material> {
+        static ABSORBER: Material = Material::Absorber(Absorber);
+        let m = self.material(sp);
+        if !m.twosided && !m.bsdf.is_transmissive() && sp.ns.dot(wo) <= 0.0 {
+            return Cow::Borrowed(&ABSORBER);
+        }
+        Cow::Borrowed(&m.bsdf)
     }
 
     /// Length of the bounding box's diagonal.

@@ -32,11 +32,11 @@ pub fn sample_light(
         return Vec3::ZERO;
     }
     let wi = to_light / dist2.sqrt();
-    let f = bsdf.eval(x.n, wi, wo);
+    let f = bsdf.eval(x.ns, wi, wo);
     if f == Vec3::ZERO {
         return Vec3::ZERO;
     }
-    let cos_x = x.n.dot(wi).abs();
+    let cos_x = x.ns.dot(wi).abs();
     let (contribution, mis) = match ls.normal {
         Some(nl) => {
             let cos_l = nl.dot(-wi);
@@ -45,7 +45,7 @@ pub fn sample_light(
             }
             // pL converted to solid angle at x.
             let pdf_light = ls.pdf * dist2 / cos_l;
-            let pdf_bsdf = bsdf.pdf(x.n, wi, wo);
+            let pdf_bsdf = bsdf.pdf(x.ns, wi, wo);
             (
                 ls.emission * f * (cos_x / pdf_light),
                 power_heuristic(pdf_light, pdf_bsdf),

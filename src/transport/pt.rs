@@ -96,7 +96,6 @@ pub fn radiance(
         };
         let Some((_, x)) = found else { break };
         let wo = -ray.direction().normalize();
-        let material = ctx.scene.material(&x);
 
         if !std::mem::take(&mut skip_emission) {
             let le = emitted(ctx, &x, wo);
@@ -110,11 +109,11 @@ pub fn radiance(
             }
         }
 
-        let bsdf = &material.bsdf;
+        let bsdf = ctx.scene.bsdf(&x, wo);
         if !bsdf.is_dirac() {
-            l += state.beta * sample_light(ctx, &x, bsdf, wo, worker);
+            l += state.beta * sample_light(ctx, &x, &bsdf, wo, worker);
         }
-        let Some(s) = worker.sample_bsdf(bsdf, x.n, wo) else {
+        let Some(s) = worker.sample_bsdf(&bsdf, x.ns, wo) else {
             break;
         };
         state.beta *= s.weight;

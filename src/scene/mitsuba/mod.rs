@@ -1,0 +1,226 @@
+//! Mitsuba 3 XML scenes: the subset wisp renders faithfully (docs/design.md section
+//! "Mitsuba scenes").
+//!
+//! Read exactly: a `perspective` sensor (`to_world`, `fov`, `fov_axis`) with an `hdrfilm`
+//! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`
+//! (tessellated) with `to_world` and `flip_normals`; BSDFs `diffuse`, `twosided`,
+//! `dielectric`, `conductor` without a material (a mirror); `area` and `point` emitters;
+//! `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each with a
+//! warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic` as
+//! modified Phong, a tinted `conductor` as a mirror, other filters as a box, `thinlens` as a
+//! pinhole, smooth shading normals as face normals. Anything else is an error naming the
+//! file, the line and the element.
+
+mod bsdf;
+mod emitter;
+mod mesh;
+mod props;
+mod sensor;
+mod shape;
+
+use mesh::CornerNormals;
+pub use mesh::SPHERE_RINGS;
+
+use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial};
+use anyhow::{anyhow, bail, Context, Result};
+use glam::{DMat4, DVec3, Vec3};
+use roxmltree::{Document, Node};
+use std::collections::{HashMap, HashSet};
+use std::path::{Path, PathBuf};
+
+/// Loads a Mitsuba 3 XML scene. With `approximate`, constructs wisp cannot render exactly are
+/// substituted and the returned warnings say how; without it they are errors.
+pub fn load_xml(path: &Path, approximate: bool) -> Result<(Scene, Vec<String>)> {
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).with_context(|| format!("{label}: cannot read"))?;
+    let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
+    let name = path
+        .file_stem()
+        .filter(|s| *s != "scene")
+        .or_else(|| base.file_name())
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_else(|| "scene".into());
+    parse_xml(&text, &label, &base, &name, approximate)
+}
+
+/// Parses the text of a scene file; relative `filename`s are resolved against `base`.
+pub fn parse_xml(
+    text: &str,
+    label: &str,
+    base: &Path,
+    name: &str,
+    approximate: bool,
+) -> Result<(Scene, Vec<String>)> {
+    let doc = Document::parse(text).map_err(|e| anyhow!("{label}: malformed XML: {e}"))?;
+    let mut ctx = Ctx {
+        label: label.to_string(),
+        base: base.to_path_buf(),
+        doc: &doc,
+        defaults: HashMap::new(),
+        ids: HashMap::new(),
+        approximate,
+        warnings: Vec::new(),
+    };
+    let root = doc.root_element();
+    if root.tag_name().name() != "scene" {
+        return Err(ctx.err(root, "the root element must be <scene>"));
+    }
+    let version = root
+        .attribute("version")
+        .ok_or_else(|| ctx.err(root, "<scene> needs a version attribute (3.0.0)"))?;
+    if !(version.starts_with("2.") || version.starts_with("3.")) {
+        return Err(ctx.err(
+            root,
+            &format!("version {version}: wisp reads Mitsuba 3 scenes (2.x or 3.x); upgrade older ones with Mitsuba"),
+        ));
+    }
+    // Ids first (a `ref` may precede what it names), and `default`s, which Mitsuba applies
+    // wherever they are in the scene.
+    for node in root.descendants().filter(Node::is_element) {
+        if let Some(id) = node.attribute("id") {
+            if node.tag_name().name() != "ref" && ctx.ids.insert(id.to_string(), node).is_some() {
+                return Err(ctx.err(node, &format!("the id '{id}' is used twice")));
+            }
+        }
+        if node.tag_name().name() == "default" {
+            let (Some(n), Some(v)) = (node.attribute("name"), node.attribute("value")) else {
+                return Err(ctx.err(node, "<default> needs name and value"));
+            };
+            ctx.defaults.entry(n.to_string()).or_insert(v.to_string());
+        }
+    }
+    let mut defaults = RenderDefaults::default();
+    for c in root.children().filter(|c| c.is_comment()) {
+        if let Some(json) = c.text().and_then(|t| t.trim().strip_prefix("wisp:render ")) {
+            defaults = serde_json::from_str(json)
+                .map_err(|e| ctx.err(c, &format!("wisp:render comment: {e}")))?;
+            crate::scene::loader::check_render_defaults(&defaults, &ctx.at(c))?;
+        }
+    }
+    let mut builder = Builder::default();
+    let mut camera = None;
+    for node in root.children().filter(Node::is_element) {
+        match node.tag_name().name() {
+            "default" => {}
+            "sensor" => {
+                if camera.is_some() {
+                    ctx.approx(
+                        node,
+                        "a second sensor",
+                        "the first sensor, this one ignored",
+                    )?;
+                } else {
+                    camera = Some(ctx.sensor(node)?);
+                }
+            }
+            "integrator" => ctx.integrator(node)?,
+            "shape" => ctx.shape(node, &mut builder)?,
+            "emitter" => ctx.emitter(node, &mut builder)?,
+            // Definitions: they matter only where a `ref` uses them.
+            "bsdf" | "texture" | "spectrum" | "rgb" if node.attribute("id").is_some() => {}
+            other => {
+                let what = format!("<{other}{}>", plugin_suffix(node));
+                ctx.approx(
+                    node,
+                    &format!("{what} is not supported"),
+                    "nothing (ignored)",
+                )?;
+            }
+        }
+    }
+    let camera = camera.ok_or_else(|| anyhow!("{label}: the scene has no <sensor>"))?;
+    let mut scene = builder.finish(name, label, camera);
+    scene.defaults = defaults;
+    if scene.indices.is_empty() {
+        bail!("{label}: the scene has no (non-degenerate) triangles");
+    }
+    scene.drop_duplicate_triangles();
+    crate::scene::loader::check_extent(&scene, label)?;
+    Ok((scene, ctx.warnings))
+}
+
+fn plugin_suffix(node: Node) -> String {
+    node.attribute("type")
+        .map(|t| format!(" type=\"{t}\""))
+        .unwrap_or_default()
+}
+
+/// A shape as read: its name, material, vertices and triangles.
+type Shape = (String, u32, Vec<Vec3>, Vec<[u32; 3]>);
+
+/// A mesh file's vertices, triangles, and corner normals if it has them.
+type MeshData = (Vec<Vec3>, Vec<[u32; 3]>, Option<CornerNormals>);
+
+/// Triangles, materials and lights as they are read.
+#[derive(Default)]
+struct Builder {
+    /// Name, material, vertices and triangles of each shape, in the file's order.
+    objects: Vec<Shape>,
+    materials: Vec<SceneMaterial>,
+    point_lights: Vec<PointLight>,
+}
+
+impl Builder {
+    /// The index of a material equal to `m` (bsdf and emission), adding it if it is new.
+    fn material(&mut self, m: SceneMaterial) -> u32 {
+        if let Some(i) = self
+            .materials
+            .iter()
+            .position(|x| x.bsdf == m.bsdf && x.emission == m.emission)
+        {
+            return i as u32;
+        }
+        self.materials.push(m);
+        (self.materials.len() - 1) as u32
+    }
+
+    fn finish(self, name: &str, label: &str, camera: Camera) -> Scene {
+        let mut scene = Scene::empty(name, label, self.materials, self.point_lights, camera);
+        for (object, material, positions, tris) in &self.objects {
+            scene.append_mesh(object, *material, positions, tris);
+        }
+        for light in &scene.point_lights {
+            let p = Vec3::from_array(light.position);
+            scene.bounds_min = scene.bounds_min.min(p);
+            scene.bounds_max = scene.bounds_max.max(p);
+        }
+        scene
+    }
+}
+
+/// A `to_world`: the matrix, and the `lookat` itself when it is the only operation (a camera
+/// built from it then rounds exactly as a TOML camera with the same numbers does).
+struct Transform {
+    matrix: DMat4,
+    lookat: Option<[DVec3; 3]>,
+}
+
+struct Ctx<'a, 'input> {
+    label: String,
+    base: PathBuf,
+    doc: &'a Document<'input>,
+    defaults: HashMap<String, String>,
+    ids: HashMap<String, Node<'a, 'input>>,
+    approximate: bool,
+    warnings: Vec<String>,
+}
+
+/// The properties of one plugin element, and which of them were used.
+struct Props<'a, 'input> {
+    owner: Node<'a, 'input>,
+    items: Vec<(String, Node<'a, 'input>)>,
+    used: HashSet<usize>,
+}
+
+const PROPERTY_TAGS: &[&str] = &[
+    "float",
+    "integer",
+    "boolean",
+    "string",
+    "rgb",
+    "spectrum",
+    "point",
+    "vector",
+    "transform",
+    "texture",
+];

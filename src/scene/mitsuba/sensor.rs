@@ -1,0 +1,183 @@
+//! The sensor, its film and the integrator's settings.
+
+use super::{Ctx, Transform};
+use crate::scene::Camera;
+use anyhow::{anyhow, Result};
+use glam::{DVec4, Vec3};
+use roxmltree::Node;
+
+impl<'a, 'input> Ctx<'a, 'input> {
+    pub(super) fn sensor(&mut self, node: Node<'a, 'input>) -> Result<Camera> {
+        let kind = self.need_attr(node, "type")?;
+        match kind.as_str() {
+            "perspective" => {}
+            "thinlens" => self.approx(node, "a thin lens", "a pinhole (no depth of field)")?,
+            _ => {
+                return Err(self.err(
+                    node,
+                    &format!("sensor '{kind}' is not supported (wisp has perspective)"),
+                ))
+            }
+        }
+        let mut p = self.props(node)?;
+        if kind == "thinlens" {
+            self.take(&mut p, "aperture_radius");
+            self.take(&mut p, "focus_distance");
+        }
+        let fov_node = self.take(&mut p, "fov");
+        let fov = self.float(&mut p, "fov", f64::NAN)?;
+        let fov_node = fov_node.ok_or_else(|| {
+            self.err(
+                node,
+                "needs <float name=\"fov\"> (focal_length is not supported)",
+            )
+        })?;
+        let axis = self
+            .string(&mut p, "fov_axis")?
+            .unwrap_or_else(|| "x".into());
+        for clip in ["near_clip", "far_clip"] {
+            if let Some(c) = self.take(&mut p, clip) {
+                self.approx(
+                    c,
+                    &format!("{clip}: wisp does not clip camera rays"),
+                    "no clipping",
+                )?;
+            }
+        }
+        let to_world = match self.take(&mut p, "to_world") {
+            Some(t) => Some((t, self.transform(t)?)),
+            None => None,
+        };
+        let films: Vec<Node> = node.children().filter(|c| c.has_tag_name("film")).collect();
+        let (width, height) = match films.as_slice() {
+            [] => (768, 576),
+            [film] => self.film(*film)?,
+            [_, second, ..] => return Err(self.err(*second, "a sensor has one film")),
+        };
+        self.finish(p, &["film", "sampler"])?;
+        let aspect = width as f64 / height as f64;
+        let half = (0.5 * fov).to_radians().tan();
+        let tan_y = match axis.as_str() {
+            "y" => half,
+            "x" => half / aspect,
+            "diagonal" => half / (1.0 + aspect * aspect).sqrt(),
+            "smaller" if width < height => half / aspect,
+            "smaller" => half,
+            "larger" if width > height => half / aspect,
+            "larger" => half,
+            other => {
+                return Err(self.err(
+                    node,
+                    &format!("fov_axis '{other}' (x, y, diagonal, smaller or larger)"),
+                ))
+            }
+        };
+        // Exactly the number written when the fov is vertical already.
+        let fov_y = if axis == "y" || (axis != "x" && tan_y == half) {
+            fov as f32
+        } else {
+            (2.0 * tan_y.atan()).to_degrees() as f32
+        };
+        let at_fov = self.at(fov_node);
+        let camera = match to_world {
+            None => Camera::new(Vec3::ZERO, Vec3::Z, Vec3::Y, fov_y, width, height),
+            Some((
+                _,
+                Transform {
+                    lookat: Some([o, t, u]),
+                    ..
+                },
+            )) => Camera::new(o.as_vec3(), t.as_vec3(), u.as_vec3(), fov_y, width, height),
+            Some((t, Transform { matrix: m, .. })) => {
+                // Mitsuba's camera looks along +z with +y up and +x to the image's left.
+                let c = |v: DVec4| v.truncate().as_vec3();
+                let camera = Camera::from_frame(
+                    c(m.w_axis),
+                    c(m.z_axis),
+                    -c(m.x_axis),
+                    c(m.y_axis),
+                    fov_y,
+                    width,
+                    height,
+                )
+                .map_err(|e| self.err(t, &format!("bad to_world for a camera: {e}")))?;
+                Ok(camera)
+            }
+        };
+        camera.map_err(|e| anyhow!("{at_fov}: {e}"))
+    }
+
+    pub(super) fn film(&mut self, node: Node<'a, 'input>) -> Result<(u32, u32)> {
+        let kind = self.need_attr(node, "type")?;
+        if kind != "hdrfilm" {
+            self.approx(node, &format!("film '{kind}'"), "an hdrfilm of its size")?;
+        }
+        let mut p = self.props(node)?;
+        let mut size = [768i64, 576];
+        for (k, key) in ["width", "height"].iter().enumerate() {
+            size[k] = self.int(&mut p, key, size[k])?;
+        }
+        let [w, h] = size;
+        if !(1..=u32::MAX as i64).contains(&w) || !(1..=u32::MAX as i64).contains(&h) {
+            return Err(self.err(node, &format!("film size {w} x {h} must be positive")));
+        }
+        for key in [
+            "pixel_format",
+            "component_format",
+            "file_format",
+            "banner",
+            "high_quality_edges",
+            "sample_border",
+            "compensate",
+        ] {
+            self.take(&mut p, key);
+        }
+        for crop in [
+            "crop_offset_x",
+            "crop_offset_y",
+            "crop_width",
+            "crop_height",
+        ] {
+            if let Some(c) = self.take(&mut p, crop) {
+                self.approx(c, "a crop window", "the whole film")?;
+            }
+        }
+        for f in node.children().filter(|c| c.has_tag_name("rfilter")) {
+            let t = self.need_attr(f, "type")?;
+            if t != "box" {
+                self.approx(
+                    f,
+                    &format!("reconstruction filter '{t}'"),
+                    "a box filter (wisp's film)",
+                )?;
+            }
+        }
+        self.finish(p, &["rfilter"])?;
+        Ok((w as u32, h as u32))
+    }
+
+    pub(super) fn integrator(&mut self, node: Node<'a, 'input>) -> Result<()> {
+        let kind = self.need_attr(node, "type")?;
+        if kind != "path" {
+            return self.approx(
+                node,
+                &format!("integrator '{kind}'"),
+                "all light transport (wisp's --method chooses how)",
+            );
+        }
+        let mut p = self.props(node)?;
+        let depth = self.int(&mut p, "max_depth", -1)?;
+        self.int(&mut p, "rr_depth", 5)?;
+        if depth != -1 {
+            self.approx(
+                node,
+                &format!("max_depth {depth}"),
+                "unbounded paths (max_depth -1)",
+            )?;
+        }
+        if self.boolean(&mut p, "hide_emitters", false)? {
+            self.approx(node, "hide_emitters", "visible emitters")?;
+        }
+        self.finish(p, &[])
+    }
+}
