@@ -461,6 +461,9 @@ fn load(path: Option<&Path>, approximate: bool) -> Result<Scene> {
     for w in warnings {
         eprintln!("warning: {w}");
     }
+    for n in &scene.notes {
+        eprintln!("note: {n}");
+    }
     Ok(scene)
 }
 

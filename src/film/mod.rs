@@ -9,8 +9,10 @@ use glam::Vec3;
 use std::path::{Path, PathBuf};
 
 pub mod accumulator;
+pub mod filter;
 
 pub use accumulator::{Accumulator, PixelSample};
+pub use filter::{FilterKind, PixelFilter};
 
 /// The `eps` of relMSE, `mean((x - r)^2 / (r^2 + eps))`: keeps black reference pixels from
 /// dominating (docs/design.md section 8).

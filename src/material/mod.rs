@@ -107,6 +107,19 @@ impl Material {
         }
     }
 
+    /// Whether the VPL methods carry the lobe (their densities, path ratios and bounds are
+    /// written for these).
+    #[inline]
+    pub fn is_vpl_ready(&self) -> bool {
+        match self {
+            Material::Lambert(_)
+            | Material::Phong(_)
+            | Material::Mirror(_)
+            | Material::Dielectric(_) => true,
+            Material::Absorber(_) | Material::Null(_) => false,
+        }
+    }
+
     /// Russian-roulette continuation probability `q`: the largest albedo over channels at normal
     /// incidence, clamped to `[0, 1]`. A function of the material only (not of directions), so
     /// shooting and gathering use the same `q` at a vertex, as docs/design.md section 5 requires.

@@ -112,6 +112,15 @@ fn run(
     observer: &mut dyn Observer,
 ) -> Result<RenderOutput> {
     config.validate()?;
+    if config.method.uses_vpls() {
+        if let Some(why) = scene.vpl_unsupported() {
+            anyhow::bail!(
+                "{}: method {} cannot render this scene: {why} (--method pt renders it)",
+                scene.source,
+                config.method.name()
+            );
+        }
+    }
     let plan = plan(scene, config.method, &config.vpl, config.light_selection);
     let own;
     let estimator = match estimator {

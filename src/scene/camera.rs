@@ -1,5 +1,6 @@
 //! Pinhole camera (docs/design.md section 2): screen right is `normalize(cross(forward, up))`, raster
-//! row 0 is the top row, one uniform point per pixel per sample (box filter).
+//! row 0 is the top row, each sample's offset from the pixel centre drawn from the
+//! reconstruction filter (a box unless the scene says otherwise: [`crate::film::filter`]).
 //!
 //! ```toml
 //! [camera]
@@ -12,6 +13,7 @@
 //! ```
 
 use crate::accel::Ray;
+use crate::film::PixelFilter;
 use glam::{Vec2, Vec3};
 
 /// `v / |v|`, or zero if `v` is zero or not finite. `v` is first scaled by its largest component:
@@ -24,6 +26,9 @@ fn unit_or_zero(v: Vec3) -> Vec3 {
     }
     (v / m).normalize_or_zero()
 }
+
+/// How far from orthonormal a camera frame read from a matrix may be (lengths and cosines).
+pub const FRAME_TOL: f32 = 1e-4;
 
 /// The largest raster accepted (64 Mpixel): the film keeps about 150 bytes per pixel, so this
 /// bounds it at about 10 GB, and a typo in a resolution fails with a message, not an allocation.
@@ -80,6 +85,8 @@ pub struct Camera {
     pub fov_degrees: f32,
     pub width: u32,
     pub height: u32,
+    /// The reconstruction filter camera samples are drawn from.
+    pub filter: PixelFilter,
     tan_half: f32,
 }
 
@@ -131,13 +138,17 @@ impl Camera {
             fov_degrees,
             width,
             height,
+            filter: PixelFilter::default(),
             tan_half: (0.5 * fov_degrees.to_radians()).tan(),
         })
     }
 
     /// A camera from its frame as given (a Mitsuba `to_world`): `forward`, `right` and `up`
-    /// must be orthonormal and right-handed (`right = forward x up`) within `1e-5`; they are
-    /// kept bit for bit, so that a camera written out exactly is read back exactly.
+    /// must be orthonormal and right-handed (`right = forward x up`) within [`FRAME_TOL`]
+    /// (a matrix written with six digits is orthogonal only to about 1e-5). A frame that is
+    /// exactly orthonormal is kept bit for bit, so that a camera written out exactly is read
+    /// back exactly; one within the tolerance is orthonormalised (Gram-Schmidt from `forward`,
+    /// then `up`).
     pub fn from_frame(
         position: Vec3,
         forward: Vec3,
@@ -147,8 +158,7 @@ impl Camera {
         width: u32,
         height: u32,
     ) -> Result<Camera, String> {
-        const TOL: f32 = 1e-5;
-        let unit = |v: Vec3| (v.length() - 1.0).abs() <= TOL;
+        let unit = |v: Vec3| (v.length() - 1.0).abs() <= FRAME_TOL;
         if !(position.is_finite() && unit(forward) && unit(right) && unit(up)) {
             return Err(format!(
                 "the camera's axes must be unit vectors (no scale), got lengths {} {} {}",
@@ -162,15 +172,32 @@ impl Camera {
             .abs()
             .max(forward.dot(up).abs())
             .max(right.dot(up).abs());
-        if skew > TOL {
+        if skew > FRAME_TOL {
             return Err(format!(
                 "the camera's axes must be orthogonal (no shear), got cosines up to {skew}"
             ));
         }
-        if (forward.cross(up) - right).length() > 10.0 * TOL {
+        if (forward.cross(up) - right).length() > 10.0 * FRAME_TOL {
             return Err("the camera's frame is mirrored (its determinant is negative)".into());
         }
-        Camera::checked(position, [forward, right, up], fov_degrees, (width, height))
+        let exact = skew == 0.0
+            && [forward, right, up]
+                .iter()
+                .all(|v| v.length_squared() == 1.0);
+        let frame = if exact {
+            [forward, right, up]
+        } else {
+            let f = forward.normalize();
+            let u = (up - f * f.dot(up)).normalize();
+            [f, f.cross(u), u]
+        };
+        Camera::checked(position, frame, fov_degrees, (width, height))
+    }
+
+    /// The same camera with samples drawn from `filter`.
+    pub fn with_filter(mut self, filter: PixelFilter) -> Camera {
+        self.filter = filter;
+        self
     }
 
     /// The same camera with another raster (tests and previews render at lower resolution;
@@ -184,6 +211,7 @@ impl Camera {
             width,
             height,
         )
+        .map(|c| c.with_filter(self.filter.clone()))
     }
 
     /// Number of pixels.
@@ -201,10 +229,12 @@ impl Camera {
         (self.forward + sx * self.right + sy * self.up).normalize()
     }
 
-    /// The direction through a uniform point of pixel `(px, py)`, jittered by `u`.
+    /// The direction through pixel `(px, py)`, offset from its centre by the filter sample
+    /// that `u` drives (a uniform point of the pixel for the box).
     #[inline]
     pub fn pixel_direction(&self, px: u32, py: u32, u: Vec2) -> Vec3 {
-        self.direction(Vec2::new(px as f32 + u.x, py as f32 + u.y))
+        let d = self.filter.sample(u);
+        self.direction(Vec2::new(px as f32 + d.x, py as f32 + d.y))
     }
 
     /// The camera ray through pixel `(px, py)`, jittered by `u`.

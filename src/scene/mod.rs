@@ -122,6 +122,37 @@ pub struct Scene {
     pub bounds_max: Vec3,
     /// Triangles dropped at load time, by reason.
     pub skipped: SkippedTriangles,
+    /// Path length and visibility of emitters, as the scene's integrator asks.
+    pub paths: PathSettings,
+    /// What the loader changed or ignored without changing the image (a Mitsuba 0.6 file's
+    /// upgrade, a sampler wisp does not use): information, not warnings.
+    pub notes: Vec<String>,
+}
+
+/// The integrator settings of a scene that change its image (Mitsuba's `max_depth` and
+/// `hide_emitters`); the default is unbounded paths with visible emitters.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PathSettings {
+    /// Mitsuba's `max_depth`: the most path segments from the eye (1: only emitters seen
+    /// directly; 2: direct light). `None`: unbounded.
+    pub max_depth: Option<u32>,
+    /// Emitters seen directly from the eye are black.
+    pub hide_emitters: bool,
+}
+
+impl PathSettings {
+    /// Whether a path whose last vertex is number `depth` (0: the first hit from the eye) may
+    /// add a segment: `depth + 1 < max_depth`, Mitsuba's test before next-event estimation and
+    /// BSDF sampling.
+    #[inline]
+    pub fn continues_after(&self, depth: u32) -> bool {
+        self.max_depth.is_none_or(|m| depth + 1 < m)
+    }
+
+    /// Whether the settings are the default (unbounded paths, visible emitters).
+    pub fn is_default(&self) -> bool {
+        *self == PathSettings::default()
+    }
 }
 
 impl Scene {
@@ -152,6 +183,8 @@ impl Scene {
             bounds_min: Vec3::splat(f32::INFINITY),
             bounds_max: Vec3::splat(f32::NEG_INFINITY),
             skipped: SkippedTriangles::default(),
+            paths: PathSettings::default(),
+            notes: Vec::new(),
         }
     }
 
@@ -177,10 +210,14 @@ impl Scene {
             t.to_array().iter().for_each(|c| eat(c.to_bits() as u64));
         }
         // The small parts through their Debug form: every field, floats exactly.
-        let small = format!(
+        let mut small = format!(
             "{:?}|{:?}|{:?}",
             self.materials, self.point_lights, self.camera
         );
+        // Only a non-default setting enters, so that the hashes of scenes without one stay.
+        if !self.paths.is_default() {
+            small += &format!("|{:?}", self.paths);
+        }
         small.bytes().for_each(|b| eat(b as u64));
         h
     }
@@ -419,6 +456,34 @@ impl Scene {
             return Cow::Borrowed(&ABSORBER);
         }
         Cow::Borrowed(&m.bsdf)
+    }
+
+    /// Why the VPL methods cannot render this scene, if they cannot: they carry wisp's own
+    /// material model (two-sided Lambert, modified Phong, mirror and glass, face normals,
+    /// unbounded paths) and nothing of the real-scene model yet.
+    pub fn vpl_unsupported(&self) -> Option<String> {
+        if let Some(m) = self.used_materials().find(|m| !m.bsdf.is_vpl_ready()) {
+            return Some(format!(
+                "material '{}' has a lobe they do not carry",
+                m.name
+            ));
+        }
+        if let Some(m) = self
+            .used_materials()
+            .find(|m| !m.twosided && !m.bsdf.is_transmissive())
+        {
+            return Some(format!("material '{}' is one-sided", m.name));
+        }
+        if !self.vertex_normals.is_empty() {
+            return Some("it has shading normals".into());
+        }
+        if let Some(d) = self.paths.max_depth {
+            return Some(format!("its integrator sets max_depth {d}"));
+        }
+        if self.paths.hide_emitters {
+            return Some("its integrator hides emitters".into());
+        }
+        None
     }
 
     /// Length of the bounding box's diagonal.

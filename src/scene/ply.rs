@@ -11,7 +11,7 @@
 //! (0, i, i+1), as Mitsuba does. Other properties and elements are read and ignored.
 
 use anyhow::{anyhow, bail, Context, Result};
-use glam::Vec3;
+use glam::{Vec2, Vec3};
 use std::path::Path;
 
 /// A mesh read from a PLY file.
@@ -21,6 +21,9 @@ pub struct PlyMesh {
     pub positions: Vec<Vec3>,
     /// Per-vertex normals, when the file has `nx`, `ny`, `nz`.
     pub normals: Option<Vec<Vec3>>,
+    /// Per-vertex texture coordinates, when the file has `u`, `v` (or `s`, `t`, or
+    /// `texture_u`, `texture_v`), as written.
+    pub uvs: Option<Vec<Vec2>>,
     /// Triangles (polygons fanned), indices checked against `positions`.
     pub triangles: Vec<[u32; 3]>,
 }
@@ -325,6 +328,11 @@ pub fn parse_ply(data: &[u8], label: &str) -> Result<PlyMesh> {
         let is_face = element.name == "face";
         let xyz = [find("x"), find("y"), find("z")];
         let nxyz = [find("nx"), find("ny"), find("nz")];
+        let uv = [["u", "v"], ["s", "t"], ["texture_u", "texture_v"]]
+            .iter()
+            .map(|[a, b]| [find(a), find(b)])
+            .find(|p| p.iter().all(Option::is_some))
+            .unwrap_or([None, None]);
         if is_vertex {
             if xyz.iter().any(|p| p.is_none()) {
                 bail!(
@@ -335,6 +343,9 @@ pub fn parse_ply(data: &[u8], label: &str) -> Result<PlyMesh> {
             vertex_count = Some(element.count);
             if nxyz.iter().all(|p| p.is_some()) {
                 mesh.normals = Some(Vec::new());
+            }
+            if uv.iter().all(|p| p.is_some()) {
+                mesh.uvs = Some(Vec::new());
             }
         }
         let face_list = element.properties.iter().position(|p| {
@@ -352,7 +363,7 @@ pub fn parse_ply(data: &[u8], label: &str) -> Result<PlyMesh> {
         }
         // Lengths are not trusted for allocation: a count of 1e18 must fail at the file's end.
         for record in 0..element.count {
-            let mut values = [0.0f64; 6];
+            let mut values = [0.0f64; 8];
             let start = if is_vertex {
                 reader.at()
             } else {
@@ -369,7 +380,11 @@ pub fn parse_ply(data: &[u8], label: &str) -> Result<PlyMesh> {
                     Property::Scalar(name, t) => {
                         let v = reader.next(*t, &|| format!("property {name} of {}", what()))?;
                         if is_vertex {
-                            if let Some(slot) = xyz.iter().chain(&nxyz).position(|&p| p == Some(k))
+                            if let Some(slot) = xyz
+                                .iter()
+                                .chain(&nxyz)
+                                .chain(&uv)
+                                .position(|&p| p == Some(k))
                             {
                                 values[slot] = v;
                             }
@@ -416,6 +431,13 @@ pub fn parse_ply(data: &[u8], label: &str) -> Result<PlyMesh> {
                         values[4] as f32,
                         values[5] as f32,
                     ));
+                }
+                if let Some(uvs) = &mut mesh.uvs {
+                    let t = Vec2::new(values[6] as f32, values[7] as f32);
+                    if !t.is_finite() {
+                        bail!("{label}{start}: vertex {record} has non-finite texture coordinates");
+                    }
+                    uvs.push(t);
                 }
             }
         }

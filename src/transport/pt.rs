@@ -2,8 +2,9 @@
 //!
 //! Next-event estimation and BSDF sampling combined by the power heuristic, Russian roulette on
 //! the throughput after the first bounces ([`continuation`]), emission after Dirac bounces
-//! counted in full, no depth limit but a safety cap of [`MAX_PATH_LENGTH`] bounces whose hits
-//! are counted.
+//! counted in full. Paths end at the scene's `max_depth` as Mitsuba's `path` ends them
+//! ([`crate::scene::PathSettings`]); without one, at a safety cap of [`MAX_PATH_LENGTH`]
+//! bounces whose hits are counted.
 
 use super::direct::{emission_mis_weight, emitted, sample_light};
 use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_PATH_LENGTH};
@@ -97,7 +98,8 @@ pub fn radiance(
         let Some((_, x)) = found else { break };
         let wo = -ray.direction().normalize();
 
-        if !std::mem::take(&mut skip_emission) {
+        let hidden = state.depth == 0 && ctx.scene.paths.hide_emitters;
+        if !std::mem::take(&mut skip_emission) && !hidden {
             let le = emitted(ctx, &x, wo);
             if le != Vec3::ZERO {
                 let w = if state.specular {
@@ -109,6 +111,9 @@ pub fn radiance(
             }
         }
 
+        if !ctx.scene.paths.continues_after(state.depth) {
+            break;
+        }
         let bsdf = ctx.scene.bsdf(&x, wo);
         if !bsdf.is_dirac() {
             l += state.beta * sample_light(ctx, &x, &bsdf, wo, worker);

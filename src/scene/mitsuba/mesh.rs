@@ -2,60 +2,32 @@
 //! shading-normal check.
 
 use super::MeshData;
-
-/// The corner normals of each triangle.
-pub(super) type CornerNormals = Vec<[Vec3; 3]>;
 use anyhow::{anyhow, bail, Context, Result};
-use glam::{DVec3, Vec3};
+use glam::{DVec3, Vec2, Vec3};
 use std::path::Path;
 
-/// The largest angle (radians) between a triangle's face normal and the shading normal Mitsuba
-/// would use at one of its corners: the file's (`Some`, per triangle corner), or else the
-/// average of the faces around the vertex, which Mitsuba computes when a mesh has none and
-/// `face_normals` is false.
-pub(super) fn shading_normal_deviation(
-    positions: &[Vec3],
-    tris: &[[u32; 3]],
-    normals: Option<&[[Vec3; 3]]>,
-) -> f64 {
-    let face = |t: &[u32; 3]| {
-        let [a, b, c] = t.map(|i| positions[i as usize].as_dvec3());
-        (b - a).cross(c - a).normalize_or_zero()
-    };
-    let mut smooth = Vec::new();
-    if normals.is_none() {
-        smooth = vec![DVec3::ZERO; positions.len()];
-        // Weighted by the corner's angle, as Mitsuba's `recompute_vertex_normals` does.
-        for t in tris {
-            let f = face(t);
-            let p = t.map(|i| positions[i as usize].as_dvec3());
-            for c in 0..3 {
-                let (u, v) = (p[(c + 1) % 3] - p[c], p[(c + 2) % 3] - p[c]);
-                let angle = u
-                    .normalize_or_zero()
-                    .dot(v.normalize_or_zero())
-                    .clamp(-1.0, 1.0)
-                    .acos();
-                smooth[t[c] as usize] += angle * f;
-            }
-        }
-        smooth.iter_mut().for_each(|s| *s = s.normalize_or_zero());
-    }
-    let mut worst: f64 = 0.0;
-    for (k, t) in tris.iter().enumerate() {
-        let f = face(t);
-        if f == DVec3::ZERO {
-            continue;
-        }
+/// Mitsuba's vertex normals for a mesh that has none (`recompute_vertex_normals`): at each
+/// vertex, the face normals around it weighted by the corner's angle (Thürmer and Wüthrich
+/// 1998). A vertex of degenerate faces only gets zero (its triangles shade flat).
+pub(super) fn smooth_normals(positions: &[Vec3], tris: &[[u32; 3]]) -> Vec<Vec3> {
+    let mut smooth = vec![DVec3::ZERO; positions.len()];
+    for t in tris {
+        let p = t.map(|i| positions[i as usize].as_dvec3());
+        let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
         for c in 0..3 {
-            let n = match normals {
-                Some(n) => n[k][c].as_dvec3(),
-                None => smooth[t[c] as usize],
-            };
-            worst = worst.max(f.dot(n).clamp(-1.0, 1.0).acos());
+            let (u, v) = (p[(c + 1) % 3] - p[c], p[(c + 2) % 3] - p[c]);
+            let angle = u
+                .normalize_or_zero()
+                .dot(v.normalize_or_zero())
+                .clamp(-1.0, 1.0)
+                .acos();
+            smooth[t[c] as usize] += angle * face;
         }
     }
-    worst
+    smooth
+        .iter()
+        .map(|s| s.normalize_or_zero().as_vec3())
+        .collect()
 }
 
 /// Mitsuba's cube: `[-1, 1]^3`, four vertices per face, wound outwards.
@@ -125,15 +97,16 @@ pub(super) fn sphere() -> (Vec<DVec3>, Vec<[u32; 3]>) {
     (v.iter().map(|&x| x * s).collect(), t)
 }
 
-/// The geometry of an OBJ file (Mitsuba's `obj` shape ignores its materials): positions,
-/// fanned triangles, and each corner's normal when every corner has one.
-pub(super) fn read_obj(path: &Path) -> Result<MeshData> {
+/// The geometry of an OBJ file as Mitsuba's `obj` shape reads it (its materials ignored): one
+/// vertex per distinct `v/vt/vn` corner, fanned triangles, and the vertex normals and texture
+/// coordinates when every corner has them. `flip_tex_coords` stores `1 - v`, Mitsuba's default.
+pub(super) fn read_obj(path: &Path, flip_tex_coords: bool) -> Result<MeshData> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("{label}: cannot read"))?;
     crate::scene::loader::check_obj_lines(&text, &label)?;
     let options = tobj::LoadOptions {
         triangulate: true,
-        single_index: false,
+        single_index: true,
         ignore_points: true,
         ignore_lines: true,
     };
@@ -143,39 +116,46 @@ pub(super) fn read_obj(path: &Path) -> Result<MeshData> {
         |_| Err(tobj::LoadError::OpenFileFailed),
     )
     .map_err(|e| anyhow!("{label}: cannot parse OBJ: {e}"))?;
-    let mut positions = Vec::new();
-    let mut tris = Vec::new();
+    let mut mesh = MeshData::default();
     let mut normals = Some(Vec::new());
+    let mut uvs = Some(Vec::new());
     for model in &models {
         let m = &model.mesh;
-        let base = positions.len() as u32;
-        positions.extend(
+        let base = mesh.positions.len() as u32;
+        let count = m.positions.len() / 3;
+        mesh.positions.extend(
             m.positions
                 .chunks_exact(3)
                 .map(|p| Vec3::new(p[0], p[1], p[2])),
         );
-        let count = (m.positions.len() / 3) as u32;
-        for (k, tri) in m.indices.chunks_exact(3).enumerate() {
-            if tri.iter().any(|&i| i >= count) {
+        for tri in m.indices.chunks_exact(3) {
+            if tri.iter().any(|&i| i as usize >= count) {
                 bail!(
                     "{label}: face index out of range in object '{}'",
                     model.name
                 );
             }
-            tris.push([base + tri[0], base + tri[1], base + tri[2]]);
-            let corner = |c: usize| {
-                let j = *m.normal_indices.get(3 * k + c)? as usize;
-                let n = m.normals.get(3 * j..3 * j + 3)?;
-                Some(Vec3::new(n[0], n[1], n[2]))
-            };
-            match (&mut normals, corner(0), corner(1), corner(2)) {
-                (Some(all), Some(a), Some(b), Some(c)) => all.push([a, b, c]),
-                _ => normals = None,
-            }
+            mesh.tris
+                .push([base + tri[0], base + tri[1], base + tri[2]]);
+        }
+        match &mut normals {
+            Some(all) if m.normals.len() == 3 * count => all.extend(
+                m.normals
+                    .chunks_exact(3)
+                    .map(|n| Vec3::new(n[0], n[1], n[2])),
+            ),
+            _ => normals = None,
+        }
+        match &mut uvs {
+            Some(all) if m.texcoords.len() == 2 * count => all.extend(
+                m.texcoords
+                    .chunks_exact(2)
+                    .map(|t| Vec2::new(t[0], if flip_tex_coords { 1.0 - t[1] } else { t[1] })),
+            ),
+            _ => uvs = None,
         }
     }
-    if normals.as_ref().is_some_and(|n| n.is_empty()) {
-        normals = None;
-    }
-    Ok((positions, tris, normals))
+    mesh.normals = normals.filter(|n| !n.is_empty());
+    mesh.uvs = uvs.filter(|t| !t.is_empty());
+    Ok(mesh)
 }

@@ -17,13 +17,13 @@ mod mesh;
 mod props;
 mod sensor;
 mod shape;
+mod upgrade;
 
-use mesh::CornerNormals;
 pub use mesh::SPHERE_RINGS;
 
-use super::{Camera, PointLight, RenderDefaults, Scene, SceneMaterial};
+use super::{Camera, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial};
 use anyhow::{anyhow, bail, Context, Result};
-use glam::{DMat4, DVec3, Vec3};
+use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::{Document, Node};
 use std::collections::{HashMap, HashSet};
 use std::path::{Path, PathBuf};
@@ -60,6 +60,8 @@ pub fn parse_xml(
         ids: HashMap::new(),
         approximate,
         warnings: Vec::new(),
+        notes: Vec::new(),
+        paths: PathSettings::default(),
     };
     let root = doc.root_element();
     if root.tag_name().name() != "scene" {
@@ -68,6 +70,13 @@ pub fn parse_xml(
     let version = root
         .attribute("version")
         .ok_or_else(|| ctx.err(root, "<scene> needs a version attribute (3.0.0)"))?;
+    if version.starts_with("0.") {
+        // Mitsuba 0.5/0.6: upgraded line for line, so that messages name the user's lines.
+        let (upgraded, notes) = upgrade::upgrade(text, label)?;
+        let (mut scene, warnings) = parse_xml(&upgraded, label, base, name, approximate)?;
+        scene.notes.splice(0..0, notes);
+        return Ok((scene, warnings));
+    }
     if !(version.starts_with("2.") || version.starts_with("3.")) {
         return Err(ctx.err(
             root,
@@ -131,6 +140,8 @@ pub fn parse_xml(
     let camera = camera.ok_or_else(|| anyhow!("{label}: the scene has no <sensor>"))?;
     let mut scene = builder.finish(name, label, camera);
     scene.defaults = defaults;
+    scene.paths = ctx.paths;
+    scene.notes = std::mem::take(&mut ctx.notes);
     if scene.indices.is_empty() {
         bail!("{label}: the scene has no (non-degenerate) triangles");
     }
@@ -145,11 +156,22 @@ fn plugin_suffix(node: Node) -> String {
         .unwrap_or_default()
 }
 
-/// A shape as read: its name, material, vertices and triangles.
-type Shape = (String, u32, Vec<Vec3>, Vec<[u32; 3]>);
+/// A shape as read: its name and material, and its mesh in world space.
+struct Shape {
+    name: String,
+    material: u32,
+    mesh: MeshData,
+}
 
-/// A mesh file's vertices, triangles, and corner normals if it has them.
-type MeshData = (Vec<Vec3>, Vec<[u32; 3]>, Option<CornerNormals>);
+/// A mesh: vertices, triangles, and per-vertex normals and texture coordinates where it has
+/// them.
+#[derive(Default)]
+struct MeshData {
+    positions: Vec<Vec3>,
+    tris: Vec<[u32; 3]>,
+    normals: Option<Vec<Vec3>>,
+    uvs: Option<Vec<Vec2>>,
+}
 
 /// Triangles, materials and lights as they are read.
 #[derive(Default)]
@@ -176,8 +198,16 @@ impl Builder {
 
     fn finish(self, name: &str, label: &str, camera: Camera) -> Scene {
         let mut scene = Scene::empty(name, label, self.materials, self.point_lights, camera);
-        for (object, material, positions, tris) in &self.objects {
-            scene.append_mesh(object, *material, positions, tris);
+        for shape in &self.objects {
+            let m = &shape.mesh;
+            scene.append_mesh_with(
+                &shape.name,
+                shape.material,
+                &m.positions,
+                &m.tris,
+                m.normals.as_deref(),
+                m.uvs.as_deref(),
+            );
         }
         for light in &scene.point_lights {
             let p = Vec3::from_array(light.position);
@@ -203,6 +233,10 @@ struct Ctx<'a, 'input> {
     ids: HashMap<String, Node<'a, 'input>>,
     approximate: bool,
     warnings: Vec<String>,
+    /// What was changed or ignored without changing the image.
+    notes: Vec<String>,
+    /// The integrator's `max_depth` and `hide_emitters`.
+    paths: PathSettings,
 }
 
 /// The properties of one plugin element, and which of them were used.

@@ -1,6 +1,7 @@
 //! The sensor, its film and the integrator's settings.
 
 use super::{Ctx, Transform};
+use crate::film::{FilterKind, PixelFilter};
 use crate::scene::Camera;
 use anyhow::{anyhow, Result};
 use glam::{DVec4, Vec3};
@@ -49,8 +50,8 @@ impl<'a, 'input> Ctx<'a, 'input> {
             None => None,
         };
         let films: Vec<Node> = node.children().filter(|c| c.has_tag_name("film")).collect();
-        let (width, height) = match films.as_slice() {
-            [] => (768, 576),
+        let (width, height, filter) = match films.as_slice() {
+            [] => (768, 576, default_filter()),
             [film] => self.film(*film)?,
             [_, second, ..] => return Err(self.err(*second, "a sensor has one film")),
         };
@@ -104,10 +105,12 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 Ok(camera)
             }
         };
-        camera.map_err(|e| anyhow!("{at_fov}: {e}"))
+        camera
+            .map(|c| c.with_filter(filter))
+            .map_err(|e| anyhow!("{at_fov}: {e}"))
     }
 
-    pub(super) fn film(&mut self, node: Node<'a, 'input>) -> Result<(u32, u32)> {
+    pub(super) fn film(&mut self, node: Node<'a, 'input>) -> Result<(u32, u32, PixelFilter)> {
         let kind = self.need_attr(node, "type")?;
         if kind != "hdrfilm" {
             self.approx(node, &format!("film '{kind}'"), "an hdrfilm of its size")?;
@@ -142,18 +145,43 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 self.approx(c, "a crop window", "the whole film")?;
             }
         }
-        for f in node.children().filter(|c| c.has_tag_name("rfilter")) {
-            let t = self.need_attr(f, "type")?;
-            if t != "box" {
-                self.approx(
-                    f,
-                    &format!("reconstruction filter '{t}'"),
-                    "a box filter (wisp's film)",
-                )?;
-            }
-        }
+        let filters: Vec<Node> = node
+            .children()
+            .filter(|c| c.has_tag_name("rfilter"))
+            .collect();
+        let filter = match filters.as_slice() {
+            [] => default_filter(),
+            [f] => self.rfilter(*f)?,
+            [_, second, ..] => return Err(self.err(*second, "a film has one rfilter")),
+        };
         self.finish(p, &["rfilter"])?;
-        Ok((w as u32, h as u32))
+        Ok((w as u32, h as u32, filter))
+    }
+
+    /// A reconstruction filter: `box`, `tent` (`radius`, default 1) or `gaussian` (`stddev`,
+    /// default 0.5), as Mitsuba defines them.
+    fn rfilter(&mut self, node: Node<'a, 'input>) -> Result<PixelFilter> {
+        let kind = self.need_attr(node, "type")?;
+        let mut p = self.props(node)?;
+        let kind = match kind.as_str() {
+            "box" => FilterKind::Box,
+            "tent" => FilterKind::Tent {
+                radius: self.float(&mut p, "radius", 1.0)? as f32,
+            },
+            "gaussian" => FilterKind::Gaussian {
+                stddev: self.float(&mut p, "stddev", 0.5)? as f32,
+            },
+            other => {
+                self.approx(
+                    node,
+                    &format!("reconstruction filter '{other}' (wisp has box, tent, gaussian)"),
+                    "Mitsuba's default Gaussian",
+                )?;
+                return Ok(default_filter());
+            }
+        };
+        self.finish(p, &[])?;
+        PixelFilter::new(kind).map_err(|e| self.err(node, &e))
     }
 
     pub(super) fn integrator(&mut self, node: Node<'a, 'input>) -> Result<()> {
@@ -167,17 +195,32 @@ impl<'a, 'input> Ctx<'a, 'input> {
         }
         let mut p = self.props(node)?;
         let depth = self.int(&mut p, "max_depth", -1)?;
-        self.int(&mut p, "rr_depth", 5)?;
-        if depth != -1 {
-            self.approx(
-                node,
-                &format!("max_depth {depth}"),
-                "unbounded paths (max_depth -1)",
-            )?;
+        let rr = self.int(&mut p, "rr_depth", 5)?;
+        self.paths.max_depth = match depth {
+            -1 => None,
+            d if d >= 1 && d <= u32::MAX as i64 => Some(d as u32),
+            d => {
+                return Err(self.err(
+                    node,
+                    &format!("max_depth {d} must be -1 (unbounded) or at least 1"),
+                ))
+            }
+        };
+        if rr < 1 {
+            return Err(self.err(node, &format!("rr_depth {rr} must be at least 1")));
         }
-        if self.boolean(&mut p, "hide_emitters", false)? {
-            self.approx(node, "hide_emitters", "visible emitters")?;
+        if rr != 5 {
+            self.notes.push(format!(
+                "{}: rr_depth {rr} ignored: wisp's Russian roulette has its own start; it changes only the noise",
+                self.at(node)
+            ));
         }
+        self.paths.hide_emitters = self.boolean(&mut p, "hide_emitters", false)?;
         self.finish(p, &[])
     }
+}
+
+/// Mitsuba's filter when a film names none: a Gaussian of standard deviation 0.5 pixels.
+fn default_filter() -> PixelFilter {
+    PixelFilter::new(FilterKind::Gaussian { stddev: 0.5 }).expect("a valid radius")
 }

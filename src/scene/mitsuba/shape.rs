@@ -1,12 +1,12 @@
 //! Shapes: meshes from files and Mitsuba's analytic shapes, as triangles.
 
-use super::mesh::{cube, read_obj, shading_normal_deviation, sphere};
-use super::{Builder, Ctx};
+use super::mesh::{cube, read_obj, smooth_normals, sphere};
+use super::{Builder, Ctx, MeshData, Shape};
 use crate::material::{Lambert, Material};
 use crate::scene::ply::read_ply;
 use crate::scene::SceneMaterial;
 use anyhow::{Context, Result};
-use glam::{DVec3, Vec3};
+use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::Node;
 
 impl<'a, 'input> Ctx<'a, 'input> {
@@ -18,50 +18,59 @@ impl<'a, 'input> Ctx<'a, 'input> {
             None => None,
         };
         let flip = self.boolean(&mut p, "flip_normals", false)?;
-        // Local vertices, triangles, and whether a mirroring to_world must keep the normal
-        // Mitsuba gives analytic shapes (transformed as a normal, not by the winding).
-        let (mut positions, mut tris, normals, analytic) = match kind.as_str() {
+        // The local mesh, and whether a mirroring to_world must keep the normal Mitsuba gives
+        // analytic shapes (transformed as a normal, not by the winding).
+        let mut smooth = false;
+        let (mesh, analytic) = match kind.as_str() {
             "obj" | "ply" => {
                 let file = self
                     .string(&mut p, "filename")?
                     .ok_or_else(|| self.err(node, "needs <string name=\"filename\">"))?;
                 let face_normals = self.boolean(&mut p, "face_normals", false)?;
-                self.boolean(&mut p, "flip_tex_coords", true)?;
+                let flip_uv = self.boolean(&mut p, "flip_tex_coords", true)?;
                 let path = self.base.join(&file);
-                let (pos, tris, normals) = if kind == "ply" {
+                let mut mesh = if kind == "ply" {
                     let m = read_ply(&path).with_context(|| self.at(node))?;
-                    let corners = m.normals.map(|n| {
-                        m.triangles
-                            .iter()
-                            .map(|t| t.map(|i| n[i as usize]))
-                            .collect()
-                    });
-                    (m.positions, m.triangles, corners)
+                    MeshData {
+                        positions: m.positions,
+                        tris: m.triangles,
+                        normals: m.normals,
+                        uvs: m.uvs,
+                    }
                 } else {
-                    read_obj(&path).with_context(|| self.at(node))?
+                    read_obj(&path, flip_uv).with_context(|| self.at(node))?
                 };
-                let normals = if face_normals { None } else { Some(normals) };
-                (
-                    pos.iter().map(|v| v.as_dvec3()).collect::<Vec<_>>(),
-                    tris,
-                    normals,
-                    false,
-                )
+                if face_normals {
+                    mesh.normals = None;
+                } else if mesh.normals.is_none() {
+                    smooth = true;
+                }
+                (mesh, false)
             }
-            "rectangle" => (
-                vec![
-                    DVec3::new(-1.0, -1.0, 0.0),
-                    DVec3::new(1.0, -1.0, 0.0),
-                    DVec3::new(1.0, 1.0, 0.0),
-                    DVec3::new(-1.0, 1.0, 0.0),
-                ],
-                vec![[0, 1, 2], [0, 2, 3]],
-                None,
-                true,
-            ),
+            "rectangle" => {
+                let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)];
+                let mesh = MeshData {
+                    positions: corners.map(|(x, y)| Vec3::new(x, y, 0.0)).to_vec(),
+                    tris: vec![[0, 1, 2], [0, 2, 3]],
+                    normals: None,
+                    uvs: Some(
+                        corners
+                            .map(|(x, y)| Vec2::new(0.5 * (x + 1.0), 0.5 * (y + 1.0)))
+                            .to_vec(),
+                    ),
+                };
+                (mesh, true)
+            }
             "cube" => {
                 let (v, t) = cube();
-                (v, t, None, true)
+                let square = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)];
+                let mesh = MeshData {
+                    uvs: Some((0..v.len()).map(|i| Vec2::from(square[i % 4])).collect()),
+                    positions: v.iter().map(|x| x.as_vec3()).collect(),
+                    tris: t,
+                    normals: None,
+                };
+                (mesh, true)
             }
             "sphere" => {
                 let center = match self.take(&mut p, "center") {
@@ -73,28 +82,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     return Err(self.err(node, &format!("radius {radius} must be positive")));
                 }
                 if let Some(t) = &to_world {
-                    let l = [t.matrix.x_axis, t.matrix.y_axis, t.matrix.z_axis]
-                        .map(|a| a.truncate().length());
-                    let shear = t
-                        .matrix
-                        .x_axis
-                        .truncate()
-                        .dot(t.matrix.y_axis.truncate())
-                        .abs()
-                        + t.matrix
-                            .y_axis
-                            .truncate()
-                            .dot(t.matrix.z_axis.truncate())
-                            .abs()
-                        + t.matrix
-                            .x_axis
-                            .truncate()
-                            .dot(t.matrix.z_axis.truncate())
-                            .abs();
-                    if (l[0] - l[1]).abs() > 1e-6 * l[0]
-                        || (l[0] - l[2]).abs() > 1e-6 * l[0]
-                        || shear > 1e-6 * l[0] * l[0]
-                    {
+                    if !is_similarity(&t.matrix) {
                         let tnode = node
                             .children()
                             .find(|c| c.attribute("name") == Some("to_world"))
@@ -106,12 +94,22 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     }
                 }
                 let (v, t) = sphere();
-                (
-                    v.iter().map(|&x| center + radius * x).collect(),
-                    t,
-                    None,
-                    true,
-                )
+                // Mitsuba's sphere: the exact normal, and (phi / 2 pi, theta / pi) about +z.
+                let uv = |d: DVec3| {
+                    let phi = d.y.atan2(d.x).rem_euclid(std::f64::consts::TAU);
+                    let theta = d.z.clamp(-1.0, 1.0).acos();
+                    Vec2::new(
+                        (phi / std::f64::consts::TAU) as f32,
+                        (theta / std::f64::consts::PI) as f32,
+                    )
+                };
+                let mesh = MeshData {
+                    positions: v.iter().map(|&x| (center + radius * x).as_vec3()).collect(),
+                    normals: Some(v.iter().map(|x| x.normalize().as_vec3()).collect()),
+                    uvs: Some(v.iter().map(|&x| uv(x.normalize())).collect()),
+                    tris: t,
+                };
+                (mesh, true)
             }
             other => {
                 return Err(self.err(
@@ -122,40 +120,45 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 ))
             }
         };
+        let mut mesh = mesh;
         if let Some(t) = &to_world {
-            for v in &mut positions {
-                *v = t.matrix.transform_point3(*v);
+            for v in &mut mesh.positions {
+                *v = t.matrix.transform_point3(v.as_dvec3()).as_vec3();
+            }
+            if let Some(normals) = &mut mesh.normals {
+                let nt = glam::DMat3::from_mat4(t.matrix).inverse().transpose();
+                for n in normals.iter_mut() {
+                    *n = (nt * n.as_dvec3()).normalize_or_zero().as_vec3();
+                }
             }
             if analytic && t.matrix.determinant() < 0.0 {
-                tris.iter_mut().for_each(|t| t.swap(1, 2));
+                mesh.tris.iter_mut().for_each(|t| t.swap(1, 2));
             }
         }
         if flip {
-            tris.iter_mut().for_each(|t| t.swap(1, 2));
+            mesh.tris.iter_mut().for_each(|t| t.swap(1, 2));
+            if let Some(normals) = &mut mesh.normals {
+                normals.iter_mut().for_each(|n| *n = -*n);
+            }
         }
-        let positions: Vec<Vec3> = positions.iter().map(|v| v.as_vec3()).collect();
-        if !positions.iter().all(|v| v.is_finite()) {
+        if !mesh.positions.iter().all(|v| v.is_finite()) {
             return Err(self.err(node, "the shape's vertices overflow f32"));
         }
-        if let Some(normals) = normals {
-            let normals = normals.map(|n| {
-                let nt = to_world.as_ref().map_or(glam::DMat3::IDENTITY, |t| {
-                    glam::DMat3::from_mat4(t.matrix).inverse().transpose()
-                });
-                let sign = if flip { -1.0 } else { 1.0 };
-                n.iter()
-                    .map(|c| c.map(|v| (nt * v.as_dvec3()).normalize_or_zero().as_vec3() * sign))
-                    .collect::<Vec<_>>()
-            });
-            let worst = shading_normal_deviation(&positions, &tris, normals.as_deref());
-            if worst > 1e-3 {
-                let whose = if normals.is_some() {
-                    "the file's vertex normals"
-                } else {
-                    "Mitsuba's smooth vertex normals (face_normals is false)"
-                };
-                self.approx(node, &format!("{whose} differ from the face normals by up to {:.3} degrees; wisp shades with face normals", worst.to_degrees()), "face normals (set face_normals to true for the same in Mitsuba)")?;
-            }
+        if let Some(normals) = &mut mesh.normals {
+            // A file's zero or non-finite normal shades its triangles flat.
+            normals
+                .iter_mut()
+                .for_each(|n| *n = n.try_normalize().unwrap_or(Vec3::ZERO));
+        }
+        if smooth {
+            mesh.normals = Some(smooth_normals(&mesh.positions, &mesh.tris));
+        }
+        if mesh
+            .normals
+            .as_deref()
+            .is_some_and(|n| shades_flat(&mesh.positions, &mesh.tris, n))
+        {
+            mesh.normals = None;
         }
         let children: Vec<Node> = node
             .children()
@@ -200,7 +203,40 @@ impl<'a, 'input> Ctx<'a, 'input> {
             .attribute("id")
             .map(String::from)
             .unwrap_or_else(|| format!("{kind}-line-{}", self.line(node)));
-        out.objects.push((object, material, positions, tris));
+        out.objects.push(Shape {
+            name: object,
+            material,
+            mesh,
+        });
         Ok(())
     }
+}
+
+/// Whether `m`'s linear part is a rotation times a uniform scale (within 1e-6): what a sphere
+/// stays a sphere under.
+fn is_similarity(m: &DMat4) -> bool {
+    let axes = [m.x_axis, m.y_axis, m.z_axis].map(|a| a.truncate());
+    let l = axes.map(|a| a.length());
+    let shear =
+        axes[0].dot(axes[1]).abs() + axes[1].dot(axes[2]).abs() + axes[0].dot(axes[2]).abs();
+    (l[0] - l[1]).abs() <= 1e-6 * l[0]
+        && (l[0] - l[2]).abs() <= 1e-6 * l[0]
+        && shear <= 1e-6 * l[0] * l[0]
+}
+
+/// Largest angle (radians) between a corner's shading normal and its face normal for which a
+/// mesh is shaded with face normals (directions move by at most that), and the
+/// mesh stays within what the VPL methods carry.
+pub(super) const FLAT_ANGLE: f64 = 1e-3;
+
+/// Whether every corner normal of the mesh lies within [`FLAT_ANGLE`] of its face normal.
+fn shades_flat(positions: &[Vec3], tris: &[[u32; 3]], normals: &[Vec3]) -> bool {
+    let cos_min = FLAT_ANGLE.cos();
+    tris.iter().all(|t| {
+        let p = t.map(|i| positions[i as usize].as_dvec3());
+        let face = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+        face == DVec3::ZERO
+            || t.iter()
+                .all(|&i| face.dot(normals[i as usize].as_dvec3()) >= cos_min)
+    })
 }
