@@ -6,7 +6,7 @@
 //!
 //! | layer | modules | what it holds |
 //! | --- | --- | --- |
-//! | foundation | [`geometry`], [`sampling`], [`stats`], [`options`], [`film`] | ray offsets and frames; counter-based random streams and warps; counters; what a render is asked to do; pixel sums and images |
+//! | foundation | [`geometry`], [`sampling`], [`stats`], [`options`], [`film`], [`texture`] | ray offsets and frames; counter-based random streams and warps; counters; what a render is asked to do; pixel sums and images; bitmaps and textures |
 //! | ray tracing | [`accel`] | the `Accel` trait, Embree (the only `unsafe`) and obvhs |
 //! | scene | [`scene`], [`material`] | TOML/OBJ/MTL loading, camera, emitters; one file per material |
 //! | transport | [`transport`] | shooting, the path classes, the path tracer, one file per VPL estimator, the planner |
@@ -28,4 +28,5 @@ pub mod report;
 pub mod sampling;
 pub mod scene;
 pub mod stats;
+pub mod texture;
 pub mod transport;

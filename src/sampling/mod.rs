@@ -4,6 +4,7 @@
 //! Every stream is seeded from `(seed, pass, index, purpose)` by a hash (docs/design.md section 2), so
 //! the samples a pixel or light path sees never depend on which thread drew them.
 
+pub mod distribution2d;
 pub mod light_bounds;
 pub mod sobol;
 

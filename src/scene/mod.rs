@@ -5,6 +5,7 @@
 
 pub mod camera;
 pub mod emitter_tree;
+pub mod envmap;
 pub mod export;
 pub mod lights;
 pub mod loader;

@@ -1,0 +1,335 @@
+//! Textures as Mitsuba 3 defines them: constants, bitmaps (`src/textures/bitmap.cpp`) and the
+//! procedural checkerboard (`src/textures/checkerboard.cpp`).
+//!
+//! A texture maps surface uv to linear RGB ([`Texture::eval`]) or to one scalar
+//! ([`Texture::eval_scalar`], Mitsuba's `eval_1`, for roughness, opacity and other
+//! one-channel parameters). `to_uv` is Mitsuba's 3x3 affine uv transform applied to
+//! `(u, v, 1)`; as a `glam::Mat3` it is column-major, so a row-major matrix read from XML is
+//! transposed on the way in. The bitmap conventions (orientation, pixel centres, wrap modes,
+//! sRGB decoding) are in [`bitmap`].
+
+pub mod bitmap;
+pub mod checkerboard;
+
+pub use bitmap::{luminance, srgb_to_linear, Bitmap, BitmapSampling, FilterType, WrapMode};
+pub use checkerboard::Checkerboard;
+
+use bitmap::transform_uv;
+use checkerboard::scalar_of;
+use glam::{Vec2, Vec3};
+use std::sync::Arc;
+
+/// A spatially varying (or constant) colour.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Texture {
+    /// The same linear RGB everywhere.
+    Constant(Vec3),
+    /// A shared bitmap with its own filter, wrap mode and `to_uv`.
+    Bitmap(Arc<Bitmap>, BitmapSampling),
+    /// Mitsuba's checkerboard.
+    Checkerboard(Checkerboard),
+}
+
+impl Texture {
+    /// Linear RGB at `uv`.
+    #[inline]
+    pub fn eval(&self, uv: Vec2) -> Vec3 {
+        match self {
+            Texture::Constant(c) => *c,
+            Texture::Bitmap(b, s) => b.eval(transform_uv(&s.to_uv, uv), s.filter, s.wrap),
+            Texture::Checkerboard(c) => c.eval(uv),
+        }
+    }
+
+    /// One scalar at `uv` as Mitsuba's `eval_1`: a grey bitmap's value, an RGB bitmap's
+    /// luminance, a grey constant's value (an RGB constant's luminance).
+    #[inline]
+    pub fn eval_scalar(&self, uv: Vec2) -> f32 {
+        match self {
+            Texture::Constant(c) => scalar_of(*c),
+            Texture::Bitmap(b, s) => b.eval_scalar(transform_uv(&s.to_uv, uv), s.filter, s.wrap),
+            Texture::Checkerboard(c) => c.eval_scalar(uv),
+        }
+    }
+
+    /// The bitmap's alpha at `uv` (1 for textures without alpha).
+    #[inline]
+    pub fn eval_alpha(&self, uv: Vec2) -> f32 {
+        match self {
+            Texture::Bitmap(b, s) => b.eval_alpha(transform_uv(&s.to_uv, uv), s.filter, s.wrap),
+            _ => 1.0,
+        }
+    }
+
+    /// The mean colour over the unit uv square (for a bitmap, over its pixels).
+    pub fn mean(&self) -> Vec3 {
+        match self {
+            Texture::Constant(c) => *c,
+            Texture::Bitmap(b, _) => b.mean(),
+            Texture::Checkerboard(c) => c.mean(),
+        }
+    }
+
+    /// A per-channel upper bound of [`Texture::eval`].
+    pub fn max(&self) -> Vec3 {
+        match self {
+            Texture::Constant(c) => *c,
+            Texture::Bitmap(b, _) => b.max(),
+            Texture::Checkerboard(c) => c.max(),
+        }
+    }
+
+    /// Whether the texture varies over the surface.
+    pub fn is_constant(&self) -> bool {
+        matches!(self, Texture::Constant(_))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bitmap::round_to_f16;
+    use super::*;
+    use glam::Mat3;
+    use std::path::Path;
+
+    fn assert_close(a: Vec3, b: Vec3, tol: f32) {
+        assert!((a - b).abs().max_element() <= tol, "{a} vs {b}");
+    }
+
+    /// Writes an 8-bit RGB PNG, row-major from the top row.
+    fn write_png(path: &Path, w: u32, h: u32, rgb: &[u8]) {
+        image::RgbImage::from_raw(w, h, rgb.to_vec())
+            .unwrap()
+            .save_with_format(path, image::ImageFormat::Png)
+            .unwrap();
+    }
+
+    /// A 2x2 bitmap whose pixels are told apart by their red channel: top-left 1, top-right
+    /// 2, bottom-left 3, bottom-right 4 (as the file stores them: top row first).
+    fn quad() -> Bitmap {
+        let px = [1.0, 2.0, 3.0, 4.0].map(|r| Vec3::new(r, 0.0, 0.0));
+        Bitmap::from_rgb(2, 2, &px).unwrap()
+    }
+
+    fn tex(b: Bitmap, filter: FilterType, wrap: WrapMode) -> Texture {
+        Texture::Bitmap(
+            Arc::new(b),
+            BitmapSampling {
+                filter,
+                wrap,
+                to_uv: Mat3::IDENTITY,
+            },
+        )
+    }
+
+    #[test]
+    fn texture_uv_origin_is_the_top_left_of_the_file() {
+        // Mitsuba 3: uv (0, 0) is the first pixel of the file (top-left), v grows downwards.
+        // The OBJ loader's flip_tex_coords (v -> 1 - v) is what makes OBJ's v = 0 the bottom.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("quad.png");
+        // Top row: red, green; bottom row: blue, white.
+        write_png(&path, 2, 2, &[255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]);
+        let b = Bitmap::load(&path, false).unwrap();
+        let t = tex(b, FilterType::Nearest, WrapMode::Repeat);
+        assert_eq!(t.eval(Vec2::new(0.25, 0.25)), Vec3::new(1.0, 0.0, 0.0));
+        assert_eq!(t.eval(Vec2::new(0.75, 0.25)), Vec3::new(0.0, 1.0, 0.0));
+        assert_eq!(t.eval(Vec2::new(0.25, 0.75)), Vec3::new(0.0, 0.0, 1.0));
+        assert_eq!(t.eval(Vec2::new(0.75, 0.75)), Vec3::ONE);
+        // An OBJ coordinate (0.25, 0.25), near the picture's bottom-left, flipped by the loader.
+        let obj_uv = Vec2::new(0.25, 0.25);
+        assert_eq!(t.eval(Vec2::new(obj_uv.x, 1.0 - obj_uv.y)), Vec3::new(0.0, 0.0, 1.0));
+    }
+
+    #[test]
+    fn texture_nearest_lookup_takes_the_containing_pixel() {
+        let t = tex(quad(), FilterType::Nearest, WrapMode::Repeat);
+        let r = |u: f32, v: f32| t.eval(Vec2::new(u, v)).x;
+        assert_eq!(r(0.0, 0.0), 1.0);
+        assert_eq!(r(0.49, 0.49), 1.0);
+        assert_eq!(r(0.5, 0.0), 2.0);
+        assert_eq!(r(0.0, 0.5), 3.0);
+        assert_eq!(r(0.99, 0.99), 4.0);
+        // Repeat: u = 1.25 is u = 0.25; u = -0.25 is u = 0.75.
+        assert_eq!(r(1.25, 0.25), 1.0);
+        assert_eq!(r(-0.25, 0.25), 2.0);
+    }
+
+    #[test]
+    fn texture_bilinear_lookup_interpolates_pixel_centres() {
+        let t = tex(quad(), FilterType::Bilinear, WrapMode::Clamp);
+        let r = |u: f32, v: f32| t.eval(Vec2::new(u, v)).x;
+        // Pixel centres return the pixel.
+        assert!((r(0.25, 0.25) - 1.0).abs() < 1e-6);
+        assert!((r(0.75, 0.75) - 4.0).abs() < 1e-6);
+        // Half way between centres: the mean of the four.
+        assert!((r(0.5, 0.5) - 2.5).abs() < 1e-6);
+        // A quarter of the way from the top-left centre to the right: 1 + 0.25 * (2 - 1)... at
+        // u = 0.375 the weight of the right column is (0.375 * 2 - 0.5) = 0.25.
+        assert!((r(0.375, 0.25) - 1.25).abs() < 1e-6);
+        // Clamp: beyond the centres the edge pixels hold.
+        assert!((r(0.0, 0.25) - 1.0).abs() < 1e-6);
+        assert!((r(1.0, 0.75) - 4.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn texture_wrap_modes_at_the_edges() {
+        // u = 0 lies half way between pixel 0's centre and its left neighbour (index -1).
+        let at = |wrap: WrapMode, u: f32| {
+            tex(quad(), FilterType::Bilinear, wrap)
+                .eval(Vec2::new(u, 0.25))
+                .x
+        };
+        // Repeat: index -1 is pixel 1 (value 2): (1 + 2) / 2.
+        assert!((at(WrapMode::Repeat, 0.0) - 1.5).abs() < 1e-6);
+        // Mirror: index -1 is pixel 0 again.
+        assert!((at(WrapMode::Mirror, 0.0) - 1.0).abs() < 1e-6);
+        // Clamp: pixel 0.
+        assert!((at(WrapMode::Clamp, 0.0) - 1.0).abs() < 1e-6);
+        // Nearest beyond the square: repeat tiles, mirror reflects, clamp holds.
+        let near = |wrap: WrapMode, u: f32| {
+            tex(quad(), FilterType::Nearest, wrap)
+                .eval(Vec2::new(u, 0.25))
+                .x
+        };
+        assert_eq!(near(WrapMode::Repeat, 1.25), 1.0);
+        assert_eq!(near(WrapMode::Mirror, 1.25), 2.0);
+        assert_eq!(near(WrapMode::Mirror, 1.75), 1.0);
+        assert_eq!(near(WrapMode::Mirror, -0.25), 1.0);
+        assert_eq!(near(WrapMode::Mirror, -0.75), 2.0);
+        assert_eq!(near(WrapMode::Clamp, 7.0), 2.0);
+        assert_eq!(near(WrapMode::Clamp, -7.0), 1.0);
+    }
+
+    #[test]
+    fn texture_4x4_bilinear_and_to_uv() {
+        // Pixel (x, y) holds 10 y + x in all channels.
+        let data: Vec<f32> = (0..16).map(|i| (10 * (i / 4) + i % 4) as f32).collect();
+        let b = Bitmap::new(4, 4, 1, data).unwrap();
+        let t = tex(b.clone(), FilterType::Bilinear, WrapMode::Repeat);
+        // Centre of pixel (1, 2): (1.5 / 4, 2.5 / 4).
+        assert!((t.eval_scalar(Vec2::new(0.375, 0.625)) - 21.0).abs() < 1e-5);
+        // Between (1, 2) and (2, 3): 0.5 * (21 + 32) ... bilinear of 21, 22, 31, 32.
+        assert!((t.eval_scalar(Vec2::new(0.5, 0.75)) - 26.5).abs() < 1e-5);
+        // Grey bitmaps broadcast to RGB.
+        assert_close(t.eval(Vec2::new(0.375, 0.625)), Vec3::splat(21.0), 1e-5);
+        // to_uv = translate by one pixel to the right: reads pixel (2, 2).
+        let shifted = Texture::Bitmap(
+            Arc::new(b),
+            BitmapSampling {
+                to_uv: Mat3::from_translation(Vec2::new(0.25, 0.0)),
+                ..Default::default()
+            },
+        );
+        assert!((shifted.eval_scalar(Vec2::new(0.375, 0.625)) - 22.0).abs() < 1e-5);
+        assert_eq!(shifted.max(), Vec3::splat(33.0));
+    }
+
+    #[test]
+    fn texture_srgb_decoding_and_raw() {
+        assert!((srgb_to_linear(0.5) - 0.214_041).abs() < 1e-5);
+        assert_eq!(srgb_to_linear(1.0), 1.0);
+        assert_eq!(srgb_to_linear(0.0), 0.0);
+        // The linear segment: 0.04 / 12.92.
+        assert!((srgb_to_linear(0.04) - 0.04 / 12.92).abs() < 1e-8);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("grey.png");
+        write_png(&path, 2, 1, &[128, 128, 128, 255, 255, 255]);
+        let dec = Bitmap::load(&path, false).unwrap();
+        let raw = Bitmap::load(&path, true).unwrap();
+        let v = 128.0 / 255.0;
+        assert!((dec.texel(0, 0).x - srgb_to_linear(v)).abs() < 1e-6);
+        assert!((dec.texel(0, 0).x - 0.215_861).abs() < 1e-5);
+        assert_eq!(dec.texel(1, 0), Vec3::ONE);
+        assert!((raw.texel(0, 0).x - 0.501_96).abs() < 1e-5);
+        // Mitsuba's texture path keeps 8-bit files at half precision.
+        let t = Bitmap::load_texture(&path, true).unwrap();
+        assert_eq!(t.texel(0, 0).x, round_to_f16(v));
+        assert!((t.texel(0, 0).x - v).abs() < 2.5e-4);
+    }
+
+    #[test]
+    fn texture_grey_and_alpha_files_keep_their_channels() {
+        let dir = tempfile::tempdir().unwrap();
+        let grey = dir.path().join("grey.png");
+        image::GrayImage::from_raw(2, 1, vec![0, 255])
+            .unwrap()
+            .save(&grey)
+            .unwrap();
+        let g = Bitmap::load(&grey, false).unwrap();
+        assert_eq!((g.channels(), g.has_alpha()), (1, false));
+        let rgba = dir.path().join("rgba.png");
+        image::RgbaImage::from_raw(1, 2, vec![255, 0, 0, 128, 0, 0, 255, 255])
+            .unwrap()
+            .save(&rgba)
+            .unwrap();
+        let b = Bitmap::load(&rgba, false).unwrap();
+        assert_eq!((b.channels(), b.has_alpha()), (3, true));
+        // Alpha is linear: 128 / 255, not sRGB-decoded.
+        assert!((b.texel_alpha(0, 0) - 128.0 / 255.0).abs() < 1e-6);
+        // The scalar of an RGB pixel is its luminance.
+        assert!((b.texel_scalar(0, 1) - 0.072_169).abs() < 1e-6);
+        let t = tex(b, FilterType::Nearest, WrapMode::Repeat);
+        assert!((t.eval_alpha(Vec2::new(0.5, 0.25)) - 128.0 / 255.0).abs() < 1e-6);
+        assert_eq!(t.eval_alpha(Vec2::new(0.5, 0.75)), 1.0);
+    }
+
+    #[test]
+    fn texture_exr_hdr_and_jpeg_load() {
+        let dir = tempfile::tempdir().unwrap();
+        // EXR through the film's writer: linear floats kept exactly.
+        let exr = dir.path().join("a.exr");
+        let img = crate::film::Image {
+            width: 2,
+            height: 1,
+            pixels: vec![Vec3::new(0.5, 2.0, 100.0), Vec3::new(0.0, 1e-3, 7.0)],
+        };
+        img.write_exr(&exr).unwrap();
+        let b = Bitmap::load(&exr, false).unwrap();
+        assert_eq!((b.width(), b.height(), b.channels()), (2, 1, 3));
+        assert_eq!(b.texel(0, 0), Vec3::new(0.5, 2.0, 100.0));
+        assert_eq!(b.texel(1, 0), Vec3::new(0.0, 1e-3, 7.0));
+        // Radiance HDR: linear, RGBE precision (8-bit mantissas).
+        let hdr = dir.path().join("a.hdr");
+        let px = vec![image::Rgb([0.5f32, 2.0, 8.0]), image::Rgb([1.0, 1.0, 1.0])];
+        let f = std::fs::File::create(&hdr).unwrap();
+        image::codecs::hdr::HdrEncoder::new(f).encode(&px, 2, 1).unwrap();
+        let h = Bitmap::load(&hdr, false).unwrap();
+        assert_close(h.texel(0, 0), Vec3::new(0.5, 2.0, 8.0), 0.05);
+        assert_close(h.texel(1, 0), Vec3::ONE, 0.01);
+        // JPEG of a flat mid grey decodes close to sRGB 0.5.
+        let jpg = dir.path().join("a.jpg");
+        image::RgbImage::from_pixel(8, 8, image::Rgb([128, 128, 128]))
+            .save(&jpg)
+            .unwrap();
+        let j = Bitmap::load(&jpg, false).unwrap();
+        assert!((j.texel(3, 3).x - 0.2159).abs() < 0.01);
+        // A broken file names itself.
+        let bad = dir.path().join("bad.png");
+        std::fs::write(&bad, b"not a png").unwrap();
+        let err = format!("{:#}", Bitmap::load(&bad, false).unwrap_err());
+        assert!(err.contains("bad.png"), "{err}");
+    }
+
+    #[test]
+    fn texture_constant_and_means() {
+        let c = Texture::Constant(Vec3::new(0.1, 0.2, 0.3));
+        assert_eq!(c.eval(Vec2::new(5.0, -3.0)), Vec3::new(0.1, 0.2, 0.3));
+        assert!((c.eval_scalar(Vec2::ZERO) - luminance(Vec3::new(0.1, 0.2, 0.3))).abs() < 1e-7);
+        assert_eq!(Texture::Constant(Vec3::splat(0.7)).eval_scalar(Vec2::ZERO), 0.7);
+        let t = tex(quad(), FilterType::Bilinear, WrapMode::Repeat);
+        assert_close(t.mean(), Vec3::new(2.5, 0.0, 0.0), 1e-6);
+        assert_eq!(t.max(), Vec3::new(4.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn texture_f16_rounding() {
+        assert_eq!(round_to_f16(1.0), 1.0);
+        assert_eq!(round_to_f16(0.1), 0.099_975_586);
+        assert_eq!(round_to_f16(65_504.0), 65_504.0);
+        // A half ulp at 1 is 2^-11: ties go to the even mantissa.
+        assert_eq!(round_to_f16(1.0 + 1.0 / 2048.0), 1.0);
+        assert_eq!(round_to_f16(1.0 + 3.0 / 2048.0), 1.0 + 2.0 / 1024.0);
+        assert_eq!(round_to_f16(1.0 + 3.0 / 4096.0), 1.0 + 1.0 / 1024.0);
+    }
+}
