@@ -88,6 +88,27 @@ impl Distribution2D {
         (self.values[j * self.width + i] * area / self.marginal.total()) as f32
     }
 
+    /// The inverse of [`Distribution2D::sample`]: the `u` that `sample` maps to `p`, or `None`
+    /// where the density is zero (or `p` lies outside the unit square). Within a cell the map
+    /// is affine, so `sample(invert(p)) == p` up to rounding.
+    pub fn invert(&self, p: Vec2) -> Option<Vec2> {
+        if !(p.x >= 0.0 && p.x <= 1.0 && p.y >= 0.0 && p.y <= 1.0) {
+            return None;
+        }
+        let x = p.x as f64 * self.width as f64;
+        let y = p.y as f64 * self.height as f64;
+        let i = (x as usize).min(self.width - 1);
+        let j = (y as usize).min(self.height - 1);
+        let row = self.conditional[j].as_ref()?;
+        let (pi, pj) = (row.pmf(i), self.marginal.pmf(j));
+        if !(pi > 0.0 && pj > 0.0) {
+            return None;
+        }
+        let ux = row.cdf_before(i) + (x - i as f64) * pi;
+        let uy = self.marginal.cdf_before(j) + (y - j as f64) * pj;
+        Some(Vec2::new(ux as f32, uy as f32))
+    }
+
     /// The density at `p` (zero outside the unit square).
     pub fn pdf(&self, p: Vec2) -> f32 {
         if !(p.x >= 0.0 && p.x <= 1.0 && p.y >= 0.0 && p.y <= 1.0) {
@@ -327,6 +348,39 @@ mod tests {
             .collect();
         let (stat, dof) = chi_square(&observed, &expected);
         assert!(stat < chi_square_bound(dof), "chi2 {stat} dof {dof}");
+    }
+
+    #[test]
+    fn distribution2d_constant_sample_and_invert_are_inverse() {
+        let (nx, ny) = (7, 5);
+        let d = Distribution2D::new(&weights(nx, ny), nx, ny).unwrap();
+        let mut rng = Rng::new(13, 0, 0, Purpose::Test);
+        for _ in 0..20_000 {
+            let u = rng.uniform2();
+            let (p, pdf) = d.sample(u);
+            assert!(pdf > 0.0);
+            let back = d.invert(p).expect("a sampled point has positive density");
+            assert!((back - u).abs().max_element() < 1e-5, "{u} -> {p} -> {back}");
+            // And the other way: a point of positive density survives invert then sample.
+            let q = Vec2::new(rng.uniform(), rng.uniform());
+            match d.invert(q) {
+                Some(v) => {
+                    let (again, pq) = d.sample(v);
+                    assert!((again - q).abs().max_element() < 1e-5, "{q} -> {v} -> {again}");
+                    assert!((pq - d.pdf(q)).abs() <= 1e-5 * pq.max(1.0));
+                }
+                None => assert_eq!(d.pdf(q), 0.0, "invert refused {q} of positive density"),
+            }
+        }
+        // The Jacobian of sample is 1 / pdf: a small square of u maps to an area pdf times
+        // smaller.
+        let u0 = Vec2::new(0.3, 0.6);
+        let h = 1e-4;
+        let (p0, pdf0) = d.sample(u0);
+        let (px, _) = d.sample(u0 + Vec2::new(h, 0.0));
+        let (py, _) = d.sample(u0 + Vec2::new(0.0, h));
+        let jac = ((px - p0).x * (py - p0).y - (px - p0).y * (py - p0).x) as f64 / (h * h) as f64;
+        assert!((jac * pdf0 as f64 - 1.0).abs() < 1e-2, "|J| {jac} pdf {pdf0}");
     }
 
     #[test]

@@ -206,6 +206,17 @@ impl Distribution1D {
         (self.cdf[i] - lo) / self.total
     }
 
+    /// The probability of picking an index below `i` (`i` in `0..=len`): the normalised CDF
+    /// at the start of entry `i`.
+    #[inline]
+    pub fn cdf_before(&self, i: usize) -> f64 {
+        if i == 0 {
+            0.0
+        } else {
+            self.cdf[i - 1] / self.total
+        }
+    }
+
     /// Picks an index with probability proportional to its weight; returns it with its pmf.
     #[inline]
     pub fn sample(&self, u: f32) -> (usize, f64) {

@@ -99,6 +99,15 @@ impl Envmap {
         })
     }
 
+    /// Reads a latitude-longitude image (OpenEXR or Radiance HDR; 8-bit files are
+    /// sRGB-decoded as Mitsuba does, alpha is dropped) and builds the emitter. Kept at full
+    /// `f32` precision, as Mitsuba's envmap keeps it.
+    pub fn load(path: &std::path::Path, scale: f32, to_world: Mat3) -> Result<Envmap> {
+        let bitmap = Bitmap::load(path, false)?;
+        Envmap::new(&bitmap, scale, to_world)
+            .map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    }
+
     /// Image width in pixels.
     pub fn width(&self) -> usize {
         self.width
@@ -425,6 +434,70 @@ mod tests {
         assert!((b.eval(Vec3::Z) - a.eval(Vec3::Y)).abs().max_element() < 1e-5);
         let total = sphere_quadrature(300, |d| b.pdf(d) as f64);
         assert!((total - 1.0).abs() < 3e-3, "{total}");
+    }
+
+    #[test]
+    fn envmap_constant_map_pdf_is_uniform() {
+        // A constant map: the density is 1 / 4 pi everywhere, up to the bilinear
+        // interpolation of sin(theta) between rows (relative error ~ (pi / rows)^2 / 8).
+        let (w, h) = (32, 64);
+        let b = Bitmap::from_rgb(w, h, &vec![Vec3::new(0.5, 0.7, 0.9); w * h]).unwrap();
+        let e = Envmap::new(&b, 2.0, Mat3::IDENTITY).unwrap();
+        let want = 1.0 / (4.0 * std::f32::consts::PI);
+        let mut rng = Rng::new(25, 0, 0, Purpose::Test);
+        for _ in 0..5_000 {
+            let d = uniform_sphere(rng.uniform2());
+            // Away from the poles' last rows, where sin(theta) is tiny and f32 rounding rules.
+            if d.y.abs() > 0.999 {
+                continue;
+            }
+            let p = e.pdf(d);
+            assert!((p / want - 1.0).abs() < 2e-3, "pdf {p} vs {want} at {d}");
+            assert!((e.eval(d) - Vec3::new(1.0, 1.4, 1.8)).abs().max_element() < 1e-5);
+            let (ds, l, ps) = e.sample(rng.uniform2()).unwrap();
+            assert!((ds.length() - 1.0).abs() < 1e-5);
+            assert!((ps / want - 1.0).abs() < 5e-3 || ds.y.abs() > 0.999, "{ps} at {ds}");
+            assert!((l - Vec3::new(1.0, 1.4, 1.8)).abs().max_element() < 1e-5);
+        }
+        assert!((e.mean_radiance() - Vec3::new(1.0, 1.4, 1.8)).abs().max_element() < 2e-3);
+    }
+
+    #[test]
+    fn envmap_loads_exr_and_hdr_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let (w, h) = (4u32, 3u32);
+        let px: Vec<Vec3> = (0..w * h).map(|k| Vec3::splat(1.0 + k as f32)).collect();
+        let exr = dir.path().join("sky.exr");
+        crate::film::Image {
+            width: w,
+            height: h,
+            pixels: px.clone(),
+        }
+        .write_exr(&exr)
+        .unwrap();
+        let e = Envmap::load(&exr, 1.0, Mat3::IDENTITY).unwrap();
+        assert_eq!((e.width(), e.height()), (4, 3));
+        // The zenith is the top row's mean along u at v = 0: its bilinear lookup at any u
+        // lies between that row's values.
+        assert!((e.eval(Vec3::Y).x - 2.5).abs() < 1.5 + 1e-5);
+        let hdr = dir.path().join("sky.hdr");
+        let rgb: Vec<image::Rgb<f32>> = px.iter().map(|p| image::Rgb(p.to_array())).collect();
+        image::codecs::hdr::HdrEncoder::new(std::fs::File::create(&hdr).unwrap())
+            .encode(&rgb, w as usize, h as usize)
+            .unwrap();
+        let e2 = Envmap::load(&hdr, 1.0, Mat3::IDENTITY).unwrap();
+        let (d, _) = uv_to_direction(Vec2::new(1.5 / 4.0, 0.5));
+        assert!((e2.eval(d).x - 6.0).abs() < 0.05, "{}", e2.eval(d));
+        let bad = dir.path().join("tiny.exr");
+        crate::film::Image {
+            width: 2,
+            height: 2,
+            pixels: vec![Vec3::ONE; 4],
+        }
+        .write_exr(&bad)
+        .unwrap();
+        let err = format!("{:#}", Envmap::load(&bad, 1.0, Mat3::IDENTITY).unwrap_err());
+        assert!(err.contains("tiny.exr"), "{err}");
     }
 
     #[test]

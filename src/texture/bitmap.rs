@@ -43,7 +43,30 @@ pub enum WrapMode {
     Clamp,
 }
 
+impl FilterType {
+    /// Mitsuba's `filter_type` string: `nearest` or `bilinear`; `trilinear` (a Mitsuba 0.6 /
+    /// 2 name, whose MIP-mapping needs ray differentials we do not have) is read as
+    /// `bilinear`.
+    pub fn parse(s: &str) -> Result<FilterType> {
+        match s {
+            "nearest" => Ok(FilterType::Nearest),
+            "bilinear" | "trilinear" => Ok(FilterType::Bilinear),
+            _ => bail!("filter_type \"{s}\": expected nearest, bilinear or trilinear"),
+        }
+    }
+}
+
 impl WrapMode {
+    /// Mitsuba's `wrap_mode` string: `repeat`, `mirror` or `clamp`.
+    pub fn parse(s: &str) -> Result<WrapMode> {
+        match s {
+            "repeat" => Ok(WrapMode::Repeat),
+            "mirror" => Ok(WrapMode::Mirror),
+            "clamp" => Ok(WrapMode::Clamp),
+            _ => bail!("wrap_mode \"{s}\": expected repeat, mirror or clamp"),
+        }
+    }
+
     /// The pixel index that `i` stands for in a row or column of `n` pixels.
     #[inline]
     pub fn wrap(self, i: i64, n: usize) -> usize {
@@ -84,6 +107,27 @@ impl Default for BitmapSampling {
 #[inline]
 pub fn transform_uv(to_uv: &Mat3, uv: Vec2) -> Vec2 {
     to_uv.transform_point2(uv)
+}
+
+/// Mitsuba's reading of a 4x4 `to_uv` (a `<transform>` built from 3D `translate`, `scale`,
+/// `rotate`...): the third row and column (z) are dropped, so x and y and the translation
+/// column remain: `[[m00 m01 m03] [m10 m11 m13] [m30 m31 m33]]`.
+pub fn uv_transform_from_mat4(m: glam::Mat4) -> Mat3 {
+    // glam is column-major: `col(c)[r]` is row r of column c.
+    let (c0, c1, c3) = (m.col(0), m.col(1), m.col(3));
+    Mat3::from_cols(
+        Vec3::new(c0.x, c0.y, c0.w),
+        Vec3::new(c1.x, c1.y, c1.w),
+        Vec3::new(c3.x, c3.y, c3.w),
+    )
+}
+
+/// The uv a mesh loader must store for an OBJ `vt u v` line, as Mitsuba's OBJ loader does
+/// with its default `flip_tex_coords = true`: `(u, 1 - v)`. OBJ puts `v = 0` at the bottom of
+/// the picture; Mitsuba's textures put `v = 0` at the file's first (top) row.
+#[inline]
+pub fn obj_vt_to_uv(vt: Vec2) -> Vec2 {
+    Vec2::new(vt.x, 1.0 - vt.y)
 }
 
 /// Luminance of linear sRGB / Rec. 709 RGB, with Mitsuba's coefficients (`luminance()` in
@@ -400,7 +444,7 @@ impl Bitmap {
 
     /// The scalar (grey value or luminance) at `uv`.
     #[inline]
-    pub fn eval_scalar(&self, uv: Vec2, filter: FilterType, wrap: WrapMode) -> f32 {
+    pub fn eval_1(&self, uv: Vec2, filter: FilterType, wrap: WrapMode) -> f32 {
         self.lookup(uv, filter, wrap, |x, y| self.texel_scalar(x, y))
     }
 

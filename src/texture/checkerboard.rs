@@ -63,7 +63,7 @@ impl Checkerboard {
 
     /// The scalar at `uv`, with Mitsuba's swapped rule (module docs).
     #[inline]
-    pub fn eval_scalar(&self, uv: Vec2) -> f32 {
+    pub fn eval_1(&self, uv: Vec2) -> f32 {
         scalar_of(if self.even(uv) { self.color1 } else { self.color0 })
     }
 
@@ -96,8 +96,8 @@ mod tests {
         // Exactly one half is not "above one half".
         assert_eq!(c.eval(Vec2::new(0.5, 0.25)), c0);
         // The scalar lookup is swapped, as in Mitsuba's eval_1.
-        assert_eq!(c.eval_scalar(Vec2::new(0.25, 0.25)), 0.2);
-        assert_eq!(c.eval_scalar(Vec2::new(0.75, 0.25)), 0.4);
+        assert_eq!(c.eval_1(Vec2::new(0.25, 0.25)), 0.2);
+        assert_eq!(c.eval_1(Vec2::new(0.75, 0.25)), 0.4);
         assert!((c.mean() - Vec3::splat(0.3)).abs().max_element() < 1e-7);
     }
 

@@ -2,7 +2,7 @@
 //! procedural checkerboard (`src/textures/checkerboard.cpp`).
 //!
 //! A texture maps surface uv to linear RGB ([`Texture::eval`]) or to one scalar
-//! ([`Texture::eval_scalar`], Mitsuba's `eval_1`, for roughness, opacity and other
+//! ([`Texture::eval_1`], Mitsuba's `eval_1`, for roughness, opacity and other
 //! one-channel parameters). `to_uv` is Mitsuba's 3x3 affine uv transform applied to
 //! `(u, v, 1)`; as a `glam::Mat3` it is column-major, so a row-major matrix read from XML is
 //! transposed on the way in. The bitmap conventions (orientation, pixel centres, wrap modes,
@@ -11,13 +11,53 @@
 pub mod bitmap;
 pub mod checkerboard;
 
-pub use bitmap::{luminance, srgb_to_linear, Bitmap, BitmapSampling, FilterType, WrapMode};
+pub use bitmap::{
+    luminance, obj_vt_to_uv, srgb_to_linear, transform_uv, uv_transform_from_mat4, Bitmap,
+    BitmapSampling, FilterType, WrapMode,
+};
 pub use checkerboard::Checkerboard;
 
-use bitmap::transform_uv;
+use anyhow::Result;
 use checkerboard::scalar_of;
-use glam::{Vec2, Vec3};
-use std::sync::Arc;
+use glam::{Mat3, Vec2, Vec3};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
+
+/// Decodes each `(file, raw)` once and hands out shared bitmaps: a scene whose materials use
+/// one picture several times (or as colour and as roughness) holds it in memory once.
+#[derive(Default, Debug)]
+pub struct BitmapCache {
+    loaded: Mutex<HashMap<(PathBuf, bool), Arc<Bitmap>>>,
+}
+
+impl BitmapCache {
+    /// An empty cache.
+    pub fn new() -> BitmapCache {
+        BitmapCache::default()
+    }
+
+    /// The bitmap of `path` as Mitsuba's bitmap texture stores it ([`Bitmap::load_texture`]),
+    /// decoded on the first request only.
+    pub fn load(&self, path: &Path, raw: bool) -> Result<Arc<Bitmap>> {
+        let key = (path.to_path_buf(), raw);
+        if let Some(b) = self.loaded.lock().unwrap().get(&key) {
+            return Ok(b.clone());
+        }
+        let b = Arc::new(Bitmap::load_texture(path, raw)?);
+        Ok(self.loaded.lock().unwrap().entry(key).or_insert(b).clone())
+    }
+
+    /// How many distinct bitmaps are held.
+    pub fn len(&self) -> usize {
+        self.loaded.lock().unwrap().len()
+    }
+
+    /// Whether none is.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
 
 /// A spatially varying (or constant) colour.
 #[derive(Clone, Debug, PartialEq)]
@@ -31,6 +71,41 @@ pub enum Texture {
 }
 
 impl Texture {
+    /// A constant colour (a grey constant for scalar parameters).
+    pub fn constant(c: Vec3) -> Texture {
+        Texture::Constant(c)
+    }
+
+    /// Mitsuba's `bitmap` texture read from `path` (PNG, JPEG, TGA, OpenEXR, Radiance HDR):
+    /// `raw` turns off the sRGB decoding of 8- and 16-bit files; `filter`, `wrap` and
+    /// `to_uv` as in [`BitmapSampling`].
+    pub fn bitmap(
+        path: &Path,
+        raw: bool,
+        filter: FilterType,
+        wrap: WrapMode,
+        to_uv: Mat3,
+    ) -> Result<Texture> {
+        let b = Bitmap::load_texture(path, raw)?;
+        Ok(Texture::Bitmap(
+            Arc::new(b),
+            BitmapSampling {
+                filter,
+                wrap,
+                to_uv,
+            },
+        ))
+    }
+
+    /// Mitsuba's `checkerboard` texture.
+    pub fn checkerboard(color0: Vec3, color1: Vec3, to_uv: Mat3) -> Texture {
+        Texture::Checkerboard(Checkerboard {
+            color0,
+            color1,
+            to_uv,
+        })
+    }
+
     /// Linear RGB at `uv`.
     #[inline]
     pub fn eval(&self, uv: Vec2) -> Vec3 {
@@ -44,16 +119,18 @@ impl Texture {
     /// One scalar at `uv` as Mitsuba's `eval_1`: a grey bitmap's value, an RGB bitmap's
     /// luminance, a grey constant's value (an RGB constant's luminance).
     #[inline]
-    pub fn eval_scalar(&self, uv: Vec2) -> f32 {
+    pub fn eval_1(&self, uv: Vec2) -> f32 {
         match self {
             Texture::Constant(c) => scalar_of(*c),
-            Texture::Bitmap(b, s) => b.eval_scalar(transform_uv(&s.to_uv, uv), s.filter, s.wrap),
-            Texture::Checkerboard(c) => c.eval_scalar(uv),
+            Texture::Bitmap(b, s) => b.eval_1(transform_uv(&s.to_uv, uv), s.filter, s.wrap),
+            Texture::Checkerboard(c) => c.eval_1(uv),
         }
     }
 
-    /// The bitmap's alpha at `uv` (1 for textures without alpha).
-    #[inline]
+    /// The bitmap's alpha at `uv` (1 for textures without alpha). Mitsuba's bitmap texture
+    /// has no such lookup: it drops alpha on loading (RGBA becomes RGB, YA becomes Y), so a
+    /// Mitsuba `mask` BSDF whose `opacity` is an RGBA picture reads the RGB luminance
+    /// ([`Texture::eval_1`]), not alpha. This is an extension for callers that want alpha.
     pub fn eval_alpha(&self, uv: Vec2) -> f32 {
         match self {
             Texture::Bitmap(b, s) => b.eval_alpha(transform_uv(&s.to_uv, uv), s.filter, s.wrap),
@@ -67,6 +144,16 @@ impl Texture {
             Texture::Constant(c) => *c,
             Texture::Bitmap(b, _) => b.mean(),
             Texture::Checkerboard(c) => c.mean(),
+        }
+    }
+
+    /// Mitsuba's `mean()`: the mean of [`Texture::eval_1`] over the unit square (the
+    /// luminance of [`Texture::mean`], or its value when grey).
+    pub fn mean_1(&self) -> f32 {
+        match self {
+            Texture::Checkerboard(c) => 0.5 * (scalar_of(c.color0) + scalar_of(c.color1)),
+            Texture::Bitmap(b, _) if b.channels() == 1 => b.mean().x,
+            _ => luminance(self.mean()),
         }
     }
 
@@ -137,8 +224,19 @@ mod tests {
         assert_eq!(t.eval(Vec2::new(0.25, 0.75)), Vec3::new(0.0, 0.0, 1.0));
         assert_eq!(t.eval(Vec2::new(0.75, 0.75)), Vec3::ONE);
         // An OBJ coordinate (0.25, 0.25), near the picture's bottom-left, flipped by the loader.
-        let obj_uv = Vec2::new(0.25, 0.25);
-        assert_eq!(t.eval(Vec2::new(obj_uv.x, 1.0 - obj_uv.y)), Vec3::new(0.0, 0.0, 1.0));
+        assert_eq!(t.eval(obj_vt_to_uv(Vec2::new(0.25, 0.25))), Vec3::new(0.0, 0.0, 1.0));
+        assert_eq!(t.eval(obj_vt_to_uv(Vec2::new(0.75, 0.75))), Vec3::new(0.0, 1.0, 0.0));
+        // The same through a texture built by the public constructor (fp16 storage of 8-bit
+        // files keeps 0 and 1 exact).
+        let t2 = Texture::bitmap(
+            &path,
+            false,
+            FilterType::Nearest,
+            WrapMode::Repeat,
+            Mat3::IDENTITY,
+        )
+        .unwrap();
+        assert_eq!(t2.eval(obj_vt_to_uv(Vec2::new(0.25, 0.25))), Vec3::new(0.0, 0.0, 1.0));
     }
 
     #[test]
@@ -208,9 +306,9 @@ mod tests {
         let b = Bitmap::new(4, 4, 1, data).unwrap();
         let t = tex(b.clone(), FilterType::Bilinear, WrapMode::Repeat);
         // Centre of pixel (1, 2): (1.5 / 4, 2.5 / 4).
-        assert!((t.eval_scalar(Vec2::new(0.375, 0.625)) - 21.0).abs() < 1e-5);
+        assert!((t.eval_1(Vec2::new(0.375, 0.625)) - 21.0).abs() < 1e-5);
         // Between (1, 2) and (2, 3): 0.5 * (21 + 32) ... bilinear of 21, 22, 31, 32.
-        assert!((t.eval_scalar(Vec2::new(0.5, 0.75)) - 26.5).abs() < 1e-5);
+        assert!((t.eval_1(Vec2::new(0.5, 0.75)) - 26.5).abs() < 1e-5);
         // Grey bitmaps broadcast to RGB.
         assert_close(t.eval(Vec2::new(0.375, 0.625)), Vec3::splat(21.0), 1e-5);
         // to_uv = translate by one pixel to the right: reads pixel (2, 2).
@@ -221,7 +319,7 @@ mod tests {
                 ..Default::default()
             },
         );
-        assert!((shifted.eval_scalar(Vec2::new(0.375, 0.625)) - 22.0).abs() < 1e-5);
+        assert!((shifted.eval_1(Vec2::new(0.375, 0.625)) - 22.0).abs() < 1e-5);
         assert_eq!(shifted.max(), Vec3::splat(33.0));
     }
 
@@ -315,11 +413,66 @@ mod tests {
     fn texture_constant_and_means() {
         let c = Texture::Constant(Vec3::new(0.1, 0.2, 0.3));
         assert_eq!(c.eval(Vec2::new(5.0, -3.0)), Vec3::new(0.1, 0.2, 0.3));
-        assert!((c.eval_scalar(Vec2::ZERO) - luminance(Vec3::new(0.1, 0.2, 0.3))).abs() < 1e-7);
-        assert_eq!(Texture::Constant(Vec3::splat(0.7)).eval_scalar(Vec2::ZERO), 0.7);
+        assert!((c.eval_1(Vec2::ZERO) - luminance(Vec3::new(0.1, 0.2, 0.3))).abs() < 1e-7);
+        assert_eq!(Texture::Constant(Vec3::splat(0.7)).eval_1(Vec2::ZERO), 0.7);
         let t = tex(quad(), FilterType::Bilinear, WrapMode::Repeat);
         assert_close(t.mean(), Vec3::new(2.5, 0.0, 0.0), 1e-6);
         assert_eq!(t.max(), Vec3::new(4.0, 0.0, 0.0));
+    }
+
+    #[test]
+    fn texture_parse_names_uv_transform_and_cache() {
+        assert_eq!(FilterType::parse("nearest").unwrap(), FilterType::Nearest);
+        assert_eq!(FilterType::parse("bilinear").unwrap(), FilterType::Bilinear);
+        assert_eq!(FilterType::parse("trilinear").unwrap(), FilterType::Bilinear);
+        assert!(FilterType::parse("bicubic").is_err());
+        assert_eq!(WrapMode::parse("mirror").unwrap(), WrapMode::Mirror);
+        assert_eq!(WrapMode::parse("clamp").unwrap(), WrapMode::Clamp);
+        assert_eq!(WrapMode::parse("repeat").unwrap(), WrapMode::Repeat);
+        assert!(WrapMode::parse("wrap").is_err());
+        // A 4x4 scale (2, 3, 5) then translate (0.5, 0.25, 7): z is dropped.
+        let m4 = glam::Mat4::from_translation(Vec3::new(0.5, 0.25, 7.0))
+            * glam::Mat4::from_scale(Vec3::new(2.0, 3.0, 5.0));
+        let m3 = uv_transform_from_mat4(m4);
+        let p = transform_uv(&m3, Vec2::new(0.1, 0.2));
+        assert!((p - Vec2::new(0.7, 0.85)).abs().max_element() < 1e-6, "{p}");
+        assert_eq!(m3.row(2), Vec3::Z);
+        // A checkerboard through the constructor, and Mitsuba's scalar mean.
+        let c = Texture::checkerboard(Vec3::splat(0.4), Vec3::splat(0.2), m3);
+        assert!((c.mean_1() - 0.3).abs() < 1e-7);
+        let g = Texture::Bitmap(Arc::new(Bitmap::new(2, 1, 1, vec![0.0, 1.0]).unwrap()), Default::default());
+        assert_eq!(g.mean_1(), 0.5);
+        assert!((tex(quad(), FilterType::Nearest, WrapMode::Repeat).mean_1() - 2.5 * 0.212_671).abs() < 1e-6);
+        // The cache decodes a file once per raw flag.
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("c.png");
+        write_png(&path, 1, 1, &[10, 20, 30]);
+        let cache = BitmapCache::new();
+        let a = cache.load(&path, false).unwrap();
+        let b = cache.load(&path, false).unwrap();
+        assert!(Arc::ptr_eq(&a, &b));
+        let r = cache.load(&path, true).unwrap();
+        assert!(!Arc::ptr_eq(&a, &r));
+        assert_eq!(cache.len(), 2);
+    }
+
+    #[test]
+    fn texture_large_png_loads_fast() {
+        // 2048 x 1024 RGB: 6M channel values through the tabulated sRGB decoding.
+        let (w, h) = (2048u32, 1024u32);
+        let rgb: Vec<u8> = (0..w * h * 3).map(|k| (k % 251) as u8).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("big.png");
+        write_png(&path, w, h, &rgb);
+        let t0 = std::time::Instant::now();
+        let b = Bitmap::load_texture(&path, false).unwrap();
+        let dt = t0.elapsed();
+        assert_eq!((b.width(), b.height()), (2048, 1024));
+        let k = 3 * (5 * 2048 + 7);
+        assert_eq!(b.texel(7, 5).y, round_to_f16(srgb_to_linear(rgb[k + 1] as f32 / 255.0)));
+        // Generous for a shared, loaded machine; a per-value powf or a per-pixel allocation
+        // would still pass, a per-pixel re-decode would not.
+        assert!(dt.as_secs_f64() < 3.0, "{dt:?}");
     }
 
     #[test]
