@@ -205,7 +205,8 @@ impl Bilinear2D {
         let total = |j: usize| self.row_cdf[j * nx + nx - 1];
         let t = sample_linear(total(k), total(k + 1), uy as f64);
         // The profile along x at that height is the rows' blend; so is its running integral.
-        let g = |i: usize| (1.0 - t) * self.row_cdf[k * nx + i] + t * self.row_cdf[(k + 1) * nx + i];
+        let g =
+            |i: usize| (1.0 - t) * self.row_cdf[k * nx + i] + t * self.row_cdf[(k + 1) * nx + i];
         let target = u.x as f64 * g(nx - 1);
         // The last vertex i with g(i) <= target, among 0..nx-1 (g is non-decreasing).
         let (mut lo, mut hi) = (0usize, nx - 1);
@@ -315,7 +316,11 @@ mod tests {
                 sum += d.pdf(p) as f64;
             }
         }
-        assert!((sum / (n * n) as f64 - 1.0).abs() < 1e-3, "{}", sum / (n * n) as f64);
+        assert!(
+            (sum / (n * n) as f64 - 1.0).abs() < 1e-3,
+            "{}",
+            sum / (n * n) as f64
+        );
         assert_eq!(d.pdf(Vec2::new(0.5, 0.3)), 0.0); // row 1 has zero weight
         assert_eq!(d.pdf(Vec2::new(1.5, 0.5)), 0.0);
         assert!(Distribution2D::new(&[0.0; 4], 2, 2).is_none());
@@ -333,7 +338,11 @@ mod tests {
         for _ in 0..n {
             let (p, pdf) = d.sample(rng.uniform2());
             assert!((0.0..1.0).contains(&p.x) && (0.0..1.0).contains(&p.y));
-            assert!((pdf - d.pdf(p)).abs() <= 1e-5 * pdf.max(1.0), "{pdf} vs {}", d.pdf(p));
+            assert!(
+                (pdf - d.pdf(p)).abs() <= 1e-5 * pdf.max(1.0),
+                "{pdf} vs {}",
+                d.pdf(p)
+            );
             let (i, j) = ((p.x * bx as f32) as usize, (p.y * by as f32) as usize);
             observed[j * bx + i] += 1.0;
         }
@@ -360,13 +369,19 @@ mod tests {
             let (p, pdf) = d.sample(u);
             assert!(pdf > 0.0);
             let back = d.invert(p).expect("a sampled point has positive density");
-            assert!((back - u).abs().max_element() < 1e-5, "{u} -> {p} -> {back}");
+            assert!(
+                (back - u).abs().max_element() < 1e-5,
+                "{u} -> {p} -> {back}"
+            );
             // And the other way: a point of positive density survives invert then sample.
             let q = Vec2::new(rng.uniform(), rng.uniform());
             match d.invert(q) {
                 Some(v) => {
                     let (again, pq) = d.sample(v);
-                    assert!((again - q).abs().max_element() < 1e-5, "{q} -> {v} -> {again}");
+                    assert!(
+                        (again - q).abs().max_element() < 1e-5,
+                        "{q} -> {v} -> {again}"
+                    );
                     assert!((pq - d.pdf(q)).abs() <= 1e-5 * pq.max(1.0));
                 }
                 None => assert_eq!(d.pdf(q), 0.0, "invert refused {q} of positive density"),
@@ -380,7 +395,10 @@ mod tests {
         let (px, _) = d.sample(u0 + Vec2::new(h, 0.0));
         let (py, _) = d.sample(u0 + Vec2::new(0.0, h));
         let jac = ((px - p0).x * (py - p0).y - (px - p0).y * (py - p0).x) as f64 / (h * h) as f64;
-        assert!((jac * pdf0 as f64 - 1.0).abs() < 1e-2, "|J| {jac} pdf {pdf0}");
+        assert!(
+            (jac * pdf0 as f64 - 1.0).abs() < 1e-2,
+            "|J| {jac} pdf {pdf0}"
+        );
     }
 
     #[test]
@@ -396,7 +414,11 @@ mod tests {
                 sum += d.pdf(p) as f64;
             }
         }
-        assert!((sum / (n * n) as f64 - 1.0).abs() < 1e-4, "{}", sum / (n * n) as f64);
+        assert!(
+            (sum / (n * n) as f64 - 1.0).abs() < 1e-4,
+            "{}",
+            sum / (n * n) as f64
+        );
         // At a vertex the pdf is that vertex's value over the integral.
         let v = Vec2::new(2.0 / 5.0, 2.0 / 3.0);
         let want = w[2 * nx + 2] as f64 / d.integral();

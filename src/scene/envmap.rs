@@ -40,11 +40,14 @@ pub struct Envmap {
 }
 
 /// The local direction's `(u, v)`, `u` in `[0, 1)` (Mitsuba's `direction_to_uv`, whose `u`
-/// lies in `(-1/2, 1/2]`, wrapped).
+/// lies in `(-1/2, 1/2]`, wrapped): `u = atan2(d.x, -d.z) / 2 pi`, `v = theta / pi` with
+/// `theta = acos(d.y)`. `d` need not be normalised.
 #[inline]
 pub fn direction_to_uv(d: Vec3) -> Vec2 {
     let u = d.x.atan2(-d.z) * (0.5 / PI);
-    let v = d.y.clamp(-1.0, 1.0).acos() * (1.0 / PI);
+    // theta = acos(d.y) as Mitsuba writes it, computed as atan2(sin, cos): acos loses f32
+    // precision near the poles (1e-2 relative error in the pdf at sin theta ~ 2e-3).
+    let v = (d.x * d.x + d.z * d.z).sqrt().atan2(d.y) * (1.0 / PI);
     Vec2::new(u - u.floor(), v)
 }
 
@@ -215,7 +218,8 @@ impl Envmap {
             for i in 0..w {
                 for &a in &gauss {
                     for &b in &gauss {
-                        let g = Vec2::new(((i as f64 + a) * du) as f32, ((j as f64 + b) * dv) as f32);
+                        let g =
+                            Vec2::new(((i as f64 + a) * du) as f32, ((j as f64 + b) * dv) as f32);
                         let sin_theta = (std::f64::consts::PI * g.y as f64).sin();
                         let c = self.lookup_grid(g);
                         for k in 0..3 {
@@ -309,7 +313,11 @@ mod tests {
         assert!((e.eval(-Vec3::Y) - Vec3::splat(0.25)).abs().max_element() < 1e-5);
         // The middle row sits at the horizon; column 1's centre at u = 1.5 / 4.
         let (d, _) = uv_to_direction(Vec2::new(1.5 / 4.0, 0.5));
-        assert!((e.eval(d) - Vec3::splat(7.0)).abs().max_element() < 1e-4, "{}", e.eval(d));
+        assert!(
+            (e.eval(d) - Vec3::splat(7.0)).abs().max_element() < 1e-4,
+            "{}",
+            e.eval(d)
+        );
         let (d0, _) = uv_to_direction(Vec2::new(3.5 / 4.0, 0.5));
         assert!((e.eval(d0) - Vec3::ONE).abs().max_element() < 1e-4);
         // Between column 3's centre and column 0's (across the seam, u = 0): their mean.
@@ -381,7 +389,11 @@ mod tests {
             })
             .collect();
         let total: f64 = expected.iter().sum();
-        assert!((total / n as f64 - 1.0).abs() < 5e-3, "{}", total / n as f64);
+        assert!(
+            (total / n as f64 - 1.0).abs() < 5e-3,
+            "{}",
+            total / n as f64
+        );
         let (stat, dof) = crate::sampling::distribution2d::chi_square(&observed, &expected);
         let bound = crate::sampling::distribution2d::chi_square_bound(dof);
         assert!(stat < bound, "chi2 {stat} dof {dof} bound {bound}");
@@ -404,7 +416,10 @@ mod tests {
         }
         let mean = sum / n as f64;
         let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
-        assert!((mean - exact).abs() < 5.0 * se, "MC {mean} ± {se}, quadrature {exact}");
+        assert!(
+            (mean - exact).abs() < 5.0 * se,
+            "MC {mean} ± {se}, quadrature {exact}"
+        );
         // Importance sampling by luminance makes the estimator's spread small.
         assert!(se < 0.01 * exact, "se {se} of {exact}");
         // mean_radiance agrees with the quadrature too.
@@ -430,8 +445,21 @@ mod tests {
             assert!((db - r * da).length() < 1e-5);
             assert_eq!((la, qa), (lb, qb));
         }
-        // The image's top row now lies towards world +z.
-        assert!((b.eval(Vec3::Z) - a.eval(Vec3::Y)).abs().max_element() < 1e-5);
+        // The image's top row now lies towards world +z. (At the pole itself u is undefined
+        // and f32 noise in the rotation picks it, so test with a top row that is constant.)
+        let (w, h) = (4, 3);
+        let px: Vec<Vec3> = (0..w * h)
+            .map(|k| {
+                if k < w {
+                    Vec3::splat(9.0)
+                } else {
+                    Vec3::splat(k as f32)
+                }
+            })
+            .collect();
+        let top = Envmap::new(&Bitmap::from_rgb(w, h, &px).unwrap(), 1.0, r).unwrap();
+        assert!((top.eval(Vec3::Z) - Vec3::splat(9.0)).abs().max_element() < 1e-4);
+        assert!((top.eval(Vec3::Y) - Vec3::splat(9.0)).abs().max_element() > 1.0);
         let total = sphere_quadrature(300, |d| b.pdf(d) as f64);
         assert!((total - 1.0).abs() < 3e-3, "{total}");
     }
@@ -456,10 +484,18 @@ mod tests {
             assert!((e.eval(d) - Vec3::new(1.0, 1.4, 1.8)).abs().max_element() < 1e-5);
             let (ds, l, ps) = e.sample(rng.uniform2()).unwrap();
             assert!((ds.length() - 1.0).abs() < 1e-5);
-            assert!((ps / want - 1.0).abs() < 5e-3 || ds.y.abs() > 0.999, "{ps} at {ds}");
+            assert!(
+                (ps / want - 1.0).abs() < 5e-3 || ds.y.abs() > 0.999,
+                "{ps} at {ds}"
+            );
             assert!((l - Vec3::new(1.0, 1.4, 1.8)).abs().max_element() < 1e-5);
         }
-        assert!((e.mean_radiance() - Vec3::new(1.0, 1.4, 1.8)).abs().max_element() < 2e-3);
+        assert!(
+            (e.mean_radiance() - Vec3::new(1.0, 1.4, 1.8))
+                .abs()
+                .max_element()
+                < 2e-3
+        );
     }
 
     #[test]

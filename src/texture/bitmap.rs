@@ -223,7 +223,11 @@ impl Bitmap {
     /// Attaches an alpha plane (`width * height` values).
     pub fn with_alpha(mut self, alpha: Vec<f32>) -> Result<Bitmap> {
         if alpha.len() != self.width * self.height {
-            bail!("bitmap: {} alpha values for {} pixels", alpha.len(), self.width * self.height);
+            bail!(
+                "bitmap: {} alpha values for {} pixels",
+                alpha.len(),
+                self.width * self.height
+            );
         }
         self.alpha = Some(alpha);
         Ok(self)
@@ -267,7 +271,13 @@ impl Bitmap {
         use image::DynamicImage as D;
         let (width, height) = (img.width() as usize, img.height() as usize);
         let lut = srgb8_table();
-        let dec8 = |v: u8| if raw { v as f32 / 255.0 } else { lut[v as usize] };
+        let dec8 = |v: u8| {
+            if raw {
+                v as f32 / 255.0
+            } else {
+                lut[v as usize]
+            }
+        };
         let dec16 = |v: u16| {
             let x = v as f32 / 65_535.0;
             if raw {
@@ -338,7 +348,12 @@ impl Bitmap {
                 px[pos.y() * *w + pos.x()] = [r, g, b, a];
             },
         )
-        .map_err(|e| anyhow!("{}: cannot read EXR (RGB or RGBA expected): {e}", path.display()))?;
+        .map_err(|e| {
+            anyhow!(
+                "{}: cannot read EXR (RGB or RGBA expected): {e}",
+                path.display()
+            )
+        })?;
         let size = image.layer_data.size;
         let has_alpha = image.layer_data.channel_data.channels.3.is_some();
         let (_, px) = image.layer_data.channel_data.pixels;
@@ -409,7 +424,13 @@ impl Bitmap {
 
     /// Looks `f(x, y)` up at `uv` (already through `to_uv`) as Dr.Jit's texture does.
     #[inline]
-    fn lookup<T>(&self, uv: Vec2, filter: FilterType, wrap: WrapMode, f: impl Fn(usize, usize) -> T) -> T
+    fn lookup<T>(
+        &self,
+        uv: Vec2,
+        filter: FilterType,
+        wrap: WrapMode,
+        f: impl Fn(usize, usize) -> T,
+    ) -> T
     where
         T: std::ops::Mul<f32, Output = T> + std::ops::Add<Output = T>,
     {
@@ -469,7 +490,11 @@ impl Bitmap {
             }
         }
         let n = (self.width * self.height) as f64;
-        Vec3::new((sum[0] / n) as f32, (sum[1] / n) as f32, (sum[2] / n) as f32)
+        Vec3::new(
+            (sum[0] / n) as f32,
+            (sum[1] / n) as f32,
+            (sum[2] / n) as f32,
+        )
     }
 
     /// The per-channel maximum over the pixels (a bound on every bilinear lookup too).

@@ -64,7 +64,11 @@ impl Checkerboard {
     /// The scalar at `uv`, with Mitsuba's swapped rule (module docs).
     #[inline]
     pub fn eval_1(&self, uv: Vec2) -> f32 {
-        scalar_of(if self.even(uv) { self.color1 } else { self.color0 })
+        scalar_of(if self.even(uv) {
+            self.color1
+        } else {
+            self.color0
+        })
     }
 
     /// The mean over the unit square: half of each colour.

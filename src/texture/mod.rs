@@ -216,7 +216,12 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("quad.png");
         // Top row: red, green; bottom row: blue, white.
-        write_png(&path, 2, 2, &[255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255]);
+        write_png(
+            &path,
+            2,
+            2,
+            &[255, 0, 0, 0, 255, 0, 0, 0, 255, 255, 255, 255],
+        );
         let b = Bitmap::load(&path, false).unwrap();
         let t = tex(b, FilterType::Nearest, WrapMode::Repeat);
         assert_eq!(t.eval(Vec2::new(0.25, 0.25)), Vec3::new(1.0, 0.0, 0.0));
@@ -224,8 +229,14 @@ mod tests {
         assert_eq!(t.eval(Vec2::new(0.25, 0.75)), Vec3::new(0.0, 0.0, 1.0));
         assert_eq!(t.eval(Vec2::new(0.75, 0.75)), Vec3::ONE);
         // An OBJ coordinate (0.25, 0.25), near the picture's bottom-left, flipped by the loader.
-        assert_eq!(t.eval(obj_vt_to_uv(Vec2::new(0.25, 0.25))), Vec3::new(0.0, 0.0, 1.0));
-        assert_eq!(t.eval(obj_vt_to_uv(Vec2::new(0.75, 0.75))), Vec3::new(0.0, 1.0, 0.0));
+        assert_eq!(
+            t.eval(obj_vt_to_uv(Vec2::new(0.25, 0.25))),
+            Vec3::new(0.0, 0.0, 1.0)
+        );
+        assert_eq!(
+            t.eval(obj_vt_to_uv(Vec2::new(0.75, 0.75))),
+            Vec3::new(0.0, 1.0, 0.0)
+        );
         // The same through a texture built by the public constructor (fp16 storage of 8-bit
         // files keeps 0 and 1 exact).
         let t2 = Texture::bitmap(
@@ -236,7 +247,10 @@ mod tests {
             Mat3::IDENTITY,
         )
         .unwrap();
-        assert_eq!(t2.eval(obj_vt_to_uv(Vec2::new(0.25, 0.25))), Vec3::new(0.0, 0.0, 1.0));
+        assert_eq!(
+            t2.eval(obj_vt_to_uv(Vec2::new(0.25, 0.25))),
+            Vec3::new(0.0, 0.0, 1.0)
+        );
     }
 
     #[test]
@@ -391,7 +405,9 @@ mod tests {
         let hdr = dir.path().join("a.hdr");
         let px = vec![image::Rgb([0.5f32, 2.0, 8.0]), image::Rgb([1.0, 1.0, 1.0])];
         let f = std::fs::File::create(&hdr).unwrap();
-        image::codecs::hdr::HdrEncoder::new(f).encode(&px, 2, 1).unwrap();
+        image::codecs::hdr::HdrEncoder::new(f)
+            .encode(&px, 2, 1)
+            .unwrap();
         let h = Bitmap::load(&hdr, false).unwrap();
         assert_close(h.texel(0, 0), Vec3::new(0.5, 2.0, 8.0), 0.05);
         assert_close(h.texel(1, 0), Vec3::ONE, 0.01);
@@ -424,7 +440,10 @@ mod tests {
     fn texture_parse_names_uv_transform_and_cache() {
         assert_eq!(FilterType::parse("nearest").unwrap(), FilterType::Nearest);
         assert_eq!(FilterType::parse("bilinear").unwrap(), FilterType::Bilinear);
-        assert_eq!(FilterType::parse("trilinear").unwrap(), FilterType::Bilinear);
+        assert_eq!(
+            FilterType::parse("trilinear").unwrap(),
+            FilterType::Bilinear
+        );
         assert!(FilterType::parse("bicubic").is_err());
         assert_eq!(WrapMode::parse("mirror").unwrap(), WrapMode::Mirror);
         assert_eq!(WrapMode::parse("clamp").unwrap(), WrapMode::Clamp);
@@ -440,9 +459,15 @@ mod tests {
         // A checkerboard through the constructor, and Mitsuba's scalar mean.
         let c = Texture::checkerboard(Vec3::splat(0.4), Vec3::splat(0.2), m3);
         assert!((c.mean_1() - 0.3).abs() < 1e-7);
-        let g = Texture::Bitmap(Arc::new(Bitmap::new(2, 1, 1, vec![0.0, 1.0]).unwrap()), Default::default());
+        let g = Texture::Bitmap(
+            Arc::new(Bitmap::new(2, 1, 1, vec![0.0, 1.0]).unwrap()),
+            Default::default(),
+        );
         assert_eq!(g.mean_1(), 0.5);
-        assert!((tex(quad(), FilterType::Nearest, WrapMode::Repeat).mean_1() - 2.5 * 0.212_671).abs() < 1e-6);
+        assert!(
+            (tex(quad(), FilterType::Nearest, WrapMode::Repeat).mean_1() - 2.5 * 0.212_671).abs()
+                < 1e-6
+        );
         // The cache decodes a file once per raw flag.
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("c.png");
@@ -469,7 +494,10 @@ mod tests {
         let dt = t0.elapsed();
         assert_eq!((b.width(), b.height()), (2048, 1024));
         let k = 3 * (5 * 2048 + 7);
-        assert_eq!(b.texel(7, 5).y, round_to_f16(srgb_to_linear(rgb[k + 1] as f32 / 255.0)));
+        assert_eq!(
+            b.texel(7, 5).y,
+            round_to_f16(srgb_to_linear(rgb[k + 1] as f32 / 255.0))
+        );
         // Generous for a shared, loaded machine; a per-value powf or a per-pixel allocation
         // would still pass, a per-pixel re-decode would not.
         assert!(dt.as_secs_f64() < 3.0, "{dt:?}");
