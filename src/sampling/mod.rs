@@ -4,6 +4,7 @@
 //! Every stream is seeded from `(seed, pass, index, purpose)` by a hash (docs/design.md section 2), so
 //! the samples a pixel or light path sees never depend on which thread drew them.
 
+pub mod distribution2d;
 pub mod light_bounds;
 pub mod sobol;
 
@@ -203,6 +204,17 @@ impl Distribution1D {
     pub fn pmf(&self, i: usize) -> f64 {
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
         (self.cdf[i] - lo) / self.total
+    }
+
+    /// The probability of picking an index below `i` (`i` in `0..=len`): the normalised CDF
+    /// at the start of entry `i`.
+    #[inline]
+    pub fn cdf_before(&self, i: usize) -> f64 {
+        if i == 0 {
+            0.0
+        } else {
+            self.cdf[i - 1] / self.total
+        }
     }
 
     /// Picks an index with probability proportional to its weight; returns it with its pmf.
