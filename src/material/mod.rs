@@ -54,6 +54,29 @@ pub trait Bsdf {
     fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3;
 }
 
+/// A material parameter that a texture may drive.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Param {
+    /// Mitsuba's `reflectance` (diffuse lobes).
+    Reflectance,
+    /// `diffuse_reflectance` (plastics).
+    DiffuseReflectance,
+    /// `specular_reflectance` (conductors, plastics).
+    SpecularReflectance,
+    /// A mask's `opacity` (one value).
+    Opacity,
+}
+
+impl Param {
+    /// Whether the parameter is one value (looked up with `eval_1`) rather than a colour.
+    pub fn is_scalar(self) -> bool {
+        match self {
+            Param::Opacity => true,
+            Param::Reflectance | Param::DiffuseReflectance | Param::SpecularReflectance => false,
+        }
+    }
+}
+
 /// The scattering part of a material. Every method matches every variant by name: a lobe
 /// added here does not compile until each of them says what it is.
 #[derive(Clone, Debug, PartialEq)]
@@ -105,6 +128,25 @@ impl Material {
             | Material::Mirror(_)
             | Material::Absorber(_) => false,
         }
+    }
+
+    /// Sets parameter `param` (a scalar one from `value.x`); `false` if the lobe has no such
+    /// parameter.
+    pub fn set_param(&mut self, param: Param, value: Vec3) -> bool {
+        match (self, param) {
+            (Material::Lambert(m), Param::Reflectance) => m.kd = value,
+            (Material::Mirror(m), Param::SpecularReflectance) => m.ks = value,
+            (
+                Material::Lambert(_)
+                | Material::Phong(_)
+                | Material::Mirror(_)
+                | Material::Dielectric(_)
+                | Material::Absorber(_)
+                | Material::Null(_),
+                _,
+            ) => return false,
+        }
+        true
     }
 
     /// Whether the VPL methods carry the lobe (their densities, path ratios and bounds are

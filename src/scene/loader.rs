@@ -481,6 +481,7 @@ fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Res
         name: m.name.clone(),
         bsdf,
         twosided: true,
+        textures: Vec::new(),
         emission: ke,
     })
 }
@@ -541,6 +542,7 @@ fn load_obj(
             kd: Vec3::splat(0.5),
         }),
         twosided: true,
+        textures: Vec::new(),
         emission: Vec3::ZERO,
     });
 

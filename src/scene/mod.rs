@@ -18,8 +18,10 @@ pub use lights::{EmissionSample, LightSample, Lights};
 pub use loader::{builtin_cornell_box, load_scene, load_scene_with};
 
 use crate::accel::{Hit, TriangleSoup};
-use crate::material::{Absorber, Material};
+use crate::material::{Absorber, Material, Param};
+use crate::texture::Texture;
 use crate::options::Method;
+use envmap::Envmap;
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
@@ -33,6 +35,9 @@ pub struct SceneMaterial {
     /// a one-sided material absorbs what arrives from the back of its shading normal.
     /// Transmissive lobes scatter on both sides whatever this says.
     pub twosided: bool,
+    /// Parameters of `bsdf` that vary over the surface, looked up at each hit's uv (the
+    /// value in `bsdf` is the texture's mean, for what needs one number).
+    pub textures: Vec<(Param, Texture)>,
     /// Radiance emitted on the front side of the geometric normal (MTL `Ke`).
     pub emission: Vec3,
 }
@@ -125,6 +130,8 @@ pub struct Scene {
     pub skipped: SkippedTriangles,
     /// Path length and visibility of emitters, as the scene's integrator asks.
     pub paths: PathSettings,
+    /// Light from infinitely far away (Mitsuba's `envmap`), seen by rays that leave the scene.
+    pub environment: Option<std::sync::Arc<Envmap>>,
     /// What the loader changed or ignored without changing the image (a Mitsuba 0.6 file's
     /// upgrade, a sampler wisp does not use): information, not warnings.
     pub notes: Vec<String>,
@@ -185,6 +192,7 @@ impl Scene {
             bounds_max: Vec3::splat(f32::NEG_INFINITY),
             skipped: SkippedTriangles::default(),
             paths: PathSettings::default(),
+            environment: None,
             notes: Vec::new(),
         }
     }
@@ -218,6 +226,9 @@ impl Scene {
         // Only a non-default setting enters, so that the hashes of scenes without one stay.
         if !self.paths.is_default() {
             small += &format!("|{:?}", self.paths);
+        }
+        if let Some(env) = &self.environment {
+            small += &format!("|{env:?}");
         }
         small.bytes().for_each(|b| eat(b as u64));
         h
@@ -448,7 +459,8 @@ impl Scene {
 
     /// The scattering function at `sp` seen from `wo` (the direction towards the eye or the
     /// previous vertex of a light path): the material's lobe, or an absorber where a one-sided
-    /// material is seen from the back of its shading normal (Mitsuba's convention).
+    /// material is seen from the back of its shading normal (Mitsuba's convention), with its
+    /// textured parameters looked up at the point's uv.
     #[inline]
     pub fn bsdf(&self, sp: &SurfacePoint, wo: Vec3) -> Cow<'_, Material> {
         static ABSORBER: Material = Material::Absorber(Absorber);
@@ -456,7 +468,19 @@ impl Scene {
         if !m.twosided && !m.bsdf.is_transmissive() && sp.ns.dot(wo) <= 0.0 {
             return Cow::Borrowed(&ABSORBER);
         }
-        Cow::Borrowed(&m.bsdf)
+        if m.textures.is_empty() {
+            return Cow::Borrowed(&m.bsdf);
+        }
+        let mut bsdf = m.bsdf.clone();
+        for (param, texture) in &m.textures {
+            let value = match param.is_scalar() {
+                true => Vec3::splat(texture.eval_1(sp.uv)),
+                false => texture.eval(sp.uv),
+            };
+            let known = bsdf.set_param(*param, value);
+            debug_assert!(known, "the loader binds only parameters the lobe has");
+        }
+        Cow::Owned(bsdf)
     }
 
     /// Why the VPL methods cannot render this scene, if they cannot: they carry wisp's own
@@ -477,6 +501,12 @@ impl Scene {
         }
         if !self.vertex_normals.is_empty() {
             return Some("it has shading normals".into());
+        }
+        if self.environment.is_some() {
+            return Some("it is lit by an environment map".into());
+        }
+        if let Some(m) = self.used_materials().find(|m| !m.textures.is_empty()) {
+            return Some(format!("material '{}' is textured", m.name));
         }
         if let Some(d) = self.paths.max_depth {
             return Some(format!("its integrator sets max_depth {d}"));
@@ -502,9 +532,11 @@ impl Scene {
         self.used_materials().any(|m| m.bsdf.is_glossy())
     }
 
-    /// Whether the scene has any emitter (emissive triangle or point light).
+    /// Whether the scene has any emitter (emissive triangle, point light or environment).
     pub fn has_emitters(&self) -> bool {
-        !self.point_lights.is_empty() || self.used_materials().any(|m| m.is_emitter())
+        !self.point_lights.is_empty()
+            || self.environment.is_some()
+            || self.used_materials().any(|m| m.is_emitter())
     }
 
     /// Number of emitters next-event estimation picks among: emissive triangles and point

@@ -178,7 +178,7 @@ fn srgb8_table() -> &'static [f32; 256] {
 }
 
 /// A decoded image: linear float colour (one or three channels) and an optional alpha plane.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Bitmap {
     width: usize,
     height: usize,
@@ -190,6 +190,27 @@ pub struct Bitmap {
     alpha: Option<Vec<f32>>,
     /// Bits per channel in the file (8, 16 or 32): Mitsuba stores 16 or fewer as half floats.
     file_bits: u32,
+}
+
+/// The size and a hash of every value, not the values: a scene's content hash formats its
+/// materials, and a picture of millions of texels must not become a string of them.
+impl std::fmt::Debug for Bitmap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut h = 0xcbf2_9ce4_8422_2325u64;
+        let values = self.data.iter().chain(self.alpha.iter().flatten());
+        for v in values {
+            h = (h ^ v.to_bits() as u64).wrapping_mul(0x0100_0000_01b3);
+        }
+        write!(
+            f,
+            "Bitmap({}x{}x{}, {} bits, alpha {}, hash {h:016x})",
+            self.width,
+            self.height,
+            self.channels,
+            self.file_bits,
+            self.alpha.is_some()
+        )
+    }
 }
 
 impl Bitmap {

@@ -17,6 +17,7 @@ mod mesh;
 mod props;
 mod sensor;
 mod shape;
+mod texture;
 mod upgrade;
 
 pub use mesh::SPHERE_RINGS;
@@ -62,6 +63,8 @@ pub fn parse_xml(
         warnings: Vec::new(),
         notes: Vec::new(),
         paths: PathSettings::default(),
+        bitmaps: crate::texture::BitmapCache::new(),
+        environment: None,
     };
     let root = doc.root_element();
     if root.tag_name().name() != "scene" {
@@ -141,6 +144,7 @@ pub fn parse_xml(
     let mut scene = builder.finish(name, label, camera);
     scene.defaults = defaults;
     scene.paths = ctx.paths;
+    scene.environment = ctx.environment.take().map(std::sync::Arc::new);
     scene.notes = std::mem::take(&mut ctx.notes);
     if scene.indices.is_empty() {
         bail!("{label}: the scene has no (non-degenerate) triangles");
@@ -183,12 +187,17 @@ struct Builder {
 }
 
 impl Builder {
-    /// The index of a material equal to `m` (bsdf and emission), adding it if it is new.
+    /// The index of a material equal to `m` (all but its name), adding it if it is new.
     fn material(&mut self, m: SceneMaterial) -> u32 {
         if let Some(i) = self
             .materials
             .iter()
-            .position(|x| x.bsdf == m.bsdf && x.emission == m.emission)
+            .position(|x| {
+                x.bsdf == m.bsdf
+                    && x.emission == m.emission
+                    && x.twosided == m.twosided
+                    && x.textures == m.textures
+            })
         {
             return i as u32;
         }
@@ -237,6 +246,10 @@ struct Ctx<'a, 'input> {
     notes: Vec<String>,
     /// The integrator's `max_depth` and `hide_emitters`.
     paths: PathSettings,
+    /// Pictures decoded so far, each once.
+    bitmaps: crate::texture::BitmapCache,
+    /// The `envmap` emitter, if the scene has one.
+    environment: Option<crate::scene::envmap::Envmap>,
 }
 
 /// The properties of one plugin element, and which of them were used.
