@@ -8,15 +8,33 @@
 //! tangent plane (`n.dot(wo) == 0`) is on neither side: there `eval` and `pdf` are zero and
 //! `sample` gives `None`. Dirac materials only `sample`.
 
+pub mod conductor;
 pub mod dielectric;
+pub mod fresnel;
 pub mod lambert;
+pub mod microfacet;
+#[cfg(test)]
+pub mod mitsuba_reference;
 pub mod mirror;
 pub mod phong;
+pub mod plastic;
+pub mod rough_conductor;
+pub mod rough_diffuse;
+pub mod rough_plastic;
+#[cfg(test)]
+pub mod testing;
 
+pub use conductor::Conductor;
 pub use dielectric::Dielectric;
+pub use fresnel::{conductor_preset, fresnel_conductor};
 pub use lambert::Lambert;
+pub use microfacet::{Microfacet, MicrofacetKind};
 pub use mirror::Mirror;
 pub use phong::Phong;
+pub use plastic::Plastic;
+pub use rough_conductor::RoughConductor;
+pub use rough_diffuse::RoughDiffuse;
+pub use rough_plastic::RoughPlastic;
 
 use crate::stats::Guards;
 use glam::{Vec2, Vec3};
