@@ -53,7 +53,7 @@ impl Bsdf for Conductor {
 mod tests {
     use super::*;
     use crate::material::fresnel::conductor_preset;
-    use crate::material::testing::{self, Case, Expect};
+    use crate::material::testing::{self, Case};
 
     #[test]
     fn mirror_direction_and_fresnel_weight() {
