@@ -154,7 +154,9 @@ impl Microfacet {
                 let inv_sqrt_pi = 1.0 / std::f64::consts::PI.sqrt();
                 // Normalise the CDF.
                 let target = ux
-                    * (1.0 + maxval + inv_sqrt_pi * tan_theta_i * (-cot_theta_i * cot_theta_i).exp());
+                    * (1.0
+                        + maxval
+                        + inv_sqrt_pi * tan_theta_i * (-cot_theta_i * cot_theta_i).exp());
                 for _ in 0..3 {
                     let slope = erfinv(x);
                     let value =
@@ -188,10 +190,7 @@ fn sincos_phi(v: Vec3) -> (f32, f32) {
         return (0.0, 1.0);
     }
     let inv = 1.0 / sin_theta_2.sqrt();
-    (
-        (v.y * inv).clamp(-1.0, 1.0),
-        (v.x * inv).clamp(-1.0, 1.0),
-    )
+    ((v.y * inv).clamp(-1.0, 1.0), (v.x * inv).clamp(-1.0, 1.0))
 }
 
 /// Shirley and Chiu's concentric map of the square to the unit disk (Mitsuba's variant).
@@ -476,8 +475,12 @@ mod tests {
         for distr in dists() {
             for theta in [0.0f32, 30.0, 60.0, 80.0, 89.0] {
                 let wi = testing::dir_at(theta.to_radians(), 0.4);
-                let integral =
-                    testing::integrate_sphere(&|m: Vec3| [distr.pdf_visible(wi, m) as f64, 0.0, 0.0, 0.0]);
+                // Depth 10: at grazing incidence the kink of max(0, wi·m) runs through the
+                // narrow peak of D, which 6 levels of Simpson leave 0.5 % off for alpha 0.05.
+                let integral = testing::integrate_sphere_to_depth(
+                    &|m: Vec3| [distr.pdf_visible(wi, m) as f64, 0.0, 0.0, 0.0],
+                    10,
+                );
                 // Beckmann's G1 is an approximation (< 0.35 % error), so its visible-normal
                 // density is normalised only to that accuracy.
                 let tol = match distr.kind {
@@ -520,7 +523,10 @@ mod tests {
                 let wi = testing::dir_at(rng.uniform() * 1.55, rng.uniform() * 6.28);
                 let (m, pdf) = distr.sample_visible(wi, rng.uniform2());
                 let direct = distr.pdf_visible(wi, m);
-                assert!((pdf - direct).abs() <= 1e-5 * direct.max(1.0), "{pdf} {direct}");
+                assert!(
+                    (pdf - direct).abs() <= 1e-5 * direct.max(1.0),
+                    "{pdf} {direct}"
+                );
                 assert!((m.length() - 1.0).abs() < 1e-5);
             }
         }

@@ -13,9 +13,9 @@ pub mod dielectric;
 pub mod fresnel;
 pub mod lambert;
 pub mod microfacet;
+pub mod mirror;
 #[cfg(test)]
 pub mod mitsuba_reference;
-pub mod mirror;
 pub mod phong;
 pub mod plastic;
 pub mod rough_conductor;
@@ -23,6 +23,7 @@ pub mod rough_diffuse;
 pub mod rough_plastic;
 #[cfg(test)]
 pub mod testing;
+pub mod thin_dielectric;
 
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;
@@ -35,6 +36,7 @@ pub use plastic::Plastic;
 pub use rough_conductor::RoughConductor;
 pub use rough_diffuse::RoughDiffuse;
 pub use rough_plastic::RoughPlastic;
+pub use thin_dielectric::ThinDielectric;
 
 use crate::stats::Guards;
 use glam::{Vec2, Vec3};

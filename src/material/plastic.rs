@@ -11,7 +11,7 @@
 //! probability, or a cosine-weighted diffuse sample whose pdf is the diffuse density times
 //! the diffuse probability. One-sided.
 
-use super::fresnel::{fresnel_diffuse_reflectance, fresnel_dielectric};
+use super::fresnel::{fresnel_dielectric, fresnel_diffuse_reflectance};
 use super::microfacet::gauss_legendre;
 use super::{Bsdf, BsdfSample};
 use crate::geometry::reflect;
@@ -45,7 +45,12 @@ pub(crate) fn mean(c: Vec3) -> f32 {
 impl Plastic {
     /// Precomputes the internal reflectance and sampling weight as Mitsuba's
     /// `parameters_changed`.
-    pub fn new(eta: f32, diffuse_reflectance: Vec3, specular_reflectance: Vec3, nonlinear: bool) -> Plastic {
+    pub fn new(
+        eta: f32,
+        diffuse_reflectance: Vec3,
+        specular_reflectance: Vec3,
+        nonlinear: bool,
+    ) -> Plastic {
         let (d_mean, s_mean) = (mean(diffuse_reflectance), mean(specular_reflectance));
         let (x, w) = gauss_legendre(64);
         let mut reflected = 0.0f64;
@@ -164,7 +169,11 @@ mod tests {
         let mut cases = Vec::new();
         for (i, lobe) in lobes.iter().enumerate() {
             for theta in testing::WO_THETAS {
-                let n = if i == 2 { testing::tilted_normal() } else { Vec3::Z };
+                let n = if i == 2 {
+                    testing::tilted_normal()
+                } else {
+                    Vec3::Z
+                };
                 cases.push(Case {
                     name: format!("plastic {i} wo {theta}"),
                     bsdf: lobe,
@@ -195,7 +204,10 @@ mod tests {
                 (f - f_ref).abs().max_element() <= 1e-5 * f_ref.max_element().max(1.0),
                 "f cos {f} vs Mitsuba {f_ref}"
             );
-            assert!((p - pdf).abs() <= 1e-5 * pdf.max(1.0), "pdf {p} vs Mitsuba {pdf}");
+            assert!(
+                (p - pdf).abs() <= 1e-5 * pdf.max(1.0),
+                "pdf {p} vs Mitsuba {pdf}"
+            );
         }
     }
 

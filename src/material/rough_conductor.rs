@@ -107,7 +107,10 @@ mod tests {
                 let material = if i % 2 == 0 { "none" } else { "Au" };
                 let (eta, k) = conductor_preset(material).unwrap();
                 v.push((
-                    format!("{kind:?} {}x{} {material}", distribution.alpha_u, distribution.alpha_v),
+                    format!(
+                        "{kind:?} {}x{} {material}",
+                        distribution.alpha_u, distribution.alpha_v
+                    ),
                     RoughConductor {
                         distribution,
                         eta,
@@ -166,7 +169,9 @@ mod tests {
     /// Against Mitsuba 3.9.1's `roughconductor` (see `mitsuba_reference`).
     #[test]
     fn matches_mitsuba() {
-        for (kind, alpha_u, alpha_v, wo, wi, f_cos, pdf) in crate::material::mitsuba_reference::ROUGH_CONDUCTOR {
+        for (kind, alpha_u, alpha_v, wo, wi, f_cos, pdf) in
+            crate::material::mitsuba_reference::ROUGH_CONDUCTOR
+        {
             let (eta, k) = conductor_preset("Au").unwrap();
             let lobe = RoughConductor {
                 distribution: Microfacet::new(*kind, *alpha_u, *alpha_v),
@@ -182,7 +187,10 @@ mod tests {
                 (f - f_ref).abs().max_element() <= 1e-4 * f_ref.max_element().max(1.0),
                 "{kind:?} {alpha_u} {alpha_v}: f cos {f} vs Mitsuba {f_ref}"
             );
-            assert!((p - pdf).abs() <= 1e-4 * pdf.max(1.0), "pdf {p} vs Mitsuba {pdf}");
+            assert!(
+                (p - pdf).abs() <= 1e-4 * pdf.max(1.0),
+                "pdf {p} vs Mitsuba {pdf}"
+            );
         }
     }
 }

@@ -28,8 +28,14 @@ impl RoughDiffuse {
         let sin_i = (1.0 - wi.z * wi.z).max(0.0).sqrt();
         let sin_o = (1.0 - wo.z * wo.z).max(0.0).sqrt();
         let cos_phi_diff = if sin_i > EPSILON && sin_o > EPSILON {
-            let (ci, si) = ((wi.x / sin_i).clamp(-1.0, 1.0), (wi.y / sin_i).clamp(-1.0, 1.0));
-            let (co, so) = ((wo.x / sin_o).clamp(-1.0, 1.0), (wo.y / sin_o).clamp(-1.0, 1.0));
+            let (ci, si) = (
+                (wi.x / sin_i).clamp(-1.0, 1.0),
+                (wi.y / sin_i).clamp(-1.0, 1.0),
+            );
+            let (co, so) = (
+                (wo.x / sin_o).clamp(-1.0, 1.0),
+                (wo.y / sin_o).clamp(-1.0, 1.0),
+            );
             ci * co + si * so
         } else {
             0.0
@@ -61,8 +67,8 @@ impl RoughDiffuse {
             / ((1.0 - sin_alpha * sin_alpha).max(0.0).sqrt()
                 + (1.0 - sin_beta * sin_beta).max(0.0).sqrt());
         let rho = self.reflectance;
-        let single = rho
-            * (c1 + cos_phi_diff * c2 * tan_beta + (1.0 - cos_phi_diff.abs()) * c3 * tan_half);
+        let single =
+            rho * (c1 + cos_phi_diff * c2 * tan_beta + (1.0 - cos_phi_diff.abs()) * c3 * tan_half);
         let double = rho * rho * (c4 * (1.0 - cos_phi_diff * tmp3 * tmp3));
         (single + double) * FRAC_1_PI
     }
@@ -174,7 +180,10 @@ mod tests {
         let wo = testing::wo_at(Vec3::Z, 50.0);
         let wi = testing::dir_at(0.9, 2.5);
         let f = lobe.eval(Vec3::Z, wi, wo);
-        assert!((f - Vec3::splat(0.6 / PI)).abs().max_element() < 1e-6, "{f}");
+        assert!(
+            (f - Vec3::splat(0.6 / PI)).abs().max_element() < 1e-6,
+            "{f}"
+        );
     }
 
     #[test]

@@ -13,7 +13,9 @@
 //! `pdf` is the mixture of the visible-normal and cosine densities. One-sided.
 
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::{eval_reflectance, eval_transmittance, reflection_albedo, Microfacet, MicrofacetKind};
+use super::microfacet::{
+    eval_reflectance, eval_transmittance, reflection_albedo, Microfacet, MicrofacetKind,
+};
 use super::plastic::mean;
 use super::{Bsdf, BsdfSample};
 use crate::sampling::{cosine_hemisphere, Frame};
@@ -81,7 +83,10 @@ impl RoughPlastic {
         let x = mu * (TRANSMITTANCE_RES - 1) as f32;
         let i = (x.max(0.0) as usize).min(TRANSMITTANCE_RES - 2);
         let t = x - i as f32;
-        let (v0, v1) = (self.external_transmittance[i], self.external_transmittance[i + 1]);
+        let (v0, v1) = (
+            self.external_transmittance[i],
+            self.external_transmittance[i + 1],
+        );
         v0 + (v1 - v0) * t
     }
 
@@ -242,8 +247,17 @@ mod tests {
 
     #[test]
     fn matches_mitsuba() {
-        for (kind, alpha, nonlinear, wo, wi, f_cos, pdf) in crate::material::mitsuba_reference::ROUGH_PLASTIC {
-            let lobe = RoughPlastic::new(*kind, *alpha, 1.5, Vec3::new(0.8, 0.4, 0.1), Vec3::ONE, *nonlinear);
+        for (kind, alpha, nonlinear, wo, wi, f_cos, pdf) in
+            crate::material::mitsuba_reference::ROUGH_PLASTIC
+        {
+            let lobe = RoughPlastic::new(
+                *kind,
+                *alpha,
+                1.5,
+                Vec3::new(0.8, 0.4, 0.1),
+                Vec3::ONE,
+                *nonlinear,
+            );
             let (wo, wi) = (Vec3::from(*wo).normalize(), Vec3::from(*wi).normalize());
             let f = lobe.eval(Vec3::Z, wi, wo) * wi.z;
             let p = lobe.pdf(Vec3::Z, wi, wo);
@@ -252,7 +266,10 @@ mod tests {
                 (f - f_ref).abs().max_element() <= 2e-4 * f_ref.max_element().max(1.0),
                 "{kind:?} {alpha} {nonlinear}: f cos {f} vs Mitsuba {f_ref}"
             );
-            assert!((p - pdf).abs() <= 2e-4 * pdf.max(1.0), "pdf {p} vs Mitsuba {pdf}");
+            assert!(
+                (p - pdf).abs() <= 2e-4 * pdf.max(1.0),
+                "pdf {p} vs Mitsuba {pdf}"
+            );
         }
     }
 }

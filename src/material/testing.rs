@@ -36,7 +36,11 @@ pub const QUADRATURE_TOL: f64 = 1e-3;
 
 /// The unit direction at polar angle `theta` from `+z` and azimuth `phi` from `+x`.
 pub fn dir_at(theta: f32, phi: f32) -> Vec3 {
-    Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+    Vec3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
 }
 
 type Quad = [f64; 4];
@@ -93,7 +97,14 @@ fn adaptive_simpson(f: &dyn Fn(f64) -> Quad, x0: f64, x1: f64, eps: f64, depth: 
 
 /// `∫∫ f(dir(θ, φ)) sin θ dθ dφ` over one rectangle, split into 4 × 4 pieces first so that a
 /// narrow peak inside the rectangle cannot hide between the first Simpson nodes.
-fn integrate_rect(f: &dyn Fn(Vec3) -> Quad, t0: f64, t1: f64, p0: f64, p1: f64) -> Quad {
+fn integrate_rect(
+    f: &dyn Fn(Vec3) -> Quad,
+    t0: f64,
+    t1: f64,
+    p0: f64,
+    p1: f64,
+    depth: u32,
+) -> Quad {
     const SPLIT: usize = 4;
     let mut sum = [0.0; 4];
     for i in 0..SPLIT {
@@ -104,9 +115,9 @@ fn integrate_rect(f: &dyn Fn(Vec3) -> Quad, t0: f64, t1: f64, p0: f64, p1: f64) 
             let pb = p0 + (p1 - p0) * (j + 1) as f64 / SPLIT as f64;
             let outer = |theta: f64| -> Quad {
                 let inner = |phi: f64| f(dir_at(theta as f32, phi as f32));
-                scale(adaptive_simpson(&inner, pa, pb, 1e-6, 6), theta.sin())
+                scale(adaptive_simpson(&inner, pa, pb, 1e-6, depth), theta.sin())
             };
-            sum = add(sum, adaptive_simpson(&outer, ta, tb, 1e-6, 6));
+            sum = add(sum, adaptive_simpson(&outer, ta, tb, 1e-6, depth));
         }
     }
     sum
@@ -114,13 +125,20 @@ fn integrate_rect(f: &dyn Fn(Vec3) -> Quad, t0: f64, t1: f64, p0: f64, p1: f64) 
 
 /// Integrals of `f` over each `(θ, φ)` cell of the grid, in local coordinates (`z` up).
 pub fn integrate_cells(f: &dyn Fn(Vec3) -> Quad) -> Vec<Quad> {
+    integrate_cells_to_depth(f, 6)
+}
+
+/// [`integrate_cells`] with at most `depth` levels of Simpson refinement (6 there). Deeper
+/// levels resolve integrands with a kink through a narrow peak (a visible-normal density at
+/// grazing incidence and small roughness), at the cost of time.
+pub fn integrate_cells_to_depth(f: &dyn Fn(Vec3) -> Quad, depth: u32) -> Vec<Quad> {
     let dt = PI / THETA_RES as f64;
     let dp = 2.0 * PI / PHI_RES as f64;
     let mut cells = Vec::with_capacity(THETA_RES * PHI_RES);
     for i in 0..THETA_RES {
         for j in 0..PHI_RES {
             let (t0, p0) = (i as f64 * dt, j as f64 * dp);
-            cells.push(integrate_rect(f, t0, t0 + dt, p0, p0 + dp));
+            cells.push(integrate_rect(f, t0, t0 + dt, p0, p0 + dp, depth));
         }
     }
     cells
@@ -128,7 +146,14 @@ pub fn integrate_cells(f: &dyn Fn(Vec3) -> Quad) -> Vec<Quad> {
 
 /// Integral of `f` over the whole sphere (local coordinates).
 pub fn integrate_sphere(f: &dyn Fn(Vec3) -> Quad) -> Quad {
-    integrate_cells(f).into_iter().fold([0.0; 4], add)
+    integrate_sphere_to_depth(f, 6)
+}
+
+/// [`integrate_sphere`] to a given Simpson depth (see [`integrate_cells_to_depth`]).
+pub fn integrate_sphere_to_depth(f: &dyn Fn(Vec3) -> Quad, depth: u32) -> Quad {
+    integrate_cells_to_depth(f, depth)
+        .into_iter()
+        .fold([0.0; 4], add)
 }
 
 /// The grid cell of a local direction.
@@ -310,7 +335,10 @@ impl ChiSquare {
         }
         let cells = integrate_cells(&|w| [pdf(w), 0.0, 0.0, 0.0]);
         let expected: Vec<f64> = cells.iter().map(|c| c[0] * self.samples as f64).collect();
-        self.check(name, chi2_test(&freq, &expected, self.samples, self.num_tests));
+        self.check(
+            name,
+            chi2_test(&freq, &expected, self.samples, self.num_tests),
+        );
     }
 
     fn check(&mut self, name: &str, r: Result<f64, String>) {
@@ -372,7 +400,10 @@ fn check_sample_consistency(case: &Case, s: &BsdfSample) -> Result<(), String> {
     let cos = case.n.dot(s.wi).abs();
     let rel = |a: f32, b: f32| (a - b).abs() <= 1e-3 * a.abs().max(b.abs()) + 1e-6;
     if !rel(s.pdf, pdf) {
-        return Err(format!("sample pdf {} but pdf() {} at wi {}", s.pdf, pdf, s.wi));
+        return Err(format!(
+            "sample pdf {} but pdf() {} at wi {}",
+            s.pdf, pdf, s.wi
+        ));
     }
     let expect = f * cos / pdf;
     for c in 0..3 {
@@ -558,7 +589,11 @@ pub fn check_cases_dirac_only(cases: &[Case]) {
             mean += s.weight / count as f32;
         }
         let a = case.bsdf.albedo(case.n, case.wo);
-        assert!((a - mean).abs().max_element() < 1e-4, "{}: {a} vs {mean}", case.name);
+        assert!(
+            (a - mean).abs().max_element() < 1e-4,
+            "{}: {a} vs {mean}",
+            case.name
+        );
         assert!(a.max_element() <= 1.0 + 1e-6, "{}: {a}", case.name);
     }
 }
