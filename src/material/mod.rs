@@ -11,18 +11,40 @@
 //! `sample` gives `None`. Dirac materials only `sample`.
 
 pub mod absorber;
+pub mod conductor;
 pub mod dielectric;
+pub mod fresnel;
 pub mod lambert;
+pub mod mask;
+pub mod microfacet;
 pub mod mirror;
+#[cfg(test)]
+pub mod mitsuba_reference;
 pub mod null;
 pub mod phong;
+pub mod plastic;
+pub mod rough_conductor;
+pub mod rough_diffuse;
+pub mod rough_plastic;
+#[cfg(test)]
+pub mod testing;
+pub mod thin_dielectric;
 
 pub use absorber::Absorber;
+pub use conductor::Conductor;
 pub use dielectric::Dielectric;
+pub use fresnel::{conductor_preset, fresnel_conductor};
 pub use lambert::Lambert;
+pub use mask::Mask;
+pub use microfacet::{Microfacet, MicrofacetKind};
 pub use mirror::Mirror;
 pub use null::Null;
 pub use phong::Phong;
+pub use plastic::Plastic;
+pub use rough_conductor::RoughConductor;
+pub use rough_diffuse::RoughDiffuse;
+pub use rough_plastic::RoughPlastic;
+pub use thin_dielectric::ThinDielectric;
 
 use crate::stats::Guards;
 use glam::{Vec2, Vec3};
@@ -87,6 +109,13 @@ pub enum Material {
     Dielectric(Dielectric),
     Absorber(Absorber),
     Null(Null),
+    Conductor(Conductor),
+    RoughConductor(RoughConductor),
+    Plastic(Plastic),
+    RoughPlastic(RoughPlastic),
+    RoughDiffuse(RoughDiffuse),
+    ThinDielectric(ThinDielectric),
+    Mask(Mask),
 }
 
 impl Material {
@@ -99,8 +128,19 @@ impl Material {
             Material::Mirror(_)
             | Material::Dielectric(_)
             | Material::Absorber(_)
-            | Material::Null(_) => true,
-            Material::Lambert(_) | Material::Phong(_) => false,
+            | Material::Null(_)
+            | Material::Conductor(_)
+            | Material::ThinDielectric(_) => true,
+            // A smooth plastic has a Dirac coat over a diffuse base: light sampling reaches
+            // the base, BSDF sampling the coat (its samples say so).
+            Material::Lambert(_)
+            | Material::Phong(_)
+            | Material::RoughConductor(_)
+            | Material::Plastic(_)
+            | Material::RoughPlastic(_)
+            | Material::RoughDiffuse(_) => false,
+            // A mask is its inner lobe where it is there.
+            Material::Mask(m) => m.inner.is_dirac(),
         }
     }
 
@@ -108,12 +148,17 @@ impl Material {
     #[inline]
     pub fn is_glossy(&self) -> bool {
         match self {
-            Material::Phong(_) => true,
+            Material::Phong(_) | Material::RoughConductor(_) | Material::RoughPlastic(_) => true,
             Material::Lambert(_)
             | Material::Mirror(_)
             | Material::Dielectric(_)
             | Material::Absorber(_)
-            | Material::Null(_) => false,
+            | Material::Null(_)
+            | Material::Conductor(_)
+            | Material::Plastic(_)
+            | Material::RoughDiffuse(_)
+            | Material::ThinDielectric(_) => false,
+            Material::Mask(m) => m.inner.is_glossy(),
         }
     }
 
@@ -122,11 +167,19 @@ impl Material {
     #[inline]
     pub fn is_transmissive(&self) -> bool {
         match self {
-            Material::Dielectric(_) | Material::Null(_) => true,
+            Material::Dielectric(_)
+            | Material::Null(_)
+            | Material::ThinDielectric(_)
+            | Material::Mask(_) => true,
             Material::Lambert(_)
             | Material::Phong(_)
             | Material::Mirror(_)
-            | Material::Absorber(_) => false,
+            | Material::Absorber(_)
+            | Material::Conductor(_)
+            | Material::RoughConductor(_)
+            | Material::Plastic(_)
+            | Material::RoughPlastic(_)
+            | Material::RoughDiffuse(_) => false,
         }
     }
 
@@ -136,13 +189,33 @@ impl Material {
         match (self, param) {
             (Material::Lambert(m), Param::Reflectance) => m.kd = value,
             (Material::Mirror(m), Param::SpecularReflectance) => m.ks = value,
+            (Material::RoughDiffuse(m), Param::Reflectance) => m.reflectance = value,
+            (Material::Conductor(m), Param::SpecularReflectance) => m.specular_reflectance = value,
+            (Material::RoughConductor(m), Param::SpecularReflectance) => {
+                m.specular_reflectance = value
+            }
+            // Mitsuba keeps a plastic's sampling weight from the textures' means.
+            (Material::Plastic(m), Param::DiffuseReflectance) => m.diffuse_reflectance = value,
+            (Material::Plastic(m), Param::SpecularReflectance) => m.specular_reflectance = value,
+            (Material::RoughPlastic(m), Param::DiffuseReflectance) => m.diffuse_reflectance = value,
+            (Material::RoughPlastic(m), Param::SpecularReflectance) => {
+                m.specular_reflectance = value
+            }
+            (Material::Mask(m), Param::Opacity) => m.opacity = value.x.clamp(0.0, 1.0),
+            (Material::Mask(m), other) => return m.inner.set_param(other, value),
             (
                 Material::Lambert(_)
                 | Material::Phong(_)
                 | Material::Mirror(_)
                 | Material::Dielectric(_)
                 | Material::Absorber(_)
-                | Material::Null(_),
+                | Material::Null(_)
+                | Material::RoughDiffuse(_)
+                | Material::Conductor(_)
+                | Material::RoughConductor(_)
+                | Material::Plastic(_)
+                | Material::RoughPlastic(_)
+                | Material::ThinDielectric(_),
                 _,
             ) => return false,
         }
@@ -158,7 +231,15 @@ impl Material {
             | Material::Phong(_)
             | Material::Mirror(_)
             | Material::Dielectric(_) => true,
-            Material::Absorber(_) | Material::Null(_) => false,
+            Material::Absorber(_)
+            | Material::Null(_)
+            | Material::Conductor(_)
+            | Material::RoughConductor(_)
+            | Material::Plastic(_)
+            | Material::RoughPlastic(_)
+            | Material::RoughDiffuse(_)
+            | Material::ThinDielectric(_)
+            | Material::Mask(_) => false,
         }
     }
 
@@ -171,8 +252,16 @@ impl Material {
             Material::Lambert(m) => max(m.kd),
             Material::Phong(m) => max(m.kd + m.ks),
             Material::Mirror(m) => max(m.ks),
-            Material::Dielectric(_) | Material::Null(_) => 1.0,
+            Material::Dielectric(_)
+            | Material::Null(_)
+            | Material::ThinDielectric(_)
+            | Material::Mask(_) => 1.0,
             Material::Absorber(_) => 0.0,
+            Material::Conductor(_)
+            | Material::RoughConductor(_)
+            | Material::Plastic(_)
+            | Material::RoughPlastic(_)
+            | Material::RoughDiffuse(_) => max(self.albedo(glam::Vec3::Z, glam::Vec3::Z)),
         }
     }
 
@@ -184,6 +273,13 @@ impl Material {
             Material::Dielectric(m) => m,
             Material::Absorber(m) => m,
             Material::Null(m) => m,
+            Material::Conductor(m) => m,
+            Material::RoughConductor(m) => m,
+            Material::Plastic(m) => m,
+            Material::RoughPlastic(m) => m,
+            Material::RoughDiffuse(m) => m,
+            Material::ThinDielectric(m) => m,
+            Material::Mask(m) => m,
         }
     }
 

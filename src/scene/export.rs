@@ -215,6 +215,22 @@ fn bsdf_xml(xml: &mut String, m: &Material, id: &str, warnings: &mut Warnings, n
             let _ = writeln!(xml, "{pad}<bsdf type=\"null\"{id_attr}/>");
             return;
         }
+        Material::Conductor(_)
+        | Material::RoughConductor(_)
+        | Material::Plastic(_)
+        | Material::RoughPlastic(_)
+        | Material::RoughDiffuse(_)
+        | Material::ThinDielectric(_)
+        | Material::Mask(_) => {
+            warnings.push(format!(
+                "material '{name}': its Mitsuba lobe is not exported yet; written as a diffuse of its albedo at normal incidence"
+            ));
+            let a = m.albedo(Vec3::Z, Vec3::Z).clamp(Vec3::ZERO, Vec3::ONE);
+            format!(
+                "<bsdf type=\"diffuse\">\n{pad}        <rgb name=\"reflectance\" value=\"{}\"/>\n{pad}    </bsdf>",
+                rgb(a)
+            )
+        }
         Material::Mirror(r) => format!(
             "<bsdf type=\"conductor\">\n{pad}        <string name=\"material\" value=\"none\"/>\n{pad}        \
              <rgb name=\"specular_reflectance\" value=\"{}\"/>\n{pad}    </bsdf>",

@@ -1,105 +1,189 @@
 //! BSDF elements as wisp materials.
 
 use super::{Ctx, Props};
-use crate::material::{Dielectric, Lambert, Material, Mirror, Phong};
+use crate::material::{
+    conductor_preset, Conductor, Dielectric, Lambert, Mask, Material, Microfacet, MicrofacetKind,
+    Param, Phong, Plastic, RoughConductor, RoughDiffuse, RoughPlastic, ThinDielectric,
+};
+use crate::texture::Texture;
 use anyhow::Result;
 use glam::Vec3;
 use roxmltree::Node;
 
+/// A BSDF as read: the lobe, whether `twosided` wraps it, and its textured parameters.
+pub(super) struct ParsedBsdf {
+    pub material: Material,
+    pub twosided: bool,
+    pub textures: Vec<(Param, Texture)>,
+}
+
+/// Mitsuba's BSDF of a shape that names none: a one-sided diffuse of reflectance 0.5.
+pub(super) fn default_bsdf() -> ParsedBsdf {
+    ParsedBsdf {
+        material: Material::Lambert(Lambert {
+            kd: Vec3::splat(0.5),
+        }),
+        twosided: false,
+        textures: Vec::new(),
+    }
+}
+
 impl<'a, 'input> Ctx<'a, 'input> {
-    /// A BSDF element (after `ref`s) as a wisp material.
-    pub(super) fn bsdf(&mut self, node: Node<'a, 'input>) -> Result<Material> {
+    /// A BSDF element (after `ref`s) as a wisp material. `depth` counts the nested BSDFs
+    /// around it (a `twosided` or `mask` holds one).
+    pub(super) fn bsdf(&mut self, node: Node<'a, 'input>) -> Result<ParsedBsdf> {
+        self.bsdf_nested(node, 0)
+    }
+
+    fn bsdf_nested(&mut self, node: Node<'a, 'input>, depth: usize) -> Result<ParsedBsdf> {
         let node = self.resolve(node)?;
         if node.tag_name().name() != "bsdf" {
             return Err(self.err(node, "expected a <bsdf>"));
         }
+        if depth > MAX_NESTING {
+            return Err(self.err(
+                node,
+                &format!("BSDFs nested more than {MAX_NESTING} deep"),
+            ));
+        }
         let kind = self.need_attr(node, "type")?;
         let mut p = self.props(node)?;
+        let mut textures = Vec::new();
+        let inner: Vec<Node> = node
+            .children()
+            .filter(|c| c.has_tag_name("bsdf") || c.has_tag_name("ref"))
+            .filter(|c| !c.has_tag_name("ref") || self.resolve(*c).is_ok_and(|r| r.has_tag_name("bsdf")))
+            .collect();
         let material = match kind.as_str() {
             "twosided" => {
-                let inner: Vec<Node> = node
-                    .children()
-                    .filter(|c| c.has_tag_name("bsdf") || c.has_tag_name("ref"))
-                    .collect();
-                match inner.as_slice() {
-                    [one] => {
-                        self.finish(p, &["bsdf", "ref"])?;
-                        return self.bsdf(*one);
-                    }
+                let mut parsed = match inner.as_slice() {
+                    [one] => self.bsdf_nested(*one, depth + 1)?,
                     [front, _] => {
                         self.approx(
                             node,
                             "different BSDFs on the two sides",
                             "the front's on both",
                         )?;
-                        let m = self.bsdf(*front)?;
-                        self.finish(p, &["bsdf", "ref"])?;
-                        return Ok(m);
+                        self.bsdf_nested(*front, depth + 1)?
                     }
                     _ => return Err(self.err(node, "twosided needs one or two nested BSDFs")),
+                };
+                self.finish(p, &["bsdf", "ref"])?;
+                parsed.twosided = true;
+                return Ok(parsed);
+            }
+            "mask" => {
+                let opacity =
+                    self.textured(&mut p, "opacity", 0.5, Param::Opacity, &mut textures)?.x;
+                if !(0.0..=1.0).contains(&opacity) {
+                    return Err(self.err(node, &format!("opacity {opacity} must lie in [0, 1]")));
                 }
+                let [one] = inner.as_slice() else {
+                    return Err(self.err(node, "mask needs one nested BSDF"));
+                };
+                let nested = self.bsdf_nested(*one, depth + 1)?;
+                self.finish(p, &["bsdf", "ref"])?;
+                textures.extend(nested.textures);
+                let material = Material::Mask(Mask {
+                    opacity,
+                    inner: Box::new(nested.material),
+                });
+                return Ok(ParsedBsdf {
+                    material: self.check_material(node, material)?,
+                    twosided: nested.twosided,
+                    textures,
+                });
             }
             "diffuse" => Material::Lambert(Lambert {
-                kd: self.color(&mut p, "reflectance", 0.5)?,
+                kd: self.textured(&mut p, "reflectance", 0.5, Param::Reflectance, &mut textures)?,
             }),
-            "dielectric" => {
+            "roughdiffuse" => {
+                let reflectance =
+                    self.textured(&mut p, "reflectance", 0.5, Param::Reflectance, &mut textures)?;
+                let alpha = self.float(&mut p, "alpha", 0.2)?;
+                self.boolean(&mut p, "use_fast_approx", false)?;
+                if !(alpha >= 0.0 && alpha.is_finite()) {
+                    return Err(self.err(node, &format!("alpha {alpha} must be finite and not negative")));
+                }
+                Material::RoughDiffuse(RoughDiffuse {
+                    reflectance,
+                    alpha: alpha as f32,
+                })
+            }
+            "dielectric" | "thindielectric" => {
                 let int = self.ior(&mut p, "int_ior", 1.5046)?;
                 let ext = self.ior(&mut p, "ext_ior", 1.000277)?;
-                for key in ["specular_reflectance", "specular_transmittance"] {
-                    if self.color(&mut p, key, 1.0)? != Vec3::ONE {
-                        self.approx(node, &format!("a {key} other than 1"), "1")?;
+                let eta = (int / ext) as f32;
+                if kind == "thindielectric" {
+                    let specular_reflectance = self.color(&mut p, "specular_reflectance", 1.0)?;
+                    let specular_transmittance =
+                        self.color(&mut p, "specular_transmittance", 1.0)?;
+                    Material::ThinDielectric(ThinDielectric {
+                        eta,
+                        specular_reflectance,
+                        specular_transmittance,
+                    })
+                } else {
+                    for key in ["specular_reflectance", "specular_transmittance"] {
+                        if self.color(&mut p, key, 1.0)? != Vec3::ONE {
+                            self.approx(node, &format!("a {key} other than 1"), "1")?;
+                        }
                     }
+                    Material::Dielectric(Dielectric { ior: eta })
                 }
-                Material::Dielectric(Dielectric {
-                    ior: (int / ext) as f32,
-                })
             }
-            "conductor" => {
-                let preset = self.string(&mut p, "material")?;
-                let eta = self.take(&mut p, "eta").is_some() | self.take(&mut p, "k").is_some();
-                let ks = self.color(&mut p, "specular_reflectance", 1.0)?;
-                if eta || preset.as_deref().is_some_and(|m| m != "none") {
-                    self.approx(
-                        node,
-                        "a conductor's Fresnel reflectance (material, eta, k)",
-                        "a mirror of its specular_reflectance",
-                    )?;
+            "conductor" | "roughconductor" => {
+                let (eta, k) = self.conductor_ior(&mut p, node)?;
+                let specular_reflectance = self.textured(
+                    &mut p,
+                    "specular_reflectance",
+                    1.0,
+                    Param::SpecularReflectance,
+                    &mut textures,
+                )?;
+                if kind == "conductor" {
+                    Material::Conductor(Conductor {
+                        eta,
+                        k,
+                        specular_reflectance,
+                    })
+                } else {
+                    let distribution = self.microfacet(&mut p, node, true)?;
+                    Material::RoughConductor(RoughConductor {
+                        distribution,
+                        eta,
+                        k,
+                        specular_reflectance,
+                    })
                 }
-                Material::Mirror(Mirror { ks })
-            }
-            "roughconductor" => {
-                self.string(&mut p, "material")?;
-                self.take(&mut p, "eta");
-                self.take(&mut p, "k");
-                self.string(&mut p, "distribution")?;
-                let alpha = self.roughness(&mut p)?;
-                let ks = self.color(&mut p, "specular_reflectance", 1.0)?;
-                let exponent = phong_exponent(alpha);
-                self.approx(node, "a rough conductor", &format!("modified Phong with Ks {ks}, Kd 0, exponent {exponent} (the lobe width of alpha {alpha}; Fresnel dropped)"))?;
-                Material::Phong(Phong {
-                    kd: Vec3::ZERO,
-                    ks,
-                    exponent,
-                })
             }
             "plastic" | "roughplastic" => {
                 let int = self.ior(&mut p, "int_ior", 1.49)?;
                 let ext = self.ior(&mut p, "ext_ior", 1.000277)?;
-                let kd = self.color(&mut p, "diffuse_reflectance", 0.5)?;
-                let spec = self.color(&mut p, "specular_reflectance", 1.0)?;
-                self.boolean(&mut p, "nonlinear", false)?;
-                self.string(&mut p, "distribution")?;
-                let exponent = if kind == "plastic" {
-                    1e4
+                let eta = (int / ext) as f32;
+                let diffuse = self.textured(
+                    &mut p,
+                    "diffuse_reflectance",
+                    0.5,
+                    Param::DiffuseReflectance,
+                    &mut textures,
+                )?;
+                let specular = self.textured(
+                    &mut p,
+                    "specular_reflectance",
+                    1.0,
+                    Param::SpecularReflectance,
+                    &mut textures,
+                )?;
+                let nonlinear = self.boolean(&mut p, "nonlinear", false)?;
+                if kind == "plastic" {
+                    Material::Plastic(Plastic::new(eta, diffuse, specular, nonlinear))
                 } else {
-                    phong_exponent(self.roughness(&mut p)?)
-                };
-                let eta = int / ext;
-                let f0 = (((eta - 1.0) / (eta + 1.0)).powi(2)) as f32;
-                let ks = spec * f0;
-                let kd = kd * (1.0 - f0);
-                self.approx(node, &kind, &format!("modified Phong with Kd {kd} (diffuse_reflectance times 1 - F0), Ks {ks} (F0 = {f0}), exponent {exponent}"))?;
-                Material::Phong(Phong { kd, ks, exponent })
+                    let m = self.microfacet(&mut p, node, false)?;
+                    Material::RoughPlastic(RoughPlastic::new(
+                        m.kind, m.alpha_u, eta, diffuse, specular, nonlinear,
+                    ))
+                }
             }
             "blendbsdf" if wisp_phong(node).is_some() => {
                 // wisp's own export of a modified Phong material: the comment before the
@@ -107,7 +191,12 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 self.take(&mut p, "weight");
                 let (kd, ks, exponent) = wisp_phong(node).expect("checked");
                 self.finish(p, &["bsdf"])?;
-                return self.check_material(node, Material::Phong(Phong { kd, ks, exponent }));
+                let material = self.check_material(node, Material::Phong(Phong { kd, ks, exponent }))?;
+                return Ok(ParsedBsdf {
+                    material,
+                    twosided: true,
+                    textures,
+                });
             }
             other => {
                 self.approx(
@@ -115,61 +204,135 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     &format!("BSDF '{other}' is not supported"),
                     "a diffuse 0.5",
                 )?;
-                return Ok(Material::Lambert(Lambert {
-                    kd: Vec3::splat(0.5),
-                }));
+                return Ok(default_bsdf());
             }
         };
         self.finish(p, &[])?;
-        self.check_material(node, material)
+        Ok(ParsedBsdf {
+            material: self.check_material(node, material)?,
+            twosided: false,
+            textures,
+        })
+    }
+
+    /// A conductor's complex index: a named `material` (Mitsuba's RGB values) or `eta` and
+    /// `k`; Mitsuba's default is `none`, a perfect mirror.
+    fn conductor_ior(&mut self, p: &mut Props<'a, 'input>, node: Node) -> Result<(Vec3, Vec3)> {
+        let preset = self.string(p, "material")?;
+        let has = |p: &Props, n: &str| p.items.iter().any(|i| i.0 == n);
+        if has(p, "eta") || has(p, "k") {
+            if preset.is_some() {
+                return Err(self.err(node, "a conductor has a material or eta and k, not both"));
+            }
+            let eta = self.color(p, "eta", 0.0)?;
+            let k = self.color(p, "k", 1.0)?;
+            if !(eta.min_element() >= 0.0 && k.min_element() >= 0.0 && eta.is_finite() && k.is_finite()) {
+                return Err(self.err(node, &format!("eta {eta} and k {k} must be finite and not negative")));
+            }
+            return Ok((eta, k));
+        }
+        let name = preset.unwrap_or_else(|| "none".into());
+        conductor_preset(&name)
+            .ok_or_else(|| self.err(node, &format!("unknown conductor material '{name}'")))
+    }
+
+    /// A microfacet distribution: `distribution` (`beckmann`, Mitsuba's default, or `ggx`) and
+    /// `alpha`, or `alpha_u` and `alpha_v` where `anisotropic` lobes are allowed.
+    fn microfacet(
+        &mut self,
+        p: &mut Props<'a, 'input>,
+        node: Node,
+        anisotropic: bool,
+    ) -> Result<Microfacet> {
+        let kind = match self.string(p, "distribution")?.as_deref() {
+            None | Some("beckmann") => MicrofacetKind::Beckmann,
+            Some("ggx") => MicrofacetKind::Ggx,
+            Some(other) => {
+                return Err(self.err(node, &format!("distribution '{other}' (beckmann or ggx)")))
+            }
+        };
+        if !self.boolean(p, "sample_visible", true)? {
+            self.notes.push(format!(
+                "{}: sample_visible false ignored: wisp samples visible normals (the same image, less noise)",
+                self.at(node)
+            ));
+        }
+        let has = |p: &Props, n: &str| p.items.iter().any(|i| i.0 == n);
+        let (au, av) = if has(p, "alpha_u") || has(p, "alpha_v") {
+            let u = self.float(p, "alpha_u", 0.1)?;
+            let v = self.float(p, "alpha_v", 0.1)?;
+            (u, v)
+        } else {
+            let a = self.float(p, "alpha", 0.1)?;
+            (a, a)
+        };
+        for a in [au, av] {
+            if !(a > 0.0 && a.is_finite()) {
+                return Err(self.err(node, &format!("roughness {a} must be positive")));
+            }
+        }
+        if au != av {
+            let what = if anisotropic {
+                "an anisotropic roughness (wisp's meshes carry no tangents)"
+            } else {
+                "alpha_u and alpha_v on an isotropic lobe"
+            };
+            self.approx(node, what, &format!("the isotropic alpha {}", 0.5 * (au + av)))?;
+            let a = 0.5 * (au + av);
+            return Ok(Microfacet::isotropic(kind, a as f32));
+        }
+        Ok(Microfacet::isotropic(kind, au as f32))
     }
 
     pub(super) fn check_material(&self, node: Node, m: Material) -> Result<Material> {
         let in_unit = |c: Vec3, what: &str| -> Result<()> {
-            if c.min_element() < 0.0 || c.max_element() > 1.0 {
+            if !(c.min_element() >= 0.0 && c.max_element() <= 1.0) {
                 return Err(self.err(node, &format!("{what} {c} must lie in [0, 1] per channel (an albedo above 1 creates energy)")));
+            }
+            Ok(())
+        };
+        let positive_eta = |eta: f32| -> Result<()> {
+            if !(eta > 0.0 && eta.is_finite()) {
+                return Err(self.err(node, &format!("relative index {eta} must be positive")));
             }
             Ok(())
         };
         match &m {
             Material::Lambert(l) => in_unit(l.kd, "reflectance")?,
+            Material::RoughDiffuse(l) => in_unit(l.reflectance, "reflectance")?,
             Material::Mirror(r) => in_unit(r.ks, "specular_reflectance")?,
+            Material::Conductor(c) => in_unit(c.specular_reflectance, "specular_reflectance")?,
+            Material::RoughConductor(c) => in_unit(c.specular_reflectance, "specular_reflectance")?,
+            Material::Plastic(c) => {
+                in_unit(c.diffuse_reflectance, "diffuse_reflectance")?;
+                in_unit(c.specular_reflectance, "specular_reflectance")?;
+                positive_eta(c.eta)?;
+            }
+            Material::RoughPlastic(c) => {
+                in_unit(c.diffuse_reflectance, "diffuse_reflectance")?;
+                in_unit(c.specular_reflectance, "specular_reflectance")?;
+                positive_eta(c.eta)?;
+            }
+            Material::ThinDielectric(d) => {
+                in_unit(d.specular_reflectance, "specular_reflectance")?;
+                in_unit(d.specular_transmittance, "specular_transmittance")?;
+                positive_eta(d.eta)?;
+            }
             Material::Phong(ph) => {
                 in_unit(ph.kd, "Kd")?;
                 in_unit(ph.ks, "Ks")?;
                 in_unit(ph.kd + ph.ks, "Kd + Ks")?;
-                if !(ph.exponent >= 0.0 && ph.exponent <= crate::scene::loader::MAX_PHONG_EXPONENT)
-                {
+                if !(ph.exponent >= 0.0 && ph.exponent <= crate::scene::loader::MAX_PHONG_EXPONENT) {
                     return Err(self.err(
                         node,
                         &format!("Phong exponent {} outside [0, 1e6]", ph.exponent),
                     ));
                 }
             }
-            Material::Dielectric(d) => {
-                if !(d.ior > 0.0 && d.ior.is_finite()) {
-                    return Err(
-                        self.err(node, &format!("relative index {} must be positive", d.ior))
-                    );
-                }
-            }
-            Material::Absorber(_) | Material::Null(_) => {}
+            Material::Dielectric(d) => positive_eta(d.ior)?,
+            Material::Mask(_) | Material::Absorber(_) | Material::Null(_) => {}
         }
         Ok(m)
-    }
-
-    pub(super) fn roughness(&mut self, p: &mut Props<'a, 'input>) -> Result<f64> {
-        let has = |p: &Props, n: &str| p.items.iter().any(|i| i.0 == n);
-        if has(p, "alpha_u") && has(p, "alpha_v") {
-            let u = self.float(p, "alpha_u", 0.1)?;
-            let v = self.float(p, "alpha_v", 0.1)?;
-            return Ok(0.5 * (u + v));
-        }
-        let a = self.float(p, "alpha", 0.1)?;
-        if !(a > 0.0) {
-            return Err(self.err(p.owner, &format!("alpha {a} must be positive")));
-        }
-        Ok(a)
     }
 
     /// An index of refraction: a number or one of Mitsuba's named presets.
@@ -198,6 +361,10 @@ impl<'a, 'input> Ctx<'a, 'input> {
     }
 }
 
+/// The deepest nesting of BSDFs read (a `twosided` around a `mask` around a `twosided` is 2):
+/// deeper is a mistake, and a bound keeps the reader's recursion small.
+const MAX_NESTING: usize = 16;
+
 /// Mitsuba's named indices of refraction (its documentation's table).
 pub(super) const IOR_PRESETS: &[(&str, f64)] = &[
     ("vacuum", 1.0),
@@ -224,12 +391,6 @@ pub(super) const IOR_PRESETS: &[(&str, f64)] = &[
     ("pet", 1.575),
     ("diamond", 2.419),
 ];
-
-/// The modified Phong exponent whose lobe width matches a Beckmann roughness: the inverse of
-/// the peer converter's `alpha = sqrt(2 / (4 n + 2))` (scripts/peer/mitsuba_scene.py).
-pub(super) fn phong_exponent(alpha: f64) -> f32 {
-    ((0.5 / (alpha * alpha) - 0.5).max(0.0) as f32).min(crate::scene::loader::MAX_PHONG_EXPONENT)
-}
 
 /// The exact modified Phong parameters wisp's exporter writes in a comment before the
 /// `blendbsdf` that approximates them for Mitsuba: `wisp:phong kd=r,g,b ks=r,g,b exponent=n`.

@@ -1,8 +1,8 @@
 //! Shapes: meshes from files and Mitsuba's analytic shapes, as triangles.
 
+use super::bsdf::default_bsdf;
 use super::mesh::{cube, read_obj, smooth_normals, sphere};
 use super::{Builder, Ctx, MeshData, Shape};
-use crate::material::{Lambert, Material};
 use crate::scene::ply::read_ply;
 use crate::scene::SceneMaterial;
 use anyhow::{Context, Result};
@@ -165,9 +165,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
             .filter(|c| c.has_tag_name("bsdf") || c.has_tag_name("ref"))
             .collect();
         let bsdf = match children.as_slice() {
-            [] => Material::Lambert(Lambert {
-                kd: Vec3::splat(0.5),
-            }),
+            [] => default_bsdf(),
             [one] => self.bsdf(*one)?,
             [_, second, ..] => return Err(self.err(*second, "a shape has one BSDF")),
         };
@@ -195,8 +193,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
             .unwrap_or_else(|| format!("bsdf-line-{}", self.line(node)));
         let material = out.material(SceneMaterial {
             name: material_name,
-            bsdf,
-            twosided: true,
+            bsdf: bsdf.material,
+            twosided: bsdf.twosided,
+            textures: bsdf.textures,
             emission,
         });
         let object = node
