@@ -13,7 +13,10 @@
 //! - sampling follows the luminance of those texels times `sin theta` of their row,
 //!   interpolated bilinearly between them (Mitsuba's `Hierarchical2D` warp, here
 //!   [`Bilinear2D`]), and converts the unit-square density to solid angle by
-//!   `pdf_uv / (2 pi^2 sin theta)`.
+//!   `pdf_uv / (2 pi^2 sin theta)`. (The piecewise-constant [`Distribution2D`] would give
+//!   a different, blockier pdf; we keep Mitsuba's so that MIS weights match its images.)
+//!
+//! [`Distribution2D`]: crate::sampling::distribution2d::Distribution2D
 
 use crate::sampling::distribution2d::Bilinear2D;
 use crate::texture::{luminance, Bitmap};

@@ -14,7 +14,11 @@
 //! - 8- and 16-bit files (PNG, JPEG, TGA) hold sRGB-encoded values that are decoded to linear
 //!   unless `raw` is set; alpha is never decoded; EXR and Radiance HDR are linear;
 //! - a one-channel (grey) file stays one channel; `eval_1` (our scalar lookup) of a
-//!   three-channel bitmap is its luminance (Rec. 709 / sRGB primaries).
+//!   three-channel bitmap is its luminance (Rec. 709 / sRGB primaries), never one channel;
+//! - Mitsuba drops alpha (RGBA becomes RGB, YA becomes Y), so an opacity mask given as an
+//!   RGBA picture is read through the luminance of its RGB; we keep alpha only for the
+//!   separate [`Bitmap::eval_alpha`];
+//! - unlike Mitsuba we do not upsample bitmaps smaller than 2x2 (lookups work at any size).
 
 use anyhow::{anyhow, bail, Context, Result};
 use glam::{Mat3, Vec2, Vec3};
