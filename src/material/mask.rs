@@ -89,13 +89,19 @@ mod tests {
         }
         let p = 0.7;
         let sigma = (N as f64 * p * (1.0 - p)).sqrt();
-        assert!((through as f64 - N as f64 * p).abs() < 5.0 * sigma, "{through}");
+        assert!(
+            (through as f64 - N as f64 * p).abs() < 5.0 * sigma,
+            "{through}"
+        );
     }
 
     #[test]
     fn opaque_and_clear_masks_are_their_parts() {
         let (n, wo, wi) = (Vec3::Z, Vec3::Z, Vec3::new(0.0, 0.6, 0.8));
-        assert_eq!(leaf(1.0).eval(n, wi, wo), Vec3::splat(0.6 / std::f32::consts::PI));
+        assert_eq!(
+            leaf(1.0).eval(n, wi, wo),
+            Vec3::splat(0.6 / std::f32::consts::PI)
+        );
         assert_eq!(leaf(0.0).eval(n, wi, wo), Vec3::ZERO);
         assert_eq!(leaf(0.0).albedo(n, wo), Vec3::ONE);
     }

@@ -171,7 +171,7 @@ fn run(
             config,
             plan,
             threads,
-            has_lights: !lights.is_empty(),
+            has_lights: !lights.is_empty() || scene.environment.is_some(),
             counters: passes.state.counters,
             accumulator: &passes.accumulator,
             pass_means: passes.state.pass_means.clone(),

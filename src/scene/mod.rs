@@ -19,8 +19,8 @@ pub use loader::{builtin_cornell_box, load_scene, load_scene_with};
 
 use crate::accel::{Hit, TriangleSoup};
 use crate::material::{Absorber, Material, Param};
-use crate::texture::Texture;
 use crate::options::Method;
+use crate::texture::Texture;
 use envmap::Envmap;
 use glam::{Vec2, Vec3};
 use serde::{Deserialize, Serialize};

@@ -17,6 +17,10 @@ pub fn sample_light(
     wo: Vec3,
     worker: &mut Worker,
 ) -> Vec3 {
+    let p_env = env_share(ctx);
+    if p_env > 0.0 && (p_env == 1.0 || worker.rng.uniform() < p_env) {
+        return sample_environment(ctx, x, bsdf, wo, p_env, worker);
+    }
     let u = worker.sample_2d();
     let rng = &mut worker.rng;
     let n_gather = facing(x.n, wo);
@@ -44,7 +48,7 @@ pub fn sample_light(
                 return Vec3::ZERO; // emitters are one-sided
             }
             // pL converted to solid angle at x.
-            let pdf_light = ls.pdf * dist2 / cos_l;
+            let pdf_light = (1.0 - p_env) * ls.pdf * dist2 / cos_l;
             let pdf_bsdf = bsdf.pdf(x.ns, wi, wo);
             (
                 ls.emission * f * (cos_x / pdf_light),
@@ -52,7 +56,10 @@ pub fn sample_light(
             )
         }
         // A point light is Dirac in position: BSDF sampling never finds it.
-        None => (ls.emission * f * (cos_x / (dist2 * ls.pdf)), 1.0),
+        None => (
+            ls.emission * f * (cos_x / (dist2 * ls.pdf * (1.0 - p_env))),
+            1.0,
+        ),
     };
     worker.counters.rays.shadow_direct += 1;
     if ctx.visible(x.p, x.n, ls.position, ls.normal) {
@@ -78,8 +85,65 @@ pub fn emission_mis_weight(
         return 0.0;
     }
     let dist2 = (hit.p - from).length_squared();
-    let pdf_light = ctx.lights.pdf_area_at(ctx.scene, hit.prim, from, from_n) * dist2 / cos_l;
+    let pdf_light =
+        (1.0 - env_share(ctx)) * ctx.lights.pdf_area_at(ctx.scene, hit.prim, from, from_n) * dist2
+            / cos_l;
     power_heuristic(pdf_bsdf, pdf_light)
+}
+
+/// The probability that next-event estimation samples the environment: 1 when it is the only
+/// light, one half beside other emitters, 0 without one.
+#[inline]
+pub fn env_share(ctx: &Context) -> f32 {
+    match (&ctx.scene.environment, ctx.lights.is_empty()) {
+        (None, _) => 0.0,
+        (Some(_), true) => 1.0,
+        (Some(_), false) => 0.5,
+    }
+}
+
+/// Next-event estimation towards the environment: a direction by the map's luminance
+/// (chosen with probability `p_env`), a shadow ray to infinity, weighted against BSDF
+/// sampling.
+fn sample_environment(
+    ctx: &Context,
+    x: &SurfacePoint,
+    bsdf: &Material,
+    wo: Vec3,
+    p_env: f32,
+    worker: &mut Worker,
+) -> Vec3 {
+    let env = ctx.scene.environment.as_ref().expect("p_env > 0");
+    let Some((wi, le, pdf)) = env.sample(worker.sample_2d()) else {
+        return Vec3::ZERO;
+    };
+    let f = bsdf.eval(x.ns, wi, wo);
+    if f == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let pdf_light = p_env * pdf;
+    let w = power_heuristic(pdf_light, bsdf.pdf(x.ns, wi, wo));
+    worker.counters.rays.shadow_direct += 1;
+    if ctx.escapes(x.p, x.n, wi) {
+        le * f * (x.ns.dot(wi).abs() / pdf_light * w)
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// Radiance from the environment along a ray that left the scene in direction `dir`, with
+/// its MIS weight against light sampling when a BSDF sample from a non-Dirac vertex found it
+/// (`pdf_bsdf`; `None` after a Dirac bounce or from the eye).
+#[inline]
+pub fn environment_radiance(ctx: &Context, dir: Vec3, pdf_bsdf: Option<f32>) -> Vec3 {
+    let Some(env) = &ctx.scene.environment else {
+        return Vec3::ZERO;
+    };
+    let le = env.eval(dir);
+    match pdf_bsdf {
+        None => le,
+        Some(pdf) => le * power_heuristic(pdf, env_share(ctx) * env.pdf(dir)),
+    }
 }
 
 /// Emitted radiance of the surface at `sp` towards `wo` (one-sided emitters).

@@ -92,6 +92,13 @@ impl Context<'_> {
     pub fn visible(&self, a: Vec3, na: Vec3, b: Vec3, nb: Option<Vec3>) -> bool {
         !self.accel.occluded(&Self::shadow_ray(a, na, b, nb))
     }
+
+    /// Whether a ray from surface point `a` (geometric normal `na`) in direction `dir`
+    /// leaves the scene (reaches the environment).
+    #[inline]
+    pub fn escapes(&self, a: Vec3, na: Vec3, dir: Vec3) -> bool {
+        !self.accel.occluded(&spawn_ray(a, na, dir))
+    }
 }
 
 /// An unbounded ray leaving the surface point `p` (geometric normal `n`) in direction `dir`,

@@ -6,7 +6,7 @@
 //! ([`crate::scene::PathSettings`]); without one, at a safety cap of [`MAX_PATH_LENGTH`]
 //! bounces whose hits are counted.
 
-use super::direct::{emission_mis_weight, emitted, sample_light};
+use super::direct::{emission_mis_weight, emitted, environment_radiance, sample_light};
 use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_PATH_LENGTH};
 use crate::accel::{Hit, Ray};
 use crate::film::PixelSample;
@@ -95,7 +95,14 @@ pub fn radiance(
                 ctx.trace(&ray)
             }
         };
-        let Some((_, x)) = found else { break };
+        let Some((_, x)) = found else {
+            let hidden = state.depth == 0 && ctx.scene.paths.hide_emitters;
+            if !skip_emission && !hidden {
+                let pdf_bsdf = (!state.specular).then_some(state.prev_pdf);
+                l += state.beta * environment_radiance(ctx, ray.direction().normalize(), pdf_bsdf);
+            }
+            break;
+        };
         let wo = -ray.direction().normalize();
 
         let hidden = state.depth == 0 && ctx.scene.paths.hide_emitters;

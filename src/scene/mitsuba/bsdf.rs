@@ -41,10 +41,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
             return Err(self.err(node, "expected a <bsdf>"));
         }
         if depth > MAX_NESTING {
-            return Err(self.err(
-                node,
-                &format!("BSDFs nested more than {MAX_NESTING} deep"),
-            ));
+            return Err(self.err(node, &format!("BSDFs nested more than {MAX_NESTING} deep")));
         }
         let kind = self.need_attr(node, "type")?;
         let mut p = self.props(node)?;
@@ -52,7 +49,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
         let inner: Vec<Node> = node
             .children()
             .filter(|c| c.has_tag_name("bsdf") || c.has_tag_name("ref"))
-            .filter(|c| !c.has_tag_name("ref") || self.resolve(*c).is_ok_and(|r| r.has_tag_name("bsdf")))
+            .filter(|c| {
+                !c.has_tag_name("ref") || self.resolve(*c).is_ok_and(|r| r.has_tag_name("bsdf"))
+            })
             .collect();
         let material = match kind.as_str() {
             "twosided" => {
@@ -73,8 +72,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 return Ok(parsed);
             }
             "mask" => {
-                let opacity =
-                    self.textured(&mut p, "opacity", 0.5, Param::Opacity, &mut textures)?.x;
+                let opacity = self
+                    .textured(&mut p, "opacity", 0.5, Param::Opacity, &mut textures)?
+                    .x;
                 if !(0.0..=1.0).contains(&opacity) {
                     return Err(self.err(node, &format!("opacity {opacity} must lie in [0, 1]")));
                 }
@@ -95,15 +95,29 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 });
             }
             "diffuse" => Material::Lambert(Lambert {
-                kd: self.textured(&mut p, "reflectance", 0.5, Param::Reflectance, &mut textures)?,
+                kd: self.textured(
+                    &mut p,
+                    "reflectance",
+                    0.5,
+                    Param::Reflectance,
+                    &mut textures,
+                )?,
             }),
             "roughdiffuse" => {
-                let reflectance =
-                    self.textured(&mut p, "reflectance", 0.5, Param::Reflectance, &mut textures)?;
+                let reflectance = self.textured(
+                    &mut p,
+                    "reflectance",
+                    0.5,
+                    Param::Reflectance,
+                    &mut textures,
+                )?;
                 let alpha = self.float(&mut p, "alpha", 0.2)?;
                 self.boolean(&mut p, "use_fast_approx", false)?;
                 if !(alpha >= 0.0 && alpha.is_finite()) {
-                    return Err(self.err(node, &format!("alpha {alpha} must be finite and not negative")));
+                    return Err(self.err(
+                        node,
+                        &format!("alpha {alpha} must be finite and not negative"),
+                    ));
                 }
                 Material::RoughDiffuse(RoughDiffuse {
                     reflectance,
@@ -191,7 +205,8 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 self.take(&mut p, "weight");
                 let (kd, ks, exponent) = wisp_phong(node).expect("checked");
                 self.finish(p, &["bsdf"])?;
-                let material = self.check_material(node, Material::Phong(Phong { kd, ks, exponent }))?;
+                let material =
+                    self.check_material(node, Material::Phong(Phong { kd, ks, exponent }))?;
                 return Ok(ParsedBsdf {
                     material,
                     twosided: true,
@@ -226,8 +241,15 @@ impl<'a, 'input> Ctx<'a, 'input> {
             }
             let eta = self.color(p, "eta", 0.0)?;
             let k = self.color(p, "k", 1.0)?;
-            if !(eta.min_element() >= 0.0 && k.min_element() >= 0.0 && eta.is_finite() && k.is_finite()) {
-                return Err(self.err(node, &format!("eta {eta} and k {k} must be finite and not negative")));
+            if !(eta.min_element() >= 0.0
+                && k.min_element() >= 0.0
+                && eta.is_finite()
+                && k.is_finite())
+            {
+                return Err(self.err(
+                    node,
+                    &format!("eta {eta} and k {k} must be finite and not negative"),
+                ));
             }
             return Ok((eta, k));
         }
@@ -277,7 +299,11 @@ impl<'a, 'input> Ctx<'a, 'input> {
             } else {
                 "alpha_u and alpha_v on an isotropic lobe"
             };
-            self.approx(node, what, &format!("the isotropic alpha {}", 0.5 * (au + av)))?;
+            self.approx(
+                node,
+                what,
+                &format!("the isotropic alpha {}", 0.5 * (au + av)),
+            )?;
             let a = 0.5 * (au + av);
             return Ok(Microfacet::isotropic(kind, a as f32));
         }
@@ -322,7 +348,8 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 in_unit(ph.kd, "Kd")?;
                 in_unit(ph.ks, "Ks")?;
                 in_unit(ph.kd + ph.ks, "Kd + Ks")?;
-                if !(ph.exponent >= 0.0 && ph.exponent <= crate::scene::loader::MAX_PHONG_EXPONENT) {
+                if !(ph.exponent >= 0.0 && ph.exponent <= crate::scene::loader::MAX_PHONG_EXPONENT)
+                {
                     return Err(self.err(
                         node,
                         &format!("Phong exponent {} outside [0, 1e6]", ph.exponent),

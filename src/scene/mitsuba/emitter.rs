@@ -1,8 +1,8 @@
 //! Emitters outside shapes.
 
 use super::{Builder, Ctx};
-use crate::scene::PointLight;
 use crate::scene::envmap::Envmap;
+use crate::scene::PointLight;
 use crate::texture::Bitmap;
 use anyhow::{Context as _, Result};
 use glam::DVec3;
@@ -18,7 +18,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
             let what = if kind == "area" {
                 "an area emitter outside a shape".to_string()
             } else {
-                format!("emitter '{kind}' is not supported (wisp has point, area, envmap and constant)")
+                format!(
+                    "emitter '{kind}' is not supported (wisp has point, area, envmap and constant)"
+                )
             };
             return self.approx(node, &what, "nothing (the emitter is dropped)");
         }
@@ -59,7 +61,10 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 .ok_or_else(|| self.err(node, "needs <string name=\"filename\">"))?;
             let scale = self.float(&mut p, "scale", 1.0)?;
             if !(scale >= 0.0 && scale.is_finite()) {
-                return Err(self.err(node, &format!("scale {scale} must be finite and not negative")));
+                return Err(self.err(
+                    node,
+                    &format!("scale {scale} must be finite and not negative"),
+                ));
             }
             let to_world = match self.take(&mut p, "to_world") {
                 Some(t) => {
@@ -81,10 +86,15 @@ impl<'a, 'input> Ctx<'a, 'input> {
         } else {
             let radiance = self.color(&mut p, "radiance", 1.0)?;
             if radiance.min_element() < 0.0 || !radiance.is_finite() {
-                return Err(self.err(node, &format!("radiance {radiance} must be finite and not negative")));
+                return Err(self.err(
+                    node,
+                    &format!("radiance {radiance} must be finite and not negative"),
+                ));
             }
-            let bitmap = Bitmap::from_rgb(2, 3, &[radiance; 6]).map_err(|e| self.err(node, &e.to_string()))?;
-            Envmap::new(&bitmap, 1.0, glam::Mat3::IDENTITY).map_err(|e| self.err(node, &e.to_string()))?
+            let bitmap = Bitmap::from_rgb(2, 3, &[radiance; 6])
+                .map_err(|e| self.err(node, &e.to_string()))?;
+            Envmap::new(&bitmap, 1.0, glam::Mat3::IDENTITY)
+                .map_err(|e| self.err(node, &e.to_string()))?
         };
         self.finish(p, &[])?;
         self.environment = Some(env);

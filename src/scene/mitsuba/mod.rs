@@ -189,16 +189,12 @@ struct Builder {
 impl Builder {
     /// The index of a material equal to `m` (all but its name), adding it if it is new.
     fn material(&mut self, m: SceneMaterial) -> u32 {
-        if let Some(i) = self
-            .materials
-            .iter()
-            .position(|x| {
-                x.bsdf == m.bsdf
-                    && x.emission == m.emission
-                    && x.twosided == m.twosided
-                    && x.textures == m.textures
-            })
-        {
+        if let Some(i) = self.materials.iter().position(|x| {
+            x.bsdf == m.bsdf
+                && x.emission == m.emission
+                && x.twosided == m.twosided
+                && x.textures == m.textures
+        }) {
             return i as u32;
         }
         self.materials.push(m);

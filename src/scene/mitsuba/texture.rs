@@ -68,7 +68,10 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     None => WrapMode::Repeat,
                 };
                 let path = self.base.join(&file);
-                let bitmap = self.bitmaps.load(&path, raw).with_context(|| self.at(node))?;
+                let bitmap = self
+                    .bitmaps
+                    .load(&path, raw)
+                    .with_context(|| self.at(node))?;
                 Texture::Bitmap(
                     bitmap,
                     crate::texture::BitmapSampling {
