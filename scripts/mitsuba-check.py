@@ -282,7 +282,8 @@ class Renderers:
             if self._wkey is None:
                 self._wkey = f"wisp-{file_key(a.wisp)}-{scene_key(Path(a.wisp_scene or a.scene))}"
             base = self._wkey
-        return f"{base}-{a.spp}spp-seed{seed}.npy"
+        spp = (a.wisp_spp or a.spp) if which == "wisp" else a.spp
+        return f"{base}-{spp}spp-seed{seed}.npy"
 
     def runs(self, which, seeds):
         """The runs' images (K, h, w, 3) and their render time in seconds (cached or now)."""
@@ -337,10 +338,27 @@ class Renderers:
         with tempfile.TemporaryDirectory(prefix="wisp-mitsuba-check-") as tmp:
             out = Path(tmp) / "w.exr"
             subprocess.run([a.wisp, "render", a.wisp_scene or a.scene, "--method", "pt", "--passes",
-                            str(a.spp), "--samples-per-pass", "1", "--seed", str(seed), "--quiet",
+                            str(a.wisp_spp or a.spp), "--samples-per-pass", "1", "--seed", str(seed), "--quiet",
                             "-o", str(out)], check=True, stdout=subprocess.DEVNULL)
             return np.array(mi.Bitmap(str(out)).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32,
                                                        False))[..., :3].astype(np.float64)
+
+
+def read_runs(d, mi):
+    """Mitsuba runs rendered beforehand: DIR/run*.exr with run*.json (spp, render_seconds)."""
+    files = sorted(d.glob("run*.exr"))
+    if len(files) < 2:
+        sys.exit(f"{d}: fewer than two run*.exr")
+    imgs, seconds, spps = [], 0.0, set()
+    for f in files:
+        meta = json.loads(f.with_suffix(".json").read_text())
+        seconds += meta["render_seconds"]
+        spps.add(meta["spp"])
+        bmp = mi.Bitmap(str(f)).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, False)
+        imgs.append(np.array(bmp)[..., :3].astype(np.float64))
+    if len(spps) != 1:
+        sys.exit(f"{d}: runs of different samples per pixel {sorted(spps)}")
+    return np.stack(imgs), seconds, range(0, len(files)), spps.pop()
 
 
 def fmt_p(p):
@@ -395,6 +413,8 @@ def main(argv):
                    help="compare this renderer with itself (disjoint seeds): a calibration check")
     p.add_argument("--plant", help="X,Y,SIZE,FACTOR: scale a SIZE x SIZE patch of side B's runs (a planted bias)")
     p.add_argument("--cache", help="directory of cached runs")
+    p.add_argument("--mitsuba-runs", help="read Mitsuba's runs from DIR/run*.exr (rendered by scripts/peer-render.py) instead of rendering them")
+    p.add_argument("--wisp-spp", type=int, help="samples per pixel of each wisp run (default: --spp)")
     p.add_argument("--json", help="write the p values here (for `mitsuba-check.py family`)")
     p.add_argument("--sims", type=int, default=0,
                    help="simulate the null this many times to estimate how many independent tests the blocks are")
@@ -412,7 +432,10 @@ def main(argv):
     else:
         sides = (("Mitsuba", "mitsuba", range(off, off + k)), ("wisp", "wisp", range(1000 + off, 1000 + off + k)))
     (na, ra, sa), (nb, rb, sb) = sides
-    A, ta = r.runs(ra, sa)
+    if a.mitsuba_runs and ra == "mitsuba":
+        A, ta, sa, a.spp = read_runs(Path(a.mitsuba_runs), r.load_mitsuba())
+    else:
+        A, ta = r.runs(ra, sa)
     B, tb = r.runs(rb, sb)
     if A.shape != B.shape:
         sys.exit(f"image sizes differ: {na} {A.shape[1:]}, {nb} {B.shape[1:]}")
@@ -430,8 +453,12 @@ def main(argv):
     mi = r.load_mitsuba()
     say(f"### {title}: {a.scene}" + (f" (wisp: {a.wisp_scene})" if a.wisp_scene else ""))
     say("")
-    say(f"{w} x {h} pixels; {k} independent runs of {a.spp} samples per pixel per side; {na} seeds "
-        f"{sa.start}-{sa.stop - 1}, {nb} seeds {sb.start}-{sb.stop - 1}; Mitsuba {mi.__version__} "
+    spp_b = (a.wisp_spp or a.spp) if rb == "wisp" else a.spp
+    runs_of = (f"{A.shape[0]} and {B.shape[0]} independent runs of {a.spp} and {spp_b} samples per pixel"
+               if (A.shape[0], a.spp) != (B.shape[0], spp_b) else f"{k} independent runs of {a.spp} samples per pixel per side")
+    src = f" (read from {a.mitsuba_runs})" if a.mitsuba_runs else ""
+    say(f"{w} x {h} pixels; {runs_of}; {na} seeds "
+        f"{sa.start}-{sa.stop - 1}{src}, {nb} seeds {sb.start}-{sb.stop - 1}; Mitsuba {mi.__version__} "
         f"`{a.variant}` `path`, wisp `pt`; render time {na} {ta:.0f} s, {nb} {tb:.0f} s "
         f"({r.rendered['mitsuba'] + r.rendered['wisp']} runs rendered now, the rest from the cache)."
         + (f" Planted bias: side B's runs x {planted[3]} in the {planted[2]} x {planted[2]} patch at "

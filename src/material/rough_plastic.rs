@@ -41,7 +41,8 @@ pub struct RoughPlastic {
     /// Mitsuba's `m_internal_reflectance`.
     pub internal_reflectance: f32,
     /// Mitsuba's `m_external_transmittance`: `T(μ)` at `μ = max(1e-6, i / 63)`.
-    pub external_transmittance: Vec<f32>,
+    /// Shared: a textured plastic is copied at every hit.
+    pub external_transmittance: std::sync::Arc<[f32]>,
 }
 
 impl RoughPlastic {
@@ -74,7 +75,7 @@ impl RoughPlastic {
             nonlinear,
             specular_sampling_weight: s_mean / (d_mean + s_mean),
             internal_reflectance: (2.0 * internal / TRANSMITTANCE_RES as f64) as f32,
-            external_transmittance,
+            external_transmittance: external_transmittance.into(),
         }
     }
 

@@ -234,6 +234,18 @@ impl<'a, 'input> Ctx<'a, 'input> {
     /// `k`; Mitsuba's default is `none`, a perfect mirror.
     fn conductor_ior(&mut self, p: &mut Props<'a, 'input>, node: Node) -> Result<(Vec3, Vec3)> {
         let preset = self.string(p, "material")?;
+        // Mitsuba 0.6's exterior index (Mitsuba 3 has none: its eta and k are relative).
+        let ext = self.ior(p, "ext_eta", 1.0)? as f32;
+        let (eta, k) = self.conductor_ior_absolute(p, node, preset)?;
+        Ok((eta / ext, k / ext))
+    }
+
+    fn conductor_ior_absolute(
+        &mut self,
+        p: &mut Props<'a, 'input>,
+        node: Node,
+        preset: Option<String>,
+    ) -> Result<(Vec3, Vec3)> {
         let has = |p: &Props, n: &str| p.items.iter().any(|i| i.0 == n);
         if has(p, "eta") || has(p, "k") {
             if preset.is_some() {
