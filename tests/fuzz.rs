@@ -720,6 +720,8 @@ fn check_scene(s: &Scene) -> Result<(), String> {
             }
             Material::Mirror(r) => in_unit(r.ks),
             Material::Dielectric(d) => d.ior.is_finite() && d.ior > 0.0,
+            // OBJ/MTL and TOML scenes make none of Mitsuba's lobes.
+            other => return Err(format!("a Mitsuba lobe from an OBJ scene: {other:?}")),
         };
         if !ok {
             return Err(format!("material out of range: {m:?}"));
@@ -1381,6 +1383,7 @@ fn check_albedo(c: &AlbedoCase) -> Result<(), String> {
         Material::Phong(p) => p.kd + p.ks,
         Material::Mirror(r) => r.ks,
         Material::Dielectric(_) => Vec3::ONE,
+        other => return Err(format!("no albedo bound for {other:?} (not generated)")),
     };
     let expected_min = match &c.m {
         Material::Phong(p) => p.kd,

@@ -256,7 +256,7 @@ fn cubes_and_flipped_shapes_face_the_way_mitsuba_says() {
 }
 
 #[test]
-fn smooth_shading_normals_need_face_normals_or_approximate() {
+fn meshes_without_normals_get_mitsubas_smooth_normals() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(
         root().join("scenes/mitsuba-hand/block.ply"),
@@ -271,48 +271,234 @@ fn smooth_shading_normals_need_face_normals_or_approximate() {
             ),
         )
     };
-    // Mitsuba gives a mesh without normals smooth vertex normals: across the block's edges
-    // they are 54.7 degrees off the faces, which wisp cannot shade.
+    // A box of shared corners: each corner's normal is the angle-weighted mean of its three
+    // faces, atan(sqrt 2) = 54.7356 degrees off each of them, as Mitsuba computes it.
     let path = write(dir.path(), "smooth.xml", &shape(""));
-    let e = format!("{:#}", load_scene(&path).unwrap_err());
-    assert!(
-        e.contains("smooth.xml:6:") && e.contains("54.7") && e.contains("--approximate"),
-        "{e}"
-    );
-    let (s, warnings) = load_scene_with(&path, true).unwrap();
-    assert_eq!(s.triangle_count(), 12);
-    assert!(warnings.len() == 1 && warnings[0].contains("substituted face normals"));
+    let (s, warnings) = load_scene_with(&path, false).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(s.vertex_normals.len(), s.positions.len());
+    for (k, t) in s.indices.iter().enumerate() {
+        for &i in t {
+            let angle = s.normals[k]
+                .dot(s.vertex_normals[i as usize])
+                .acos()
+                .to_degrees();
+            assert!(
+                (angle - 54.7356).abs() < 1e-2,
+                "triangle {k}: {angle} degrees"
+            );
+        }
+    }
     let flat = write(
         dir.path(),
         "flat.xml",
         &shape("<boolean name=\"face_normals\" value=\"true\"/>"),
     );
-    assert!(load_scene_with(&flat, false).unwrap().1.is_empty());
+    let (f, warnings) = load_scene_with(&flat, false).unwrap();
+    assert!(warnings.is_empty() && f.vertex_normals.is_empty());
+}
+
+/// The surface point of triangle `prim` at barycentrics `(u, v)`.
+fn point(s: &Scene, prim: u32, u: f32, v: f32) -> wisp::scene::SurfacePoint {
+    s.surface(&wisp::accel::Hit { t: 1.0, prim, u, v })
+}
+
+#[test]
+fn obj_uvs_are_flipped_and_textures_looked_up_at_them() {
+    let dir = tempfile::tempdir().unwrap();
+    // A 2 x 1 picture: left texel red, right texel blue (sRGB 255 decodes to 1).
+    image::RgbImage::from_raw(2, 1, vec![255, 0, 0, 0, 0, 255])
+        .unwrap()
+        .save(dir.path().join("t.png"))
+        .unwrap();
+    // One triangle whose corners carry vt; v = 0.25 in the file is 0.75 in Mitsuba's uv.
+    write(
+        dir.path(),
+        "tri.obj",
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0.1 0.25\nvt 0.9 0.25\nvt 0.1 0.75\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1/1/1 2/2/2 3/3/3\n",
+    );
+    let body = "<shape type=\"obj\"><string name=\"filename\" value=\"tri.obj\"/>\
+        <bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\">\
+        <string name=\"filename\" value=\"t.png\"/><string name=\"filter_type\" value=\"nearest\"/>\
+        </texture></bsdf></shape>";
+    let path = write(dir.path(), "s.xml", &scene_xml(CAMERA, body));
+    let (s, warnings) = load_scene_with(&path, false).unwrap();
+    assert!(warnings.is_empty(), "{warnings:?}");
+    assert_eq!(s.uvs.len(), 3);
+    assert!((s.uvs[0] - glam::Vec2::new(0.1, 0.75)).abs().max_element() < 1e-6);
+    // Near corner 0 (u = 0.1: the left texel) and near corner 1 (u = 0.9: the right one),
+    // seen from the front.
+    let front = Vec3::Z;
+    let reflectance = |sp: &wisp::scene::SurfacePoint| match &*s.bsdf(sp, front) {
+        Material::Lambert(l) => l.kd,
+        other => panic!("{other:?}"),
+    };
+    let red = reflectance(&point(&s, 0, 0.01, 0.01));
+    let blue = reflectance(&point(&s, 0, 0.98, 0.01));
+    assert!((red - Vec3::X).abs().max_element() < 1e-3, "{red}");
+    assert!((blue - Vec3::Z).abs().max_element() < 1e-3, "{blue}");
+    // The lobe's own constant is the texture's mean.
+    assert!(
+        (s.materials[0].bsdf.albedo(Vec3::Z, Vec3::Z) - Vec3::new(0.5, 0.0, 0.5))
+            .abs()
+            .max_element()
+            < 1e-3
+    );
+}
+
+#[test]
+fn one_sided_bsdfs_are_black_from_behind_unless_twosided() {
+    let body = "<shape type=\"rectangle\" id=\"one\"><bsdf type=\"diffuse\"/></shape>\
+        <shape type=\"rectangle\" id=\"two\"><transform name=\"to_world\"><translate z=\"-1\"/></transform>\
+        <bsdf type=\"twosided\"><bsdf type=\"diffuse\"/></bsdf></shape>\
+        <shape type=\"rectangle\" id=\"none\"><transform name=\"to_world\"><translate z=\"-2\"/></transform></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    let prim = |name: &str| {
+        let o = s.objects.iter().position(|n| n == name).unwrap() as u32;
+        s.tri_object.iter().position(|&t| t == o).unwrap() as u32
+    };
+    for (name, back_black) in [("one", true), ("two", false), ("none", true)] {
+        let sp = point(&s, prim(name), 0.3, 0.3);
+        assert!(
+            matches!(&*s.bsdf(&sp, Vec3::Z), Material::Lambert(_)),
+            "{name}"
+        );
+        let back = s.bsdf(&sp, -Vec3::Z);
+        assert_eq!(
+            matches!(&*back, Material::Absorber(_)),
+            back_black,
+            "{name}: {back:?}"
+        );
+    }
+}
+
+#[test]
+fn max_depth_and_hide_emitters_end_paths_as_mitsuba_does() {
+    let dir = tempfile::tempdir().unwrap();
+    // A light facing the camera at the back, a lit floor in front of it.
+    let body = |integrator: &str| {
+        format!(
+            "<integrator type=\"path\">{integrator}</integrator>\
+             <shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"0.5\"/><translate z=\"-1\"/></transform>\
+             <emitter type=\"area\"><rgb name=\"radiance\" value=\"2\"/></emitter></shape>\
+             <shape type=\"rectangle\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"-90\"/><scale value=\"3\"/><translate y=\"-0.6\"/></transform>\
+             <bsdf type=\"diffuse\"/></shape>"
+        )
+    };
+    let image = |name: &str, integrator: &str| {
+        let path = write(dir.path(), name, &scene_xml(CAMERA, &body(integrator)));
+        render(
+            dir.path(),
+            &path.display().to_string(),
+            &format!("{name}.exr"),
+            &["--method", "pt", "--passes", "4"],
+        )
+    };
+    let max_radiance = |img: &[Vec3]| img.iter().map(|p| p.max_element()).fold(0.0f32, f32::max);
+    let lit = |img: &[Vec3]| {
+        img.iter()
+            .filter(|p| p.max_element() > 0.0 && p.max_element() < 1.5)
+            .count()
+    };
+    // max_depth 1: the light only (radiance 2, a box-filtered edge in between), no floor.
+    let one = image("one.xml", "<integer name=\"max_depth\" value=\"1\"/>");
+    assert!((max_radiance(&one) - 2.0).abs() < 1e-5);
+    let floor = |img: &[Vec3]| img[35 * 40..].iter().map(|p| p.max_element()).sum::<f32>();
+    assert_eq!(floor(&one), 0.0, "max_depth 1 lit the floor");
+    let two = image("two.xml", "<integer name=\"max_depth\" value=\"2\"/>");
+    assert!(
+        lit(&two) > lit(&one) + 100,
+        "direct light on the floor: {} {}",
+        lit(&two),
+        lit(&one)
+    );
+    assert!(floor(&two) > 0.0);
+    // hide_emitters: the light is black where seen directly, the floor still lit.
+    let hidden = image(
+        "hidden.xml",
+        "<boolean name=\"hide_emitters\" value=\"true\"/>",
+    );
+    assert!(max_radiance(&hidden) < 1.0, "{}", max_radiance(&hidden));
+    assert!(lit(&hidden) > 100);
+}
+
+#[test]
+fn a_constant_environment_lights_a_diffuse_sphere_to_its_albedo() {
+    // A convex object under uniform radiance L reflects rho L: no interreflection, every
+    // direction of the upper hemisphere sees the sky. Checks the environment's next-event
+    // estimation, its pdf and the MIS weights of escaping BSDF samples together.
+    let dir = tempfile::tempdir().unwrap();
+    let body = "<emitter type=\"constant\"><rgb name=\"radiance\" value=\"1.5\"/></emitter>\
+        <shape type=\"sphere\"><float name=\"radius\" value=\"1\"/><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.4\"/></bsdf></shape>";
+    let path = write(dir.path(), "env.xml", &scene_xml(CAMERA, body));
+    let img = render(
+        dir.path(),
+        &path.display().to_string(),
+        "env.exr",
+        &["--method", "pt", "--passes", "16"],
+    );
+    // The central 10 x 10 pixels see the sphere; the corners the sky.
+    let centre: Vec<f32> = (15..25)
+        .flat_map(|y| (15..25).map(move |x| (x, y)))
+        .map(|(x, y)| img[y * 40 + x].x)
+        .collect();
+    let n = centre.len() as f32;
+    let mean = centre.iter().sum::<f32>() / n;
+    let var = centre.iter().map(|v| (v - mean).powi(2)).sum::<f32>() / (n - 1.0);
+    let se = (var / n).sqrt();
+    assert!(
+        (mean - 0.6).abs() < 5.0 * se + 1e-4,
+        "{mean} ± {se}, expected 0.4 x 1.5"
+    );
+    assert!((img[0].x - 1.5).abs() < 1e-5, "background {}", img[0].x);
 }
 
 #[test]
 fn approximations_are_refused_or_substituted_with_a_warning() {
-    let body = "<shape type=\"rectangle\"><bsdf type=\"roughplastic\"><float name=\"alpha\" value=\"0.2\"/><rgb name=\"diffuse_reflectance\" value=\"0.5\"/></bsdf></shape>";
+    let body = "<shape type=\"rectangle\"><bsdf type=\"roughdielectric\"><float name=\"alpha\" value=\"0.2\"/></bsdf></shape>";
     let dir = tempfile::tempdir().unwrap();
     let path = write(dir.path(), "p.xml", &scene_xml(CAMERA, body));
     let e = format!("{:#}", load_scene(&path).unwrap_err());
     assert!(
-        e.contains("p.xml:6: <bsdf type=\"roughplastic\">") && e.contains("--approximate"),
+        e.contains("p.xml:6: <bsdf type=\"roughdielectric\">") && e.contains("--approximate"),
         "{e}"
     );
     let (s, w) = load_scene_with(&path, true).unwrap();
     assert_eq!(w.len(), 1, "{w:?}");
-    assert!(w[0].contains("modified Phong"), "{w:?}");
-    // F0 of index 1.49 / 1.000277, alpha 0.2 gives n = 1 / (2 alpha^2) - 1/2 = 12 (the inverse
-    // of the peer converter's lobe-width match).
-    let eta = 1.49f64 / 1.000277;
-    let f0 = ((eta - 1.0) / (eta + 1.0)).powi(2) as f32;
-    match &s.materials[0].bsdf {
-        Material::Phong(Phong { kd, ks, exponent }) => {
-            assert!((*exponent - 12.0).abs() < 1e-4, "{exponent}");
-            assert!((ks.x - f0).abs() < 1e-6 && (kd.x - 0.5 * (1.0 - f0)).abs() < 1e-6);
-        }
-        other => panic!("{other:?}"),
+    assert!(w[0].contains("diffuse 0.5"), "{w:?}");
+    assert_eq!(
+        s.materials[0].bsdf,
+        Material::Lambert(Lambert {
+            kd: Vec3::splat(0.5)
+        })
+    );
+}
+
+#[test]
+fn the_bitterli_scenes_read_without_approximation() {
+    let scenes = root().join("../shared/scenes");
+    let files = [
+        "bitterli-cornell-box/scene.xml",
+        "bitterli-cornell-box/scene_v0.6.xml",
+        "bitterli-veach-bidir/scene.xml",
+        "bitterli-veach-ajar/scene.xml",
+        "bitterli-living-room/scene.xml",
+        "bitterli-living-room/scene_v3.xml",
+    ];
+    for f in files {
+        let path = scenes.join(f);
+        assert!(
+            path.exists(),
+            "{}: missing (the public test scenes, ../shared/scenes)",
+            path.display()
+        );
+        let (s, warnings) = load_scene_with(&path, false).unwrap_or_else(|e| panic!("{f}: {e:#}"));
+        assert!(warnings.is_empty(), "{f}: {warnings:?}");
+        assert!(s.has_emitters(), "{f}");
+        let textured = s.materials.iter().any(|m| !m.textures.is_empty());
+        assert_eq!(textured, f.contains("ajar") || f.contains("living"), "{f}");
+        assert_eq!(s.environment.is_some(), f.contains("living"), "{f}");
+        assert!(s.paths.max_depth.is_some(), "{f}");
     }
 }
 
@@ -353,6 +539,13 @@ fn point_emitters_and_dielectrics_and_mirrors() {
         == Material::Mirror(wisp::material::Mirror {
             ks: Vec3::splat(0.9)
         })));
+    // A named conductor is Mitsuba's complex Fresnel reflectance, not a mirror.
+    let gold = "<shape type=\"rectangle\"><bsdf type=\"conductor\"><string name=\"material\" value=\"Au\"/></bsdf></shape>";
+    let s = load_text(&scene_xml(CAMERA, gold)).unwrap();
+    let (eta, k) = wisp::material::conductor_preset("Au").unwrap();
+    assert!(
+        matches!(&s.materials[0].bsdf, Material::Conductor(c) if c.eta == eta && c.k == k && !s.materials[0].twosided)
+    );
 }
 
 /// Renders `scene` with `args` into `out` and returns the pixels.

@@ -29,10 +29,11 @@ impl Bsdf for Mask {
 
     fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
         if u_lobe < self.opacity {
-            let mut s = self
-                .inner
-                .as_bsdf()
-                .sample(n, wo, u, u_lobe / self.opacity)?;
+            let inner = &self.inner;
+            let mut s =
+                inner
+                    .as_bsdf()
+                    .sample(inner.lobe_normal(n, wo), wo, u, u_lobe / self.opacity)?;
             s.pdf *= self.opacity;
             return Some(s);
         }

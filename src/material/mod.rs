@@ -265,6 +265,41 @@ impl Material {
         }
     }
 
+    /// Whether the lobe itself scatters only on the side of its normal (Mitsuba's lobes, as
+    /// Mitsuba writes them). `eval`, `pdf` and `sample` turn the normal towards `wo` for such
+    /// a lobe, which is what `twosided` does; a one-sided material's back never reaches them
+    /// ([`crate::scene::Scene::bsdf`] hands out an absorber there). wisp's own lobes are
+    /// two-sided by construction, and transmissive ones scatter on both sides.
+    #[inline]
+    fn one_sided_lobe(&self) -> bool {
+        match self {
+            Material::Conductor(_)
+            | Material::RoughConductor(_)
+            | Material::Plastic(_)
+            | Material::RoughPlastic(_)
+            | Material::RoughDiffuse(_) => true,
+            Material::Lambert(_)
+            | Material::Phong(_)
+            | Material::Mirror(_)
+            | Material::Dielectric(_)
+            | Material::Absorber(_)
+            | Material::Null(_)
+            | Material::ThinDielectric(_)
+            | Material::Mask(_) => false,
+        }
+    }
+
+    /// The normal the lobe is evaluated with: `n`, or `n` turned towards `wo` for a
+    /// one-sided lobe.
+    #[inline]
+    fn lobe_normal(&self, n: Vec3, wo: Vec3) -> Vec3 {
+        if self.one_sided_lobe() && n.dot(wo) < 0.0 {
+            -n
+        } else {
+            n
+        }
+    }
+
     fn as_bsdf(&self) -> &dyn Bsdf {
         match self {
             Material::Lambert(m) => m,
@@ -289,7 +324,7 @@ impl Material {
         if self.is_dirac() {
             return Vec3::ZERO;
         }
-        self.as_bsdf().eval(n, wi, wo)
+        self.as_bsdf().eval(self.lobe_normal(n, wo), wi, wo)
     }
 
     /// Solid-angle pdf of sampling `wi` from `wo`; zero for Dirac materials.
@@ -298,7 +333,7 @@ impl Material {
         if self.is_dirac() || in_tangent_plane(n, wo) {
             return 0.0;
         }
-        self.as_bsdf().pdf(n, wi, wo)
+        self.as_bsdf().pdf(self.lobe_normal(n, wo), wi, wo)
     }
 
     /// Samples `f cos` given `wo`. A sample whose pdf is not positive and finite (a direction
@@ -316,7 +351,9 @@ impl Material {
         if !self.is_dirac() && in_tangent_plane(n, wo) {
             return None;
         }
-        let s = self.as_bsdf().sample(n, wo, u, u_lobe)?;
+        let s = self
+            .as_bsdf()
+            .sample(self.lobe_normal(n, wo), wo, u, u_lobe)?;
         if !(s.pdf > 0.0 && s.pdf.is_finite()) {
             guards.zero_pdf += 1;
             return None;
@@ -330,7 +367,7 @@ impl Material {
 
     /// Directional albedo given `wo`.
     pub fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3 {
-        self.as_bsdf().albedo(n, wo)
+        self.as_bsdf().albedo(self.lobe_normal(n, wo), wo)
     }
 }
 

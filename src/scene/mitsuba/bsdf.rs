@@ -3,7 +3,7 @@
 use super::{Ctx, Props};
 use crate::material::{
     conductor_preset, Conductor, Dielectric, Lambert, Mask, Material, Microfacet, MicrofacetKind,
-    Param, Phong, Plastic, RoughConductor, RoughDiffuse, RoughPlastic, ThinDielectric,
+    Mirror, Param, Phong, Plastic, RoughConductor, RoughDiffuse, RoughPlastic, ThinDielectric,
 };
 use crate::texture::Texture;
 use anyhow::Result;
@@ -155,7 +155,12 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     Param::SpecularReflectance,
                     &mut textures,
                 )?;
-                if kind == "conductor" {
+                if kind == "conductor" && (eta, k) == (Vec3::ZERO, Vec3::ONE) {
+                    // Mitsuba's `none`: a Fresnel reflectance of exactly 1, a mirror.
+                    Material::Mirror(Mirror {
+                        ks: specular_reflectance,
+                    })
+                } else if kind == "conductor" {
                     Material::Conductor(Conductor {
                         eta,
                         k,
