@@ -408,6 +408,35 @@ mod tests {
     }
 
     #[test]
+    fn conductor_and_diffuse_fits_match_mitsuba() {
+        // Mitsuba 3.9.1 scalar_rgb: `mi.fresnel_conductor(cos, mi.ScalarComplex2f(eta, k))` per
+        // channel with the Au preset, and `mi.fresnel_diffuse_reflectance(eta)`.
+        let (eta, k) = conductor_preset("Au").unwrap();
+        for (cos_i, r) in [
+            (1.0f32, [0.966_679_3, 0.802_010_24, 0.324_121_45]),
+            (0.7, [0.965_219_1, 0.800_897_8, 0.336_637_2]),
+            (0.3, [0.959_024_67, 0.829_747_86, 0.462_677_54]),
+            (0.05, [0.985_211_8, 0.957_128_2, 0.840_000_9]),
+        ] {
+            let f = fresnel_conductor(cos_i, eta, k);
+            assert!(
+                (f - Vec3::from(r)).abs().max_element() < 2e-6,
+                "{cos_i}: {f} vs {r:?}"
+            );
+        }
+        for (e, r) in [
+            (0.5f32, 0.790_274_98),
+            (0.8, 0.393_983_96),
+            (1.33, 0.065_907_75),
+            (1.5, 0.091_774_28),
+            (2.0, 0.160_589_16),
+        ] {
+            let f = fresnel_diffuse_reflectance(e);
+            assert!((f - r).abs() < 2e-6, "{e}: {f} vs {r}");
+        }
+    }
+
+    #[test]
     fn none_preset_is_a_perfect_mirror() {
         let (eta, k) = conductor_preset("none").unwrap();
         for cos_i in [1.0f32, 0.7, 0.3, 0.01] {

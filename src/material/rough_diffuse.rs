@@ -171,6 +171,56 @@ mod tests {
         );
     }
 
+    /// Oren and Nayar's qualitative model with interreflections (1994, eqs. 30-32, with
+    /// `sigma = alpha / sqrt(2)` as Mitsuba 0.6), written out independently in f64 from
+    /// polar angles and azimuths rather than from the half-angle and tangent identities the
+    /// lobe uses.
+    fn oren_nayar_reference(rho: f64, alpha: f64, wi: Vec3, wo: Vec3) -> f64 {
+        use std::f64::consts::PI;
+        let s2 = (alpha / 2f64.sqrt()).powi(2);
+        let (ti, to) = ((wi.z as f64).acos(), (wo.z as f64).acos());
+        let cos_dphi = if ti.sin() > 1e-4 && to.sin() > 1e-4 {
+            ((wi.y as f64).atan2(wi.x as f64) - (wo.y as f64).atan2(wo.x as f64)).cos()
+        } else {
+            0.0
+        };
+        let (a, b) = (ti.max(to), ti.min(to));
+        let c1 = 1.0 - 0.5 * s2 / (s2 + 0.33);
+        let c2 = if cos_dphi >= 0.0 {
+            0.45 * s2 / (s2 + 0.09) * a.sin()
+        } else {
+            0.45 * s2 / (s2 + 0.09) * (a.sin() - (2.0 * b / PI).powi(3))
+        };
+        let c3 = 0.125 * s2 / (s2 + 0.09) * (4.0 * a * b / (PI * PI)).powi(2);
+        let l1 = c1 + cos_dphi * c2 * b.tan() + (1.0 - cos_dphi.abs()) * c3 * ((a + b) / 2.0).tan();
+        let l2 = 0.17 * rho * s2 / (s2 + 0.13) * (1.0 - cos_dphi * (2.0 * b / PI).powi(2));
+        rho / PI * (l1 + l2)
+    }
+
+    #[test]
+    fn matches_the_oren_nayar_formulas() {
+        let mut rng = crate::sampling::Rng::new(5, 0, 0, crate::sampling::Purpose::Test);
+        for alpha in [0.1f32, 0.3, 0.7] {
+            let lobe = RoughDiffuse {
+                reflectance: Vec3::new(0.9, 0.5, 0.2),
+                alpha,
+            };
+            for _ in 0..500 {
+                let wi = testing::dir_at(rng.uniform() * 1.55, rng.uniform() * 6.28);
+                let wo = testing::dir_at(rng.uniform() * 1.55, rng.uniform() * 6.28);
+                let f = lobe.eval(Vec3::Z, wi, wo);
+                for c in 0..3 {
+                    let r = oren_nayar_reference(lobe.reflectance[c] as f64, alpha as f64, wi, wo);
+                    assert!(
+                        (f[c] as f64 - r).abs() <= 1e-4 * r,
+                        "alpha {alpha} wi {wi} wo {wo}: {} vs {r}",
+                        f[c]
+                    );
+                }
+            }
+        }
+    }
+
     #[test]
     fn smooth_limit_is_lambert() {
         let lobe = RoughDiffuse {
