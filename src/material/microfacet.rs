@@ -470,17 +470,41 @@ mod tests {
         }
     }
 
+    /// `∫ f(m) dω_m` over the upper hemisphere by the slope-plane rule of
+    /// `visible_normal_density_integrates_to_one`.
+    fn slope_plane_integral(distr: &Microfacet, f: &dyn Fn(Vec3) -> f32) -> f64 {
+        const N: usize = 600;
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        let mut sum = 0.0;
+        for i in 0..N {
+            let vx = -1.0 + (i as f64 + 0.5) * 2.0 / N as f64;
+            let sx = distr.alpha_u as f64 * (half_pi * vx).tan();
+            let dsx =
+                distr.alpha_u as f64 * half_pi / (half_pi * vx).cos().powi(2) * 2.0 / N as f64;
+            for j in 0..N {
+                let vy = -1.0 + (j as f64 + 0.5) * 2.0 / N as f64;
+                let sy = distr.alpha_v as f64 * (half_pi * vy).tan();
+                let dsy =
+                    distr.alpha_v as f64 * half_pi / (half_pi * vy).cos().powi(2) * 2.0 / N as f64;
+                let inv = 1.0 / (1.0 + sx * sx + sy * sy).sqrt();
+                let m = Vec3::new((-sx * inv) as f32, (-sy * inv) as f32, inv as f32);
+                sum += f(m) as f64 * inv.powi(3) * dsx * dsy;
+            }
+        }
+        sum
+    }
+
     #[test]
     fn visible_normal_density_integrates_to_one() {
         for distr in dists() {
             for theta in [0.0f32, 30.0, 60.0, 80.0, 89.0] {
                 let wi = testing::dir_at(theta.to_radians(), 0.4);
-                // Depth 10: at grazing incidence the kink of max(0, wi·m) runs through the
-                // narrow peak of D, which 6 levels of Simpson leave 0.5 % off for alpha 0.05.
-                let integral = testing::integrate_sphere_to_depth(
-                    &|m: Vec3| [distr.pdf_visible(wi, m) as f64, 0.0, 0.0, 0.0],
-                    10,
-                );
+                // Over the slope plane, `s = alpha tan(pi v / 2)` per axis with `v` on a
+                // 600² midpoint grid (every slope reached, GGX's tails included), with
+                // `dω = m_z³ d²s`: the sphere grid's Simpson rule is fooled at grazing
+                // incidence and alpha 0.05, where the kink of max(0, wi·m) crosses the narrow
+                // peak of D near the pole (0.5 % off there, at any depth).
+                let integral = [slope_plane_integral(&distr, &|m| distr.pdf_visible(wi, m))];
                 // Beckmann's G1 is an approximation (< 0.35 % error), so its visible-normal
                 // density is normalised only to that accuracy.
                 let tol = match distr.kind {

@@ -125,13 +125,7 @@ fn integrate_rect(
 
 /// Integrals of `f` over each `(θ, φ)` cell of the grid, in local coordinates (`z` up).
 pub fn integrate_cells(f: &dyn Fn(Vec3) -> Quad) -> Vec<Quad> {
-    integrate_cells_to_depth(f, 6)
-}
-
-/// [`integrate_cells`] with at most `depth` levels of Simpson refinement (6 there). Deeper
-/// levels resolve integrands with a kink through a narrow peak (a visible-normal density at
-/// grazing incidence and small roughness), at the cost of time.
-pub fn integrate_cells_to_depth(f: &dyn Fn(Vec3) -> Quad, depth: u32) -> Vec<Quad> {
+    let depth = 6;
     let dt = PI / THETA_RES as f64;
     let dp = 2.0 * PI / PHI_RES as f64;
     let mut cells = Vec::with_capacity(THETA_RES * PHI_RES);
@@ -146,14 +140,7 @@ pub fn integrate_cells_to_depth(f: &dyn Fn(Vec3) -> Quad, depth: u32) -> Vec<Qua
 
 /// Integral of `f` over the whole sphere (local coordinates).
 pub fn integrate_sphere(f: &dyn Fn(Vec3) -> Quad) -> Quad {
-    integrate_sphere_to_depth(f, 6)
-}
-
-/// [`integrate_sphere`] to a given Simpson depth (see [`integrate_cells_to_depth`]).
-pub fn integrate_sphere_to_depth(f: &dyn Fn(Vec3) -> Quad, depth: u32) -> Quad {
-    integrate_cells_to_depth(f, depth)
-        .into_iter()
-        .fold([0.0; 4], add)
+    integrate_cells(f).into_iter().fold([0.0; 4], add)
 }
 
 /// The grid cell of a local direction.
