@@ -408,6 +408,7 @@ mod tests {
     }
 
     #[test]
+    #[allow(clippy::excessive_precision)] // Mitsuba's values as printed.
     fn conductor_and_diffuse_fits_match_mitsuba() {
         // Mitsuba 3.9.1 scalar_rgb: `mi.fresnel_conductor(cos, mi.ScalarComplex2f(eta, k))` per
         // channel with the Au preset, and `mi.fresnel_diffuse_reflectance(eta)`.

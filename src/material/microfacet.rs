@@ -544,7 +544,8 @@ mod tests {
         let mut rng = crate::sampling::Rng::new(7, 0, 0, crate::sampling::Purpose::Test);
         for distr in dists() {
             for _ in 0..2000 {
-                let wi = testing::dir_at(rng.uniform() * 1.55, rng.uniform() * 6.28);
+                let wi =
+                    testing::dir_at(rng.uniform() * 1.55, rng.uniform() * std::f32::consts::TAU);
                 let (m, pdf) = distr.sample_visible(wi, rng.uniform2());
                 let direct = distr.pdf_visible(wi, m);
                 assert!(

@@ -6,6 +6,9 @@
 //! `ext_ior = 1`, `diffuse_reflectance = (0.8, 0.4, 0.1)`, `specular_reflectance` 1.
 //! Test builds only.
 
+// Mitsuba's numbers as printed (10 digits), in flat rows.
+#![allow(clippy::excessive_precision, clippy::type_complexity)]
+
 use super::microfacet::MicrofacetKind;
 
 pub const ROUGH_CONDUCTOR: &[(MicrofacetKind, f32, f32, [f32; 3], [f32; 3], [f32; 3], f32)] = &[

@@ -206,8 +206,10 @@ mod tests {
                 alpha,
             };
             for _ in 0..500 {
-                let wi = testing::dir_at(rng.uniform() * 1.55, rng.uniform() * 6.28);
-                let wo = testing::dir_at(rng.uniform() * 1.55, rng.uniform() * 6.28);
+                let wi =
+                    testing::dir_at(rng.uniform() * 1.55, rng.uniform() * std::f32::consts::TAU);
+                let wo =
+                    testing::dir_at(rng.uniform() * 1.55, rng.uniform() * std::f32::consts::TAU);
                 let f = lobe.eval(Vec3::Z, wi, wo);
                 for c in 0..3 {
                     let r = oren_nayar_reference(lobe.reflectance[c] as f64, alpha as f64, wi, wo);

@@ -80,6 +80,7 @@ mod tests {
 
     /// Mitsuba 3.9.1 `scalar_rgb` `thindielectric` (`int_ior` as given, `ext_ior = 1`):
     /// `bs.pdf` of the reflected sample (`sample1 = 0.01`) at `wo` polar angle (degrees).
+    #[allow(clippy::excessive_precision)] // Mitsuba's values as printed.
     const MITSUBA_R: &[(f32, f32, f32)] = &[
         (1.5, 0.0, 7.692308724e-02),
         (1.5, 30.0, 7.973448187e-02),
