@@ -299,3 +299,32 @@ fn different_seeds_give_independent_noise() {
     println!("a shared pass: noise correlation {rho:.4}");
     assert!(rho > 0.25, "a shared pass shows as {rho}");
 }
+
+/// Bitterli's public scenes (textures, microfacet lobes, masks, an environment map, shading
+/// normals, `max_depth`) render finite and bit-identical for one and two threads, and a
+/// second seed changes them.
+#[test]
+fn the_bitterli_scenes_are_finite_and_bit_identical_for_any_thread_count() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    for file in [
+        "bitterli-cornell-box/scene.xml",
+        "bitterli-veach-bidir/scene.xml",
+        "bitterli-veach-ajar/scene.xml",
+        "bitterli-living-room/scene_v3.xml",
+    ] {
+        let mut scene = wisp::scene::load_scene(&dir.join(file))
+            .unwrap_or_else(|e| panic!("{file}: {e:#}"));
+        scene.camera = scene.camera.with_resolution(48, 32).unwrap();
+        let a = render(&scene, &config(Method::Pt, 1, 7)).unwrap();
+        let b = render(&scene, &config(Method::Pt, 2, 7)).unwrap();
+        assert!(a.image.pixels == b.image.pixels, "{file}: 1 and 2 threads differ");
+        assert!(
+            a.image.pixels.iter().all(|p| p.is_finite()),
+            "{file}: a non-finite pixel"
+        );
+        assert_eq!(a.stats.nonfinite_samples, 0, "{file}");
+        assert!(a.image.pixels.iter().any(|p| p.max_element() > 0.0), "{file}: black");
+        let c = render(&scene, &config(Method::Pt, 2, 8)).unwrap();
+        assert!(a.image.pixels != c.image.pixels, "{file}: the seed changes nothing");
+    }
+}

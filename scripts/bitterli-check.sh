@@ -1,0 +1,66 @@
+#!/usr/bin/env bash
+# wisp against Mitsuba 3 on Benedikt Bitterli's public test scenes, each file as it is: Mitsuba
+# renders RUNS runs of MSPP samples per pixel (scripts/peer-render.py, cached in
+# ${BITTERLI_CACHE:-~/.cache/wisp-bitterli}), wisp `render FILE --method pt` RUNS runs of WSPP,
+# and scripts/mitsuba-check.py tests whether the expected images are equal (means per channel,
+# blocks of 8 to 64 pixels; Holm over the whole report at family-wise level 0.01). The living
+# room: Mitsuba renders scene_v3.xml, wisp the Mitsuba 0.5 scene.xml (read through its
+# upgrade). Writes docs/bitterli-check.md; exit status 1 if a scene differs.
+#
+#   scripts/bitterli-check.sh [RUNS] [WSPP]     (defaults 4 runs of 8 spp: about 20 minutes for
+#                                              wisp on two cores, an hour for Mitsuba's runs)
+#
+# The scenes come from ${WISP_SCENES:-../shared/scenes}; Mitsuba from the venv scripts/peer.sh
+# sets up. Everything runs at nice 19.
+set -euo pipefail
+root=$(cd "$(dirname "$0")/.." && pwd)
+cd "$root"
+runs=${1:-4}
+wspp=${2:-8}
+scenes_dir=${WISP_SCENES:-../shared/scenes}
+cache=${BITTERLI_CACHE:-$HOME/.cache/wisp-bitterli}
+source scripts/mitsuba-env.sh
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
+out=docs/bitterli-check.md
+# scene directory, Mitsuba's file, wisp's file, Mitsuba's samples per pixel per run
+table=(
+    "bitterli-cornell-box scene.xml scene.xml 64"
+    "bitterli-veach-bidir scene.xml scene.xml 32"
+    "bitterli-veach-ajar scene.xml scene.xml 32"
+    "bitterli-living-room scene_v3.xml scene.xml 16"
+)
+{
+    echo "# wisp against Mitsuba 3 on Bitterli's scenes"
+    echo
+    echo "Written by \`scripts/bitterli-check.sh $runs $wspp\` ($(date -u +%Y-%m-%d), wisp $(git rev-parse --short HEAD), $(nproc) cores)."
+    echo "Each scene file is rendered as it is, at its own resolution, by Mitsuba 3 \`path\` (scripts/peer-render.py)"
+    echo "and by \`wisp render FILE --method pt\`; scripts/mitsuba-check.py says how the tests are made and calibrated."
+    echo
+} > "$tmp/report.md"
+jsons=()
+n=0
+for row in "${table[@]}"; do
+    read -r dir mfile wfile mspp <<< "$row"
+    n=$((n + 1))
+    mdir=$cache/$dir-$mspp
+    have=$(ls "$mdir"/run*.exr 2>/dev/null | wc -l)
+    if [[ $have -lt $runs ]]; then
+        seeds=$(seq -s, 0 $((runs - 1)))
+        nice -n 19 "$venv/bin/python" scripts/peer-render.py "$scenes_dir/$dir/$mfile" --spp "$mspp" \
+            --seeds "$seeds" --out-dir "$mdir" --warmup
+    fi
+    nice -n 19 "$venv/bin/python" scripts/mitsuba-check.py "$scenes_dir/$dir/$mfile" \
+        --wisp-scene "$scenes_dir/$dir/$wfile" --wisp "$wisp" --runs "$runs" --wisp-spp "$wspp" \
+        --mitsuba-runs "$mdir" --cache "$cache/wisp" --title "$dir" --json "$tmp/$n.json" \
+        -o "$tmp/part.md" || true
+    jsons+=("$tmp/$n.json")
+    cat "$tmp/part.md" >> "$tmp/report.md"
+    echo >> "$tmp/report.md"
+done
+status=0
+"$venv/bin/python" scripts/mitsuba-check.py family "$tmp/part.md" "${jsons[@]}" || status=1
+cat "$tmp/part.md" >> "$tmp/report.md"
+sed -e "s|$scenes_dir/||g" "$tmp/report.md" > "$out"
+cat "$out"
+exit $status
