@@ -312,19 +312,28 @@ fn the_bitterli_scenes_are_finite_and_bit_identical_for_any_thread_count() {
         "bitterli-veach-ajar/scene.xml",
         "bitterli-living-room/scene_v3.xml",
     ] {
-        let mut scene = wisp::scene::load_scene(&dir.join(file))
-            .unwrap_or_else(|e| panic!("{file}: {e:#}"));
+        let mut scene =
+            wisp::scene::load_scene(&dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e:#}"));
         scene.camera = scene.camera.with_resolution(48, 32).unwrap();
         let a = render(&scene, &config(Method::Pt, 1, 7)).unwrap();
         let b = render(&scene, &config(Method::Pt, 2, 7)).unwrap();
-        assert!(a.image.pixels == b.image.pixels, "{file}: 1 and 2 threads differ");
+        assert!(
+            a.image.pixels == b.image.pixels,
+            "{file}: 1 and 2 threads differ"
+        );
         assert!(
             a.image.pixels.iter().all(|p| p.is_finite()),
             "{file}: a non-finite pixel"
         );
         assert_eq!(a.stats.nonfinite_samples, 0, "{file}");
-        assert!(a.image.pixels.iter().any(|p| p.max_element() > 0.0), "{file}: black");
+        assert!(
+            a.image.pixels.iter().any(|p| p.max_element() > 0.0),
+            "{file}: black"
+        );
         let c = render(&scene, &config(Method::Pt, 2, 8)).unwrap();
-        assert!(a.image.pixels != c.image.pixels, "{file}: the seed changes nothing");
+        assert!(
+            a.image.pixels != c.image.pixels,
+            "{file}: the seed changes nothing"
+        );
     }
 }

@@ -9,13 +9,13 @@
 //! little noisier for filters with negative lobes, which these three do not have.
 //!
 //! The filters are separable, `f(x, y) = f1(x) f1(y)`, as Mitsuba evaluates them; each axis is
-//! sampled by inverting a tabulated CDF of `f1`.
+//! sampled by inverting the CDF of `f1` tabulated on a fine grid (piecewise constant density
+//! in each cell, so the tails keep their exact mass).
 
 use glam::Vec2;
 
-/// Entries of the tabulated inverse CDF: offsets between them are linearly interpolated, which
-/// is exact for the box and within 1e-5 pixels of the exact tent and Gaussian inverses.
-const TABLE: usize = 512;
+/// Cells of the tabulated CDF over `[-radius, radius]`: 1/2048 of the support each.
+const CELLS: usize = 4096;
 
 /// A separable reconstruction filter as the scene defines it.
 #[derive(Clone, Debug, PartialEq)]
@@ -29,13 +29,20 @@ pub enum FilterKind {
     Gaussian { stddev: f32 },
 }
 
-/// A filter and the inverse CDF of its one-dimensional profile.
-#[derive(Clone, Debug, PartialEq)]
+/// A filter and the CDF of its one-dimensional profile.
+#[derive(Clone, PartialEq)]
 pub struct PixelFilter {
     pub kind: FilterKind,
-    /// `inverse[i]`: the offset (pixels) below which a share `i / (TABLE - 1)` of the weight
-    /// lies. Empty for the box, whose inverse is `u - 0.5`.
-    inverse: Vec<f32>,
+    /// `cdf[i]`: the share of the weight below `-radius + i * 2 radius / CELLS`, from 0 to 1.
+    /// Empty for the box, whose inverse is `u - 0.5`.
+    cdf: Vec<f32>,
+}
+
+/// The kind only: the table follows from it (and a scene's content hash formats its camera).
+impl std::fmt::Debug for PixelFilter {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "PixelFilter({:?})", self.kind)
+    }
 }
 
 impl Default for PixelFilter {
@@ -81,12 +88,12 @@ impl PixelFilter {
                 "reconstruction filter radius {r} must lie in (0, 64] pixels"
             ));
         }
-        let inverse = if kind == FilterKind::Box {
+        let cdf = if kind == FilterKind::Box {
             Vec::new()
         } else {
-            inverse_cdf(&kind)
+            tabulate_cdf(&kind)
         };
-        Ok(PixelFilter { kind, inverse })
+        Ok(PixelFilter { kind, cdf })
     }
 
     /// The position of a sample driven by `u` in `[0, 1)^2`, in pixels from the pixel's
@@ -94,49 +101,41 @@ impl PixelFilter {
     /// For the box, `u` itself (the uniform point of the pixel, with no rounding added).
     #[inline]
     pub fn sample(&self, u: Vec2) -> Vec2 {
-        if self.inverse.is_empty() {
+        if self.cdf.is_empty() {
             return u;
         }
         Vec2::new(0.5 + self.sample_1d(u.x), 0.5 + self.sample_1d(u.y))
     }
 
+    /// The offset whose CDF is `u`: the cell holding `u`, then linear within it.
     fn sample_1d(&self, u: f32) -> f32 {
-        let t = u.clamp(0.0, 1.0) * (TABLE - 1) as f32;
-        let i = (t as usize).min(TABLE - 2);
-        let f = t - i as f32;
-        self.inverse[i] * (1.0 - f) + self.inverse[i + 1] * f
+        let u = u.clamp(0.0, 1.0);
+        let j = self.cdf.partition_point(|&c| c <= u).clamp(1, CELLS);
+        let (c0, c1) = (self.cdf[j - 1], self.cdf[j]);
+        let f = if c1 > c0 { (u - c0) / (c1 - c0) } else { 0.5 };
+        let r = self.kind.radius();
+        -r + 2.0 * r * ((j - 1) as f32 + f.clamp(0.0, 1.0)) / CELLS as f32
     }
 }
 
-/// The inverse CDF of `kind`'s profile on `[-r, r]`, from a fine midpoint-rule CDF.
-fn inverse_cdf(kind: &FilterKind) -> Vec<f32> {
-    const FINE: usize = 1 << 16;
+/// The normalised CDF of `kind`'s profile at the `CELLS + 1` cell edges over `[-r, r]`, each
+/// cell's mass by a 16-point midpoint rule.
+fn tabulate_cdf(kind: &FilterKind) -> Vec<f32> {
     let r = kind.radius() as f64;
-    let dx = 2.0 * r / FINE as f64;
-    let mut cdf = Vec::with_capacity(FINE + 1);
-    cdf.push(0.0f64);
-    for i in 0..FINE {
-        let x = -r + (i as f64 + 0.5) * dx;
-        let last = *cdf.last().expect("non-empty");
-        cdf.push(last + kind.eval_1d(x as f32) as f64 * dx);
+    let dx = 2.0 * r / CELLS as f64;
+    let mut cdf = Vec::with_capacity(CELLS + 1);
+    let mut sum = 0.0f64;
+    cdf.push(0.0);
+    for i in 0..CELLS {
+        let x0 = -r + i as f64 * dx;
+        sum += (0..16)
+            .map(|k| kind.eval_1d((x0 + (k as f64 + 0.5) * dx / 16.0) as f32) as f64)
+            .sum::<f64>()
+            * dx
+            / 16.0;
+        cdf.push(sum);
     }
-    let total = *cdf.last().expect("non-empty");
-    let mut inverse = Vec::with_capacity(TABLE);
-    let mut j = 0;
-    for i in 0..TABLE {
-        let target = total * i as f64 / (TABLE - 1) as f64;
-        while j + 1 < FINE && cdf[j + 1] < target {
-            j += 1;
-        }
-        let (c0, c1) = (cdf[j], cdf[j + 1]);
-        let f = if c1 > c0 {
-            (target - c0) / (c1 - c0)
-        } else {
-            0.0
-        };
-        inverse.push((-r + (j as f64 + f.clamp(0.0, 1.0)) * dx) as f32);
-    }
-    inverse
+    cdf.iter().map(|c| (c / sum) as f32).collect()
 }
 
 #[cfg(test)]

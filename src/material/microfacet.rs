@@ -176,7 +176,9 @@ impl Microfacet {
                 let y = p.y;
                 let z = (1.0 - p.length_squared()).max(0.0).sqrt();
                 let sin_theta_i = (1.0 - cos_theta_i * cos_theta_i).max(0.0).sqrt();
-                let norm = 1.0 / (sin_theta_i * y + cos_theta_i * z);
+                // Positive on the visible half-disk; at its rim it can round to zero or
+                // below, where the slope would be infinite (NaN after the product).
+                let norm = 1.0 / (sin_theta_i * y + cos_theta_i * z).max(1e-7);
                 Vec2::new(cos_theta_i * y - sin_theta_i * z, x) * norm
             }
         }
@@ -217,13 +219,14 @@ pub fn erf(x: f64) -> f64 {
         let mut term = ax;
         let mut sum = ax;
         let x2 = ax * ax;
-        let mut n = 0.0;
-        loop {
-            n += 1.0;
+        // At most 120 terms: the last is below 2.5^241 / 120! / 241, about 1e-105 of the
+        // first. `<=` ends the loop at once for x = 0, where every term is zero.
+        for n in 1..=120 {
+            let n = n as f64;
             term *= -x2 / n;
             let t = term / (2.0 * n + 1.0);
             sum += t;
-            if t.abs() < 1e-17 * sum.abs() {
+            if t.abs() <= 1e-17 * sum.abs() {
                 break;
             }
         }
@@ -443,6 +446,12 @@ mod tests {
             assert!((erf(x) - e).abs() < 1e-14, "erf({x}) = {}", erf(x));
             assert!((erf(-x) + e).abs() < 1e-14);
             assert!((erfinv(e) - x).abs() < 1e-9 * x.max(1.0), "erfinv({e})");
+        }
+        // Zero, where every term of the series vanishes, and the tails.
+        assert_eq!(erf(0.0), 0.0);
+        assert_eq!(erf(-0.0), 0.0);
+        for x in [1e-300, 1e-20, 2.4999, 2.5, 6.0, 30.0] {
+            assert!(erf(x) > 0.0 && erf(x) <= 1.0, "erf({x}) = {}", erf(x));
         }
     }
 

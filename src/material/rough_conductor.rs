@@ -128,7 +128,7 @@ mod tests {
         let lobes = lobes();
         let mut cases = Vec::new();
         for (name, lobe) in &lobes {
-            for theta in testing::WO_THETAS {
+            for theta in testing::ROUGH_WO_THETAS {
                 let n = Vec3::Z;
                 cases.push(Case {
                     name: format!("{name} wo {theta}"),

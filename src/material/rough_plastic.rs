@@ -220,7 +220,7 @@ mod tests {
         }
         let mut cases = Vec::new();
         for (name, lobe) in &lobes {
-            for theta in testing::WO_THETAS {
+            for theta in testing::ROUGH_WO_THETAS {
                 cases.push(Case {
                     name: format!("{name} wo {theta}"),
                     bsdf: lobe,

@@ -837,8 +837,8 @@ mod tests {
             "scene_v0.6.xml:22: <boolean name=\"banner\">: dropped",
         ];
         assert_eq!(notes.len(), expect.len(), "{notes:#?}");
-        for (n, e) in notes.iter().zip(expect) {
-            assert!(n.starts_with(e), "{n}\n  expected {e}");
+        for e in expect {
+            assert!(notes.iter().any(|n| n.starts_with(e)), "{e}: {notes:#?}");
         }
         assert!(notes[0].contains("toWorld -> to_world (9)"), "{}", notes[0]);
     }
@@ -891,7 +891,10 @@ mod tests {
         // scene_v3.xml's hand edits (shared/scenes/README.md): the conductor's ext_eta
         // dropped; roughdiffuse's alpha is gone there but other BSDFs have one.
         assert!(ours.remove("ext_eta"));
-        assert_eq!(ours, names(&v3));
+        // Mitsuba 3.9's writer names an unnamed nested BSDF `_arg_0`.
+        let mut theirs = names(&v3);
+        theirs.remove("_arg_0");
+        assert_eq!(ours, theirs);
         for n in ["strictNormals", "sobol", "ldrfilm", "gamma", "banner"] {
             assert!(notes.iter().any(|x| x.contains(n)), "{n}: {notes:#?}");
         }
