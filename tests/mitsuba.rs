@@ -8,7 +8,7 @@ use common::wisp;
 use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
 use std::process::Output;
-use wisp::material::{Lambert, Material, Phong};
+use wisp::material::{Lambert, Material};
 use wisp::scene::{load_scene, load_scene_with, Scene};
 
 fn root() -> PathBuf {
@@ -690,11 +690,11 @@ fn bad_scenes_fail_naming_file_and_line_and_write_nothing() {
             PLY.into(),
             vec!["s.xml: malformed XML", "7:"],
         ),
-        // Mitsuba 0.6 syntax.
+        // A version that is neither Mitsuba 0.5/0.6 (upgraded) nor 2/3.
         (
-            scene_xml(CAMERA, QUAD).replace("3.0.0", "0.6.0"),
+            scene_xml(CAMERA, QUAD).replace("3.0.0", "1.0.0"),
             PLY.into(),
-            vec!["s.xml:1: <scene>", "0.6.0"],
+            vec!["s.xml:1: <scene>", "1.0.0"],
         ),
     ];
     for (xml, ply, needles) in &cases {
@@ -713,7 +713,7 @@ fn bad_scenes_fail_naming_file_and_line_and_write_nothing() {
 #[test]
 fn approximate_renders_with_a_warning_on_the_command_line() {
     let dir = tempfile::tempdir().unwrap();
-    let body = "<shape type=\"rectangle\"><bsdf type=\"plastic\"/></shape>\
+    let body = "<shape type=\"rectangle\"><bsdf type=\"roughdielectric\"/></shape>\
                 <emitter type=\"point\"><point name=\"position\" value=\"0, 0, 2\"/></emitter>";
     write(dir.path(), "p.xml", &scene_xml(CAMERA, body));
     let args = ["render", "p.xml", "--passes", "1", "--quiet", "-o", "p.exr"];
@@ -727,7 +727,7 @@ fn approximate_renders_with_a_warning_on_the_command_line() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         stderr.contains(
-            "warning: p.xml:6: <bsdf type=\"plastic\">: plastic; substituted modified Phong"
+            "warning: p.xml:6: <bsdf type=\"roughdielectric\">: BSDF 'roughdielectric' is not supported; substituted a diffuse 0.5"
         ),
         "{stderr}"
     );

@@ -53,10 +53,6 @@ fn scale(a: Quad, s: f64) -> Quad {
     [a[0] * s, a[1] * s, a[2] * s, a[3] * s]
 }
 
-fn max_abs_diff(a: Quad, b: Quad) -> f64 {
-    (0..4).map(|i| (a[i] - b[i]).abs()).fold(0.0, f64::max)
-}
-
 /// `∫∫ f(dir(θ, φ)) sin θ dθ dφ` over one rectangle: split into `split_theta x SPLIT` pieces so
 /// that a narrow peak cannot hide between nodes, each by the tensor Gauss-Legendre rule of
 /// `NODES` points per axis. For the narrowest lobes tested (roughness 0.05, about 0.1 rad

@@ -83,7 +83,7 @@ pub fn parse_xml(
     if !(version.starts_with("2.") || version.starts_with("3.")) {
         return Err(ctx.err(
             root,
-            &format!("version {version}: wisp reads Mitsuba 3 scenes (2.x or 3.x); upgrade older ones with Mitsuba"),
+            &format!("version {version}: wisp reads Mitsuba 0.5 to 0.6 and 2.x to 3.x scenes"),
         ));
     }
     // Ids first (a `ref` may precede what it names), and `default`s, which Mitsuba applies

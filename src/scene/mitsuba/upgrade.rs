@@ -346,12 +346,12 @@ impl<'a, 'input> Upgrader<'a, 'input> {
             }
             _ => {}
         }
-        self.to_uv(node, &children);
+        self.upgrade_uv_transform(node, &children);
     }
 
     /// `uoffset`, `voffset`, `uscale`, `vscale`, `uvscale` floats -> one `to_uv` transform, in
     /// the place of the first of them.
-    fn to_uv(&mut self, node: Node<'a, 'input>, children: &[Node<'a, 'input>]) {
+    fn upgrade_uv_transform(&mut self, node: Node<'a, 'input>, children: &[Node<'a, 'input>]) {
         let uv: Vec<(String, Node)> = children
             .iter()
             .filter(|c| c.tag_name().name() == "float")
