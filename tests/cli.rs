@@ -790,3 +790,39 @@ fn progress_stays_out_of_logs() {
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("wrote cornell-box.exr"), "{stdout}");
 }
+
+/// A user's download renders as it is: every Bitterli scene file, with no options beyond a
+/// small frame, exits 0 with no warning (notes about the upgrade and dropped triangles are
+/// not warnings: the image does not depend on them).
+#[test]
+fn the_bitterli_scenes_render_without_a_warning() {
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    let dir = tempfile::tempdir().unwrap();
+    for f in [
+        "bitterli-cornell-box/scene.xml",
+        "bitterli-cornell-box/scene_v0.6.xml",
+        "bitterli-veach-bidir/scene.xml",
+        "bitterli-veach-ajar/scene.xml",
+        "bitterli-living-room/scene.xml",
+        "bitterli-living-room/scene_v3.xml",
+    ] {
+        let path = scenes.join(f).display().to_string();
+        let out = wisp(
+            dir.path(),
+            &[
+                "render",
+                &path,
+                "--resolution",
+                "32x18",
+                "--passes",
+                "1",
+                "-o",
+                "b.exr",
+            ],
+        );
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{f}: {stderr}");
+        assert!(!stderr.contains("warning"), "{f}: {stderr}");
+        assert!(dir.path().join("b.exr").is_file(), "{f}");
+    }
+}

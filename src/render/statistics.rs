@@ -264,19 +264,6 @@ fn too_bright(bias: f64) -> String {
 fn warnings(f: &Finished, vpls_per_pass: f64) -> Vec<String> {
     let (scene, config) = (f.scene, f.config);
     let mut out = Vec::new();
-    let skipped = scene.skipped;
-    for (count, what) in [
-        (skipped.degenerate, "zero-area"),
-        (skipped.sliver, "sliver"),
-        (skipped.duplicate, "duplicate"),
-    ] {
-        if count > 0 {
-            out.push(format!(
-                "{}: {count} {what} triangles were dropped at load time",
-                scene.name
-            ));
-        }
-    }
     if !f.has_lights && !config.method.is_debug_view() {
         out.push(format!(
             "{}: the scene has no emitters: the image is black",

@@ -217,6 +217,7 @@ fn load_toml_named(name: &str, files: &dyn SceneFiles, toml_rel: &Path) -> Resul
         );
     }
     scene.drop_duplicate_triangles();
+    scene.note_skipped_triangles();
     scene.camera = camera;
     scene.point_lights = file.point_lights;
     scene.defaults = file.render;

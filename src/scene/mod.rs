@@ -287,6 +287,24 @@ impl Scene {
         self.tri_object.push(object);
     }
 
+    /// Notes the triangles the loader dropped: the image does not depend on them (zero area,
+    /// a sliver's nil area, a copy seen once), but a user should know the mesh has them.
+    pub(crate) fn note_skipped_triangles(&mut self) {
+        let skipped = self.skipped;
+        for (count, what) in [
+            (skipped.degenerate, "zero-area"),
+            (skipped.sliver, "sliver"),
+            (skipped.duplicate, "duplicate"),
+        ] {
+            if count > 0 {
+                let name = &self.name;
+                self.notes.push(format!(
+                    "{name}: {count} {what} triangles were dropped at load time"
+                ));
+            }
+        }
+    }
+
     /// Drops every triangle whose three vertex positions (in any order) repeat an earlier
     /// triangle's: coincident copies make the backend pick a hit arbitrarily and would count
     /// an emitter twice in light sampling while a ray sees it once.

@@ -150,6 +150,7 @@ pub fn parse_xml(
         bail!("{label}: the scene has no (non-degenerate) triangles");
     }
     scene.drop_duplicate_triangles();
+    scene.note_skipped_triangles();
     crate::scene::loader::check_extent(&scene, label)?;
     Ok((scene, ctx.warnings))
 }
