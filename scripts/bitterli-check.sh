@@ -1,14 +1,15 @@
 #!/usr/bin/env bash
 # wisp against Mitsuba 3 on Benedikt Bitterli's public test scenes, each file as it is: Mitsuba
-# renders RUNS runs of MSPP samples per pixel (scripts/peer-render.py, cached in
-# ${BITTERLI_CACHE:-~/.cache/wisp-bitterli}), wisp `render FILE --method pt` RUNS runs of WSPP,
+# renders RUNS runs of its table's samples per pixel (scripts/peer-render.py, cached in
+# ${BITTERLI_CACHE:-~/.cache/wisp-bitterli}), wisp `render FILE --method pt` RUNS runs of WSPP
+# (default: the table's),
 # and scripts/mitsuba-check.py tests whether the expected images are equal (means per channel,
 # blocks of 8 to 64 pixels; Holm over the whole report at family-wise level 0.01). The living
 # room: Mitsuba renders scene_v3.xml, wisp the Mitsuba 0.5 scene.xml (read through its
 # upgrade). Writes docs/bitterli-check.md; exit status 1 if a scene differs.
 #
-#   scripts/bitterli-check.sh [RUNS] [WSPP]     (defaults 4 runs of 8 spp: about 20 minutes for
-#                                              wisp on two cores, an hour for Mitsuba's runs)
+#   scripts/bitterli-check.sh [RUNS] [WSPP]     (default 4 runs: about 25 minutes for wisp on
+#                                              two cores, an hour for Mitsuba's runs)
 #
 # The scenes come from ${WISP_SCENES:-../shared/scenes}; Mitsuba from the venv scripts/peer.sh
 # sets up. Everything runs at nice 19.
@@ -16,24 +17,24 @@ set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
 cd "$root"
 runs=${1:-4}
-wspp=${2:-8}
+wspp_all=${2:-}
 scenes_dir=${WISP_SCENES:-../shared/scenes}
 cache=${BITTERLI_CACHE:-$HOME/.cache/wisp-bitterli}
 source scripts/mitsuba-env.sh
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 out=docs/bitterli-check.md
-# scene directory, Mitsuba's file, wisp's file, Mitsuba's samples per pixel per run
+# scene directory, Mitsuba's file, wisp's file, samples per pixel per run: Mitsuba's, wisp's
 table=(
-    "bitterli-cornell-box scene.xml scene.xml 64"
-    "bitterli-veach-bidir scene.xml scene.xml 32"
-    "bitterli-veach-ajar scene.xml scene.xml 32"
-    "bitterli-living-room scene_v3.xml scene.xml 16"
+    "bitterli-veach-ajar scene.xml scene.xml 32 4"
+    "bitterli-veach-bidir scene.xml scene.xml 32 4"
+    "bitterli-living-room scene_v3.xml scene.xml 16 4"
+    "bitterli-cornell-box scene.xml scene.xml 64 8"
 )
 {
     echo "# wisp against Mitsuba 3 on Bitterli's scenes"
     echo
-    echo "Written by \`scripts/bitterli-check.sh $runs $wspp\` ($(date -u +%Y-%m-%d), wisp $(git rev-parse --short HEAD), $(nproc) cores)."
+    echo "Written by \`scripts/bitterli-check.sh $runs${wspp_all:+ $wspp_all}\` ($(date -u +%Y-%m-%d), wisp $(git rev-parse --short HEAD), $(nproc) cores)."
     echo "Each scene file is rendered as it is, at its own resolution, by Mitsuba 3 \`path\` (scripts/peer-render.py)"
     echo "and by \`wisp render FILE --method pt\`; scripts/mitsuba-check.py says how the tests are made and calibrated."
     echo
@@ -41,7 +42,8 @@ table=(
 jsons=()
 n=0
 for row in "${table[@]}"; do
-    read -r dir mfile wfile mspp <<< "$row"
+    read -r dir mfile wfile mspp wspp <<< "$row"
+    wspp=${wspp_all:-$wspp}
     n=$((n + 1))
     mdir=$cache/$dir-$mspp
     have=$(ls "$mdir"/run*.exr 2>/dev/null | wc -l)

@@ -24,7 +24,13 @@ offset+i, wisp seed 1000+offset+i). Two tests, each with a p value:
   S samples, so again the CLT makes it close to normal, and the summed variance has hundreds of
   degrees of freedom where the noise is spread over the block (the Satterthwaite formula falls
   to about 2(K-1) where one pixel's noise dominates, so a firefly is not mistaken for a
-  difference). Pixels without noise (an emitter seen directly) get a floor of 1e-5 relative
+  difference). A splatting filter (Mitsuba's tent and gaussian) spreads one sample over
+  several pixels, so within a run neighbouring pixels are correlated and the summed per-pixel
+  variances underestimate a block's (by the design factor the report prints, about 2, and far
+  more where one firefly is spread over a dozen pixels): for such a side the block variance is
+  the variance of its runs' block means, with K - 1 degrees of freedom (the runs are
+  independent whatever the filter). wisp samples its filter, so its pixels are independent.
+  Pixels without noise (an emitter seen directly) get a floor of 1e-5 relative
   standard error, so float rounding there is no difference. The scene's block p corrects the smallest block p for the number m of block
   tests: p = 1 - (1 - p_min)^m (Sidak; valid for these two-sided tests of correlated normal
   statistics, and barely less conservative than Bonferroni). It is not much too conservative
@@ -171,9 +177,24 @@ def blocks(img, g, f=np.sum):
     return f(c, axis=(-4, -2))
 
 
-def block_tests(A, B, sims=0, seed=1):
+def block_variance(X, g, correlated):
+    """Variance of one side's mean block (times n^2, as a block sum) and its fourth-moment term
+    for Welch-Satterthwaite. Independent pixels: the per-pixel variances summed over the block
+    (hundreds of degrees of freedom). Correlated pixels (a splatting filter spreads one sample
+    over several pixels, so the sum underestimates the block's variance: the design factor):
+    the variance of the runs' block sums, with K - 1 degrees of freedom."""
+    k = len(X)
+    if correlated:
+        v = blocks(X, g).var(axis=0, ddof=1) / k
+        return v, v * v / (k - 1)
+    vp = X.var(axis=0, ddof=1) / k
+    return blocks(vp, g), blocks(vp * vp, g) / (k - 1)
+
+
+def block_tests(A, B, sims=0, seed=1, correlated=(False, False)):
     """Per block and channel: t, degrees of freedom, p, and where (scale, offset, index); design
-    factors; with sims > 0, the number of independent tests the blocks are worth (simulated)."""
+    factors; with sims > 0, the number of independent tests the blocks are worth (simulated).
+    correlated[i]: side i's pixels are correlated within a run (see block_variance)."""
     ka, kb = len(A), len(B)
     h, w = A.shape[1:3]
     va = A.var(axis=0, ddof=1) / ka  # per-pixel variance of side A's mean image
@@ -190,8 +211,9 @@ def block_tests(A, B, sims=0, seed=1):
         n = s * s
         d = (blocks(mb, g) - blocks(ma, g)) / n
         ref = blocks(ma, g) / n
-        s2a, s2b = blocks(va, g) / n**2, blocks(vb, g) / n**2
-        q = (blocks(va * va, g) / (ka - 1) + blocks(vb * vb, g) / (kb - 1)) / n**4
+        (wa, qa), (wb, qb) = block_variance(A, g, correlated[0]), block_variance(B, g, correlated[1])
+        s2a, s2b = wa / n**2, wb / n**2
+        q = (qa + qb) / n**4
         s2 = s2a + s2b + blocks(floor, g) / n**2
         with np.errstate(divide="ignore", invalid="ignore"):
             t = np.where(s2 > 0, d / np.sqrt(s2), np.where(d != 0, np.inf * np.sign(d), 0.0))
@@ -208,9 +230,10 @@ def block_tests(A, B, sims=0, seed=1):
         if oy == 0 and ox == 0:
             # design factor: variance of the runs' block means over the summed pixel variances
             fa, fb = blocks(A, g, np.mean), blocks(B, g, np.mean)
-            ok = (s2a > 0) & (s2b > 0)
-            design[s] = (float(np.mean(fa.var(axis=0, ddof=1)[ok] / ka / s2a[ok])),
-                         float(np.mean(fb.var(axis=0, ddof=1)[ok] / kb / s2b[ok])))
+            pa, pb = blocks(va, g) / n**2, blocks(vb, g) / n**2
+            ok = (pa > 0) & (pb > 0)
+            design[s] = (float(np.mean(fa.var(axis=0, ddof=1)[ok] / ka / pa[ok])),
+                         float(np.mean(fb.var(axis=0, ddof=1)[ok] / kb / pb[ok])))
     # Optionally (--sims), the number of independent tests the m block tests are worth: null
     # simulations with the data's own covariance. Each pixel's difference is redrawn as a
     # Gaussian mix of its runs' residuals (independent weights per pixel and run: each pixel
@@ -271,6 +294,13 @@ class Renderers:
                 mi.set_variant(self.a.variant)
             self.mi = mi
         return self.mi
+
+    def mitsuba_splats(self):
+        """Whether the scene's Mitsuba film splats samples over several pixels."""
+        mi = self.load_mitsuba()
+        if self.scene is None:
+            self.scene = mi.load_file(self.a.scene)
+        return splats(repr(self.scene.sensors()[0].film()))
 
     def key(self, which, seed):
         a = self.a
@@ -349,16 +379,22 @@ def read_runs(d, mi):
     files = sorted(d.glob("run*.exr"))
     if len(files) < 2:
         sys.exit(f"{d}: fewer than two run*.exr")
-    imgs, seconds, spps = [], 0.0, set()
+    imgs, seconds, spps, films = [], 0.0, set(), set()
     for f in files:
         meta = json.loads(f.with_suffix(".json").read_text())
         seconds += meta["render_seconds"]
         spps.add(meta["spp"])
+        films.add(meta.get("film_repr", ""))
         bmp = mi.Bitmap(str(f)).convert(mi.Bitmap.PixelFormat.RGB, mi.Struct.Type.Float32, False)
         imgs.append(np.array(bmp)[..., :3].astype(np.float64))
     if len(spps) != 1:
         sys.exit(f"{d}: runs of different samples per pixel {sorted(spps)}")
-    return np.stack(imgs), seconds, range(0, len(files)), spps.pop()
+    return np.stack(imgs), seconds, range(0, len(files)), spps.pop(), splats(films.pop())
+
+
+def splats(film_repr):
+    """Whether a Mitsuba film's filter spreads a sample over several pixels (all but the box)."""
+    return "BoxFilter" not in film_repr
 
 
 def fmt_p(p):
@@ -433,10 +469,13 @@ def main(argv):
         sides = (("Mitsuba", "mitsuba", range(off, off + k)), ("wisp", "wisp", range(1000 + off, 1000 + off + k)))
     (na, ra, sa), (nb, rb, sb) = sides
     if a.mitsuba_runs and ra == "mitsuba":
-        A, ta, sa, a.spp = read_runs(Path(a.mitsuba_runs), r.load_mitsuba())
+        A, ta, sa, a.spp, splat_a = read_runs(Path(a.mitsuba_runs), r.load_mitsuba())
     else:
         A, ta = r.runs(ra, sa)
+        splat_a = ra == "mitsuba" and r.mitsuba_splats()
     B, tb = r.runs(rb, sb)
+    # wisp samples its filter (importance sampling): its pixels are independent.
+    splat_b = rb == "mitsuba" and r.mitsuba_splats()
     if A.shape != B.shape:
         sys.exit(f"image sizes differ: {na} {A.shape[1:]}, {nb} {B.shape[1:]}")
     planted = None
@@ -477,7 +516,7 @@ def main(argv):
         tests.append({"name": f"{name} mean", "p": pv, "t": t, "nu": nu, "rel": rel})
     say("")
 
-    rows, design, m_eff = block_tests(A, B, a.sims)
+    rows, design, m_eff = block_tests(A, B, a.sims, correlated=(splat_a, splat_b))
     ps = np.array([q[9] for q in rows])
     m = len(rows)
     p_blocks = float(-np.expm1(m * np.log1p(-ps.min()))) if m else 1.0
@@ -500,7 +539,9 @@ def main(argv):
         f"share of p below 0.1, 0.01, 0.001: {np.mean(pf < 0.1):.3f}, {np.mean(pf < 0.01):.4f}, "
         f"{np.mean(pf < 0.001):.4f}; mean t^2 {np.mean(tf2 * tf2):.3f}. Design factor (variance of the "
         f"runs' block means / summed pixel variances; 1 if pixels are independent), {na} and {nb}: "
-        + "; ".join(f"{s} px {fa:.3f}, {fb:.3f}" for s, (fa, fb) in design.items()) + ".")
+        + "; ".join(f"{s} px {fa:.3f}, {fb:.3f}" for s, (fa, fb) in design.items()) + ". Block variances: "
+        + ", ".join(f"{n} {'from the runs (its filter splats)' if c else 'summed over pixels'}"
+                    for n, c in ((na, splat_a), (nb, splat_b))) + ".")
     say("")
     tests.append({"name": "blocks", "p": p_blocks, "p_min": float(ps.min()), "m": m, "m_eff": m_eff})
     if planted:
