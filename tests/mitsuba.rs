@@ -329,12 +329,12 @@ fn obj_uvs_are_flipped_and_textures_looked_up_at_them() {
     // Near corner 0 (u = 0.1: the left texel) and near corner 1 (u = 0.9: the right one),
     // seen from the front.
     let front = Vec3::Z;
-    let reflectance = |sp: &wisp::scene::SurfacePoint| match &*s.bsdf(sp, front) {
+    let reflectance = |mut sp: wisp::scene::SurfacePoint| match &*s.bsdf(&mut sp, front) {
         Material::Lambert(l) => l.kd,
         other => panic!("{other:?}"),
     };
-    let red = reflectance(&point(&s, 0, 0.01, 0.01));
-    let blue = reflectance(&point(&s, 0, 0.98, 0.01));
+    let red = reflectance(point(&s, 0, 0.01, 0.01));
+    let blue = reflectance(point(&s, 0, 0.98, 0.01));
     assert!((red - Vec3::X).abs().max_element() < 1e-3, "{red}");
     assert!((blue - Vec3::Z).abs().max_element() < 1e-3, "{blue}");
     // The lobe's own constant is the texture's mean.
@@ -358,12 +358,12 @@ fn one_sided_bsdfs_are_black_from_behind_unless_twosided() {
         s.tri_object.iter().position(|&t| t == o).unwrap() as u32
     };
     for (name, back_black) in [("one", true), ("two", false), ("none", true)] {
-        let sp = point(&s, prim(name), 0.3, 0.3);
+        let mut sp = point(&s, prim(name), 0.3, 0.3);
         assert!(
-            matches!(&*s.bsdf(&sp, Vec3::Z), Material::Lambert(_)),
+            matches!(&*s.bsdf(&mut sp, Vec3::Z), Material::Lambert(_)),
             "{name}"
         );
-        let back = s.bsdf(&sp, -Vec3::Z);
+        let back = s.bsdf(&mut sp, -Vec3::Z);
         assert_eq!(
             matches!(&*back, Material::Absorber(_)),
             back_black,
@@ -733,4 +733,92 @@ fn approximate_renders_with_a_warning_on_the_command_line() {
     );
     let img = wisp::film::Image::read_exr(&dir.path().join("p.exr")).unwrap();
     assert!(img.pixels.iter().any(|p| p.max_element() > 0.0));
+}
+
+/// `bumpmap` and `normalmap` on a rectangle against Mitsuba 3.9.1 (values printed by
+/// scripts/mitsuba-perturbation-reference.py from the same files): `eval` times the cosine about
+/// the perturbed normal, and `pdf`, for two eye directions (one grazing, where the bump map's
+/// normal is mirrored) and five light directions (one between the two tangent planes, one where
+/// the shadowing term halves the normal map's response).
+#[test]
+fn bump_and_normal_maps_agree_with_mitsuba() {
+    let dir = tempfile::tempdir().unwrap();
+    image::RgbImage::from_raw(2, 1, vec![0, 0, 0, 51, 51, 51])
+        .unwrap()
+        .save(dir.path().join("h.png"))
+        .unwrap();
+    image::RgbImage::from_raw(1, 1, vec![204, 128, 229])
+        .unwrap()
+        .save(dir.path().join("n.png"))
+        .unwrap();
+    let eyes = [Vec3::Z, Vec3::new(0.95, 0.0, 0.1)];
+    let lights = [
+        Vec3::Z,
+        Vec3::new(0.6, 0.0, 0.8),
+        Vec3::new(-0.6, 0.0, 0.8),
+        Vec3::new(0.0, 0.6, 0.8),
+        Vec3::new(0.995, 0.0, 0.0999),
+    ];
+    // (eval, pdf) per eye, per light.
+    let bump = [
+        [
+            (0.249703, 0.312129),
+            (0.169679, 0.212247),
+            (0.229565, 0.287158),
+            (0.199622, 0.249703),
+            (0.0, 0.0),
+        ],
+        [
+            (0.249703, 0.312129),
+            (0.229565, 0.287158),
+            (0.169679, 0.212247),
+            (0.199622, 0.249703),
+            (0.067145, 0.093295),
+        ],
+    ];
+    let normal = [
+        (0.203356, 0.254194),
+        (0.252152, 0.318307),
+        (0.070031, 0.088405),
+        (0.161687, 0.204107),
+        (0.090097, 0.216021),
+    ];
+    let textures = [
+        ("bumpmap", "<texture name=\"height\" type=\"bitmap\"><string name=\"filename\" value=\"h.png\"/><boolean name=\"raw\" value=\"true\"/></texture>"),
+        ("normalmap", "<texture name=\"normalmap\" type=\"bitmap\"><string name=\"filename\" value=\"n.png\"/><boolean name=\"raw\" value=\"true\"/></texture>"),
+    ];
+    for (kind, texture) in textures {
+        let body = format!(
+            "<shape type=\"rectangle\"><bsdf type=\"{kind}\">{texture}\
+             <bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.8\"/></bsdf></bsdf></shape>"
+        );
+        let path = write(
+            dir.path(),
+            &format!("{kind}.xml"),
+            &scene_xml(CAMERA, &body),
+        );
+        let s = load_scene(&path).unwrap();
+        assert!(s.vpl_unsupported().unwrap().contains("normal or bump map"));
+        for (e, eye) in eyes.iter().enumerate() {
+            for (l, light) in lights.iter().enumerate() {
+                let (eye, light) = (eye.normalize(), light.normalize());
+                // (0.2, -0.2, 0) in the rectangle's first triangle: uv (0.6, 0.4).
+                let mut sp = point(&s, 0, 0.2, 0.4);
+                let bsdf = s.bsdf(&mut sp, eye);
+                let got = (
+                    bsdf.eval(sp.ns, light, eye).x * sp.ns.dot(light).abs(),
+                    bsdf.pdf(sp.ns, light, eye),
+                );
+                let want = if kind == "bumpmap" {
+                    bump[e][l]
+                } else {
+                    normal[l]
+                };
+                assert!(
+                    (got.0 - want.0).abs() < 2e-5 && (got.1 - want.1).abs() < 2e-5,
+                    "{kind}, eye {eye}, light {light}: {got:?} against Mitsuba's {want:?}"
+                );
+            }
+        }
+    }
 }

@@ -21,6 +21,7 @@ pub mod mirror;
 #[cfg(test)]
 pub mod mitsuba_reference;
 pub mod null;
+pub mod perturbed;
 pub mod phong;
 pub mod plastic;
 pub mod rough_conductor;
@@ -39,6 +40,7 @@ pub use mask::Mask;
 pub use microfacet::{Microfacet, MicrofacetKind};
 pub use mirror::Mirror;
 pub use null::Null;
+pub use perturbed::Perturbed;
 pub use phong::Phong;
 pub use plastic::Plastic;
 pub use rough_conductor::RoughConductor;
@@ -116,6 +118,7 @@ pub enum Material {
     RoughDiffuse(RoughDiffuse),
     ThinDielectric(ThinDielectric),
     Mask(Mask),
+    Perturbed(Perturbed),
 }
 
 impl Material {
@@ -141,6 +144,7 @@ impl Material {
             | Material::RoughDiffuse(_) => false,
             // A mask is its inner lobe where it is there.
             Material::Mask(m) => m.inner.is_dirac(),
+            Material::Perturbed(m) => m.inner.is_dirac(),
         }
     }
 
@@ -159,6 +163,7 @@ impl Material {
             | Material::RoughDiffuse(_)
             | Material::ThinDielectric(_) => false,
             Material::Mask(m) => m.inner.is_glossy(),
+            Material::Perturbed(m) => m.inner.is_glossy(),
         }
     }
 
@@ -171,6 +176,7 @@ impl Material {
             | Material::Null(_)
             | Material::ThinDielectric(_)
             | Material::Mask(_) => true,
+            Material::Perturbed(m) => m.inner.is_transmissive(),
             Material::Lambert(_)
             | Material::Phong(_)
             | Material::Mirror(_)
@@ -203,6 +209,7 @@ impl Material {
             }
             (Material::Mask(m), Param::Opacity) => m.opacity = value.x.clamp(0.0, 1.0),
             (Material::Mask(m), other) => return m.inner.set_param(other, value),
+            (Material::Perturbed(m), param) => return m.inner.set_param(param, value),
             (
                 Material::Lambert(_)
                 | Material::Phong(_)
@@ -239,7 +246,8 @@ impl Material {
             | Material::RoughPlastic(_)
             | Material::RoughDiffuse(_)
             | Material::ThinDielectric(_)
-            | Material::Mask(_) => false,
+            | Material::Mask(_)
+            | Material::Perturbed(_) => false,
         }
     }
 
@@ -257,6 +265,7 @@ impl Material {
             | Material::ThinDielectric(_)
             | Material::Mask(_) => 1.0,
             Material::Absorber(_) => 0.0,
+            Material::Perturbed(m) => m.inner.continuation(),
             Material::Conductor(_)
             | Material::RoughConductor(_)
             | Material::Plastic(_)
@@ -285,7 +294,8 @@ impl Material {
             | Material::Absorber(_)
             | Material::Null(_)
             | Material::ThinDielectric(_)
-            | Material::Mask(_) => false,
+            | Material::Mask(_)
+            | Material::Perturbed(_) => false,
         }
     }
 
@@ -315,6 +325,7 @@ impl Material {
             Material::RoughDiffuse(m) => m,
             Material::ThinDielectric(m) => m,
             Material::Mask(m) => m,
+            Material::Perturbed(m) => m,
         }
     }
 

@@ -221,7 +221,8 @@ fn bsdf_xml(xml: &mut String, m: &Material, id: &str, warnings: &mut Warnings, n
         | Material::RoughPlastic(_)
         | Material::RoughDiffuse(_)
         | Material::ThinDielectric(_)
-        | Material::Mask(_) => {
+        | Material::Mask(_)
+        | Material::Perturbed(_) => {
             warnings.push(format!(
                 "material '{name}': its Mitsuba lobe is not exported yet; written as a diffuse of its albedo at normal incidence"
             ));

@@ -483,6 +483,7 @@ fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Res
         bsdf,
         twosided: true,
         textures: Vec::new(),
+        perturbation: None,
         emission: ke,
     })
 }
@@ -544,6 +545,7 @@ fn load_obj(
         }),
         twosided: true,
         textures: Vec::new(),
+        perturbation: None,
         emission: Vec3::ZERO,
     });
 

@@ -10,6 +10,7 @@ pub mod export;
 pub mod lights;
 pub mod loader;
 pub mod mitsuba;
+pub mod perturbation;
 pub mod ply;
 pub mod procedural;
 
@@ -18,11 +19,12 @@ pub use lights::{EmissionSample, LightSample, Lights};
 pub use loader::{builtin_cornell_box, load_scene, load_scene_with};
 
 use crate::accel::{Hit, TriangleSoup};
-use crate::material::{Absorber, Material, Param};
+use crate::material::{Absorber, Material, Param, Perturbed};
 use crate::options::Method;
 use crate::texture::Texture;
 use envmap::Envmap;
 use glam::{Vec2, Vec3};
+use perturbation::{coordinate_system, triangle_differentials, Differentials, NormalPerturbation};
 use serde::{Deserialize, Serialize};
 use std::borrow::Cow;
 
@@ -38,6 +40,8 @@ pub struct SceneMaterial {
     /// Parameters of `bsdf` that vary over the surface, looked up at each hit's uv (the
     /// value in `bsdf` is the texture's mean, for what needs one number).
     pub textures: Vec<(Param, Texture)>,
+    /// A normal or bump map tilting the shading normal.
+    pub perturbation: Option<NormalPerturbation>,
     /// Radiance emitted on the front side of the geometric normal (MTL `Ke`).
     pub emission: Vec3,
 }
@@ -478,11 +482,29 @@ impl Scene {
     /// The scattering function at `sp` seen from `wo` (the direction towards the eye or the
     /// previous vertex of a light path): the material's lobe, or an absorber where a one-sided
     /// material is seen from the back of its shading normal (Mitsuba's convention), with its
-    /// textured parameters looked up at the point's uv.
+    /// textured parameters looked up at the point's uv. A normal or bump map turns `sp.ns`
+    /// into the perturbed normal and wraps the lobe in a [`Perturbed`] that keeps the
+    /// unperturbed one.
     #[inline]
-    pub fn bsdf(&self, sp: &SurfacePoint, wo: Vec3) -> Cow<'_, Material> {
-        static ABSORBER: Material = Material::Absorber(Absorber);
+    pub fn bsdf(&self, sp: &mut SurfacePoint, wo: Vec3) -> Cow<'_, Material> {
         let m = self.material(sp);
+        let Some(perturbation) = &m.perturbation else {
+            return self.lobe(m, sp, wo);
+        };
+        let (ns, base) = perturbation.normals(&self.differentials(sp), wo);
+        sp.ns = ns;
+        let inner = self.lobe(m, sp, wo).into_owned();
+        Cow::Owned(Material::Perturbed(Perturbed {
+            ns: base,
+            shadowing: perturbation.shadowing,
+            inner: Box::new(inner),
+        }))
+    }
+
+    /// [`Scene::bsdf`] about `sp.ns` as it is.
+    #[inline]
+    fn lobe<'s>(&'s self, m: &'s SceneMaterial, sp: &SurfacePoint, wo: Vec3) -> Cow<'s, Material> {
+        static ABSORBER: Material = Material::Absorber(Absorber);
         if !m.twosided && !m.bsdf.is_transmissive() && sp.ns.dot(wo) <= 0.0 {
             return Cow::Borrowed(&ABSORBER);
         }
@@ -501,6 +523,26 @@ impl Scene {
         Cow::Owned(bsdf)
     }
 
+    /// The surface's normals and parametrisation at `sp`: `dp_du` and `dp_dv` from the
+    /// triangle's uvs, or Mitsuba's `coordinate_system` of the geometric normal where it has
+    /// none.
+    pub fn differentials(&self, sp: &SurfacePoint) -> Differentials {
+        let uvs = (!self.uvs.is_empty()).then(|| {
+            let corners = self.indices[sp.prim as usize];
+            corners.map(|i| self.uvs[i as usize])
+        });
+        let (dp_du, dp_dv) = uvs
+            .and_then(|uv| triangle_differentials(self.triangle(sp.prim), uv))
+            .unwrap_or_else(|| coordinate_system(sp.n));
+        Differentials {
+            n: sp.n,
+            ns: sp.ns,
+            dp_du,
+            dp_dv,
+            uv: sp.uv,
+        }
+    }
+
     /// Why the VPL methods cannot render this scene, if they cannot: they carry wisp's own
     /// material model (two-sided Lambert, modified Phong, mirror and glass, face normals,
     /// unbounded paths) and nothing of the real-scene model yet.
@@ -510,6 +552,9 @@ impl Scene {
                 "material '{}' has a lobe they do not carry",
                 m.name
             ));
+        }
+        if let Some(m) = self.used_materials().find(|m| m.perturbation.is_some()) {
+            return Some(format!("material '{}' has a normal or bump map", m.name));
         }
         if let Some(m) = self
             .used_materials()

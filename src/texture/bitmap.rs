@@ -154,27 +154,6 @@ pub fn srgb_to_linear(x: f32) -> f32 {
     y as f32
 }
 
-/// The nearest half-precision value, as an `f32`. Mitsuba's bitmap texture stores files of
-/// 16 bits or fewer per channel as `fp16` (`format = auto`), so its lookups see these values.
-pub fn round_to_f16(x: f32) -> f32 {
-    if !x.is_finite() || x == 0.0 {
-        return x;
-    }
-    let a = x.abs();
-    if a >= 65_520.0 {
-        return f32::INFINITY.copysign(x);
-    }
-    if a < 6.103_515_6e-5 {
-        // Half subnormals are the multiples of 2^-24.
-        let q = 5.960_464_5e-8f32;
-        return ((a / q).round_ties_even() * q).copysign(x);
-    }
-    // Keep 10 of the 23 mantissa bits, rounding to nearest, ties to even.
-    let bits = x.to_bits();
-    let lsb = (bits >> 13) & 1;
-    f32::from_bits(bits.wrapping_add(0x0fff + lsb) & !0x1fff)
-}
-
 /// 8-bit sRGB code to linear, tabulated once: a 2k texture has 12M channel values.
 fn srgb8_table() -> &'static [f32; 256] {
     static TABLE: OnceLock<[f32; 256]> = OnceLock::new();
@@ -279,17 +258,11 @@ impl Bitmap {
         Ok(Bitmap::from_dynamic(img, raw))
     }
 
-    /// As [`Bitmap::load`], then what Mitsuba's bitmap *texture* does on top: files of 16 bits
-    /// or fewer per channel are stored (and so looked up) at half precision.
+    /// The bitmap as Mitsuba's bitmap *texture* holds it: [`Bitmap::load`], at single
+    /// precision (Mitsuba's default `format`, the variant's own precision; checked against
+    /// Mitsuba 3.9.1's lookups of 8-bit files, raw and sRGB).
     pub fn load_texture(path: &Path, raw: bool) -> Result<Bitmap> {
-        let mut b = Bitmap::load(path, raw)?;
-        if b.file_bits <= 16 {
-            b.data.iter_mut().for_each(|v| *v = round_to_f16(*v));
-            if let Some(a) = &mut b.alpha {
-                a.iter_mut().for_each(|v| *v = round_to_f16(*v));
-            }
-        }
-        Ok(b)
+        Bitmap::load(path, raw)
     }
 
     fn from_dynamic(img: image::DynamicImage, raw: bool) -> Bitmap {
@@ -492,6 +465,28 @@ impl Bitmap {
     #[inline]
     pub fn eval_1(&self, uv: Vec2, filter: FilterType, wrap: WrapMode) -> f32 {
         self.lookup(uv, filter, wrap, |x, y| self.texel_scalar(x, y))
+    }
+
+    /// The uv gradient of [`Bitmap::eval_1`] at `uv` (Mitsuba's `eval_1_grad`): the slopes of
+    /// the bilinear interpolation, in value per unit of u and v; zero for nearest lookups
+    /// (piecewise constant).
+    pub fn eval_1_grad(&self, uv: Vec2, filter: FilterType, wrap: WrapMode) -> Vec2 {
+        if filter == FilterType::Nearest {
+            return Vec2::ZERO;
+        }
+        let (w, h) = (self.width, self.height);
+        let px = uv.x * w as f32 - 0.5;
+        let py = uv.y * h as f32 - 0.5;
+        let (fx, fy) = (px.floor(), py.floor());
+        let (tx, ty) = (px - fx, py - fy);
+        let (ix, iy) = (fx as i64, fy as i64);
+        let (x0, x1) = (wrap.wrap(ix, w), wrap.wrap(ix + 1, w));
+        let (y0, y1) = (wrap.wrap(iy, h), wrap.wrap(iy + 1, h));
+        let f = |x, y| self.texel_scalar(x, y);
+        let (f00, f10, f01, f11) = (f(x0, y0), f(x1, y0), f(x0, y1), f(x1, y1));
+        let d_px = (1.0 - ty) * (f10 - f00) + ty * (f11 - f01);
+        let d_py = (1.0 - tx) * (f01 - f00) + tx * (f11 - f10);
+        Vec2::new(d_px * w as f32, d_py * h as f32)
     }
 
     /// Alpha at `uv`; 1 without an alpha channel.

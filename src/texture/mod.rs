@@ -127,6 +127,22 @@ impl Texture {
         }
     }
 
+    /// The uv gradient of [`Texture::eval_1`] (Mitsuba's `eval_1_grad`, what a bump map
+    /// reads), through `to_uv` by the chain rule; `None` for a checkerboard, whose edges
+    /// have no gradient Mitsuba defines.
+    pub fn eval_1_grad(&self, uv: Vec2) -> Option<Vec2> {
+        match self {
+            Texture::Constant(_) => Some(Vec2::ZERO),
+            Texture::Bitmap(b, s) => {
+                let g = b.eval_1_grad(transform_uv(&s.to_uv, uv), s.filter, s.wrap);
+                // d f / d uv = J^T g, J the linear part of to_uv (columns: d uv' / du, / dv).
+                let (du, dv) = (s.to_uv.x_axis.truncate(), s.to_uv.y_axis.truncate());
+                Some(Vec2::new(du.dot(g), dv.dot(g)))
+            }
+            Texture::Checkerboard(_) => None,
+        }
+    }
+
     /// The bitmap's alpha at `uv` (1 for textures without alpha). Mitsuba's bitmap texture
     /// has no such lookup: it drops alpha on loading (RGBA becomes RGB, YA becomes Y), so a
     /// Mitsuba `mask` BSDF whose `opacity` is an RGBA picture reads the RGB luminance
@@ -174,7 +190,6 @@ impl Texture {
 
 #[cfg(test)]
 mod tests {
-    use super::bitmap::round_to_f16;
     use super::*;
     use glam::Mat3;
     use std::path::Path;
@@ -354,10 +369,9 @@ mod tests {
         assert!((dec.texel(0, 0).x - 0.215_861).abs() < 1e-5);
         assert_eq!(dec.texel(1, 0), Vec3::ONE);
         assert!((raw.texel(0, 0).x - 0.501_96).abs() < 1e-5);
-        // Mitsuba's texture path keeps 8-bit files at half precision.
+        // Mitsuba 3.9.1's texture looks a raw 128 up as 128 / 255 in single precision.
         let t = Bitmap::load_texture(&path, true).unwrap();
-        assert_eq!(t.texel(0, 0).x, round_to_f16(v));
-        assert!((t.texel(0, 0).x - v).abs() < 2.5e-4);
+        assert_eq!(t.texel(0, 0).x, v);
     }
 
     #[test]
@@ -494,23 +508,9 @@ mod tests {
         let dt = t0.elapsed();
         assert_eq!((b.width(), b.height()), (2048, 1024));
         let k = 3 * (5 * 2048 + 7);
-        assert_eq!(
-            b.texel(7, 5).y,
-            round_to_f16(srgb_to_linear(rgb[k + 1] as f32 / 255.0))
-        );
+        assert_eq!(b.texel(7, 5).y, srgb_to_linear(rgb[k + 1] as f32 / 255.0));
         // Generous for a shared, loaded machine; a per-value powf or a per-pixel allocation
         // would still pass, a per-pixel re-decode would not.
         assert!(dt.as_secs_f64() < 3.0, "{dt:?}");
-    }
-
-    #[test]
-    fn texture_f16_rounding() {
-        assert_eq!(round_to_f16(1.0), 1.0);
-        assert_eq!(round_to_f16(0.1), 0.099_975_586);
-        assert_eq!(round_to_f16(65_504.0), 65_504.0);
-        // A half ulp at 1 is 2^-11: ties go to the even mantissa.
-        assert_eq!(round_to_f16(1.0 + 1.0 / 2048.0), 1.0);
-        assert_eq!(round_to_f16(1.0 + 3.0 / 2048.0), 1.0 + 2.0 / 1024.0);
-        assert_eq!(round_to_f16(1.0 + 3.0 / 4096.0), 1.0 + 1.0 / 1024.0);
     }
 }

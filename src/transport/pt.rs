@@ -95,7 +95,7 @@ pub fn radiance(
                 ctx.trace(&ray)
             }
         };
-        let Some((_, x)) = found else {
+        let Some((_, mut x)) = found else {
             let hidden = state.depth == 0 && ctx.scene.paths.hide_emitters;
             if !skip_emission && !hidden {
                 let pdf_bsdf = (!state.specular).then_some(state.prev_pdf);
@@ -121,7 +121,7 @@ pub fn radiance(
         if !ctx.scene.paths.continues_after(state.depth) {
             break;
         }
-        let bsdf = ctx.scene.bsdf(&x, wo);
+        let bsdf = ctx.scene.bsdf(&mut x, wo);
         if !bsdf.is_dirac() {
             l += state.beta * sample_light(ctx, &x, &bsdf, wo, worker);
         }

@@ -5,6 +5,7 @@ use crate::material::{
     conductor_preset, Conductor, Dielectric, Lambert, Mask, Material, Microfacet, MicrofacetKind,
     Mirror, Param, Phong, Plastic, RoughConductor, RoughDiffuse, RoughPlastic, ThinDielectric,
 };
+use crate::scene::perturbation::{NormalPerturbation, PerturbationMap};
 use crate::texture::Texture;
 use anyhow::Result;
 use glam::Vec3;
@@ -15,6 +16,7 @@ pub(super) struct ParsedBsdf {
     pub material: Material,
     pub twosided: bool,
     pub textures: Vec<(Param, Texture)>,
+    pub perturbation: Option<NormalPerturbation>,
 }
 
 /// Mitsuba's BSDF of a shape that names none: a one-sided diffuse of reflectance 0.5.
@@ -25,6 +27,7 @@ pub(super) fn default_bsdf() -> ParsedBsdf {
         }),
         twosided: false,
         textures: Vec::new(),
+        perturbation: None,
     }
 }
 
@@ -69,6 +72,9 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 };
                 self.finish(p, &["bsdf", "ref"])?;
                 parsed.twosided = true;
+                if let Some(perturbation) = &mut parsed.perturbation {
+                    perturbation.inside_twosided = true;
+                }
                 return Ok(parsed);
             }
             "mask" => {
@@ -92,7 +98,30 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     material: self.check_material(node, material)?,
                     twosided: nested.twosided,
                     textures,
+                    perturbation: nested.perturbation,
                 });
+            }
+            "normalmap" | "bumpmap" => {
+                let [one] = inner.as_slice() else {
+                    return Err(self.err(node, &format!("{kind} needs one nested BSDF")));
+                };
+                let map = self.perturbation_map(&kind, node, &mut p)?;
+                let flip_invalid_normals = self.boolean(&mut p, "flip_invalid_normals", true)?;
+                let shadowing = self.boolean(&mut p, "use_shadowing_function", true)?;
+                let mut parsed = self.bsdf_nested(*one, depth + 1)?;
+                self.finish(p, &["bsdf", "ref"])?;
+                if parsed.perturbation.is_some() {
+                    return Err(
+                        self.err(node, "a normal or bump map inside another is not supported")
+                    );
+                }
+                parsed.perturbation = Some(NormalPerturbation {
+                    map,
+                    flip_invalid_normals,
+                    shadowing,
+                    inside_twosided: false,
+                });
+                return Ok(parsed);
             }
             "diffuse" => Material::Lambert(Lambert {
                 kd: self.textured(
@@ -216,6 +245,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     material,
                     twosided: true,
                     textures,
+                    perturbation: None,
                 });
             }
             other => {
@@ -232,7 +262,46 @@ impl<'a, 'input> Ctx<'a, 'input> {
             material: self.check_material(node, material)?,
             twosided: false,
             textures,
+            perturbation: None,
         })
+    }
+
+    /// The texture of a `normalmap` (its `normalmap` property) or a `bumpmap` (its one
+    /// texture, whatever its name, and `scale`).
+    fn perturbation_map(
+        &mut self,
+        kind: &str,
+        node: Node<'a, 'input>,
+        p: &mut Props<'a, 'input>,
+    ) -> Result<PerturbationMap> {
+        let texture_names: Vec<String> = p
+            .items
+            .iter()
+            .filter(|(_, n)| n.has_tag_name("texture"))
+            .map(|(name, _)| name.clone())
+            .collect();
+        if kind == "normalmap" {
+            let Some(t) = self.take(p, "normalmap") else {
+                return Err(self.err(node, "normalmap needs <texture name=\"normalmap\">"));
+            };
+            return Ok(PerturbationMap::Normal(self.texture(t)?));
+        }
+        let [name] = texture_names.as_slice() else {
+            return Err(self.err(
+                node,
+                "bumpmap needs exactly one <texture> (the height field)",
+            ));
+        };
+        let t = self.take(p, name).expect("listed");
+        let height = self.texture(t)?;
+        if height.eval_1_grad(glam::Vec2::ZERO).is_none() {
+            return Err(self.err(t, "a bump map's height field must be a bitmap or a constant (a checkerboard has no gradient)"));
+        }
+        let scale = self.float(p, "scale", 1.0)? as f32;
+        if !scale.is_finite() {
+            return Err(self.err(node, &format!("scale {scale} must be finite")));
+        }
+        Ok(PerturbationMap::Bump { height, scale })
     }
 
     /// A conductor's complex index: a named `material` (Mitsuba's RGB values) or `eta` and
@@ -374,7 +443,11 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 }
             }
             Material::Dielectric(d) => positive_eta(d.ior)?,
-            Material::Mask(_) | Material::Absorber(_) | Material::Null(_) => {}
+            // A perturbation is the scene material's, not a lobe's: the loader makes none.
+            Material::Mask(_)
+            | Material::Absorber(_)
+            | Material::Null(_)
+            | Material::Perturbed(_) => {}
         }
         Ok(m)
     }

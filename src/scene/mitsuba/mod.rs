@@ -195,6 +195,7 @@ impl Builder {
                 && x.emission == m.emission
                 && x.twosided == m.twosided
                 && x.textures == m.textures
+                && x.perturbation == m.perturbation
         }) {
             return i as u32;
         }

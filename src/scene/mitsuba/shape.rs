@@ -196,6 +196,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
             bsdf: bsdf.material,
             twosided: bsdf.twosided,
             textures: bsdf.textures,
+            perturbation: bsdf.perturbation,
             emission,
         });
         let object = node
