@@ -586,6 +586,9 @@ fn run_render(args: RenderArgs) -> Result<bool> {
     }
     let mut out = render_observed(&scene, &config, &mut recorder)?;
     out.stats.phases.insert("load".into(), config.setup_seconds);
+    for (phase, seconds) in &scene.load_phases {
+        out.stats.phases.insert(phase.clone(), *seconds);
+    }
     for w in &out.stats.warnings {
         eprintln!("warning: {w}");
     }

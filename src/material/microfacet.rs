@@ -11,6 +11,7 @@
 use super::fresnel::fresnel_dielectric;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
+use std::sync::OnceLock;
 
 /// Which normal distribution function.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -346,13 +347,16 @@ pub fn unit_square_rule(res: usize) -> Vec<(Vec2, f32)> {
     out
 }
 
-/// Mitsuba's quadrature resolution for the interface integrals: 128² nodes from the dense side
-/// (`eta < 1`, with total internal reflection), 32² otherwise.
-fn interface_resolution(eta: f32) -> usize {
+/// Mitsuba's quadrature rule for the interface integrals: 128² nodes from the dense side
+/// (`eta < 1`, with total internal reflection), 32² otherwise. Computed once: a rough
+/// plastic's tables evaluate it 128 times.
+fn interface_rule(eta: f32) -> &'static [(Vec2, f32)] {
+    static COARSE: OnceLock<Vec<(Vec2, f32)>> = OnceLock::new();
+    static FINE: OnceLock<Vec<(Vec2, f32)>> = OnceLock::new();
     if eta > 1.0 {
-        32
+        COARSE.get_or_init(|| unit_square_rule(32))
     } else {
-        128
+        FINE.get_or_init(|| unit_square_rule(128))
     }
 }
 
@@ -364,7 +368,7 @@ pub fn eval_reflectance(distr: &Microfacet, wi: Vec3, eta: f32) -> f32 {
         return 0.0;
     }
     let mut sum = 0.0f64;
-    for (u, w) in unit_square_rule(interface_resolution(eta)) {
+    for &(u, w) in interface_rule(eta) {
         let (m, _) = distr.sample_visible(wi, u);
         let wo = 2.0 * wi.dot(m) * m - wi;
         if wo.z <= 0.0 {
@@ -384,7 +388,7 @@ pub fn eval_transmittance(distr: &Microfacet, wi: Vec3, eta: f32) -> f32 {
         return 0.0;
     }
     let mut sum = 0.0f64;
-    for (u, w) in unit_square_rule(interface_resolution(eta)) {
+    for &(u, w) in interface_rule(eta) {
         let (m, _) = distr.sample_visible(wi, u);
         let fr = fresnel_dielectric(wi.dot(m), eta);
         let wt = fr.refract(wi, m);

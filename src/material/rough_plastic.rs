@@ -58,14 +58,23 @@ impl RoughPlastic {
         nonlinear: bool,
     ) -> RoughPlastic {
         let distribution = Microfacet::isotropic(kind, alpha);
-        let mut external_transmittance = Vec::with_capacity(TRANSMITTANCE_RES);
-        let mut internal = 0.0f64;
-        for i in 0..TRANSMITTANCE_RES {
-            let mu = (i as f32 / (TRANSMITTANCE_RES - 1) as f32).max(1e-6);
-            let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
-            external_transmittance.push(eval_transmittance(&distribution, wi, eta));
-            internal += (eval_reflectance(&distribution, wi, 1.0 / eta) * mu) as f64;
-        }
+        // Each cosine is a 32² and a 128² quadrature: in parallel, a scene's materials load
+        // in a fraction of the time.
+        use rayon::prelude::*;
+        let (external_transmittance, internal): (Vec<f32>, Vec<f64>) = (0..TRANSMITTANCE_RES)
+            .into_par_iter()
+            .map(|i| {
+                let mu = (i as f32 / (TRANSMITTANCE_RES - 1) as f32).max(1e-6);
+                let wi = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+                (
+                    eval_transmittance(&distribution, wi, eta),
+                    (eval_reflectance(&distribution, wi, 1.0 / eta) * mu) as f64,
+                )
+            })
+            .unzip();
+        // Summed in index order, as a sequential loop would: the table is the same for any
+        // thread count.
+        let internal: f64 = internal.iter().sum();
         let (d_mean, s_mean) = (mean(diffuse_reflectance), mean(specular_reflectance));
         RoughPlastic {
             distribution,

@@ -139,6 +139,9 @@ pub struct Scene {
     /// What the loader changed or ignored without changing the image (a Mitsuba 0.6 file's
     /// upgrade, a sampler wisp does not use): information, not warnings.
     pub notes: Vec<String>,
+    /// Seconds of the loading steps worth reporting on their own (a Mitsuba scene's mesh
+    /// files and textures, read in parallel), for `--stats`.
+    pub load_phases: Vec<(String, f64)>,
 }
 
 /// The integrator settings of a scene that change its image (Mitsuba's `max_depth` and
@@ -198,6 +201,7 @@ impl Scene {
             paths: PathSettings::default(),
             environment: None,
             notes: Vec::new(),
+            load_phases: Vec::new(),
         }
     }
 

@@ -14,6 +14,7 @@
 mod bsdf;
 mod emitter;
 mod mesh;
+mod prefetch;
 mod props;
 mod sensor;
 mod shape;
@@ -64,6 +65,7 @@ pub fn parse_xml(
         notes: Vec::new(),
         paths: PathSettings::default(),
         bitmaps: crate::texture::BitmapCache::new(),
+        meshes: prefetch::MeshCache::default(),
         environment: None,
     };
     let root = doc.root_element();
@@ -109,6 +111,7 @@ pub fn parse_xml(
             crate::scene::loader::check_render_defaults(&defaults, &ctx.at(c))?;
         }
     }
+    let read_ahead = ctx.prefetch(root);
     let mut builder = Builder::default();
     let mut camera = None;
     for node in root.children().filter(Node::is_element) {
@@ -146,6 +149,10 @@ pub fn parse_xml(
     scene.paths = ctx.paths;
     scene.environment = ctx.environment.take().map(std::sync::Arc::new);
     scene.notes = std::mem::take(&mut ctx.notes);
+    scene.load_phases = vec![
+        ("load meshes".into(), read_ahead.meshes),
+        ("load textures".into(), read_ahead.textures),
+    ];
     if scene.indices.is_empty() {
         bail!("{label}: the scene has no (non-degenerate) triangles");
     }
@@ -246,6 +253,8 @@ struct Ctx<'a, 'input> {
     paths: PathSettings,
     /// Pictures decoded so far, each once.
     bitmaps: crate::texture::BitmapCache,
+    /// Mesh files read ahead of the walk.
+    meshes: prefetch::MeshCache,
     /// The `envmap` emitter, if the scene has one.
     environment: Option<crate::scene::envmap::Envmap>,
 }

@@ -1,9 +1,9 @@
 //! Shapes: meshes from files and Mitsuba's analytic shapes, as triangles.
 
 use super::bsdf::default_bsdf;
-use super::mesh::{cube, read_obj, smooth_normals, sphere};
+use super::mesh::{cube, smooth_normals, sphere};
+use super::prefetch::read_mesh;
 use super::{Builder, Ctx, MeshData, Shape};
-use crate::scene::ply::read_ply;
 use crate::scene::SceneMaterial;
 use anyhow::{Context, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
@@ -28,18 +28,12 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     .ok_or_else(|| self.err(node, "needs <string name=\"filename\">"))?;
                 let face_normals = self.boolean(&mut p, "face_normals", false)?;
                 let flip_uv = self.boolean(&mut p, "flip_tex_coords", true)?;
-                let path = self.base.join(&file);
-                let mut mesh = if kind == "ply" {
-                    let m = read_ply(&path).with_context(|| self.at(node))?;
-                    MeshData {
-                        positions: m.positions,
-                        tris: m.triangles,
-                        normals: m.normals,
-                        uvs: m.uvs,
-                    }
-                } else {
-                    read_obj(&path, flip_uv).with_context(|| self.at(node))?
+                let key = (self.base.join(&file), kind == "ply", flip_uv);
+                let mesh = match self.meshes.take(&key) {
+                    Some(read) => read,
+                    None => read_mesh(&key),
                 };
+                let mut mesh = mesh.with_context(|| self.at(node))?;
                 if face_normals {
                     mesh.normals = None;
                 } else if mesh.normals.is_none() {
