@@ -652,9 +652,9 @@ fn bad_scenes_fail_naming_file_and_line_and_write_nothing() {
             vec!["s.xml:6: <bsdf type=\"principled\">", "not supported"],
         ),
         (
-            scene_xml(CAMERA, "<shape type=\"disk\"/>"),
+            scene_xml(CAMERA, "<shape type=\"bsplinecurve\"/>"),
             PLY.into(),
-            vec!["s.xml:6: <shape type=\"disk\">"],
+            vec!["s.xml:6: <shape type=\"bsplinecurve\">"],
         ),
         // Missing ref.
         (
@@ -733,4 +733,115 @@ fn approximate_renders_with_a_warning_on_the_command_line() {
     );
     let img = wisp::film::Image::read_exr(&dir.path().join("p.exr")).unwrap();
     assert!(img.pixels.iter().any(|p| p.max_element() > 0.0));
+}
+
+/// The vertex indices of the object named `name`, each once, in first-use order.
+fn object_vertex_ids(scene: &Scene, name: &str) -> Vec<usize> {
+    let object = scene.objects.iter().position(|o| o == name).unwrap() as u32;
+    let mut ids = Vec::new();
+    for t in (0..scene.triangle_count()).filter(|&t| scene.tri_object[t] == object) {
+        for i in scene.indices[t] {
+            if !ids.contains(&(i as usize)) {
+                ids.push(i as usize);
+            }
+        }
+    }
+    ids
+}
+
+/// A scene reading both shapes of tests/data/two-shapes.serialized (written by
+/// scripts/serialized-test-data.py and read back there by Mitsuba 3), in Mitsuba 3 or 0.6
+/// spelling.
+fn serialized_scene(version: &str, index: &str, to_world: &str) -> String {
+    let body = format!(
+        "<shape type=\"serialized\" id=\"q\"><string name=\"filename\" value=\"m.serialized\"/>\
+         <transform name=\"{to_world}\"><scale x=\"2\"/></transform></shape>\n\
+         <shape type=\"serialized\" id=\"t\"><string name=\"filename\" value=\"m.serialized\"/>\
+         <integer name=\"{index}\" value=\"1\"/></shape>"
+    );
+    scene_xml(CAMERA, &body).replace("3.0.0", version)
+}
+
+#[test]
+fn serialized_meshes_read_as_mitsuba_3_reads_them() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("tests/data/two-shapes.serialized"),
+        dir.path().join("m.serialized"),
+    )
+    .unwrap();
+    for (version, index, to_world) in [
+        ("3.0.0", "shape_index", "to_world"),
+        ("0.6.0", "shapeIndex", "toWorld"),
+    ] {
+        let path = write(
+            dir.path(),
+            "s.xml",
+            &serialized_scene(version, index, to_world),
+        );
+        let s = load_scene(&path).unwrap();
+        // Shape 0, scaled by 2 in x: positions scaled, normals by the inverse transpose
+        // (x halved, then normalised), texture coordinates as stored.
+        let quad = object_vertex_ids(&s, "q");
+        let want = [
+            (Vec3::new(-2.0, -1.0, 0.5), Vec3::Z, (0.0, 0.0)),
+            (
+                Vec3::new(2.0, -1.0, 0.5),
+                Vec3::new(0.0, 0.6, 0.8),
+                (1.0, 0.0),
+            ),
+            (Vec3::new(2.0, 1.0, 0.5), Vec3::Z, (1.0, 1.0)),
+            (
+                Vec3::new(-2.0, 1.0, 0.5),
+                Vec3::new(0.3, 0.0, 0.8).normalize(),
+                (0.25, 0.75),
+            ),
+        ];
+        assert_eq!(quad.len(), 4, "{version}");
+        for (p, n, uv) in want {
+            let i = *quad
+                .iter()
+                .find(|&&i| s.positions[i] == p)
+                .unwrap_or_else(|| panic!("{version}: no vertex {p}"));
+            assert!((s.vertex_normals[i] - n).length() < 1e-6, "{version}: {p}");
+            assert_eq!(s.uvs[i], glam::Vec2::new(uv.0, uv.1), "{version}: {p}");
+        }
+        // Shape 1 (doubles, colours skipped): its vertices rounded to f32, one triangle.
+        let tri = object_vertices(&s, "t");
+        let want = [
+            Vec3::new(0.1, 0.2, 0.3),
+            Vec3::new(2.5, 0.125, -1.0),
+            Vec3::new(0.0, 3.0, (1.0f64 / 3.0) as f32),
+        ];
+        assert_eq!(tri.len(), 3);
+        assert!(want.iter().all(|w| tri.contains(w)), "{version}: {tri:?}");
+    }
+    // Errors name the scene's line and the file.
+    let bad =
+        serialized_scene("3.0.0", "shape_index", "to_world").replace("value=\"1\"", "value=\"2\"");
+    let e = format!(
+        "{:#}",
+        load_scene(&write(dir.path(), "s.xml", &bad)).unwrap_err()
+    );
+    assert!(
+        e.contains("s.xml:7: <shape type=\"serialized\">")
+            && e.contains("m.serialized: shape_index 2 is out of range (the file has 2 shapes)"),
+        "{e}"
+    );
+    let negative = bad.replace("value=\"2\"", "value=\"-1\"");
+    let e = format!(
+        "{:#}",
+        load_scene(&write(dir.path(), "s.xml", &negative)).unwrap_err()
+    );
+    assert!(
+        e.contains("s.xml:7: <integer name=\"shape_index\">") && e.contains("must be 0 or more"),
+        "{e}"
+    );
+    std::fs::write(dir.path().join("m.serialized"), b"PK\x03\x04 not a mesh").unwrap();
+    let e = format!("{:#}", load_scene(&dir.path().join("s.xml")).unwrap_err());
+    assert!(
+        e.contains("s.xml:6: <shape type=\"serialized\">")
+            && e.contains("m.serialized: byte 0: format id 0x4B50"),
+        "{e}"
+    );
 }

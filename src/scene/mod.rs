@@ -12,6 +12,7 @@ pub mod loader;
 pub mod mitsuba;
 pub mod ply;
 pub mod procedural;
+pub mod serialized;
 
 pub use camera::Camera;
 pub use lights::{EmissionSample, LightSample, Lights};

@@ -4,6 +4,7 @@ use super::bsdf::default_bsdf;
 use super::mesh::{cube, read_obj, smooth_normals, sphere};
 use super::{Builder, Ctx, MeshData, Shape};
 use crate::scene::ply::read_ply;
+use crate::scene::serialized::read_serialized;
 use crate::scene::SceneMaterial;
 use anyhow::{Context, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
@@ -39,6 +40,35 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     }
                 } else {
                     read_obj(&path, flip_uv).with_context(|| self.at(node))?
+                };
+                if face_normals {
+                    mesh.normals = None;
+                } else if mesh.normals.is_none() {
+                    smooth = true;
+                }
+                (mesh, false)
+            }
+            "serialized" => {
+                let file = self
+                    .string(&mut p, "filename")?
+                    .ok_or_else(|| self.err(node, "needs <string name=\"filename\">"))?;
+                let index_node = node
+                    .children()
+                    .find(|c| c.attribute("name") == Some("shape_index"))
+                    .unwrap_or(node);
+                let index = self.int(&mut p, "shape_index", 0)?;
+                let index = u32::try_from(index).map_err(|_| {
+                    self.err(index_node, &format!("shape_index {index} must be 0 or more"))
+                })?;
+                let face_normals = self.boolean(&mut p, "face_normals", false)?;
+                // The file's face-normal flag is ignored, as Mitsuba 3 ignores it.
+                let m = read_serialized(&self.base.join(&file), index)
+                    .with_context(|| self.at(node))?;
+                let mut mesh = MeshData {
+                    positions: m.positions,
+                    tris: m.triangles,
+                    normals: m.normals,
+                    uvs: m.uvs,
                 };
                 if face_normals {
                     mesh.normals = None;
@@ -115,7 +145,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 return Err(self.err(
                     node,
                     &format!(
-                        "shape '{other}' is not supported (obj, ply, rectangle, cube, sphere)"
+                        "shape '{other}' is not supported (obj, ply, serialized, rectangle, cube, sphere)"
                     ),
                 ))
             }
