@@ -845,3 +845,130 @@ fn serialized_meshes_read_as_mitsuba_3_reads_them() {
         "{e}"
     );
 }
+
+/// Total area of the object named `name`.
+fn object_area(scene: &Scene, name: &str) -> f64 {
+    let object = scene.objects.iter().position(|o| o == name).unwrap() as u32;
+    (0..scene.triangle_count())
+        .filter(|&t| scene.tri_object[t] == object)
+        .map(|t| scene.areas[t] as f64)
+        .sum()
+}
+
+#[test]
+fn disks_are_mitsubas_unit_disk_with_its_area_uvs_and_power() {
+    use std::f64::consts::{PI, TAU};
+    let body = "<shape type=\"disk\" id=\"d\"><transform name=\"to_world\"><scale value=\"0.5\"/><translate z=\"1\"/></transform>\
+                <emitter type=\"area\"><rgb name=\"radiance\" value=\"3\"/></emitter></shape>\
+                <shape type=\"disk\" id=\"f\"><boolean name=\"flip_normals\" value=\"true\"/><transform name=\"to_world\"><translate z=\"-1\"/></transform></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    // The tessellation keeps the area (to f32 rounding of 128 triangle areas).
+    assert!(
+        (object_area(&s, "d") - PI / 4.0).abs() < 1e-5,
+        "{}",
+        object_area(&s, "d")
+    );
+    assert!((object_area(&s, "f") - PI).abs() < 4e-5);
+    assert!(object_normals(&s, "d").iter().all(|n| *n == Vec3::Z));
+    assert!(object_normals(&s, "f").iter().all(|n| *n == -Vec3::Z));
+    // Vertices on the circle to the tessellation's 2.01e-4 (its radius is scaled to keep the
+    // area), texture coordinates (r, phi / 2 pi).
+    for i in object_vertex_ids(&s, "d") {
+        let p = (s.positions[i] - Vec3::Z).as_dvec3() * 2.0;
+        let uv = s.uvs[i];
+        let r = p.length();
+        if uv.x == 0.0 {
+            assert!(r < 1e-6);
+            continue;
+        }
+        assert!(uv.x == 1.0 && (1.0..1.0 + 2.1e-4).contains(&r), "{p} {uv}");
+        let phi = p.y.atan2(p.x).rem_euclid(TAU) / TAU;
+        let seam = phi < 1e-6 || phi > 1.0 - 1e-6;
+        assert!(
+            (phi - uv.y as f64).abs() < 1e-6 || (seam && (uv.y == 0.0 || uv.y == 1.0)),
+            "{p}: {uv} against phi {phi}"
+        );
+    }
+    // Its power: pi L A, each photon carrying all of it (one emitter, uniform radiance).
+    let lights = wisp::scene::lights::Lights::new(&s, wisp::options::LightSelection::Power);
+    for u in [(0.1, 0.2), (0.7, 0.9), (0.5, 0.33)] {
+        let e = lights
+            .sample_emission(
+                &s,
+                glam::Vec2::new(u.0, u.1),
+                glam::Vec2::new(u.1, u.0),
+                || 0.5,
+            )
+            .unwrap();
+        let want = PI * 3.0 * PI / 4.0;
+        assert!(
+            e.power
+                .to_array()
+                .iter()
+                .all(|&c| (c as f64 - want).abs() < 1e-4 * want),
+            "{} against {want}",
+            e.power
+        );
+    }
+}
+
+#[test]
+fn cylinders_are_open_with_outward_normals_and_mitsubas_uvs() {
+    use std::f64::consts::TAU;
+    let body = "<shape type=\"cylinder\" id=\"c\"><point name=\"p0\" value=\"1, 0, 0\"/><point name=\"p1\" value=\"1, 0, 2\"/>\
+                <float name=\"radius\" value=\"0.5\"/></shape>\
+                <shape type=\"cylinder\" id=\"i\"><boolean name=\"flip_normals\" value=\"true\"/>\
+                <transform name=\"to_world\"><scale z=\"3\"/><rotate x=\"1\" angle=\"90\"/></transform></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    // Area 2 pi r l, kept by the tessellation; open ends: every vertex on the mantle.
+    assert!((object_area(&s, "c") - TAU * 0.5 * 2.0).abs() < 4e-5);
+    assert!((object_area(&s, "i") - TAU * 3.0).abs() < 1e-4);
+    let axis = glam::DVec3::new(1.0, 0.0, 0.0);
+    for i in object_vertex_ids(&s, "c") {
+        let p = s.positions[i].as_dvec3();
+        let radial = glam::DVec3::new(p.x - axis.x, p.y, 0.0);
+        assert!((0.5..0.5 + 1e-4).contains(&radial.length()), "{p}");
+        assert!(p.z == 0.0 || p.z == 2.0, "{p}");
+        // The exact outward normal.
+        let n = s.vertex_normals[i].as_dvec3();
+        assert!((n - radial.normalize()).length() < 1e-6, "{p}: {n}");
+        // (phi / 2 pi, z / length), phi from +x (Mitsuba's frame about +z).
+        let uv = s.uvs[i];
+        let phi = radial.y.atan2(radial.x).rem_euclid(TAU) / TAU;
+        let seam = phi < 1e-6 || phi > 1.0 - 1e-6;
+        assert!((phi - uv.x as f64).abs() < 1e-6 || (seam && (uv.x == 0.0 || uv.x == 1.0)));
+        assert_eq!(uv.y as f64, p.z / 2.0);
+    }
+    let outward = |name: &str, sign: f64| {
+        let object = s.objects.iter().position(|o| o == name).unwrap() as u32;
+        for t in (0..s.triangle_count()).filter(|&t| s.tri_object[t] == object) {
+            let [a, b, c] = s.triangle(t as u32).map(|v| v.as_dvec3());
+            let centre = (a + b + c) / 3.0;
+            // The axis point nearest the centroid, for either cylinder.
+            let (p0, d) = if name == "c" {
+                (axis, glam::DVec3::Z)
+            } else {
+                (glam::DVec3::ZERO, -glam::DVec3::Y)
+            };
+            let foot = p0 + d * (centre - p0).dot(d);
+            assert!(
+                sign * s.normals[t].as_dvec3().dot(centre - foot) > 0.0,
+                "{name}: triangle {t} faces the wrong way"
+            );
+        }
+    };
+    outward("c", 1.0);
+    // Flipped, and rotated so that its axis (scaled to length 3) runs along -y.
+    outward("i", -1.0);
+    assert!(object_vertex_ids(&s, "i")
+        .iter()
+        .all(|&i| (s.vertex_normals[i].as_dvec3().dot(glam::DVec3::Y)).abs() < 1e-6));
+    // Scaled unevenly across its axis, it would no longer be round: refused.
+    let oval = "<shape type=\"cylinder\">\n<transform name=\"to_world\"><scale x=\"2\"/></transform></shape>";
+    let e = format!("{:#}", load_text(&scene_xml(CAMERA, oval)).unwrap_err());
+    assert!(
+        e.contains("s.xml:7: <transform name=\"to_world\">")
+            && e.contains("bad to_world for a cylinder"),
+        "{e}"
+    );
+}

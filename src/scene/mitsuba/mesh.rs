@@ -97,6 +97,83 @@ pub(super) fn sphere() -> (Vec<DVec3>, Vec<[u32; 3]>) {
     (v.iter().map(|&x| x * s).collect(), t)
 }
 
+/// Segments around the tessellated disk and cylinder (as many as the sphere's longitudes).
+pub const ROUND_SEGMENTS: u32 = 2 * SPHERE_RINGS;
+
+/// Mitsuba's disk: the unit disk in the xy plane, facing +z, as a fan of [`ROUND_SEGMENTS`]
+/// triangles whose radius is scaled so that its area is `pi` (an emitting disk keeps its
+/// power; the rim vertices lie 2.01e-4 outside the circle). Texture coordinates are Mitsuba's
+/// `(r, phi / 2 pi)`: each triangle has its own centre vertex, at the angle of its middle, so
+/// that `phi` is interpolated within one segment and not across the centre.
+pub(super) fn disk() -> (Vec<DVec3>, Vec<Vec2>, Vec<[u32; 3]>) {
+    let n = ROUND_SEGMENTS;
+    let step = std::f64::consts::TAU / n as f64;
+    let scale = (std::f64::consts::PI / (0.5 * n as f64 * step.sin())).sqrt();
+    let mut v = Vec::new();
+    let mut uv = Vec::new();
+    // The rim, with the seam's vertex twice (at phi / 2 pi = 0 and 1).
+    for j in 0..=n {
+        let phi = step * j as f64;
+        v.push(scale * DVec3::new(phi.cos(), phi.sin(), 0.0));
+        uv.push(Vec2::new(1.0, j as f32 / n as f32));
+    }
+    let mut t = Vec::new();
+    for j in 0..n {
+        let centre = v.len() as u32;
+        v.push(DVec3::ZERO);
+        uv.push(Vec2::new(0.0, (j as f32 + 0.5) / n as f32));
+        t.push([centre, j, j + 1]);
+    }
+    (v, uv, t)
+}
+
+/// Mitsuba's cylinder around the segment `p0`-`p1` with `radius`, open at both ends: two rings
+/// of [`ROUND_SEGMENTS`] vertices (the seam's twice), the radius scaled so that the area is
+/// `2 pi radius length` (its power kept; the vertices lie 1.01e-4 radii outside it), the exact
+/// outward normal at each vertex, and Mitsuba's texture coordinates `(phi / 2 pi, z / length)`
+/// with `phi` measured in Mitsuba's frame about the axis ([`frame_about`]).
+pub(super) fn cylinder(
+    p0: DVec3,
+    p1: DVec3,
+    radius: f64,
+) -> (Vec<DVec3>, Vec<DVec3>, Vec<Vec2>, Vec<[u32; 3]>) {
+    let n = ROUND_SEGMENTS;
+    let step = std::f64::consts::TAU / n as f64;
+    let d = p1 - p0;
+    let (s, t) = frame_about(d.normalize());
+    let scale = step / (2.0 * (0.5 * step).sin());
+    let (mut v, mut normals, mut uv) = (Vec::new(), Vec::new(), Vec::new());
+    for k in 0..2 {
+        for j in 0..=n {
+            let phi = step * j as f64;
+            let normal = phi.cos() * s + phi.sin() * t;
+            v.push(p0 + k as f64 * d + scale * radius * normal);
+            normals.push(normal);
+            uv.push(Vec2::new(j as f32 / n as f32, k as f32));
+        }
+    }
+    let ring = n + 1;
+    let mut tris = Vec::new();
+    for j in 0..n {
+        // Counter-clockwise about the axis seen from outside: wound outwards.
+        tris.push([j, j + 1, ring + j + 1]);
+        tris.push([j, ring + j + 1, ring + j]);
+    }
+    (v, normals, uv, tris)
+}
+
+/// The tangents Mitsuba's `Frame3f(n)` puts about a unit `n` (its `coordinate_system`, after
+/// Duff et al. 2017): the cylinder's `phi = 0` lies along the first.
+pub(super) fn frame_about(n: DVec3) -> (DVec3, DVec3) {
+    let sign = 1f64.copysign(n.z);
+    let a = -1.0 / (sign + n.z);
+    let b = n.x * n.y * a;
+    (
+        DVec3::new(1.0 + sign * n.x * n.x * a, sign * b, -sign * n.x),
+        DVec3::new(b, sign + n.y * n.y * a, -n.y),
+    )
+}
+
 /// The geometry of an OBJ file as Mitsuba's `obj` shape reads it (its materials ignored): one
 /// vertex per distinct `v/vt/vn` corner, fanned triangles, and the vertex normals and texture
 /// coordinates when every corner has them. `flip_tex_coords` stores `1 - v`, Mitsuba's default.

@@ -2,8 +2,8 @@
 //! "Mitsuba scenes").
 //!
 //! Read exactly: a `perspective` sensor (`to_world`, `fov`, `fov_axis`) with an `hdrfilm`
-//! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`
-//! (tessellated) with `to_world` and `flip_normals`; BSDFs `diffuse`, `twosided`,
+//! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `serialized`, `rectangle`, `cube`,
+//! `sphere`, `disk`, `cylinder` (tessellated) with `to_world` and `flip_normals`; BSDFs `diffuse`, `twosided`,
 //! `dielectric`, `conductor` without a material (a mirror); `area` and `point` emitters;
 //! `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each with a
 //! warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic` as
@@ -20,7 +20,7 @@ mod shape;
 mod texture;
 mod upgrade;
 
-pub use mesh::SPHERE_RINGS;
+pub use mesh::{ROUND_SEGMENTS, SPHERE_RINGS};
 
 use super::{Camera, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial};
 use anyhow::{anyhow, bail, Context, Result};

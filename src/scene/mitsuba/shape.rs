@@ -1,7 +1,7 @@
 //! Shapes: meshes from files and Mitsuba's analytic shapes, as triangles.
 
 use super::bsdf::default_bsdf;
-use super::mesh::{cube, read_obj, smooth_normals, sphere};
+use super::mesh::{cube, cylinder, disk, read_obj, smooth_normals, sphere};
 use super::{Builder, Ctx, MeshData, Shape};
 use crate::scene::ply::read_ply;
 use crate::scene::serialized::read_serialized;
@@ -58,7 +58,10 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     .unwrap_or(node);
                 let index = self.int(&mut p, "shape_index", 0)?;
                 let index = u32::try_from(index).map_err(|_| {
-                    self.err(index_node, &format!("shape_index {index} must be 0 or more"))
+                    self.err(
+                        index_node,
+                        &format!("shape_index {index} must be 0 or more"),
+                    )
                 })?;
                 let face_normals = self.boolean(&mut p, "face_normals", false)?;
                 // The file's face-normal flag is ignored, as Mitsuba 3 ignores it.
@@ -141,11 +144,69 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 };
                 (mesh, true)
             }
+            "disk" => {
+                let (v, uv, t) = disk();
+                let mesh = MeshData {
+                    positions: v.iter().map(|x| x.as_vec3()).collect(),
+                    tris: t,
+                    normals: None,
+                    uvs: Some(uv),
+                };
+                (mesh, true)
+            }
+            "cylinder" => {
+                let point =
+                    |p: &mut super::Props<'a, 'input>, name: &str, default| -> Result<DVec3> {
+                        match self.take(p, name) {
+                            Some(c) => self.vec3(c, "value"),
+                            None => Ok(default),
+                        }
+                    };
+                let p0 = point(&mut p, "p0", DVec3::ZERO)?;
+                let p1 = point(&mut p, "p1", DVec3::Z)?;
+                let radius = self.float(&mut p, "radius", 1.0)?;
+                if !(radius > 0.0) {
+                    return Err(self.err(node, &format!("radius {radius} must be positive")));
+                }
+                if !((p1 - p0).length() > 0.0) {
+                    return Err(self.err(node, "p0 and p1 must differ"));
+                }
+                let (v, n, uv, t) = cylinder(p0, p1, radius);
+                if let Some(tr) = &to_world {
+                    // Mitsuba keeps a cylinder round: to_world may scale along the axis, but
+                    // across it only uniformly, and may not shear.
+                    let (s, u) = super::mesh::frame_about((p1 - p0).normalize());
+                    let l = glam::DMat3::from_mat4(tr.matrix);
+                    let (a, b, c) = (l * s, l * u, l * (p1 - p0));
+                    let size = a.length().max(b.length());
+                    let off = a.dot(b).abs() + a.dot(c).abs() + b.dot(c).abs();
+                    if (a.length() - b.length()).abs() > 1e-6 * size
+                        || off > 1e-6 * size * (size + c.length())
+                    {
+                        let tnode = node
+                            .children()
+                            .find(|c| c.attribute("name") == Some("to_world"))
+                            .unwrap_or(node);
+                        return Err(self.err(
+                            tnode,
+                            "bad to_world for a cylinder: non-uniform scale across its axis, or shear",
+                        ));
+                    }
+                }
+                let mesh = MeshData {
+                    positions: v.iter().map(|x| x.as_vec3()).collect(),
+                    normals: Some(n.iter().map(|x| x.as_vec3()).collect()),
+                    uvs: Some(uv),
+                    tris: t,
+                };
+                (mesh, true)
+            }
             other => {
                 return Err(self.err(
                     node,
                     &format!(
-                        "shape '{other}' is not supported (obj, ply, serialized, rectangle, cube, sphere)"
+                        "shape '{other}' is not supported (obj, ply, serialized, rectangle, cube, \
+                         sphere, disk, cylinder)"
                     ),
                 ))
             }
