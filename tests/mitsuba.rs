@@ -972,3 +972,153 @@ fn cylinders_are_open_with_outward_normals_and_mitsubas_uvs() {
         "{e}"
     );
 }
+
+/// `m` as a Mitsuba `<matrix>` (row-major), every entry printed exactly.
+fn matrix_xml(name: &str, m: &glam::DMat4) -> String {
+    let v: Vec<String> = m
+        .transpose()
+        .to_cols_array()
+        .iter()
+        .map(|x| format!("{x}"))
+        .collect();
+    format!(
+        "<transform name=\"{name}\"><matrix value=\"{}\"/></transform>",
+        v.join(" ")
+    )
+}
+
+#[test]
+fn instances_render_as_their_shapes_written_out() {
+    use glam::DMat4;
+    // Transforms with exact products, so that the instance (composed as instance x shape)
+    // and the plain shape (given the product) have the same bits.
+    let shapes = [
+        (
+            "cube",
+            DMat4::from_scale_rotation_translation(
+                glam::DVec3::splat(0.25),
+                glam::DQuat::IDENTITY,
+                glam::DVec3::new(0.0, -0.5, 0.0),
+            ),
+            "<rgb name=\"reflectance\" value=\"0.8, 0.2, 0.1\"/>",
+        ),
+        (
+            "sphere",
+            DMat4::from_translation(glam::DVec3::new(0.0, 0.25, 0.5))
+                * DMat4::from_scale(glam::DVec3::splat(0.5)),
+            "<rgb name=\"reflectance\" value=\"0.1, 0.7, 0.3\"/>",
+        ),
+    ];
+    // A quarter turn about y (exact in binary), and a halving with a shift.
+    let quarter = DMat4::from_cols_array(&[
+        0.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.75, 0.0, 0.0, 1.0,
+    ]);
+    let instances = [
+        quarter,
+        DMat4::from_translation(glam::DVec3::new(-0.75, 0.5, 0.0))
+            * DMat4::from_scale(glam::DVec3::splat(0.5)),
+    ];
+    let light = "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"90\"/><translate y=\"2\"/></transform>\
+                 <emitter type=\"area\"><rgb name=\"radiance\" value=\"4\"/></emitter></shape>\n\
+                 <shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"3\"/><translate z=\"-1\"/></transform></shape>\n";
+    let shape = |kind: &str, m: &DMat4, bsdf: &str| {
+        format!(
+            "<shape type=\"{kind}\">{}<bsdf type=\"diffuse\">{bsdf}</bsdf></shape>\n",
+            matrix_xml("to_world", m)
+        )
+    };
+    let mut grouped = format!("{light}<shape type=\"shapegroup\" id=\"g\">\n");
+    for (kind, m, bsdf) in &shapes {
+        grouped += &shape(kind, m, bsdf);
+    }
+    grouped += "</shape>\n";
+    let mut plain = light.to_string();
+    for i in &instances {
+        grouped += &format!(
+            "<shape type=\"instance\">{}<ref id=\"g\"/></shape>\n",
+            matrix_xml("to_world", i)
+        );
+        for (kind, m, bsdf) in &shapes {
+            plain += &shape(kind, &(*i * *m), bsdf);
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let a_path = write(d, "a.xml", &scene_xml(CAMERA, &grouped));
+    write(d, "b.xml", &scene_xml(CAMERA, &plain));
+    let a = load_scene(&a_path).unwrap();
+    assert!(
+        a.notes
+            .iter()
+            .any(|n| n.contains("shapegroup 'g': 2 instances expanded")),
+        "{:?}",
+        a.notes
+    );
+    assert!(
+        a.objects
+            .iter()
+            .any(|o| o.starts_with("instance-line-") && o.ends_with("/cube-line-9")),
+        "{:?}",
+        a.objects
+    );
+    for args in [
+        &["--method", "pt", "--passes", "2", "--seed", "3"][..],
+        &["--passes", "2", "--light-paths", "300", "--seed", "3"][..],
+    ] {
+        let x = render(d, "a.xml", "a.exr", args);
+        let y = render(d, "b.xml", "b.exr", args);
+        assert!(
+            x.iter().filter(|p| p.max_element() > 0.0).count() > 100,
+            "{args:?}: black"
+        );
+        assert!(
+            x.iter()
+                .zip(&y)
+                .all(|(p, q)| p.to_array().map(f32::to_bits) == q.to_array().map(f32::to_bits)),
+            "{args:?}: the instances render differently from their shapes"
+        );
+    }
+}
+
+#[test]
+fn mirroring_instances_keep_facing_and_groups_refuse_emitters() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("tests/data/two-shapes.serialized"),
+        dir.path().join("m.serialized"),
+    )
+    .unwrap();
+    let mesh =
+        "<shape type=\"serialized\" id=\"q\"><string name=\"filename\" value=\"m.serialized\"/>";
+    let mirror = "<transform name=\"to_world\"><scale z=\"-1\"/></transform>";
+    let body = format!(
+        "<shape type=\"shapegroup\" id=\"g\">{mesh}</shape></shape>\n\
+         <shape type=\"instance\" id=\"i\">{mirror}<ref id=\"g\"/></shape>\n\
+         {}{mirror}</shape>",
+        mesh.replace("\"q\"", "\"plain\"")
+    );
+    let s = load_scene(&write(dir.path(), "s.xml", &scene_xml(CAMERA, &body))).unwrap();
+    // Mitsuba's instance transforms the group's normal as a normal: the quad (facing +z) now
+    // faces -z. A mesh's own mirroring to_world keeps its winding, so it still faces +z.
+    assert!(object_vertices(&s, "i/q").iter().all(|v| v.z == -0.5));
+    assert!(object_normals(&s, "i/q").iter().all(|n| *n == -Vec3::Z));
+    assert!(object_normals(&s, "plain").iter().all(|n| *n == Vec3::Z));
+    // Refusals name the element.
+    for (body, needles) in [
+        (
+            "<shape type=\"shapegroup\" id=\"g\">\n<shape type=\"rectangle\">\n<emitter type=\"area\"/></shape></shape>",
+            &["s.xml:8: <emitter type=\"area\">", "cannot emit"][..],
+        ),
+        (
+            "<shape type=\"instance\">\n<ref id=\"r\"/></shape><shape type=\"rectangle\" id=\"r\"/>",
+            &["s.xml:7: <ref>", "must name a shapegroup"][..],
+        ),
+        (
+            "<shape type=\"instance\"/>",
+            &["s.xml:6: <shape type=\"instance\">", "needs a shapegroup"][..],
+        ),
+    ] {
+        let e = format!("{:#}", load_text(&scene_xml(CAMERA, body)).unwrap_err());
+        assert!(needles.iter().all(|n| e.contains(n)), "{e}");
+    }
+}

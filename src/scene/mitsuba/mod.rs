@@ -62,6 +62,7 @@ pub fn parse_xml(
         approximate,
         warnings: Vec::new(),
         notes: Vec::new(),
+        expanded: std::collections::BTreeMap::new(),
         paths: PathSettings::default(),
         bitmaps: crate::texture::BitmapCache::new(),
         environment: None,
@@ -145,6 +146,13 @@ pub fn parse_xml(
     scene.defaults = defaults;
     scene.paths = ctx.paths;
     scene.environment = ctx.environment.take().map(std::sync::Arc::new);
+    for (group, (count, tris)) in &ctx.expanded {
+        ctx.notes.push(format!(
+            "{label}: shapegroup '{group}': {count} instance{} expanded into transformed copies \
+             ({tris} triangles in all; the ray-tracing core has no instancing)",
+            if *count == 1 { "" } else { "s" }
+        ));
+    }
     scene.notes = std::mem::take(&mut ctx.notes);
     if scene.indices.is_empty() {
         bail!("{label}: the scene has no (non-degenerate) triangles");
@@ -240,6 +248,8 @@ struct Ctx<'a, 'input> {
     warnings: Vec<String>,
     /// What was changed or ignored without changing the image.
     notes: Vec<String>,
+    /// Per shapegroup, the instances expanded into copies and their triangles.
+    expanded: std::collections::BTreeMap<String, (usize, usize)>,
     /// The integrator's `max_depth` and `hide_emitters`.
     paths: PathSettings,
     /// Pictures decoded so far, each once.

@@ -2,7 +2,7 @@
 
 use super::bsdf::default_bsdf;
 use super::mesh::{cube, cylinder, disk, read_obj, smooth_normals, sphere};
-use super::{Builder, Ctx, MeshData, Shape};
+use super::{Builder, Ctx, MeshData, Shape, Transform};
 use crate::scene::ply::read_ply;
 use crate::scene::serialized::read_serialized;
 use crate::scene::SceneMaterial;
@@ -10,13 +10,116 @@ use anyhow::{Context, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::Node;
 
+/// An instance a shape is read within: its `to_world`, and its name (the prefix of the
+/// shapes' names).
+#[derive(Clone)]
+struct Instance {
+    to_world: DMat4,
+    name: String,
+}
+
 impl<'a, 'input> Ctx<'a, 'input> {
+    /// A top-level `<shape>`: a shape, a `shapegroup` (read where it is instanced) or an
+    /// `instance` of one.
     pub(super) fn shape(&mut self, node: Node<'a, 'input>, out: &mut Builder) -> Result<()> {
+        match self.need_attr(node, "type")?.as_str() {
+            "shapegroup" => self.check_group(node),
+            "instance" => self.instance(node, out),
+            _ => self.shape_in(node, out, None),
+        }
+    }
+
+    /// Checks a `shapegroup`'s contents: shapes only, none of them an emitter, a group or an
+    /// instance (Mitsuba instances neither emitters nor groups).
+    fn check_group(&mut self, node: Node<'a, 'input>) -> Result<()> {
+        let p = self.props(node)?;
+        self.finish(p, &["shape"])?;
+        for child in node.children().filter(|c| c.has_tag_name("shape")) {
+            let kind = self.need_attr(child, "type")?;
+            if kind == "shapegroup" || kind == "instance" {
+                return Err(self.err(child, &format!("a shapegroup cannot hold a {kind}")));
+            }
+            if let Some(e) = child.descendants().find(|c| c.has_tag_name("emitter")) {
+                return Err(self.err(
+                    e,
+                    "a shape in a shapegroup cannot emit (Mitsuba does not instance emitters)",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// An `instance`: its group's shapes, each transformed by the instance's `to_world` after
+    /// its own. The ray-tracing core has no instancing, so each instance is a transformed copy
+    /// of its group's triangles (the image is the same; the memory grows with the instances).
+    fn instance(&mut self, node: Node<'a, 'input>, out: &mut Builder) -> Result<()> {
+        let mut p = self.props(node)?;
+        let to_world = match self.take(&mut p, "to_world") {
+            Some(t) => self.transform(t)?.matrix,
+            None => DMat4::IDENTITY,
+        };
+        self.finish(p, &["ref", "shape"])?;
+        let children: Vec<Node> = node
+            .children()
+            .filter(|c| c.has_tag_name("ref") || c.has_tag_name("shape"))
+            .collect();
+        let group = match children.as_slice() {
+            [one] => self.resolve(*one)?,
+            [] => return Err(self.err(node, "an instance needs a shapegroup (<ref id=\"...\"/>)")),
+            [_, second, ..] => return Err(self.err(*second, "an instance has one shapegroup")),
+        };
+        if !group.has_tag_name("shape") || group.attribute("type") != Some("shapegroup") {
+            return Err(self.err(
+                children[0],
+                &format!("an instance must name a shapegroup, not {}", self.at(group)),
+            ));
+        }
+        self.check_group(group)?;
+        let name = node
+            .attribute("id")
+            .map(String::from)
+            .unwrap_or_else(|| format!("instance-line-{}", self.line(node)));
+        let instance = Instance { to_world, name };
+        let before: usize = out.objects.iter().map(|o| o.mesh.tris.len()).sum();
+        for child in group.children().filter(|c| c.has_tag_name("shape")) {
+            self.shape_in(child, out, Some(&instance))?;
+        }
+        let after: usize = out.objects.iter().map(|o| o.mesh.tris.len()).sum();
+        let group_name = group
+            .attribute("id")
+            .map(String::from)
+            .unwrap_or_else(|| format!("shapegroup-line-{}", self.line(group)));
+        let entry = self.expanded.entry(group_name).or_default();
+        entry.0 += 1;
+        entry.1 += after - before;
+        Ok(())
+    }
+
+    /// A shape, within `instance` if it is in an instanced group.
+    fn shape_in(
+        &mut self,
+        node: Node<'a, 'input>,
+        out: &mut Builder,
+        instance: Option<&Instance>,
+    ) -> Result<()> {
         let kind = self.need_attr(node, "type")?;
         let mut p = self.props(node)?;
         let to_world = match self.take(&mut p, "to_world") {
             Some(t) => Some(self.transform(t)?),
             None => None,
+        };
+        // Composed in f64, so that an instanced shape has the bits of the plain shape whose
+        // to_world is the product.
+        let to_world = match (instance, to_world) {
+            (None, t) => t,
+            (Some(i), None) => Some(Transform {
+                matrix: i.to_world,
+                lookat: None,
+            }),
+            (Some(i), Some(t)) => Some(Transform {
+                matrix: i.to_world * t.matrix,
+                lookat: None,
+            }),
         };
         let flip = self.boolean(&mut p, "flip_normals", false)?;
         // The local mesh, and whether a mirroring to_world must keep the normal Mitsuba gives
@@ -222,7 +325,15 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     *n = (nt * n.as_dvec3()).normalize_or_zero().as_vec3();
                 }
             }
-            if analytic && t.matrix.determinant() < 0.0 {
+            // An instance transforms a mesh's normals as normals too (Mitsuba's instance
+            // transforms the normal of the group's shape), so a mirroring instance keeps
+            // every shape's facing; a mesh's own mirroring to_world turns it.
+            let mirrored = if analytic {
+                t.matrix.determinant() < 0.0
+            } else {
+                instance.is_some_and(|i| i.to_world.determinant() < 0.0)
+            };
+            if mirrored {
                 mesh.tris.iter_mut().for_each(|t| t.swap(1, 2));
             }
         }
@@ -289,10 +400,13 @@ impl<'a, 'input> Ctx<'a, 'input> {
             textures: bsdf.textures,
             emission,
         });
-        let object = node
+        let mut object = node
             .attribute("id")
             .map(String::from)
             .unwrap_or_else(|| format!("{kind}-line-{}", self.line(node)));
+        if let Some(i) = instance {
+            object = format!("{}/{object}", i.name);
+        }
         out.objects.push(Shape {
             name: object,
             material,
