@@ -883,7 +883,7 @@ fn disks_are_mitsubas_unit_disk_with_its_area_uvs_and_power() {
         }
         assert!(uv.x == 1.0 && (1.0..1.0 + 2.1e-4).contains(&r), "{p} {uv}");
         let phi = p.y.atan2(p.x).rem_euclid(TAU) / TAU;
-        let seam = phi < 1e-6 || phi > 1.0 - 1e-6;
+        let seam = !(1e-6..=1.0 - 1e-6).contains(&phi);
         assert!(
             (phi - uv.y as f64).abs() < 1e-6 || (seam && (uv.y == 0.0 || uv.y == 1.0)),
             "{p}: {uv} against phi {phi}"
@@ -935,7 +935,7 @@ fn cylinders_are_open_with_outward_normals_and_mitsubas_uvs() {
         // (phi / 2 pi, z / length), phi from +x (Mitsuba's frame about +z).
         let uv = s.uvs[i];
         let phi = radial.y.atan2(radial.x).rem_euclid(TAU) / TAU;
-        let seam = phi < 1e-6 || phi > 1.0 - 1e-6;
+        let seam = !(1e-6..=1.0 - 1e-6).contains(&phi);
         assert!((phi - uv.x as f64).abs() < 1e-6 || (seam && (uv.x == 0.0 || uv.x == 1.0)));
         assert_eq!(uv.y as f64, p.z / 2.0);
     }

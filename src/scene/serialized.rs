@@ -160,7 +160,6 @@ pub fn parse_serialized(bytes: &[u8], label: &str, shape_index: u32) -> Result<S
     let counts = fixed(16, "the vertex and triangle counts")?;
     let vertices = u64::from_le_bytes(counts[..8].try_into().unwrap());
     let triangles = u64::from_le_bytes(counts[8..].try_into().unwrap());
-    drop(fixed);
     if vertices > u32::MAX as u64 {
         bail!("{what}: {vertices} vertices, more than wisp's 32-bit indices address");
     }
@@ -299,9 +298,10 @@ mod tests {
 
     fn encode_shape(s: &Shape, version: u16) -> Vec<u8> {
         let mut raw = Vec::new();
-        let flags = u32::from(s.normals.is_some()) * flags::NORMALS
-            | u32::from(s.uvs.is_some()) * flags::TEXCOORDS
-            | u32::from(s.colors) * flags::COLORS
+        let set = |on: bool, flag: u32| if on { flag } else { 0 };
+        let flags = set(s.normals.is_some(), flags::NORMALS)
+            | set(s.uvs.is_some(), flags::TEXCOORDS)
+            | set(s.colors, flags::COLORS)
             | if s.double {
                 flags::DOUBLE
             } else {

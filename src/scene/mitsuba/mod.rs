@@ -3,12 +3,13 @@
 //!
 //! Read exactly: a `perspective` sensor (`to_world`, `fov`, `fov_axis`) with an `hdrfilm`
 //! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `serialized`, `rectangle`, `cube`,
-//! `sphere`, `disk`, `cylinder` (tessellated) with `to_world` and `flip_normals`; BSDFs `diffuse`, `twosided`,
-//! `dielectric`, `conductor` without a material (a mirror); `area` and `point` emitters;
-//! `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each with a
-//! warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic` as
-//! modified Phong, a tinted `conductor` as a mirror, other filters as a box, `thinlens` as a
-//! pinhole, smooth shading normals as face normals. Anything else is an error naming the
+//! `sphere`, `disk`, `cylinder` (tessellated) with `to_world` and `flip_normals`, and
+//! `instance`s of a `shapegroup` (expanded into transformed copies); BSDFs `diffuse`,
+//! `twosided`, `dielectric`, `conductor` without a material (a mirror); `area` and `point`
+//! emitters; `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each
+//! with a warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic`
+//! as modified Phong, a tinted `conductor` as a mirror, other filters as a box, `thinlens` as
+//! a pinhole, smooth shading normals as face normals. Anything else is an error naming the
 //! file, the line and the element.
 
 mod bsdf;
