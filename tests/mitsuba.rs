@@ -963,6 +963,32 @@ fn cylinders_are_open_with_outward_normals_and_mitsubas_uvs() {
     assert!(object_vertex_ids(&s, "i")
         .iter()
         .all(|&i| (s.vertex_normals[i].as_dvec3().dot(glam::DVec3::Y)).abs() < 1e-6));
+    // An oblique axis: phi is measured from the first tangent of Mitsuba's frame about it,
+    // here Mitsuba 3.9.1's own (scripts/round-shapes-check.py prints it, and checks the uvs of
+    // hits against this convention).
+    let oblique = "<shape type=\"cylinder\" id=\"o\"><point name=\"p0\" value=\"1, 2, 3\"/>\
+                   <point name=\"p1\" value=\"1.72, 2.96, 4.6\"/><float name=\"radius\" value=\"0.5\"/></shape>";
+    let o = load_text(&scene_xml(CAMERA, oblique)).unwrap();
+    let (p0, a) = (
+        glam::DVec3::new(1.0, 2.0, 3.0),
+        glam::DVec3::new(0.36, 0.48, 0.8),
+    );
+    let (fs, ft) = (
+        glam::DVec3::new(0.928, -0.096, -0.36),
+        glam::DVec3::new(-0.096, 0.872, -0.48),
+    );
+    for i in object_vertex_ids(&o, "o") {
+        let q = o.positions[i].as_dvec3() - p0;
+        let r = q - a * q.dot(a);
+        let phi = r.dot(ft).atan2(r.dot(fs)).rem_euclid(TAU) / TAU;
+        let seam = !(1e-6..=1.0 - 1e-6).contains(&phi);
+        let uv = o.uvs[i];
+        assert!(
+            (phi - uv.x as f64).abs() < 1e-5 || (seam && (uv.x == 0.0 || uv.x == 1.0)),
+            "{q}: {uv} against phi {phi}"
+        );
+        assert!((q.dot(a) / 2.0 - uv.y as f64).abs() < 1e-5);
+    }
     // Scaled unevenly across its axis, it would no longer be round: refused.
     let oval = "<shape type=\"cylinder\">\n<transform name=\"to_world\"><scale x=\"2\"/></transform></shape>";
     let e = format!("{:#}", load_text(&scene_xml(CAMERA, oval)).unwrap_err());
