@@ -74,7 +74,10 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 &format!("an instance must name a shapegroup, not {}", self.at(group)),
             ));
         }
-        self.check_group(group)?;
+        // A top-level group is checked where it stands (once, however often it is instanced).
+        if group.parent() != Some(self.doc.root_element()) {
+            self.check_group(group)?;
+        }
         let name = node
             .attribute("id")
             .map(String::from)
