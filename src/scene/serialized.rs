@@ -297,6 +297,21 @@ mod tests {
     }
 
     fn encode_shape(s: &Shape, version: u16) -> Vec<u8> {
+        compress(&payload(s, version), version)
+    }
+
+    /// A shape's header and its zlib stream of `raw`.
+    fn compress(raw: &[u8], version: u16) -> Vec<u8> {
+        let mut out = FORMAT_ID.to_le_bytes().to_vec();
+        out.extend(version.to_le_bytes());
+        let mut z = ZlibEncoder::new(Vec::new(), Compression::default());
+        z.write_all(raw).unwrap();
+        out.extend(z.finish().unwrap());
+        out
+    }
+
+    /// What a shape's zlib stream holds.
+    fn payload(s: &Shape, version: u16) -> Vec<u8> {
         let mut raw = Vec::new();
         let set = |on: bool, flag: u32| if on { flag } else { 0 };
         let flags = set(s.normals.is_some(), flags::NORMALS)
@@ -338,12 +353,7 @@ mod tests {
                 raw.extend(i.to_le_bytes());
             }
         }
-        let mut out = FORMAT_ID.to_le_bytes().to_vec();
-        out.extend(version.to_le_bytes());
-        let mut z = ZlibEncoder::new(Vec::new(), Compression::default());
-        z.write_all(&raw).unwrap();
-        out.extend(z.finish().unwrap());
-        out
+        raw
     }
 
     /// A file of `shapes` with its end-of-file dictionary.
@@ -549,5 +559,73 @@ mod tests {
         let mut raw = counts(0, 0);
         raw[..4].copy_from_slice(&(flags::SINGLE | flags::DOUBLE).to_le_bytes());
         refused(&raw_file(&raw), 0, "both single and double");
+    }
+
+    #[test]
+    fn serialized_random_edits_are_errors_or_valid_meshes() {
+        // Edits of the stream's contents (recompressed, so that they reach the parser) and of
+        // the file's bytes: each read is an error or a mesh that holds together, never a panic.
+        let mut state = 0x9e3779b97f4a7c15u64;
+        let mut next = move |n: usize| {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) as usize) % n
+        };
+        let (mut errors, mut meshes) = (0, 0);
+        for case in 0..3000 {
+            let version = [3, 4][case % 2];
+            let mut raw = payload(&quad(case % 4 < 2), version);
+            match next(3) {
+                0 => {
+                    let i = next(raw.len());
+                    raw[i] = next(256) as u8;
+                }
+                1 => raw.truncate(next(raw.len())),
+                _ => {
+                    // A count or the flags set to a boundary value.
+                    let at = [0, 4, 9, 13, 17][next(5)].min(raw.len() - 4);
+                    let v = [0u32, 1, 3, 0xFFFF, u32::MAX][next(5)];
+                    raw[at..at + 4].copy_from_slice(&v.to_le_bytes());
+                }
+            }
+            let mut file = compress(&raw, version);
+            let second = file.len() as u64;
+            file.extend(encode(&[triangle()], version));
+            // A dictionary for both shapes (the second's own dictionary becomes data).
+            let entry = |o: u64| {
+                if version == 4 {
+                    o.to_le_bytes().to_vec()
+                } else {
+                    (o as u32).to_le_bytes().to_vec()
+                }
+            };
+            file.extend(entry(0));
+            file.extend(entry(second));
+            file.extend(2u32.to_le_bytes());
+            if next(4) == 0 {
+                let i = next(file.len());
+                file[i] = next(256) as u8;
+            }
+            match parse_serialized(&file, "f.serialized", next(3) as u32) {
+                Err(e) => {
+                    assert!(format!("{e:#}").starts_with("f.serialized: "), "{e:#}");
+                    errors += 1;
+                }
+                Ok(m) => {
+                    let n = m.positions.len();
+                    assert!(m.positions.iter().all(|p| p.is_finite()));
+                    assert!(m.triangles.iter().flatten().all(|&i| (i as usize) < n));
+                    assert!(m.normals.as_ref().is_none_or(|v| v.len() == n));
+                    assert!(m.uvs.as_ref().is_none_or(|v| v.len() == n));
+                    meshes += 1;
+                }
+            }
+        }
+        // Both outcomes are exercised.
+        assert!(
+            errors > 300 && meshes > 300,
+            "{errors} errors, {meshes} meshes"
+        );
     }
 }
