@@ -652,9 +652,9 @@ fn bad_scenes_fail_naming_file_and_line_and_write_nothing() {
             vec!["s.xml:6: <bsdf type=\"principled\">", "not supported"],
         ),
         (
-            scene_xml(CAMERA, "<shape type=\"disk\"/>"),
+            scene_xml(CAMERA, "<shape type=\"bsplinecurve\"/>"),
             PLY.into(),
-            vec!["s.xml:6: <shape type=\"disk\">"],
+            vec!["s.xml:6: <shape type=\"bsplinecurve\">"],
         ),
         // Missing ref.
         (
@@ -820,5 +820,419 @@ fn bump_and_normal_maps_agree_with_mitsuba() {
                 );
             }
         }
+    }
+}
+
+/// The vertex indices of the object named `name`, each once, in first-use order.
+fn object_vertex_ids(scene: &Scene, name: &str) -> Vec<usize> {
+    let object = scene.objects.iter().position(|o| o == name).unwrap() as u32;
+    let mut ids = Vec::new();
+    for t in (0..scene.triangle_count()).filter(|&t| scene.tri_object[t] == object) {
+        for i in scene.indices[t] {
+            if !ids.contains(&(i as usize)) {
+                ids.push(i as usize);
+            }
+        }
+    }
+    ids
+}
+
+/// A scene reading both shapes of tests/data/two-shapes.serialized (written by
+/// scripts/serialized-test-data.py and read back there by Mitsuba 3), in Mitsuba 3 or 0.6
+/// spelling.
+fn serialized_scene(version: &str, index: &str, to_world: &str) -> String {
+    let body = format!(
+        "<shape type=\"serialized\" id=\"q\"><string name=\"filename\" value=\"m.serialized\"/>\
+         <transform name=\"{to_world}\"><scale x=\"2\"/></transform></shape>\n\
+         <shape type=\"serialized\" id=\"t\"><string name=\"filename\" value=\"m.serialized\"/>\
+         <integer name=\"{index}\" value=\"1\"/></shape>"
+    );
+    scene_xml(CAMERA, &body).replace("3.0.0", version)
+}
+
+#[test]
+fn serialized_meshes_read_as_mitsuba_3_reads_them() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("tests/data/two-shapes.serialized"),
+        dir.path().join("m.serialized"),
+    )
+    .unwrap();
+    for (version, index, to_world) in [
+        ("3.0.0", "shape_index", "to_world"),
+        ("0.6.0", "shapeIndex", "toWorld"),
+    ] {
+        let path = write(
+            dir.path(),
+            "s.xml",
+            &serialized_scene(version, index, to_world),
+        );
+        let s = load_scene(&path).unwrap();
+        // Shape 0, scaled by 2 in x: positions scaled, normals by the inverse transpose
+        // (x halved, then normalised), texture coordinates as stored.
+        let quad = object_vertex_ids(&s, "q");
+        let want = [
+            (Vec3::new(-2.0, -1.0, 0.5), Vec3::Z, (0.0, 0.0)),
+            (
+                Vec3::new(2.0, -1.0, 0.5),
+                Vec3::new(0.0, 0.6, 0.8),
+                (1.0, 0.0),
+            ),
+            (Vec3::new(2.0, 1.0, 0.5), Vec3::Z, (1.0, 1.0)),
+            (
+                Vec3::new(-2.0, 1.0, 0.5),
+                Vec3::new(0.3, 0.0, 0.8).normalize(),
+                (0.25, 0.75),
+            ),
+        ];
+        assert_eq!(quad.len(), 4, "{version}");
+        for (p, n, uv) in want {
+            let i = *quad
+                .iter()
+                .find(|&&i| s.positions[i] == p)
+                .unwrap_or_else(|| panic!("{version}: no vertex {p}"));
+            assert!((s.vertex_normals[i] - n).length() < 1e-6, "{version}: {p}");
+            assert_eq!(s.uvs[i], glam::Vec2::new(uv.0, uv.1), "{version}: {p}");
+        }
+        // Shape 1 (doubles, colours skipped): its vertices rounded to f32, one triangle.
+        let tri = object_vertices(&s, "t");
+        let want = [
+            Vec3::new(0.1, 0.2, 0.3),
+            Vec3::new(2.5, 0.125, -1.0),
+            Vec3::new(0.0, 3.0, (1.0f64 / 3.0) as f32),
+        ];
+        assert_eq!(tri.len(), 3);
+        assert!(want.iter().all(|w| tri.contains(w)), "{version}: {tri:?}");
+    }
+    // Errors name the scene's line and the file.
+    let bad =
+        serialized_scene("3.0.0", "shape_index", "to_world").replace("value=\"1\"", "value=\"2\"");
+    let e = format!(
+        "{:#}",
+        load_scene(&write(dir.path(), "s.xml", &bad)).unwrap_err()
+    );
+    assert!(
+        e.contains("s.xml:7: <shape type=\"serialized\">")
+            && e.contains("m.serialized: shape_index 2 is out of range (the file has 2 shapes)"),
+        "{e}"
+    );
+    let negative = bad.replace("value=\"2\"", "value=\"-1\"");
+    let e = format!(
+        "{:#}",
+        load_scene(&write(dir.path(), "s.xml", &negative)).unwrap_err()
+    );
+    assert!(
+        e.contains("s.xml:7: <integer name=\"shape_index\">") && e.contains("must be 0 or more"),
+        "{e}"
+    );
+    std::fs::write(dir.path().join("m.serialized"), b"PK\x03\x04 not a mesh").unwrap();
+    let e = format!("{:#}", load_scene(&dir.path().join("s.xml")).unwrap_err());
+    assert!(
+        e.contains("s.xml:6: <shape type=\"serialized\">")
+            && e.contains("m.serialized: byte 0: format id 0x4B50"),
+        "{e}"
+    );
+}
+
+/// Total area of the object named `name`.
+fn object_area(scene: &Scene, name: &str) -> f64 {
+    let object = scene.objects.iter().position(|o| o == name).unwrap() as u32;
+    (0..scene.triangle_count())
+        .filter(|&t| scene.tri_object[t] == object)
+        .map(|t| scene.areas[t] as f64)
+        .sum()
+}
+
+#[test]
+fn disks_are_mitsubas_unit_disk_with_its_area_uvs_and_power() {
+    use std::f64::consts::{PI, TAU};
+    let body = "<shape type=\"disk\" id=\"d\"><transform name=\"to_world\"><scale value=\"0.5\"/><translate z=\"1\"/></transform>\
+                <emitter type=\"area\"><rgb name=\"radiance\" value=\"3\"/></emitter></shape>\
+                <shape type=\"disk\" id=\"f\"><boolean name=\"flip_normals\" value=\"true\"/><transform name=\"to_world\"><translate z=\"-1\"/></transform></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    // The tessellation keeps the area (to f32 rounding of 128 triangle areas).
+    assert!(
+        (object_area(&s, "d") - PI / 4.0).abs() < 1e-5,
+        "{}",
+        object_area(&s, "d")
+    );
+    assert!((object_area(&s, "f") - PI).abs() < 4e-5);
+    assert!(object_normals(&s, "d").iter().all(|n| *n == Vec3::Z));
+    assert!(object_normals(&s, "f").iter().all(|n| *n == -Vec3::Z));
+    // Vertices on the circle to the tessellation's 2.01e-4 (its radius is scaled to keep the
+    // area), texture coordinates (r, phi / 2 pi).
+    for i in object_vertex_ids(&s, "d") {
+        let p = (s.positions[i] - Vec3::Z).as_dvec3() * 2.0;
+        let uv = s.uvs[i];
+        let r = p.length();
+        if uv.x == 0.0 {
+            assert!(r < 1e-6);
+            continue;
+        }
+        assert!(uv.x == 1.0 && (1.0..1.0 + 2.1e-4).contains(&r), "{p} {uv}");
+        let phi = p.y.atan2(p.x).rem_euclid(TAU) / TAU;
+        let seam = !(1e-6..=1.0 - 1e-6).contains(&phi);
+        assert!(
+            (phi - uv.y as f64).abs() < 1e-6 || (seam && (uv.y == 0.0 || uv.y == 1.0)),
+            "{p}: {uv} against phi {phi}"
+        );
+    }
+    // Its power: pi L A, each photon carrying all of it (one emitter, uniform radiance).
+    let lights = wisp::scene::lights::Lights::new(&s, wisp::options::LightSelection::Power);
+    for u in [(0.1, 0.2), (0.7, 0.9), (0.5, 0.33)] {
+        let e = lights
+            .sample_emission(
+                &s,
+                glam::Vec2::new(u.0, u.1),
+                glam::Vec2::new(u.1, u.0),
+                || 0.5,
+            )
+            .unwrap();
+        let want = PI * 3.0 * PI / 4.0;
+        assert!(
+            e.power
+                .to_array()
+                .iter()
+                .all(|&c| (c as f64 - want).abs() < 1e-4 * want),
+            "{} against {want}",
+            e.power
+        );
+    }
+}
+
+#[test]
+fn cylinders_are_open_with_outward_normals_and_mitsubas_uvs() {
+    use std::f64::consts::TAU;
+    let body = "<shape type=\"cylinder\" id=\"c\"><point name=\"p0\" value=\"1, 0, 0\"/><point name=\"p1\" value=\"1, 0, 2\"/>\
+                <float name=\"radius\" value=\"0.5\"/></shape>\
+                <shape type=\"cylinder\" id=\"i\"><boolean name=\"flip_normals\" value=\"true\"/>\
+                <transform name=\"to_world\"><scale z=\"3\"/><rotate x=\"1\" angle=\"90\"/></transform></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    // Area 2 pi r l, kept by the tessellation; open ends: every vertex on the mantle.
+    assert!((object_area(&s, "c") - TAU * 0.5 * 2.0).abs() < 4e-5);
+    assert!((object_area(&s, "i") - TAU * 3.0).abs() < 1e-4);
+    let axis = glam::DVec3::new(1.0, 0.0, 0.0);
+    for i in object_vertex_ids(&s, "c") {
+        let p = s.positions[i].as_dvec3();
+        let radial = glam::DVec3::new(p.x - axis.x, p.y, 0.0);
+        assert!((0.5..0.5 + 1e-4).contains(&radial.length()), "{p}");
+        assert!(p.z == 0.0 || p.z == 2.0, "{p}");
+        // The exact outward normal.
+        let n = s.vertex_normals[i].as_dvec3();
+        assert!((n - radial.normalize()).length() < 1e-6, "{p}: {n}");
+        // (phi / 2 pi, z / length), phi from +x (Mitsuba's frame about +z).
+        let uv = s.uvs[i];
+        let phi = radial.y.atan2(radial.x).rem_euclid(TAU) / TAU;
+        let seam = !(1e-6..=1.0 - 1e-6).contains(&phi);
+        assert!((phi - uv.x as f64).abs() < 1e-6 || (seam && (uv.x == 0.0 || uv.x == 1.0)));
+        assert_eq!(uv.y as f64, p.z / 2.0);
+    }
+    let outward = |name: &str, sign: f64| {
+        let object = s.objects.iter().position(|o| o == name).unwrap() as u32;
+        for t in (0..s.triangle_count()).filter(|&t| s.tri_object[t] == object) {
+            let [a, b, c] = s.triangle(t as u32).map(|v| v.as_dvec3());
+            let centre = (a + b + c) / 3.0;
+            // The axis point nearest the centroid, for either cylinder.
+            let (p0, d) = if name == "c" {
+                (axis, glam::DVec3::Z)
+            } else {
+                (glam::DVec3::ZERO, -glam::DVec3::Y)
+            };
+            let foot = p0 + d * (centre - p0).dot(d);
+            assert!(
+                sign * s.normals[t].as_dvec3().dot(centre - foot) > 0.0,
+                "{name}: triangle {t} faces the wrong way"
+            );
+        }
+    };
+    outward("c", 1.0);
+    // Flipped, and rotated so that its axis (scaled to length 3) runs along -y.
+    outward("i", -1.0);
+    assert!(object_vertex_ids(&s, "i")
+        .iter()
+        .all(|&i| (s.vertex_normals[i].as_dvec3().dot(glam::DVec3::Y)).abs() < 1e-6));
+    // An oblique axis: phi is measured from the first tangent of Mitsuba's frame about it,
+    // here Mitsuba 3.9.1's own (scripts/round-shapes-check.py prints it, and checks the uvs of
+    // hits against this convention).
+    let oblique = "<shape type=\"cylinder\" id=\"o\"><point name=\"p0\" value=\"1, 2, 3\"/>\
+                   <point name=\"p1\" value=\"1.72, 2.96, 4.6\"/><float name=\"radius\" value=\"0.5\"/></shape>";
+    let o = load_text(&scene_xml(CAMERA, oblique)).unwrap();
+    let (p0, a) = (
+        glam::DVec3::new(1.0, 2.0, 3.0),
+        glam::DVec3::new(0.36, 0.48, 0.8),
+    );
+    let (fs, ft) = (
+        glam::DVec3::new(0.928, -0.096, -0.36),
+        glam::DVec3::new(-0.096, 0.872, -0.48),
+    );
+    for i in object_vertex_ids(&o, "o") {
+        let q = o.positions[i].as_dvec3() - p0;
+        let r = q - a * q.dot(a);
+        let phi = r.dot(ft).atan2(r.dot(fs)).rem_euclid(TAU) / TAU;
+        let seam = !(1e-6..=1.0 - 1e-6).contains(&phi);
+        let uv = o.uvs[i];
+        assert!(
+            (phi - uv.x as f64).abs() < 1e-5 || (seam && (uv.x == 0.0 || uv.x == 1.0)),
+            "{q}: {uv} against phi {phi}"
+        );
+        assert!((q.dot(a) / 2.0 - uv.y as f64).abs() < 1e-5);
+    }
+    // Scaled unevenly across its axis, it would no longer be round: refused.
+    let oval = "<shape type=\"cylinder\">\n<transform name=\"to_world\"><scale x=\"2\"/></transform></shape>";
+    let e = format!("{:#}", load_text(&scene_xml(CAMERA, oval)).unwrap_err());
+    assert!(
+        e.contains("s.xml:7: <transform name=\"to_world\">")
+            && e.contains("bad to_world for a cylinder"),
+        "{e}"
+    );
+}
+
+/// `m` as a Mitsuba `<matrix>` (row-major), every entry printed exactly.
+fn matrix_xml(name: &str, m: &glam::DMat4) -> String {
+    let v: Vec<String> = m
+        .transpose()
+        .to_cols_array()
+        .iter()
+        .map(|x| format!("{x}"))
+        .collect();
+    format!(
+        "<transform name=\"{name}\"><matrix value=\"{}\"/></transform>",
+        v.join(" ")
+    )
+}
+
+#[test]
+fn instances_render_as_their_shapes_written_out() {
+    use glam::DMat4;
+    // Transforms with exact products, so that the instance (composed as instance x shape)
+    // and the plain shape (given the product) have the same bits.
+    let shapes = [
+        (
+            "cube",
+            DMat4::from_scale_rotation_translation(
+                glam::DVec3::splat(0.25),
+                glam::DQuat::IDENTITY,
+                glam::DVec3::new(0.0, -0.5, 0.0),
+            ),
+            "<rgb name=\"reflectance\" value=\"0.8, 0.2, 0.1\"/>",
+        ),
+        (
+            "sphere",
+            DMat4::from_translation(glam::DVec3::new(0.0, 0.25, 0.5))
+                * DMat4::from_scale(glam::DVec3::splat(0.5)),
+            "<rgb name=\"reflectance\" value=\"0.1, 0.7, 0.3\"/>",
+        ),
+    ];
+    // A quarter turn about y (exact in binary), and a halving with a shift.
+    let quarter = DMat4::from_cols_array(&[
+        0.0, 0.0, -1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.75, 0.0, 0.0, 1.0,
+    ]);
+    let instances = [
+        quarter,
+        DMat4::from_translation(glam::DVec3::new(-0.75, 0.5, 0.0))
+            * DMat4::from_scale(glam::DVec3::splat(0.5)),
+    ];
+    let light = "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate x=\"1\" angle=\"90\"/><translate y=\"2\"/></transform>\
+                 <emitter type=\"area\"><rgb name=\"radiance\" value=\"4\"/></emitter></shape>\n\
+                 <shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"3\"/><translate z=\"-1\"/></transform></shape>\n";
+    let shape = |kind: &str, m: &DMat4, bsdf: &str| {
+        format!(
+            "<shape type=\"{kind}\">{}<bsdf type=\"diffuse\">{bsdf}</bsdf></shape>\n",
+            matrix_xml("to_world", m)
+        )
+    };
+    let mut grouped = format!("{light}<shape type=\"shapegroup\" id=\"g\">\n");
+    for (kind, m, bsdf) in &shapes {
+        grouped += &shape(kind, m, bsdf);
+    }
+    grouped += "</shape>\n";
+    let mut plain = light.to_string();
+    for i in &instances {
+        grouped += &format!(
+            "<shape type=\"instance\">{}<ref id=\"g\"/></shape>\n",
+            matrix_xml("to_world", i)
+        );
+        for (kind, m, bsdf) in &shapes {
+            plain += &shape(kind, &(*i * *m), bsdf);
+        }
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let a_path = write(d, "a.xml", &scene_xml(CAMERA, &grouped));
+    write(d, "b.xml", &scene_xml(CAMERA, &plain));
+    let a = load_scene(&a_path).unwrap();
+    assert!(
+        a.notes
+            .iter()
+            .any(|n| n.contains("shapegroup 'g': 2 instances expanded")),
+        "{:?}",
+        a.notes
+    );
+    assert!(
+        a.objects
+            .iter()
+            .any(|o| o.starts_with("instance-line-") && o.ends_with("/cube-line-9")),
+        "{:?}",
+        a.objects
+    );
+    for args in [
+        &["--method", "pt", "--passes", "2", "--seed", "3"][..],
+        &["--passes", "2", "--light-paths", "300", "--seed", "3"][..],
+    ] {
+        let x = render(d, "a.xml", "a.exr", args);
+        let y = render(d, "b.xml", "b.exr", args);
+        assert!(
+            x.iter().filter(|p| p.max_element() > 0.0).count() > 100,
+            "{args:?}: black"
+        );
+        assert!(
+            x.iter()
+                .zip(&y)
+                .all(|(p, q)| p.to_array().map(f32::to_bits) == q.to_array().map(f32::to_bits)),
+            "{args:?}: the instances render differently from their shapes"
+        );
+    }
+}
+
+#[test]
+fn mirroring_instances_keep_facing_and_groups_refuse_emitters() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(
+        root().join("tests/data/two-shapes.serialized"),
+        dir.path().join("m.serialized"),
+    )
+    .unwrap();
+    let mesh =
+        "<shape type=\"serialized\" id=\"q\"><string name=\"filename\" value=\"m.serialized\"/>";
+    let mirror = "<transform name=\"to_world\"><scale z=\"-1\"/></transform>";
+    let body = format!(
+        "<shape type=\"shapegroup\" id=\"g\">{mesh}</shape></shape>\n\
+         <shape type=\"instance\" id=\"i\">{mirror}<ref id=\"g\"/></shape>\n\
+         {}{mirror}</shape>",
+        mesh.replace("\"q\"", "\"plain\"")
+    );
+    let s = load_scene(&write(dir.path(), "s.xml", &scene_xml(CAMERA, &body))).unwrap();
+    // Mitsuba's instance transforms the group's normal as a normal: the quad (facing +z) now
+    // faces -z. A mesh's own mirroring to_world keeps its winding, so it still faces +z.
+    assert!(object_vertices(&s, "i/q").iter().all(|v| v.z == -0.5));
+    assert!(object_normals(&s, "i/q").iter().all(|n| *n == -Vec3::Z));
+    assert!(object_normals(&s, "plain").iter().all(|n| *n == Vec3::Z));
+    // Refusals name the element.
+    for (body, needles) in [
+        (
+            "<shape type=\"shapegroup\" id=\"g\">\n<shape type=\"rectangle\">\n<emitter type=\"area\"/></shape></shape>",
+            &["s.xml:8: <emitter type=\"area\">", "cannot emit"][..],
+        ),
+        (
+            "<shape type=\"instance\">\n<ref id=\"r\"/></shape><shape type=\"rectangle\" id=\"r\"/>",
+            &["s.xml:7: <ref>", "must name a shapegroup"][..],
+        ),
+        (
+            "<shape type=\"instance\"/>",
+            &["s.xml:6: <shape type=\"instance\">", "needs a shapegroup"][..],
+        ),
+    ] {
+        let e = format!("{:#}", load_text(&scene_xml(CAMERA, body)).unwrap_err());
+        assert!(needles.iter().all(|n| e.contains(n)), "{e}");
     }
 }

@@ -13,6 +13,7 @@ pub mod mitsuba;
 pub mod perturbation;
 pub mod ply;
 pub mod procedural;
+pub mod serialized;
 
 pub use camera::Camera;
 pub use lights::{EmissionSample, LightSample, Lights};

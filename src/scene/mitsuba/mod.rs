@@ -2,13 +2,14 @@
 //! "Mitsuba scenes").
 //!
 //! Read exactly: a `perspective` sensor (`to_world`, `fov`, `fov_axis`) with an `hdrfilm`
-//! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`
-//! (tessellated) with `to_world` and `flip_normals`; BSDFs `diffuse`, `twosided`,
-//! `dielectric`, `conductor` without a material (a mirror); `area` and `point` emitters;
-//! `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each with a
-//! warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic` as
-//! modified Phong, a tinted `conductor` as a mirror, other filters as a box, `thinlens` as a
-//! pinhole, smooth shading normals as face normals. Anything else is an error naming the
+//! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `serialized`, `rectangle`, `cube`,
+//! `sphere`, `disk`, `cylinder` (tessellated) with `to_world` and `flip_normals`, and
+//! `instance`s of a `shapegroup` (expanded into transformed copies); BSDFs `diffuse`,
+//! `twosided`, `dielectric`, `conductor` without a material (a mirror); `area` and `point`
+//! emitters; `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each
+//! with a warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic`
+//! as modified Phong, a tinted `conductor` as a mirror, other filters as a box, `thinlens` as
+//! a pinhole, smooth shading normals as face normals. Anything else is an error naming the
 //! file, the line and the element.
 
 mod bsdf;
@@ -21,7 +22,7 @@ mod shape;
 mod texture;
 mod upgrade;
 
-pub use mesh::SPHERE_RINGS;
+pub use mesh::{ROUND_SEGMENTS, SPHERE_RINGS};
 
 use super::{Camera, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial};
 use anyhow::{anyhow, bail, Context, Result};
@@ -63,6 +64,7 @@ pub fn parse_xml(
         approximate,
         warnings: Vec::new(),
         notes: Vec::new(),
+        expanded: std::collections::BTreeMap::new(),
         paths: PathSettings::default(),
         bitmaps: crate::texture::BitmapCache::new(),
         meshes: prefetch::MeshCache::default(),
@@ -148,6 +150,13 @@ pub fn parse_xml(
     scene.defaults = defaults;
     scene.paths = ctx.paths;
     scene.environment = ctx.environment.take().map(std::sync::Arc::new);
+    for (group, (count, tris)) in &ctx.expanded {
+        ctx.notes.push(format!(
+            "{label}: shapegroup '{group}': {count} instance{} expanded into transformed copies \
+             ({tris} triangles in all; the ray-tracing core has no instancing)",
+            if *count == 1 { "" } else { "s" }
+        ));
+    }
     scene.notes = std::mem::take(&mut ctx.notes);
     scene.load_phases = vec![
         ("load meshes".into(), read_ahead.meshes),
@@ -249,6 +258,8 @@ struct Ctx<'a, 'input> {
     warnings: Vec<String>,
     /// What was changed or ignored without changing the image.
     notes: Vec<String>,
+    /// Per shapegroup, the instances expanded into copies and their triangles.
+    expanded: std::collections::BTreeMap<String, (usize, usize)>,
     /// The integrator's `max_depth` and `hide_emitters`.
     paths: PathSettings,
     /// Pictures decoded so far, each once.
