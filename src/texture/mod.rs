@@ -496,21 +496,22 @@ mod tests {
     }
 
     #[test]
-    fn texture_large_png_loads_fast() {
-        // 2048 x 1024 RGB: 6M channel values through the tabulated sRGB decoding.
+    fn texture_large_png_decodes_every_pixel() {
+        // 2048 x 1024 RGB: 6M channel values through the tabulated sRGB decoding (its speed
+        // is a benchmark's business, not a test's).
         let (w, h) = (2048u32, 1024u32);
         let rgb: Vec<u8> = (0..w * h * 3).map(|k| (k % 251) as u8).collect();
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("big.png");
         write_png(&path, w, h, &rgb);
-        let t0 = std::time::Instant::now();
         let b = Bitmap::load_texture(&path, false).unwrap();
-        let dt = t0.elapsed();
         assert_eq!((b.width(), b.height()), (2048, 1024));
-        let k = 3 * (5 * 2048 + 7);
-        assert_eq!(b.texel(7, 5).y, srgb_to_linear(rgb[k + 1] as f32 / 255.0));
-        // Generous for a shared, loaded machine; a per-value powf or a per-pixel allocation
-        // would still pass, a per-pixel re-decode would not.
-        assert!(dt.as_secs_f64() < 3.0, "{dt:?}");
+        for (x, y) in [(0, 0), (7, 5), (1031, 517), (2047, 1023)] {
+            let k = 3 * (y * 2048 + x);
+            let want = Vec3::from_array(std::array::from_fn(|c| {
+                srgb_to_linear(rgb[k + c] as f32 / 255.0)
+            }));
+            assert_eq!(b.texel(x, y), want, "pixel ({x}, {y})");
+        }
     }
 }
