@@ -527,6 +527,7 @@ fn run_render(args: RenderArgs) -> Result<bool> {
         args.shard,
         args.stats.as_deref(),
         args.reference.as_deref(),
+        &scene.inputs,
     )?;
     let reference = match &args.reference {
         Some(r) => Some(wisp::report::reference::load_for(r, &scene)?),

@@ -826,3 +826,128 @@ fn the_bitterli_scenes_render_without_a_warning() {
         assert!(dir.path().join("b.exr").is_file(), "{f}");
     }
 }
+
+/// Destinations are checked before anything renders: an output onto one of the render's own
+/// inputs (the scene file, its mesh and materials, its reference, a Mitsuba scene's texture),
+/// two outputs onto one file, a symbolic link or a pipe are refused with a message naming
+/// them, a non-zero exit, and no file created or changed.
+#[test]
+fn outputs_never_overwrite_inputs_each_other_or_special_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let cb = dir.path().join("cb");
+    std::fs::create_dir(&cb).unwrap();
+    for f in std::fs::read_dir(common::scene_dir("cornell-box")).unwrap() {
+        let f = f.unwrap().path();
+        std::fs::copy(&f, cb.join(f.file_name().unwrap())).unwrap();
+    }
+    let mh = dir.path().join("mh");
+    std::fs::create_dir(&mh).unwrap();
+    image::RgbImage::from_raw(1, 1, vec![200, 100, 50])
+        .unwrap()
+        .save(mh.join("t.png"))
+        .unwrap();
+    std::fs::write(
+        mh.join("scene.xml"),
+        "<scene version=\"3.0.0\"><sensor type=\"perspective\"><transform name=\"to_world\">\
+         <lookat origin=\"0, 0, 3\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform><float name=\"fov\" value=\"40\"/>\
+         <film type=\"hdrfilm\"><integer name=\"width\" value=\"8\"/><integer name=\"height\" value=\"8\"/></film></sensor>\
+         <shape type=\"rectangle\"><bsdf type=\"diffuse\"><texture name=\"reflectance\" type=\"bitmap\">\
+         <string name=\"filename\" value=\"t.png\"/></texture></bsdf></shape>\
+         <emitter type=\"constant\"/></scene>",
+    )
+    .unwrap();
+    let link = dir.path().join("link.exr");
+    std::os::unix::fs::symlink(dir.path().join("target.exr"), &link).unwrap();
+    let fifo = dir.path().join("fifo.exr");
+    assert!(Command::new("mkfifo")
+        .arg(&fifo)
+        .status()
+        .unwrap()
+        .success());
+    let snapshot = |d: &Path| -> Vec<(PathBuf, Vec<u8>)> {
+        let mut v: Vec<_> = walk(d)
+            .into_iter()
+            .map(|p| {
+                let bytes = std::fs::read(&p).unwrap_or_default();
+                (p, bytes)
+            })
+            .collect();
+        v.sort();
+        v
+    };
+    let p = |x: &Path| x.display().to_string();
+    let cases: Vec<(Vec<String>, &str)> = vec![
+        (
+            vec![p(&cb), "-o".into(), p(&cb.join("scene.toml"))],
+            "is an input of the render",
+        ),
+        (
+            vec![p(&cb), "-o".into(), p(&cb.join("cornell-box.obj"))],
+            "is an input of the render",
+        ),
+        (
+            vec![p(&cb), "-o".into(), p(&cb.join("cornell-box.mtl"))],
+            "is an input of the render",
+        ),
+        (
+            vec![p(&cb), "-o".into(), p(&cb.join("reference.exr"))],
+            "is an input of the render",
+        ),
+        (
+            vec![p(&mh.join("scene.xml")), "-o".into(), p(&mh.join("t.png"))],
+            "is an input of the render",
+        ),
+        (vec![p(&cb), "-o".into(), "out.png".into()], "would both be"),
+        (
+            vec![
+                p(&cb),
+                "-o".into(),
+                "s.exr".into(),
+                "--stats".into(),
+                "s.exr".into(),
+            ],
+            "would both be",
+        ),
+        (
+            vec![
+                p(&cb),
+                "-o".into(),
+                "c.exr".into(),
+                "--stats".into(),
+                "c.png".into(),
+            ],
+            "would both be",
+        ),
+        (vec![p(&cb), "-o".into(), p(&link)], "symbolic link"),
+        (vec![p(&cb), "-o".into(), p(&fifo)], "not a regular file"),
+    ];
+    for (args, needle) in cases {
+        let before = snapshot(dir.path());
+        let mut full = vec!["render".to_string()];
+        full.extend(args.iter().cloned());
+        full.extend(["--resolution", "8x8", "--passes", "1"].map(String::from));
+        let refs: Vec<&str> = full.iter().map(String::as_str).collect();
+        let out = wisp(dir.path(), &refs);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(!out.status.success(), "{args:?} succeeded: {stderr}");
+        assert!(stderr.contains(needle), "{args:?}: {stderr}");
+        assert_eq!(snapshot(dir.path()), before, "{args:?} changed files");
+    }
+}
+
+/// Every regular file under `d`, recursively (pipes and links are listed, not read).
+fn walk(d: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    for e in std::fs::read_dir(d).unwrap() {
+        let e = e.unwrap();
+        let t = e.file_type().unwrap();
+        if t.is_dir() {
+            out.extend(walk(&e.path()));
+        } else if t.is_file() {
+            out.push(e.path());
+        } else {
+            out.push(e.path().with_extension("special"));
+        }
+    }
+    out
+}

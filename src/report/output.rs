@@ -37,13 +37,15 @@ pub struct RenderFiles {
 impl RenderFiles {
     /// Names the outputs of a render of the scene `scene_name`: `output`, else
     /// `<scene>.exr` (`<scene>.part-I-of-N.exr` for a shard) in the current directory. Fails
-    /// if a destination cannot be written, or if it would overwrite `reference`.
+    /// if a destination cannot be written ([`check_writable`]), if two destinations are one
+    /// file, or if one would overwrite `reference` or one of the scene's `inputs`.
     pub fn new(
         scene_name: &str,
         output: Option<&Path>,
         shard: Option<Shard>,
         stats: Option<&Path>,
         reference: Option<&Path>,
+        inputs: &[PathBuf],
     ) -> Result<RenderFiles> {
         let image = output
             .map(Path::to_path_buf)
@@ -67,12 +69,21 @@ impl RenderFiles {
                 );
             }
         }
-        Ok(RenderFiles {
+        let files = RenderFiles {
             image,
             preview,
             stats: stats.map(Path::to_path_buf),
             shard,
-        })
+        };
+        let mut destinations = vec![(files.image.as_path(), "output")];
+        if shard.is_none() {
+            destinations.push((files.preview.as_path(), "PNG preview"));
+        }
+        if let Some(s) = &files.stats {
+            destinations.push((s.as_path(), "statistics file"));
+        }
+        check_destinations(&destinations, inputs)?;
+        Ok(files)
     }
 
     /// The error-against-time files beside the image: CSV, JSON report, PNG and SVG plot.
@@ -264,7 +275,77 @@ pub fn check_writable(path: &Path, what: &str) -> Result<()> {
     if path.is_dir() {
         bail!("{what} {} is a directory", path.display());
     }
+    // The file is written under a temporary name and renamed over the destination: that
+    // would replace a link, a device or a pipe by a regular file.
+    if let Ok(meta) = std::fs::symlink_metadata(path) {
+        if meta.file_type().is_symlink() {
+            bail!(
+                "{what} {} is a symbolic link: wisp would replace the link, not write its target (give the target's path)",
+                path.display()
+            );
+        }
+        if !meta.is_file() {
+            bail!(
+                "{what} {} is not a regular file (a device, a pipe or a socket)",
+                path.display()
+            );
+        }
+    }
+    // Permission is found now, not after the render: create and remove a probe file.
+    let probe = dir.join(format!(".wisp-probe.{}", std::process::id()));
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)
+    {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {}
+        Err(e) => bail!(
+            "{what} {}: cannot write in the directory {}: {e}",
+            path.display(),
+            dir.display()
+        ),
+    }
     Ok(())
+}
+
+/// Refuses destinations that are one file (`-o out.png` and its preview, `--stats` onto the
+/// image) or that are an input of the render (its scene file, a mesh, a texture).
+pub fn check_destinations(destinations: &[(&Path, &str)], inputs: &[PathBuf]) -> Result<()> {
+    for (i, (a, what_a)) in destinations.iter().enumerate() {
+        for (b, what_b) in &destinations[..i] {
+            if same_destination(a, b) {
+                bail!(
+                    "the {what_a} and the {what_b} would both be {}: give them different names",
+                    a.display()
+                );
+            }
+        }
+        if let Some(input) = inputs.iter().find(|input| same_destination(a, input)) {
+            bail!(
+                "the {what_a} {} is an input of the render ({}): it would be overwritten",
+                a.display(),
+                input.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Whether two paths name one file: by their canonical paths where both exist, else by
+/// their absolute paths (so `out.png` and `./out.png` collide before either is written).
+fn same_destination(a: &Path, b: &Path) -> bool {
+    if let (Ok(a), Ok(b)) = (a.canonicalize(), b.canonicalize()) {
+        return a == b;
+    }
+    let abs = |p: &Path| {
+        std::path::absolute(p)
+            .map(|p| p.components().collect::<PathBuf>())
+            .unwrap_or_else(|_| p.to_path_buf())
+    };
+    abs(a) == abs(b)
 }
 
 /// Whether two paths name the same file (by their canonical paths where both exist).
@@ -281,11 +362,11 @@ mod tests {
 
     #[test]
     fn outputs_are_named_from_the_scene_and_shard() {
-        let plain = RenderFiles::new("box", None, None, None, None).unwrap();
+        let plain = RenderFiles::new("box", None, None, None, None, &[]).unwrap();
         assert_eq!(plain.image, PathBuf::from("box.exr"));
         assert_eq!(plain.preview, PathBuf::from("box.png"));
         let shard = Shard { index: 2, count: 5 };
-        let part = RenderFiles::new("box", None, Some(shard), None, None).unwrap();
+        let part = RenderFiles::new("box", None, Some(shard), None, None, &[]).unwrap();
         assert_eq!(part.image, PathBuf::from("box.part-2-of-5.exr"));
         let [csv, json, ..] = plain.convergence();
         assert_eq!(
@@ -299,18 +380,18 @@ mod tests {
     fn unwritable_destinations_and_the_reference_are_refused() {
         let dir = tempfile::tempdir().unwrap();
         let missing = dir.path().join("no/such/dir/out.exr");
-        let e = RenderFiles::new("box", Some(&missing), None, None, None).unwrap_err();
+        let e = RenderFiles::new("box", Some(&missing), None, None, None, &[]).unwrap_err();
         assert!(e.to_string().contains("does not exist"), "{e}");
         let reference = dir.path().join("ref.exr");
         std::fs::write(&reference, "x").unwrap();
-        let e =
-            RenderFiles::new("box", Some(&reference), None, None, Some(&reference)).unwrap_err();
+        let e = RenderFiles::new("box", Some(&reference), None, None, Some(&reference), &[])
+            .unwrap_err();
         assert!(
             e.to_string().contains("would overwrite the reference"),
             "{e}"
         );
         let stats_dir = dir.path().to_path_buf();
-        let e = RenderFiles::new("box", None, None, Some(&stats_dir), None).unwrap_err();
+        let e = RenderFiles::new("box", None, None, Some(&stats_dir), None, &[]).unwrap_err();
         assert!(e.to_string().contains("is a directory"), "{e}");
     }
 }

@@ -51,15 +51,33 @@ struct CameraFile {
 trait SceneFiles {
     /// The text of `rel` (relative to the scene's base) and a label for messages.
     fn read(&self, rel: &Path) -> Result<(String, String)>;
+    /// The files read so far, and those beside them that belong to the scene (its
+    /// reference), on disk.
+    fn inputs(&self) -> Vec<PathBuf> {
+        Vec::new()
+    }
 }
 
 struct DiskFiles {
     base: PathBuf,
+    read: std::cell::RefCell<Vec<PathBuf>>,
 }
 
 impl SceneFiles for DiskFiles {
+    fn inputs(&self) -> Vec<PathBuf> {
+        let mut inputs = self.read.borrow().clone();
+        for name in ["reference.exr", "reference.json"] {
+            let p = self.base.join(name);
+            if p.is_file() {
+                inputs.push(p);
+            }
+        }
+        inputs
+    }
+
     fn read(&self, rel: &Path) -> Result<(String, String)> {
         let path = self.base.join(rel);
+        self.read.borrow_mut().push(path.clone());
         let label = path.display().to_string();
         let text =
             std::fs::read_to_string(&path).with_context(|| format!("{label}: cannot read"))?;
@@ -141,7 +159,13 @@ fn load_toml(path: &Path) -> Result<Scene> {
         .file_name()
         .map(PathBuf::from)
         .unwrap_or_else(|| PathBuf::from("scene.toml"));
-    load_toml_named(&name, &DiskFiles { base }, &file_name)
+    let files = DiskFiles {
+        base,
+        read: Default::default(),
+    };
+    let mut scene = load_toml_named(&name, &files, &file_name)?;
+    scene.inputs = files.inputs();
+    Ok(scene)
 }
 
 fn load_with(name: &str, files: &dyn SceneFiles) -> Result<Scene> {

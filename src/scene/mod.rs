@@ -143,6 +143,9 @@ pub struct Scene {
     /// Seconds of the loading steps worth reporting on their own (a Mitsuba scene's mesh
     /// files and textures, read in parallel), for `--stats`.
     pub load_phases: Vec<(String, f64)>,
+    /// The files the scene was read from (scene file, meshes, materials, textures, and a
+    /// scene directory's reference): a render must not write over any of them.
+    pub inputs: Vec<std::path::PathBuf>,
 }
 
 /// The integrator settings of a scene that change its image (Mitsuba's `max_depth` and
@@ -203,6 +206,7 @@ impl Scene {
             environment: None,
             notes: Vec::new(),
             load_phases: Vec::new(),
+            inputs: Vec::new(),
         }
     }
 

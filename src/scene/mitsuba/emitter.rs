@@ -82,6 +82,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 None => glam::Mat3::IDENTITY,
             };
             let path = self.base.join(&file);
+            self.inputs.push(path.clone());
             Envmap::load(&path, scale as f32, to_world).with_context(|| self.at(node))?
         } else {
             let radiance = self.color(&mut p, "radiance", 1.0)?;

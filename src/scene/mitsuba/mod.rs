@@ -43,7 +43,9 @@ pub fn load_xml(path: &Path, approximate: bool) -> Result<(Scene, Vec<String>)> 
         .or_else(|| base.file_name())
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "scene".into());
-    parse_xml(&text, &label, &base, &name, approximate)
+    let (mut scene, warnings) = parse_xml(&text, &label, &base, &name, approximate)?;
+    scene.inputs.insert(0, path.to_path_buf());
+    Ok((scene, warnings))
 }
 
 /// Parses the text of a scene file; relative `filename`s are resolved against `base`.
@@ -68,6 +70,7 @@ pub fn parse_xml(
         paths: PathSettings::default(),
         bitmaps: crate::texture::BitmapCache::new(),
         meshes: prefetch::MeshCache::default(),
+        inputs: Vec::new(),
         environment: None,
     };
     let root = doc.root_element();
@@ -158,6 +161,7 @@ pub fn parse_xml(
         ));
     }
     scene.notes = std::mem::take(&mut ctx.notes);
+    scene.inputs = std::mem::take(&mut ctx.inputs);
     scene.load_phases = vec![
         ("load meshes".into(), read_ahead.meshes),
         ("load textures".into(), read_ahead.textures),
@@ -266,6 +270,8 @@ struct Ctx<'a, 'input> {
     bitmaps: crate::texture::BitmapCache,
     /// Mesh files read ahead of the walk.
     meshes: prefetch::MeshCache,
+    /// Every file read (the scene's inputs, which no output may overwrite).
+    inputs: Vec<PathBuf>,
     /// The `envmap` emitter, if the scene has one.
     environment: Option<crate::scene::envmap::Envmap>,
 }

@@ -136,6 +136,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 let face_normals = self.boolean(&mut p, "face_normals", false)?;
                 let flip_uv = self.boolean(&mut p, "flip_tex_coords", true)?;
                 let key = (self.base.join(&file), kind == "ply", flip_uv);
+                self.inputs.push(key.0.clone());
                 let mesh = match self.meshes.take(&key) {
                     Some(read) => read,
                     None => read_mesh(&key),
@@ -165,6 +166,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 })?;
                 let face_normals = self.boolean(&mut p, "face_normals", false)?;
                 // The file's face-normal flag is ignored, as Mitsuba 3 ignores it.
+                self.inputs.push(self.base.join(&file));
                 let m = read_serialized(&self.base.join(&file), index)
                     .with_context(|| self.at(node))?;
                 let mut mesh = MeshData {

@@ -68,6 +68,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     None => WrapMode::Repeat,
                 };
                 let path = self.base.join(&file);
+                self.inputs.push(path.clone());
                 let bitmap = self
                     .bitmaps
                     .load(&path, raw)
