@@ -734,3 +734,176 @@ fn approximate_renders_with_a_warning_on_the_command_line() {
     let img = wisp::film::Image::read_exr(&dir.path().join("p.exr")).unwrap();
     assert!(img.pixels.iter().any(|p| p.max_element() > 0.0));
 }
+
+/// A diffuse unit square (Mitsuba's `rectangle`, facing +z, reflectance 0.6) seen from
+/// (0, 0, 5) on a 40 x 40 film with a box filter, lit by `emitter` alone.
+fn lit_square(emitter: &str) -> String {
+    format!(
+        "<scene version=\"3.0.0\">\n<sensor type=\"perspective\">{CAMERA}\n\
+         <film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/><integer name=\"height\" value=\"40\"/>\
+         <rfilter type=\"box\"/></film>\n</sensor>\n\
+         <shape type=\"rectangle\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.6\"/></bsdf></shape>\n\
+         {emitter}\n</scene>\n"
+    )
+}
+
+#[test]
+fn a_directional_light_gives_a_diffuse_plane_e_cos_albedo_over_pi() {
+    // Light travelling along (0, -1/2, -sqrt(3)/2) meets the square's +z normal at 30
+    // degrees: every point of it reflects E cos 30 rho / pi, and nothing else lights it (one
+    // plane, no environment), so the image is exact up to rounding.
+    let dir = tempfile::tempdir().unwrap();
+    let d = "0, -0.5, -0.8660254";
+    let by_direction = format!(
+        "<emitter type=\"directional\"><vector name=\"direction\" value=\"{d}\"/>\
+         <rgb name=\"irradiance\" value=\"1, 2, 3\"/></emitter>"
+    );
+    let by_to_world = format!(
+        "<emitter type=\"directional\"><transform name=\"to_world\"><lookat origin=\"0, 0, 0\" \
+         target=\"{d}\" up=\"0, 0, 1\"/></transform><rgb name=\"irradiance\" value=\"1, 2, 3\"/></emitter>"
+    );
+    let a = load_text(&lit_square(&by_direction)).unwrap();
+    let b = load_text(&lit_square(&by_to_world)).unwrap();
+    let want = Vec3::new(0.0, -0.5, -0.866_025_4);
+    for s in [&a, &b] {
+        assert_eq!(s.directional_lights.len(), 1);
+        let l = s.directional_lights[0];
+        assert!((l.direction - want).length() < 1e-6, "{}", l.direction);
+        assert_eq!(l.irradiance, Vec3::new(1.0, 2.0, 3.0));
+        assert!(s.vpl_unsupported().unwrap().contains("directional"));
+    }
+    let path = write(dir.path(), "sun.xml", &lit_square(&by_direction));
+    let img = render(
+        dir.path(),
+        &path.display().to_string(),
+        "sun.exr",
+        &["--method", "pt", "--passes", "2"],
+    );
+    let expected = Vec3::new(1.0, 2.0, 3.0) * (0.866_025_4 * 0.6 / std::f32::consts::PI);
+    for y in 12..28 {
+        for x in 12..28 {
+            let v = img[y * 40 + x];
+            assert!(
+                (v - expected).abs().max_element() < 1e-5 * expected.max_element(),
+                "pixel ({x}, {y}): {v} instead of {expected}"
+            );
+        }
+    }
+    // Outside the square the rays leave the scene, and a directional light is not seen.
+    assert_eq!(img[0], Vec3::ZERO);
+    // A direction and a to_world together are refused, naming the line.
+    let both = format!(
+        "<emitter type=\"directional\"><vector name=\"direction\" value=\"{d}\"/>\
+         <transform name=\"to_world\"><rotate x=\"1\" angle=\"10\"/></transform></emitter>"
+    );
+    let e = format!("{:#}", load_text(&lit_square(&both)).unwrap_err());
+    assert!(e.contains("s.xml:") && e.contains("not both"), "{e}");
+}
+
+/// Mitsuba 3's spot profile: 1 within the beam, linear in angle to 0 at the cutoff.
+fn spot_profile(theta: f64, beam: f64, cutoff: f64) -> f64 {
+    if theta >= cutoff {
+        0.0
+    } else if theta <= beam {
+        1.0
+    } else {
+        (cutoff - theta) / (cutoff - beam)
+    }
+}
+
+#[test]
+fn a_spot_light_falls_off_as_mitsuba_3_defines_it() {
+    // A spot 2 above the square's centre, pointing down, cutoff 30 and beam 15 degrees: the
+    // beam's edge is 0.54 from the centre and the cutoff's 1.15, so the square shows the
+    // whole ramp. Each pixel is compared with the mean over the pixel of
+    // I f(theta) cos / d^2 rho / pi (a 16 x 16 grid), within 5 standard errors of the
+    // render's mean of uniform pixel samples (from the grid's spread) and the grid's own
+    // error.
+    let dir = tempfile::tempdir().unwrap();
+    let spot = "<emitter type=\"spot\"><rgb name=\"intensity\" value=\"10, 20, 5\"/>\
+        <float name=\"cutoff_angle\" value=\"30\"/><float name=\"beam_width\" value=\"15\"/>\
+        <transform name=\"to_world\"><lookat origin=\"0, 0, 2\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform></emitter>";
+    let text = lit_square(spot);
+    let scene = load_text(&text).unwrap();
+    assert_eq!(scene.spot_lights.len(), 1);
+    assert!(scene.vpl_unsupported().unwrap().contains("spot"));
+    let path = write(dir.path(), "spot.xml", &text);
+    let passes = 64;
+    let img = render(
+        dir.path(),
+        &path.display().to_string(),
+        "spot.exr",
+        &[
+            "--method",
+            "pt",
+            "--passes",
+            "64",
+            "--samples-per-pass",
+            "1",
+        ],
+    );
+    let (beam, cutoff) = (15f64.to_radians(), 30f64.to_radians());
+    let light = DVec3::new(0.0, 0.0, 2.0);
+    let cam = &scene.camera;
+    let intensity = DVec3::new(10.0, 20.0, 5.0);
+    let (mut ramp, mut dark, mut full) = (0, 0, 0);
+    for py in 10..30u32 {
+        for px in 10..30u32 {
+            let n = 16;
+            let mut values = Vec::new();
+            for j in 0..n {
+                for i in 0..n {
+                    let r = glam::Vec2::new(
+                        px as f32 + (i as f32 + 0.5) / n as f32,
+                        py as f32 + (j as f32 + 0.5) / n as f32,
+                    );
+                    let d = cam.direction(r).as_dvec3();
+                    let o = cam.position.as_dvec3();
+                    let p = o + d * (-o.z / d.z);
+                    assert!(
+                        p.x.abs() < 1.0 && p.y.abs() < 1.0,
+                        "pixel ({px}, {py}) leaves the square"
+                    );
+                    let to = light - p;
+                    let dist = to.length();
+                    let theta = ((light.z - p.z) / dist).clamp(-1.0, 1.0).acos();
+                    let cos = to.z / dist;
+                    values.push(
+                        spot_profile(theta, beam, cutoff) * cos / (dist * dist) * 0.6
+                            / std::f64::consts::PI,
+                    );
+                }
+            }
+            let (m, _) = common::mean_and_standard_error(&values);
+            let sd =
+                (values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / values.len() as f64).sqrt();
+            // The profile is continuous (only its slope jumps), so the grid's midpoint rule
+            // is good to well under a thousandth.
+            let grid_error = 1e-3 * m;
+            let v = img[(py * 40 + px) as usize].as_dvec3();
+            for c in 0..3 {
+                let want = intensity[c] * m;
+                let tol = 5.0 * intensity[c] * sd / (passes as f64).sqrt()
+                    + intensity[c] * grid_error
+                    + 1e-6;
+                assert!(
+                    (v[c] - want).abs() <= tol,
+                    "pixel ({px}, {py}) channel {c}: {} instead of {want} (tolerance {tol})",
+                    v[c]
+                );
+            }
+            if values.iter().all(|&v| v == 0.0) {
+                dark += 1;
+            } else if sd > 0.05 * m {
+                ramp += 1;
+            } else {
+                full += 1;
+            }
+        }
+    }
+    // The window spans all three parts of the profile.
+    assert!(
+        dark > 0 && ramp > 20 && full > 20,
+        "{dark} dark, {ramp} ramp, {full} full"
+    );
+}

@@ -1,5 +1,8 @@
-//! Emitters: every emissive triangle and every point light, in one distribution by power and,
-//! for scenes with many emitters, in a light tree.
+//! Emitters: every emissive triangle and every point, spot and directional light, in one
+//! distribution by power and, for scenes with many emitters, in a light tree.
+//!
+//! Spot and directional lights come after the point lights, so that a scene without them
+//! keeps its distribution (and its image) bit for bit.
 //!
 //! The same object serves next-event estimation (a point with its area pdf, the emitter picked
 //! by power or, through the tree, by its importance at the shading point) and photon shooting
@@ -16,6 +19,8 @@ use std::f32::consts::PI;
 enum Emitter {
     Triangle(u32),
     Point(u32),
+    Spot(u32),
+    Directional(u32),
 }
 
 /// Bits of a 24-bit uniform number that [`Lights::sample`] keeps for the point after the
@@ -34,19 +39,28 @@ pub struct Lights {
     tree: Option<EmitterTree>,
     /// Per triangle, its index in `emitters` (`u32::MAX` for non-emitters).
     emitter_of: Vec<u32>,
+    /// Whether a spot or directional light is among the emitters (photon shooting does not
+    /// start paths on them).
+    has_new_delta: bool,
 }
 
 /// A point sampled on an emitter for next-event estimation.
 #[derive(Clone, Copy, Debug)]
 pub struct LightSample {
+    /// The point (zero for a directional light, which has none).
     pub position: Vec3,
-    /// The emitter's normal; `None` for point lights.
+    /// The emitter's normal; `None` for point, spot and directional lights.
     pub normal: Option<Vec3>,
-    /// Radiance `Le` of an area emitter, or intensity `I` (W/sr) of a point light.
+    /// Radiance `Le` of an area emitter, intensity `I` (W/sr) of a point light or of a spot
+    /// light towards the shading point (its falloff included: 0 where none was given), or
+    /// irradiance `E` (W/m^2) of a directional light.
     pub emission: Vec3,
     /// `pL`: selection probability times the area density (selection probability alone for a
-    /// point light, which is Dirac in position).
+    /// delta light).
     pub pdf: f32,
+    /// For a directional light, the unit direction towards it (opposite to the one the light
+    /// travels): the light is at infinity, and its shadow ray leaves the scene.
+    pub towards: Option<Vec3>,
 }
 
 /// A photon's start: a point on an emitter and a direction leaving it.
@@ -106,8 +120,44 @@ impl Lights {
                 });
             }
         }
+        for (i, light) in scene.spot_lights.iter().enumerate() {
+            let power = light.power();
+            if light.intensity.max_element() > 0.0 && power > 0.0 {
+                emitters.push(Emitter::Spot(i as u32));
+                weights.push(power);
+                // Bounded as a point light: the tree's cone bound is for emitters whose
+                // emission spans a hemisphere about the axis, wider than needed but valid.
+                bounds.push(EmitterBounds {
+                    lo: light.position,
+                    hi: light.position,
+                    power: power as f32,
+                    axis: Vec3::Z,
+                    cos_spread: -1.0,
+                });
+            }
+        }
+        // The power a directional light sends through the scene's bounding sphere, as Mitsuba
+        // weighs it (a point of the sphere's radius at least, for a scene of one point).
+        let radius = 0.5 * (scene.diagonal() as f64).max(0.0);
+        let radius = if radius.is_finite() && radius > 0.0 {
+            radius
+        } else {
+            1.0
+        };
+        let mut directional = false;
+        for (i, light) in scene.directional_lights.iter().enumerate() {
+            if light.irradiance.max_element() > 0.0 {
+                emitters.push(Emitter::Directional(i as u32));
+                let power = light.irradiance.element_sum() as f64 * PI as f64 * radius * radius;
+                weights.push(power);
+                directional = true;
+            }
+        }
+        let has_new_delta = !scene.spot_lights.is_empty() || !scene.directional_lights.is_empty();
         let distribution = Distribution1D::new(&weights);
-        let tree = if selection.uses_tree(emitters.len()) {
+        // A directional light has no position to bound: with one, emitters are picked by
+        // power alone.
+        let tree = if selection.uses_tree(emitters.len()) && !directional {
             EmitterTree::build(&bounds)
         } else {
             None
@@ -127,6 +177,7 @@ impl Lights {
             triangle_pdf_area,
             tree,
             emitter_of,
+            has_new_delta,
         }
     }
 
@@ -176,7 +227,7 @@ impl Lights {
     ) -> Option<LightSample> {
         let d = self.distribution.as_ref()?;
         let (k, pmf, rest) = d.sample_remapped(u.x);
-        Some(self.point_on(scene, k, pmf, rest, u.y, u_spare))
+        Some(self.point_on(scene, k, pmf, rest, u.y, u_spare, None))
     }
 
     /// Samples an emitter point for next-event estimation at `p` (normal `n`, facing the side
@@ -190,17 +241,25 @@ impl Lights {
         u: Vec2,
         u_spare: impl FnOnce() -> f32,
     ) -> Option<LightSample> {
-        let Some(tree) = &self.tree else {
-            return self.sample(scene, u, u_spare);
+        let (k, pmf, rest) = match &self.tree {
+            None => self.distribution.as_ref()?.sample_remapped(u.x),
+            Some(tree) => {
+                let (k, pmf, rest) = tree.sample(p, n, u.x as f64)?;
+                (
+                    k,
+                    pmf,
+                    (rest as f32).min(crate::sampling::ONE_MINUS_EPSILON),
+                )
+            }
         };
-        let (k, pmf, rest) = tree.sample(p, n, u.x as f64)?;
-        let rest = (rest as f32).min(crate::sampling::ONE_MINUS_EPSILON);
-        Some(self.point_on(scene, k, pmf, rest, u.y, u_spare))
+        Some(self.point_on(scene, k, pmf, rest, u.y, u_spare, Some(p)))
     }
 
     /// The point on emitter `k` (picked with probability `pmf`) from the pick's leftover
     /// `rest` of `u.x` and `u_y`: `rest` serves as the point's first coordinate where the pick
-    /// left it at least [`MIN_REUSED_BITS`] bits, else a number from `u_spare` does.
+    /// left it at least [`MIN_REUSED_BITS`] bits, else a number from `u_spare` does. A spot
+    /// light's intensity is the one towards `from` (its full intensity without one).
+    #[allow(clippy::too_many_arguments)]
     fn point_on(
         &self,
         scene: &Scene,
@@ -209,17 +268,25 @@ impl Lights {
         rest: f32,
         u_y: f32,
         u_spare: impl FnOnce() -> f32,
+        from: Option<Vec3>,
     ) -> LightSample {
         let first = if pmf >= MIN_REUSED_PMF {
             rest
         } else {
             u_spare()
         };
-        self.sample_emitter(scene, k, pmf, Vec2::new(first, u_y))
+        self.sample_emitter(scene, k, pmf, Vec2::new(first, u_y), from)
     }
 
     /// A point on emitter `k`, picked with probability `pmf`.
-    fn sample_emitter(&self, scene: &Scene, k: usize, pmf: f64, u_pos: Vec2) -> LightSample {
+    fn sample_emitter(
+        &self,
+        scene: &Scene,
+        k: usize,
+        pmf: f64,
+        u_pos: Vec2,
+        from: Option<Vec3>,
+    ) -> LightSample {
         match self.emitters[k] {
             Emitter::Triangle(t) => {
                 let [a, b, c] = scene.triangle(t);
@@ -229,6 +296,7 @@ impl Lights {
                     normal: Some(scene.normals[t as usize]),
                     emission: scene.materials[scene.tri_material[t as usize] as usize].emission,
                     pdf: (pmf / scene.areas[t as usize] as f64) as f32,
+                    towards: None,
                 }
             }
             Emitter::Point(i) => {
@@ -238,13 +306,37 @@ impl Lights {
                     normal: None,
                     emission: Vec3::from_array(light.intensity),
                     pdf: pmf as f32,
+                    towards: None,
+                }
+            }
+            Emitter::Spot(i) => {
+                let light = &scene.spot_lights[i as usize];
+                let falloff = from.map_or(1.0, |p| light.falloff(p - light.position));
+                LightSample {
+                    position: light.position,
+                    normal: None,
+                    emission: light.intensity * falloff,
+                    pdf: pmf as f32,
+                    towards: None,
+                }
+            }
+            Emitter::Directional(i) => {
+                let light = &scene.directional_lights[i as usize];
+                LightSample {
+                    position: Vec3::ZERO,
+                    normal: None,
+                    emission: light.irradiance,
+                    pdf: pmf as f32,
+                    towards: Some(-light.direction),
                 }
             }
         }
     }
 
     /// Samples the start of a light path: a point as in [`Lights::sample`], and a direction,
-    /// cosine-distributed about an area emitter's normal or uniform for a point light.
+    /// cosine-distributed about an area emitter's normal or uniform for a point light. Not
+    /// for scenes with spot or directional lights (the VPL methods refuse them:
+    /// [`Scene::vpl_unsupported`]): `None` there.
     pub fn sample_emission(
         &self,
         scene: &Scene,
@@ -252,6 +344,9 @@ impl Lights {
         u_dir: Vec2,
         u_spare: impl FnOnce() -> f32,
     ) -> Option<EmissionSample> {
+        if self.has_new_delta {
+            return None;
+        }
         let s = self.sample(scene, u_pos, u_spare)?;
         match s.normal {
             Some(n) => {

@@ -57,6 +57,53 @@ pub struct PointLight {
     pub intensity: [f32; 3],
 }
 
+/// A spot light (Mitsuba 3's `spot`): `intensity` (W/sr) on its axis, full within `beam_width`
+/// of it, falling linearly in angle to zero at `cutoff_angle`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpotLight {
+    pub position: Vec3,
+    pub intensity: Vec3,
+    /// World to the light's frame, in which it shines along +z (the inverse of `to_world`'s
+    /// linear part: the falloff is taken of the normalised local direction, as Mitsuba does).
+    pub to_local: glam::Mat3,
+    /// Cutoff and beam half-angles, in radians.
+    pub cutoff: f32,
+    pub beam: f32,
+}
+
+impl SpotLight {
+    /// The falloff factor in `[0, 1]` towards world direction `d` (from the light, any length):
+    /// Mitsuba 3's profile, 1 within the beam, `(cutoff - theta) / (cutoff - beam)` between
+    /// beam and cutoff, 0 beyond.
+    pub fn falloff(&self, d: Vec3) -> f32 {
+        let cos_theta = (self.to_local * d).normalize_or_zero().z;
+        if !(cos_theta > self.cutoff.cos()) {
+            0.0
+        } else if cos_theta >= self.beam.cos() {
+            1.0
+        } else {
+            ((self.cutoff - cos_theta.min(1.0).acos()) / (self.cutoff - self.beam)).clamp(0.0, 1.0)
+        }
+    }
+
+    /// The power the light selection weights it by: `I 2 pi (1 - (cos cutoff + cos beam) / 2)`,
+    /// the solid angle of a cone halfway between beam and cutoff (close to the falloff's
+    /// integral; any positive weight keeps the estimator unbiased).
+    pub fn power(&self) -> f64 {
+        let cone = 1.0 - 0.5 * (self.cutoff.cos() as f64 + self.beam.cos() as f64);
+        self.intensity.element_sum() as f64 * 2.0 * std::f64::consts::PI * cone
+    }
+}
+
+/// A directional light (Mitsuba 3's `directional`): irradiance `irradiance` (W/m^2) on a
+/// surface facing it, arriving from infinitely far along `direction`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DirectionalLight {
+    /// The unit direction the light travels in.
+    pub direction: Vec3,
+    pub irradiance: Vec3,
+}
+
 /// Render settings that may be left unset: a scene file's `[render]` suggestions, and what a
 /// command line asks for, which overrides them (`render::RenderConfig::resolve`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
@@ -122,6 +169,9 @@ pub struct Scene {
     pub objects: Vec<String>,
     pub materials: Vec<SceneMaterial>,
     pub point_lights: Vec<PointLight>,
+    /// Spot and directional lights (Mitsuba scenes): delta lights as the point lights are.
+    pub spot_lights: Vec<SpotLight>,
+    pub directional_lights: Vec<DirectionalLight>,
     pub camera: Camera,
     pub defaults: RenderDefaults,
     pub bounds_min: Vec3,
@@ -186,6 +236,8 @@ impl Scene {
             objects: Vec::new(),
             materials,
             point_lights,
+            spot_lights: Vec::new(),
+            directional_lights: Vec::new(),
             camera,
             defaults: RenderDefaults::default(),
             bounds_min: Vec3::splat(f32::INFINITY),
@@ -229,6 +281,9 @@ impl Scene {
         }
         if let Some(env) = &self.environment {
             small += &format!("|{env:?}");
+        }
+        if !self.spot_lights.is_empty() || !self.directional_lights.is_empty() {
+            small += &format!("|{:?}|{:?}", self.spot_lights, self.directional_lights);
         }
         small.bytes().for_each(|b| eat(b as u64));
         h
@@ -487,6 +542,13 @@ impl Scene {
     /// material model (two-sided Lambert, modified Phong, mirror and glass, face normals,
     /// unbounded paths) and nothing of the real-scene model yet.
     pub fn vpl_unsupported(&self) -> Option<String> {
+        // Photon shooting starts paths on area and point emitters only.
+        if !self.spot_lights.is_empty() {
+            return Some("it has a spot light".into());
+        }
+        if !self.directional_lights.is_empty() {
+            return Some("it has a directional light".into());
+        }
         if let Some(m) = self.used_materials().find(|m| !m.bsdf.is_vpl_ready()) {
             return Some(format!(
                 "material '{}' has a lobe they do not carry",
@@ -532,15 +594,18 @@ impl Scene {
         self.used_materials().any(|m| m.bsdf.is_glossy())
     }
 
-    /// Whether the scene has any emitter (emissive triangle, point light or environment).
+    /// Whether the scene has any emitter (emissive triangle, point, spot or directional light,
+    /// or environment).
     pub fn has_emitters(&self) -> bool {
         !self.point_lights.is_empty()
+            || !self.spot_lights.is_empty()
+            || !self.directional_lights.is_empty()
             || self.environment.is_some()
             || self.used_materials().any(|m| m.is_emitter())
     }
 
-    /// Number of emitters next-event estimation picks among: emissive triangles and point
-    /// lights with positive intensity (as [`Lights::new`] collects them).
+    /// Number of emitters next-event estimation picks among: emissive triangles, and point,
+    /// spot and directional lights of positive power (as [`Lights::new`] collects them).
     pub fn emitter_count(&self) -> usize {
         let triangles = self
             .tri_material
@@ -552,7 +617,17 @@ impl Scene {
             .iter()
             .filter(|l| Vec3::from_array(l.intensity).max_element() > 0.0)
             .count();
-        triangles + points
+        let spots = self
+            .spot_lights
+            .iter()
+            .filter(|l| l.intensity.max_element() > 0.0 && l.cutoff > 0.0)
+            .count();
+        let directionals = self
+            .directional_lights
+            .iter()
+            .filter(|l| l.irradiance.max_element() > 0.0)
+            .count();
+        triangles + points + spots + directionals
     }
 
     fn used_materials(&self) -> impl Iterator<Item = &SceneMaterial> {
@@ -564,5 +639,36 @@ impl Scene {
             .iter()
             .zip(used)
             .filter_map(|(m, u)| u.then_some(m))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spot_falloff_is_mitsuba_3s_linear_ramp_in_angle() {
+        // A spot turned to shine along +x (to_local maps +x to +z), beam 10, cutoff 40.
+        let to_world = glam::Mat3::from_cols(Vec3::Y, Vec3::Z, Vec3::X);
+        let spot = SpotLight {
+            position: Vec3::ZERO,
+            intensity: Vec3::ONE,
+            to_local: to_world.inverse(),
+            cutoff: 40f32.to_radians(),
+            beam: 10f32.to_radians(),
+        };
+        let at = |deg: f32| {
+            let t = deg.to_radians();
+            // Lengths other than 1: the profile depends on the direction only.
+            spot.falloff(Vec3::new(t.cos(), t.sin(), 0.0) * 3.0)
+        };
+        assert_eq!(at(0.0), 1.0);
+        assert_eq!(at(9.9), 1.0);
+        for (deg, want) in [(25.0, 0.5), (17.5, 0.75), (32.5, 0.25)] {
+            assert!((at(deg) - want).abs() < 1e-5, "{deg}: {}", at(deg));
+        }
+        assert_eq!(at(40.1), 0.0);
+        assert_eq!(at(120.0), 0.0);
+        assert_eq!(spot.falloff(-Vec3::X), 0.0);
     }
 }

@@ -30,6 +30,12 @@ pub fn sample_light(
     else {
         return Vec3::ZERO;
     };
+    if ls.emission == Vec3::ZERO {
+        return Vec3::ZERO; // outside a spot light's cone
+    }
+    if let Some(wi) = ls.towards {
+        return directional(ctx, x, bsdf, wo, &ls, wi, p_env, worker);
+    }
     let to_light = ls.position - x.p;
     let dist2 = to_light.length_squared();
     if !(dist2 > 0.0) {
@@ -55,7 +61,7 @@ pub fn sample_light(
                 power_heuristic(pdf_light, pdf_bsdf),
             )
         }
-        // A point light is Dirac in position: BSDF sampling never finds it.
+        // A point (or spot) light is Dirac in position: BSDF sampling never finds it.
         None => (
             ls.emission * f * (cos_x / (dist2 * ls.pdf * (1.0 - p_env))),
             1.0,
@@ -64,6 +70,33 @@ pub fn sample_light(
     worker.counters.rays.shadow_direct += 1;
     if ctx.visible(x.p, x.n, ls.position, ls.normal) {
         contribution * mis
+    } else {
+        Vec3::ZERO
+    }
+}
+
+/// Next-event estimation towards a directional light of irradiance `ls.emission` arriving
+/// from `wi`: Dirac in direction, so BSDF sampling never finds it (no MIS weight), and its
+/// shadow ray goes to infinity.
+#[allow(clippy::too_many_arguments)]
+fn directional(
+    ctx: &Context,
+    x: &SurfacePoint,
+    bsdf: &Material,
+    wo: Vec3,
+    ls: &crate::scene::LightSample,
+    wi: Vec3,
+    p_env: f32,
+    worker: &mut Worker,
+) -> Vec3 {
+    let f = bsdf.eval(x.ns, wi, wo);
+    if f == Vec3::ZERO {
+        return Vec3::ZERO;
+    }
+    let contribution = ls.emission * f * (x.ns.dot(wi).abs() / (ls.pdf * (1.0 - p_env)));
+    worker.counters.rays.shadow_direct += 1;
+    if ctx.escapes(x.p, x.n, wi) {
+        contribution
     } else {
         Vec3::ZERO
     }

@@ -2,7 +2,7 @@
 
 use super::{Builder, Ctx};
 use crate::scene::envmap::Envmap;
-use crate::scene::PointLight;
+use crate::scene::{DirectionalLight, PointLight, SpotLight};
 use crate::texture::Bitmap;
 use anyhow::{Context as _, Result};
 use glam::DVec3;
@@ -14,12 +14,18 @@ impl<'a, 'input> Ctx<'a, 'input> {
         if kind == "envmap" || kind == "constant" {
             return self.environment(node, &kind);
         }
+        if kind == "spot" {
+            return self.spot(node, out);
+        }
+        if kind == "directional" {
+            return self.directional(node, out);
+        }
         if kind != "point" {
             let what = if kind == "area" {
                 "an area emitter outside a shape".to_string()
             } else {
                 format!(
-                    "emitter '{kind}' is not supported (wisp has point, area, envmap and constant)"
+                    "emitter '{kind}' is not supported (wisp has point, spot, directional, area, envmap and constant)"
                 )
             };
             return self.approx(node, &what, "nothing (the emitter is dropped)");
@@ -44,6 +50,93 @@ impl<'a, 'input> Ctx<'a, 'input> {
         out.point_lights.push(PointLight {
             position: position.as_vec3().to_array(),
             intensity: intensity.to_array(),
+        });
+        Ok(())
+    }
+
+    /// A `spot`: `intensity`, `cutoff_angle` (degrees, default 20), `beam_width` (default
+    /// three quarters of the cutoff) and `to_world` (the light shines along its +z).
+    fn spot(&mut self, node: Node<'a, 'input>, out: &mut Builder) -> Result<()> {
+        let mut p = self.props(node)?;
+        if let Some(t) = self.take(&mut p, "texture") {
+            return Err(self.err(t, "a spot light's projected texture is not supported"));
+        }
+        let intensity = self.color(&mut p, "intensity", 1.0)?;
+        if intensity.min_element() < 0.0 || !intensity.is_finite() {
+            return Err(self.err(
+                node,
+                &format!("intensity {intensity} must be finite and not negative"),
+            ));
+        }
+        let cutoff = self.float(&mut p, "cutoff_angle", 20.0)?;
+        let beam = self.float(&mut p, "beam_width", cutoff * 0.75)?;
+        if !(cutoff > 0.0 && cutoff <= 180.0) {
+            return Err(self.err(
+                node,
+                &format!("cutoff_angle {cutoff} must be in (0, 180] degrees"),
+            ));
+        }
+        if !(beam >= 0.0 && beam <= cutoff) {
+            return Err(self.err(
+                node,
+                &format!("beam_width {beam} must be in [0, cutoff_angle = {cutoff}] degrees"),
+            ));
+        }
+        let (position, to_local) = match self.take(&mut p, "to_world") {
+            Some(t) => {
+                let m = self.transform(t)?.matrix;
+                let linear = glam::DMat3::from_mat4(m);
+                if !(linear.determinant().abs() > 1e-12) {
+                    return Err(self.err(t, "a spot light's to_world must be invertible"));
+                }
+                (m.w_axis.truncate(), linear.inverse())
+            }
+            None => (DVec3::ZERO, glam::DMat3::IDENTITY),
+        };
+        self.finish(p, &[])?;
+        out.spot_lights.push(SpotLight {
+            position: position.as_vec3(),
+            intensity,
+            to_local: to_local.as_mat3(),
+            cutoff: (cutoff as f32).to_radians(),
+            beam: (beam as f32).to_radians(),
+        });
+        Ok(())
+    }
+
+    /// A `directional`: `irradiance`, and the direction the light travels: `direction`, or
+    /// `to_world` applied to +z.
+    fn directional(&mut self, node: Node<'a, 'input>, out: &mut Builder) -> Result<()> {
+        let mut p = self.props(node)?;
+        let irradiance = self.color(&mut p, "irradiance", 1.0)?;
+        if irradiance.min_element() < 0.0 || !irradiance.is_finite() {
+            return Err(self.err(
+                node,
+                &format!("irradiance {irradiance} must be finite and not negative"),
+            ));
+        }
+        let (at, direction) = match (
+            self.take(&mut p, "direction"),
+            self.take(&mut p, "to_world"),
+        ) {
+            (Some(d), None) => (d, self.vec3(d, "value")?),
+            (None, Some(t)) => (t, self.transform(t)?.matrix.z_axis.truncate()),
+            (None, None) => (node, DVec3::Z),
+            (Some(_), Some(t)) => {
+                return Err(self.err(
+                    t,
+                    "a directional emitter has direction or to_world, not both",
+                ))
+            }
+        };
+        let direction = direction.normalize_or_zero().as_vec3();
+        if direction == glam::Vec3::ZERO || !direction.is_finite() {
+            return Err(self.err(at, "a directional emitter's direction must not be zero"));
+        }
+        self.finish(p, &[])?;
+        out.directional_lights.push(DirectionalLight {
+            direction,
+            irradiance,
         });
         Ok(())
     }

@@ -22,7 +22,10 @@ mod upgrade;
 
 pub use mesh::SPHERE_RINGS;
 
-use super::{Camera, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial};
+use super::{
+    Camera, DirectionalLight, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial,
+    SpotLight,
+};
 use anyhow::{anyhow, bail, Context, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::{Document, Node};
@@ -184,6 +187,8 @@ struct Builder {
     objects: Vec<Shape>,
     materials: Vec<SceneMaterial>,
     point_lights: Vec<PointLight>,
+    spot_lights: Vec<SpotLight>,
+    directional_lights: Vec<DirectionalLight>,
 }
 
 impl Builder {
@@ -203,6 +208,8 @@ impl Builder {
 
     fn finish(self, name: &str, label: &str, camera: Camera) -> Scene {
         let mut scene = Scene::empty(name, label, self.materials, self.point_lights, camera);
+        scene.spot_lights = self.spot_lights;
+        scene.directional_lights = self.directional_lights;
         for shape in &self.objects {
             let m = &shape.mesh;
             scene.append_mesh_with(
@@ -214,8 +221,12 @@ impl Builder {
                 m.uvs.as_deref(),
             );
         }
-        for light in &scene.point_lights {
-            let p = Vec3::from_array(light.position);
+        let spots = scene.spot_lights.iter().map(|l| l.position);
+        let points = scene
+            .point_lights
+            .iter()
+            .map(|l| Vec3::from_array(l.position));
+        for p in points.chain(spots).collect::<Vec<_>>() {
             scene.bounds_min = scene.bounds_min.min(p);
             scene.bounds_max = scene.bounds_max.max(p);
         }
