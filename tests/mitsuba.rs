@@ -738,10 +738,16 @@ fn approximate_renders_with_a_warning_on_the_command_line() {
 /// A diffuse unit square (Mitsuba's `rectangle`, facing +z, reflectance 0.6) seen from
 /// (0, 0, 5) on a 40 x 40 film with a box filter, lit by `emitter` alone.
 fn lit_square(emitter: &str) -> String {
+    lit_square_seen_by("perspective", "", "", emitter)
+}
+
+/// [`lit_square`] through a `sensor` of that type, with `lens` among its properties and
+/// `film` among its film's.
+fn lit_square_seen_by(sensor: &str, lens: &str, film: &str, emitter: &str) -> String {
     format!(
-        "<scene version=\"3.0.0\">\n<sensor type=\"perspective\">{CAMERA}\n\
+        "<scene version=\"3.0.0\">\n<sensor type=\"{sensor}\">{CAMERA}{lens}\n\
          <film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/><integer name=\"height\" value=\"40\"/>\
-         <rfilter type=\"box\"/></film>\n</sensor>\n\
+         {film}<rfilter type=\"box\"/></film>\n</sensor>\n\
          <shape type=\"rectangle\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.6\"/></bsdf></shape>\n\
          {emitter}\n</scene>\n"
     )
@@ -906,4 +912,93 @@ fn a_spot_light_falls_off_as_mitsuba_3_defines_it() {
         dark > 0 && ramp > 20 && full > 20,
         "{dark} dark, {ramp} ramp, {full} full"
     );
+}
+
+const SPOT: &str = "<emitter type=\"spot\"><rgb name=\"intensity\" value=\"10, 20, 5\"/>\
+    <float name=\"cutoff_angle\" value=\"30\"/><float name=\"beam_width\" value=\"15\"/>\
+    <transform name=\"to_world\"><lookat origin=\"0, 0, 2\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform></emitter>";
+
+/// Renders the Mitsuba text `text` at its own resolution with the path tracer.
+fn render_own_size(dir: &Path, name: &str, text: &str, passes: &str) -> wisp::film::Image {
+    let path = write(dir, &format!("{name}.xml"), text);
+    let out = format!("{name}.exr");
+    ok(&wisp(
+        dir,
+        &[
+            "render",
+            &path.display().to_string(),
+            "-o",
+            &out,
+            "--quiet",
+            "--method",
+            "pt",
+            "--passes",
+            passes,
+            "--samples-per-pass",
+            "1",
+        ],
+    ));
+    wisp::film::Image::read_exr(&dir.join(out)).unwrap()
+}
+
+#[test]
+fn a_thin_lens_of_aperture_zero_is_the_pinhole_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let pinhole = render_own_size(dir.path(), "pinhole", &lit_square(SPOT), "4");
+    let lens =
+        "<float name=\"aperture_radius\" value=\"0\"/><float name=\"focus_distance\" value=\"3\"/>";
+    let text = lit_square_seen_by("thinlens", lens, "", SPOT);
+    let thin = render_own_size(dir.path(), "thin", &text, "4");
+    assert_eq!(pinhole.pixels, thin.pixels);
+    // With an aperture the image changes (the square's edge blurs) but keeps its mean light
+    // roughly: the square is in the frame either way.
+    let lens = "<float name=\"aperture_radius\" value=\"0.3\"/><float name=\"focus_distance\" value=\"2\"/>";
+    let text = lit_square_seen_by("thinlens", lens, "", SPOT);
+    let scene = load_text(&text).unwrap();
+    let l = scene.camera.lens.unwrap();
+    assert_eq!((l.aperture_radius, l.focus_distance), (0.3, 2.0));
+    let blurred = render_own_size(dir.path(), "blurred", &text, "4");
+    assert_ne!(pinhole.pixels, blurred.pixels);
+    // A thin lens without an aperture radius is refused, naming the sensor's line.
+    let e = format!(
+        "{:#}",
+        load_text(&lit_square_seen_by("thinlens", "", "", SPOT)).unwrap_err()
+    );
+    assert!(
+        e.contains("s.xml:2:") && e.contains("aperture_radius"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_crop_window_renders_the_same_pixels_as_the_whole_film() {
+    // The window's pixels draw the random numbers of their place in the whole frame, so the
+    // crop is the full render's window bit for bit; the image has the window's size.
+    let dir = tempfile::tempdir().unwrap();
+    let full = render_own_size(dir.path(), "full", &lit_square(SPOT), "4");
+    let film = "<integer name=\"crop_offset_x\" value=\"8\"/><integer name=\"crop_offset_y\" value=\"13\"/>\
+        <integer name=\"crop_width\" value=\"20\"/><integer name=\"crop_height\" value=\"9\"/>";
+    let text = lit_square_seen_by("perspective", "", film, SPOT);
+    let crop = render_own_size(dir.path(), "crop", &text, "4");
+    assert_eq!((crop.width, crop.height), (20, 9));
+    let mut lit = 0;
+    for y in 0..9 {
+        for x in 0..20 {
+            let c = crop.pixels[y * 20 + x];
+            assert_eq!(c, full.pixels[(y + 13) * 40 + x + 8], "pixel ({x}, {y})");
+            lit += (c.max_element() > 0.0) as u32;
+        }
+    }
+    assert!(lit > 100, "{lit} lit pixels");
+    // The default width runs to the film's edge; a window past it is refused.
+    let film = "<integer name=\"crop_offset_x\" value=\"30\"/>";
+    let s = load_text(&lit_square_seen_by("perspective", "", film, SPOT)).unwrap();
+    assert_eq!((s.camera.width, s.camera.height), (10, 40));
+    let film =
+        "<integer name=\"crop_offset_x\" value=\"30\"/><integer name=\"crop_width\" value=\"11\"/>";
+    let e = format!(
+        "{:#}",
+        load_text(&lit_square_seen_by("perspective", "", film, SPOT)).unwrap_err()
+    );
+    assert!(e.contains("s.xml:") && e.contains("does not fit"), "{e}");
 }

@@ -357,7 +357,7 @@ fn render_tile(
     let mut worker = Worker::new(stream(0));
     let mut out = Vec::with_capacity((tiles::TILE * tiles::TILE) as usize);
     for (x, y) in tiles::pixels(x0, y0, w, h) {
-        let pixel = (y * w + x) as u64;
+        let pixel = ctx.scene.camera.frame_index(x, y);
         worker.rng = stream(pixel);
         if sampler == Sampler::Sobol {
             let half = (pass.index % 2) as u64;

@@ -22,6 +22,13 @@ pub type Warnings = Vec<String>;
 /// Writes `dir/scene.xml` and `dir/meshes/*.ply`; returns the files written and the warnings.
 /// The XML is written last, so an interrupted export leaves no scene that names missing meshes.
 pub fn export_mitsuba(scene: &Scene, dir: &Path) -> Result<(Vec<PathBuf>, Warnings)> {
+    // wisp's own scenes have none of these; a Mitsuba file that does is its own export.
+    if scene.camera.lens.is_some() || scene.camera.crop.is_some() {
+        bail!("{}: export writes a pinhole camera of the whole film; this camera has a thin lens or a crop window", scene.source);
+    }
+    if !scene.spot_lights.is_empty() || !scene.directional_lights.is_empty() {
+        bail!("{}: export writes point and area emitters only; this scene has spot or directional lights", scene.source);
+    }
     let meshes = dir.join("meshes");
     std::fs::create_dir_all(&meshes)
         .with_context(|| format!("{}: cannot create the directory", meshes.display()))?;

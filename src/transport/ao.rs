@@ -10,7 +10,10 @@ use glam::Vec3;
 /// The surface a jittered camera ray through pixel `(px, py)` hits, and its normal facing the
 /// camera.
 fn first_hit(ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> Option<(SurfacePoint, Vec3)> {
-    let ray = ctx.scene.camera.ray(px, py, worker.sample_2d());
+    let ray = ctx
+        .scene
+        .camera
+        .sample_ray(px, py, worker.sample_2d(), || worker.sample_2d());
     worker.counters.rays.camera += 1;
     let (_, x) = ctx.trace(&ray)?;
     Some((x, facing(x.n, -ray.direction())))

@@ -166,7 +166,10 @@ pub fn gather_classes(
 
 /// All four classes of one pixel sample.
 pub fn sample_classes(ctx: &Context, px: u32, py: u32, worker: &mut Worker) -> Classes {
-    let ray = ctx.scene.camera.ray(px, py, worker.sample_2d());
+    let ray = ctx
+        .scene
+        .camera
+        .sample_ray(px, py, worker.sample_2d(), || worker.sample_2d());
     let first = first_vertex(ctx, ray, worker);
     let mut classes = match first.vertex {
         Some((x, wo, beta)) => {

@@ -158,8 +158,11 @@ impl PixelEstimator for PathTracer {
         _sample: u32,
         worker: &mut Worker,
     ) -> PixelSample {
-        let ray = ctx.scene.camera.ray(px, py, worker.sample_2d());
-        let camera = PathState::camera(ctx.scene.camera.position);
+        let ray = ctx
+            .scene
+            .camera
+            .sample_ray(px, py, worker.sample_2d(), || worker.sample_2d());
+        let camera = PathState::camera(ray.origin());
         PixelSample::plain(radiance(ctx, ray, camera, None, false, worker))
     }
 }

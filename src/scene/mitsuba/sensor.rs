@@ -10,21 +10,25 @@ use roxmltree::Node;
 impl<'a, 'input> Ctx<'a, 'input> {
     pub(super) fn sensor(&mut self, node: Node<'a, 'input>) -> Result<Camera> {
         let kind = self.need_attr(node, "type")?;
-        match kind.as_str() {
-            "perspective" => {}
-            "thinlens" => self.approx(node, "a thin lens", "a pinhole (no depth of field)")?,
-            _ => {
-                return Err(self.err(
-                    node,
-                    &format!("sensor '{kind}' is not supported (wisp has perspective)"),
-                ))
-            }
+        if !matches!(kind.as_str(), "perspective" | "thinlens") {
+            return Err(self.err(
+                node,
+                &format!("sensor '{kind}' is not supported (wisp has perspective and thinlens)"),
+            ));
         }
         let mut p = self.props(node)?;
-        if kind == "thinlens" {
-            self.take(&mut p, "aperture_radius");
-            self.take(&mut p, "focus_distance");
-        }
+        let lens = if kind == "thinlens" {
+            if self.take(&mut p, "aperture_radius").is_none() {
+                return Err(self.err(node, "a thinlens needs <float name=\"aperture_radius\">"));
+            }
+            // Mitsuba's default focus distance is its default far clip.
+            Some(crate::scene::camera::ThinLens {
+                aperture_radius: self.float(&mut p, "aperture_radius", f64::NAN)? as f32,
+                focus_distance: self.float(&mut p, "focus_distance", 1e4)? as f32,
+            })
+        } else {
+            None
+        };
         let fov_node = self.take(&mut p, "fov");
         let fov = self.float(&mut p, "fov", f64::NAN)?;
         let fov_node = fov_node.ok_or_else(|| {
@@ -50,8 +54,8 @@ impl<'a, 'input> Ctx<'a, 'input> {
             None => None,
         };
         let films: Vec<Node> = node.children().filter(|c| c.has_tag_name("film")).collect();
-        let (width, height, filter) = match films.as_slice() {
-            [] => (768, 576, default_filter()),
+        let (width, height, filter, crop) = match films.as_slice() {
+            [] => (768, 576, default_filter(), None),
             [film] => self.film(*film)?,
             [_, second, ..] => return Err(self.err(*second, "a sensor has one film")),
         };
@@ -105,12 +109,25 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 Ok(camera)
             }
         };
-        camera
+        let camera = camera
             .map(|c| c.with_filter(filter))
-            .map_err(|e| anyhow!("{at_fov}: {e}"))
+            .and_then(|c| c.with_lens(lens))
+            .map_err(|e| anyhow!("{at_fov}: {e}"))?;
+        match crop {
+            None => Ok(camera),
+            Some((film, [x, y, w, h])) => {
+                camera.with_crop(x, y, w, h).map_err(|e| self.err(film, &e))
+            }
+        }
     }
 
-    pub(super) fn film(&mut self, node: Node<'a, 'input>) -> Result<(u32, u32, PixelFilter)> {
+    /// A film: its size, filter, and crop window (`crop_offset_x/y`, `crop_width/height`, as
+    /// Mitsuba's: by default the rest of the film from the offset), if it has one.
+    #[allow(clippy::type_complexity)]
+    pub(super) fn film(
+        &mut self,
+        node: Node<'a, 'input>,
+    ) -> Result<(u32, u32, PixelFilter, Option<(Node<'a, 'input>, [u32; 4])>)> {
         let kind = self.need_attr(node, "type")?;
         if kind != "hdrfilm" {
             self.approx(node, &format!("film '{kind}'"), "an hdrfilm of its size")?;
@@ -135,16 +152,32 @@ impl<'a, 'input> Ctx<'a, 'input> {
         ] {
             self.take(&mut p, key);
         }
-        for crop in [
+        let cropped = [
             "crop_offset_x",
             "crop_offset_y",
             "crop_width",
             "crop_height",
-        ] {
-            if let Some(c) = self.take(&mut p, crop) {
-                self.approx(c, "a crop window", "the whole film")?;
+        ]
+        .iter()
+        .any(|k| p.items.iter().any(|(n, _)| n == k));
+        let crop = if cropped {
+            let ox = self.int(&mut p, "crop_offset_x", 0)?;
+            let oy = self.int(&mut p, "crop_offset_y", 0)?;
+            let cw = self.int(&mut p, "crop_width", w - ox)?;
+            let ch = self.int(&mut p, "crop_height", h - oy)?;
+            let fits = |o: i64, c: i64, full: i64| o >= 0 && c >= 1 && o + c <= full;
+            if !(fits(ox, cw, w) && fits(oy, ch, h)) {
+                return Err(self.err(
+                    node,
+                    &format!(
+                        "crop window {cw} x {ch} at ({ox}, {oy}) does not fit the {w} x {h} film"
+                    ),
+                ));
             }
-        }
+            Some((node, [ox as u32, oy as u32, cw as u32, ch as u32]))
+        } else {
+            None
+        };
         let filters: Vec<Node> = node
             .children()
             .filter(|c| c.has_tag_name("rfilter"))
@@ -155,7 +188,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
             [_, second, ..] => return Err(self.err(*second, "a film has one rfilter")),
         };
         self.finish(p, &["rfilter"])?;
-        Ok((w as u32, h as u32, filter))
+        Ok((w as u32, h as u32, filter, crop))
     }
 
     /// A reconstruction filter: `box`, `tent` (`radius`, default 1) or `gaussian` (`stddev`,

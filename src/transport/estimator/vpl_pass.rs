@@ -305,7 +305,10 @@ impl<W: Weighting> PixelEstimator for VplPass<'_, W> {
         worker: &mut Worker,
     ) -> PixelSample {
         let m = self.method;
-        let ray = ctx.scene.camera.ray(px, py, worker.sample_2d());
+        let ray = ctx
+            .scene
+            .camera
+            .sample_ray(px, py, worker.sample_2d(), || worker.sample_2d());
         let first = first_vertex(ctx, ray, worker);
         let weighted = m.weighting.is_weighted();
         let Some((x, wo, beta)) = first.vertex else {
