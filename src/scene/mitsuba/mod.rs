@@ -1,15 +1,12 @@
 //! Mitsuba 3 XML scenes: the subset wisp renders faithfully (docs/design.md section
 //! "Mitsuba scenes").
 //!
-//! Read exactly: a `perspective` sensor (`to_world`, `fov`, `fov_axis`) with an `hdrfilm`
-//! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`
-//! (tessellated) with `to_world` and `flip_normals`; BSDFs `diffuse`, `twosided`,
-//! `dielectric`, `conductor` without a material (a mirror); `area` and `point` emitters;
-//! `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each with a
-//! warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic` as
-//! modified Phong, a tinted `conductor` as a mirror, other filters as a box, `thinlens` as a
-//! pinhole, smooth shading normals as face normals. Anything else is an error naming the
-//! file, the line and the element.
+//! Read exactly: a `perspective` or `thinlens` sensor (`to_world`, `fov`, `fov_axis`,
+//! `aperture_radius`, `focus_distance`) with an `hdrfilm` (`width`, `height`, a crop window,
+//! its filter); shapes, BSDFs and textures as docs/design.md lists them; `area`, `point`,
+//! `spot`, `directional`, `envmap` and `constant` emitters; `ref`/`id`, `default` and
+//! `$name`. Approximated only with `--approximate`, each with a warning saying what was
+//! substituted. Anything else is an error naming the file, the line and the element.
 
 mod bsdf;
 mod emitter;
