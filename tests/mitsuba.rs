@@ -1002,3 +1002,119 @@ fn a_crop_window_renders_the_same_pixels_as_the_whole_film() {
     );
     assert!(e.contains("s.xml:") && e.contains("does not fit"), "{e}");
 }
+
+/// Mitsuba's checkerboard at `uv`: `color0` where both fractional parts are on the same side
+/// of one half.
+fn checker(uv: glam::DVec2, c0: Vec3, c1: Vec3) -> Vec3 {
+    let f = uv - uv.floor();
+    if (f.x > 0.5) == (f.y > 0.5) {
+        c0
+    } else {
+        c1
+    }
+}
+
+#[test]
+fn a_textured_area_emitter_shows_its_texture_and_lights_by_it() {
+    // The rectangle [-1, 1]^2 (uv = ((x + 1) / 2, (y + 1) / 2)) emits a checkerboard of
+    // 2 x 2 checks towards +z, where the camera is.
+    let (c0, c1) = (Vec3::new(4.0, 1.0, 0.5), Vec3::new(0.5, 2.0, 3.0));
+    let emitter = "<shape type=\"rectangle\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0\"/></bsdf>\
+        <emitter type=\"area\"><texture type=\"checkerboard\" name=\"radiance\">\
+        <rgb name=\"color0\" value=\"4, 1, 0.5\"/><rgb name=\"color1\" value=\"0.5, 2, 3\"/></texture></emitter></shape>";
+    let text = format!(
+        "<scene version=\"3.0.0\">\n<sensor type=\"perspective\">{CAMERA}\n\
+         <film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/><integer name=\"height\" value=\"40\"/>\
+         <rfilter type=\"box\"/></film>\n</sensor>\n{emitter}\n</scene>\n"
+    );
+    let scene = load_text(&text).unwrap();
+    let m = scene.materials.iter().find(|m| m.is_emitter()).unwrap();
+    assert_eq!(
+        m.emission,
+        0.5 * (c0 + c1),
+        "light selection weighs the mean"
+    );
+    assert!(m.has_radiance_texture() && scene.vpl_unsupported().is_some());
+    let uv_of = |p: DVec3| glam::DVec2::new(0.5 * (p.x + 1.0), 0.5 * (p.y + 1.0));
+
+    // Seen directly: a pixel wholly inside one check is that check's colour exactly.
+    let dir = tempfile::tempdir().unwrap();
+    let img = render_own_size(dir.path(), "checks", &text, "2");
+    let cam = &scene.camera;
+    let (mut whole, mut seen) = (0, [false; 2]);
+    for py in 0..40u32 {
+        for px in 0..40u32 {
+            let mut colours = Vec::new();
+            for (i, j) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)] {
+                let d = cam
+                    .direction(glam::Vec2::new(px as f32 + i, py as f32 + j))
+                    .as_dvec3();
+                let o = cam.position.as_dvec3();
+                let p = o + d * (-o.z / d.z);
+                if p.x.abs() >= 1.0 || p.y.abs() >= 1.0 {
+                    colours.push(Vec3::ZERO);
+                } else {
+                    colours.push(checker(uv_of(p), c0, c1));
+                }
+            }
+            if colours.iter().all(|&c| c == colours[0]) && colours[0] != Vec3::ZERO {
+                whole += 1;
+                seen[(colours[0] == c1) as usize] = true;
+                assert_eq!(
+                    img.pixels[(py * 40 + px) as usize],
+                    colours[0],
+                    "pixel ({px}, {py})"
+                );
+            }
+        }
+    }
+    assert!(
+        whole > 200 && seen == [true, true],
+        "{whole} pixels inside a check"
+    );
+
+    // Next-event estimation: every sampled point carries the texture's value there, and the
+    // estimate of the irradiance at a point above the emitter matches a quadrature of the
+    // texture (5 standard errors of the 64 x 64 stratified samples, an overestimate).
+    let lights = wisp::scene::Lights::new(&scene, wisp::options::LightSelection::Power);
+    let x = DVec3::new(0.3, 0.2, 1.5);
+    let n = 64;
+    let mut values = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let u = glam::Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+            let ls = lights.sample(&scene, u, || 0.5).unwrap();
+            let p = ls.position.as_dvec3();
+            assert_eq!(ls.emission, checker(uv_of(p), c0, c1), "at {p}");
+            let to = p - x;
+            let r2 = to.length_squared();
+            let cos_l = -to.z / r2.sqrt(); // the emitter's normal is +z
+            let cos_x = -to.z / r2.sqrt(); // the receiver faces -z, towards it
+            values.push(ls.emission.as_dvec3() * (cos_l * cos_x / (r2 * ls.pdf as f64)));
+        }
+    }
+    let q = 400;
+    let mut quad = DVec3::ZERO;
+    for j in 0..q {
+        for i in 0..q {
+            let p = DVec3::new(
+                -1.0 + 2.0 * (i as f64 + 0.5) / q as f64,
+                -1.0 + 2.0 * (j as f64 + 0.5) / q as f64,
+                0.0,
+            );
+            let to = p - x;
+            let r2 = to.length_squared();
+            let le = checker(uv_of(p), c0, c1).as_dvec3();
+            quad += le * (to.z * to.z / (r2 * r2)) * (4.0 / (q * q) as f64);
+        }
+    }
+    for c in 0..3 {
+        let v: Vec<f64> = values.iter().map(|v| v[c]).collect();
+        let (mean, se) = common::mean_and_standard_error(&v);
+        assert!(
+            (mean - quad[c]).abs() < 5.0 * se + 2e-3 * quad[c],
+            "channel {c}: {mean} ± {se} against {}",
+            quad[c]
+        );
+    }
+}

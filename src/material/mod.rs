@@ -87,6 +87,9 @@ pub enum Param {
     SpecularReflectance,
     /// A mask's `opacity` (one value).
     Opacity,
+    /// An area emitter's `radiance`: bound to the emitting material, not to its lobe
+    /// ([`crate::scene::Scene::emission_at`] looks it up).
+    Radiance,
 }
 
 impl Param {
@@ -94,7 +97,10 @@ impl Param {
     pub fn is_scalar(self) -> bool {
         match self {
             Param::Opacity => true,
-            Param::Reflectance | Param::DiffuseReflectance | Param::SpecularReflectance => false,
+            Param::Reflectance
+            | Param::DiffuseReflectance
+            | Param::SpecularReflectance
+            | Param::Radiance => false,
         }
     }
 }

@@ -291,10 +291,13 @@ impl Lights {
             Emitter::Triangle(t) => {
                 let [a, b, c] = scene.triangle(t);
                 let bary = uniform_triangle(u_pos);
+                // Uniform in area also on a textured emitter (as Mitsuba samples one): the
+                // estimate divides by the density it was drawn with and reads the texture at
+                // the point, so it stays unbiased; only its noise follows the texture.
                 LightSample {
                     position: a * (1.0 - bary.x - bary.y) + b * bary.x + c * bary.y,
                     normal: Some(scene.normals[t as usize]),
-                    emission: scene.materials[scene.tri_material[t as usize] as usize].emission,
+                    emission: scene.emission_on(t, bary),
                     pdf: (pmf / scene.areas[t as usize] as f64) as f32,
                     towards: None,
                 }

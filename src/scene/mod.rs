@@ -38,11 +38,27 @@ pub struct SceneMaterial {
     /// Parameters of `bsdf` that vary over the surface, looked up at each hit's uv (the
     /// value in `bsdf` is the texture's mean, for what needs one number).
     pub textures: Vec<(Param, Texture)>,
-    /// Radiance emitted on the front side of the geometric normal (MTL `Ke`).
+    /// Radiance emitted on the front side of the geometric normal (MTL `Ke`); with a
+    /// `radiance` texture among `textures`, the texture's mean (what light selection weighs).
     pub emission: Vec3,
 }
 
 impl SceneMaterial {
+    /// Whether a texture drives the emitted radiance.
+    #[inline]
+    pub fn has_radiance_texture(&self) -> bool {
+        self.textures.iter().any(|(p, _)| *p == Param::Radiance)
+    }
+
+    /// The radiance emitted at texture coordinates `uv`.
+    #[inline]
+    pub fn emission_at(&self, uv: Vec2) -> Vec3 {
+        match self.textures.iter().find(|(p, _)| *p == Param::Radiance) {
+            Some((_, t)) => t.eval(uv),
+            None => self.emission,
+        }
+    }
+
     /// Whether the material emits.
     pub fn is_emitter(&self) -> bool {
         self.emission.max_element() > 0.0
@@ -506,6 +522,25 @@ impl Scene {
         ta * w.x + tb * w.y + tc * w.z
     }
 
+    /// The radiance emitted at `sp` (on the front of its geometric normal): the material's,
+    /// or its `radiance` texture's at the point's uv.
+    #[inline]
+    pub fn emission_at(&self, sp: &SurfacePoint) -> Vec3 {
+        self.materials[sp.material as usize].emission_at(sp.uv)
+    }
+
+    /// The radiance emitted at barycentrics `(b1, b2)` of triangle `t` (the weights of its
+    /// second and third corners), as [`Scene::emission_at`] gives it.
+    #[inline]
+    pub fn emission_on(&self, t: u32, b: Vec2) -> Vec3 {
+        let m = &self.materials[self.tri_material[t as usize] as usize];
+        if !m.has_radiance_texture() {
+            return m.emission;
+        }
+        let w = Vec3::new(1.0 - b.x - b.y, b.x, b.y);
+        m.emission_at(self.uv_at(self.indices[t as usize], w))
+    }
+
     /// The material of a surface point.
     #[inline]
     pub fn material(&self, sp: &SurfacePoint) -> &SceneMaterial {
@@ -526,8 +561,11 @@ impl Scene {
         if m.textures.is_empty() {
             return Cow::Borrowed(&m.bsdf);
         }
+        if m.textures.iter().all(|(p, _)| *p == Param::Radiance) {
+            return Cow::Borrowed(&m.bsdf);
+        }
         let mut bsdf = m.bsdf.clone();
-        for (param, texture) in &m.textures {
+        for (param, texture) in m.textures.iter().filter(|(p, _)| *p != Param::Radiance) {
             let value = match param.is_scalar() {
                 true => Vec3::splat(texture.eval_1(sp.uv)),
                 false => texture.eval(sp.uv),

@@ -182,7 +182,7 @@ pub fn environment_radiance(ctx: &Context, dir: Vec3, pdf_bsdf: Option<f32>) -> 
 /// Emitted radiance of the surface at `sp` towards `wo` (one-sided emitters).
 #[inline]
 pub fn emitted(ctx: &Context, sp: &SurfacePoint, wo: Vec3) -> Vec3 {
-    let le = ctx.scene.material(sp).emission;
+    let le = ctx.scene.emission_at(sp);
     if le != Vec3::ZERO && sp.n.dot(wo) > 0.0 {
         le
     } else {

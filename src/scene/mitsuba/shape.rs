@@ -3,6 +3,7 @@
 use super::bsdf::default_bsdf;
 use super::mesh::{cube, read_obj, smooth_normals, sphere};
 use super::{Builder, Ctx, MeshData, Shape};
+use crate::material::Param;
 use crate::scene::ply::read_ply;
 use crate::scene::SceneMaterial;
 use anyhow::{Context, Result};
@@ -170,13 +171,14 @@ impl<'a, 'input> Ctx<'a, 'input> {
             [_, second, ..] => return Err(self.err(*second, "a shape has one BSDF")),
         };
         let mut emission = Vec3::ZERO;
+        let mut textures = bsdf.textures;
         for e in node.children().filter(|c| c.has_tag_name("emitter")) {
             let t = self.need_attr(e, "type")?;
             if t != "area" {
                 return Err(self.err(e, &format!("a shape's emitter must be 'area', not '{t}'")));
             }
             let mut ep = self.props(e)?;
-            emission = self.color(&mut ep, "radiance", 1.0)?;
+            emission = self.textured(&mut ep, "radiance", 1.0, Param::Radiance, &mut textures)?;
             if emission.min_element() < 0.0 || !emission.is_finite() {
                 return Err(self.err(
                     e,
@@ -195,7 +197,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
             name: material_name,
             bsdf: bsdf.material,
             twosided: bsdf.twosided,
-            textures: bsdf.textures,
+            textures,
             emission,
         });
         let object = node
