@@ -172,7 +172,14 @@ impl<'a, 'input> Ctx<'a, 'input> {
         };
         let mut emission = Vec3::ZERO;
         let mut textures = bsdf.textures;
-        for e in node.children().filter(|c| c.has_tag_name("emitter")) {
+        let emitters: Vec<Node> = node
+            .children()
+            .filter(|c| c.has_tag_name("emitter"))
+            .collect();
+        if let [_, second, ..] = emitters.as_slice() {
+            return Err(self.err(*second, "a shape has one emitter"));
+        }
+        for e in emitters {
             let t = self.need_attr(e, "type")?;
             if t != "area" {
                 return Err(self.err(e, &format!("a shape's emitter must be 'area', not '{t}'")));
