@@ -1087,6 +1087,241 @@ fn cylinders_are_open_with_outward_normals_and_mitsubas_uvs() {
     );
 }
 
+/// A diffuse unit square (Mitsuba's `rectangle`, facing +z, reflectance 0.6) seen from
+/// (0, 0, 5) on a 40 x 40 film with a box filter, lit by `emitter` alone.
+fn lit_square(emitter: &str) -> String {
+    lit_square_seen_by("perspective", "", "", emitter)
+}
+
+/// [`lit_square`] through a `sensor` of that type, with `lens` among its properties and
+/// `film` among its film's.
+fn lit_square_seen_by(sensor: &str, lens: &str, film: &str, emitter: &str) -> String {
+    format!(
+        "<scene version=\"3.0.0\">\n<sensor type=\"{sensor}\">{CAMERA}{lens}\n\
+         <film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/><integer name=\"height\" value=\"40\"/>\
+         {film}<rfilter type=\"box\"/></film>\n</sensor>\n\
+         <shape type=\"rectangle\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.6\"/></bsdf></shape>\n\
+         {emitter}\n</scene>\n"
+    )
+}
+
+#[test]
+fn a_directional_light_gives_a_diffuse_plane_e_cos_albedo_over_pi() {
+    // Light travelling along (0, -1/2, -sqrt(3)/2) meets the square's +z normal at 30
+    // degrees: every point of it reflects E cos 30 rho / pi, and nothing else lights it (one
+    // plane, no environment), so the image is exact up to rounding.
+    let dir = tempfile::tempdir().unwrap();
+    let d = "0, -0.5, -0.8660254";
+    let by_direction = format!(
+        "<emitter type=\"directional\"><vector name=\"direction\" value=\"{d}\"/>\
+         <rgb name=\"irradiance\" value=\"1, 2, 3\"/></emitter>"
+    );
+    let by_to_world = format!(
+        "<emitter type=\"directional\"><transform name=\"to_world\"><lookat origin=\"0, 0, 0\" \
+         target=\"{d}\" up=\"0, 0, 1\"/></transform><rgb name=\"irradiance\" value=\"1, 2, 3\"/></emitter>"
+    );
+    let a = load_text(&lit_square(&by_direction)).unwrap();
+    let b = load_text(&lit_square(&by_to_world)).unwrap();
+    let want = Vec3::new(0.0, -0.5, -0.866_025_4);
+    for s in [&a, &b] {
+        assert_eq!(s.directional_lights.len(), 1);
+        let l = s.directional_lights[0];
+        assert!((l.direction - want).length() < 1e-6, "{}", l.direction);
+        assert_eq!(l.irradiance, Vec3::new(1.0, 2.0, 3.0));
+        assert!(s.vpl_unsupported().unwrap().contains("directional"));
+    }
+    let path = write(dir.path(), "sun.xml", &lit_square(&by_direction));
+    let img = render(
+        dir.path(),
+        &path.display().to_string(),
+        "sun.exr",
+        &["--method", "pt", "--passes", "2"],
+    );
+    let expected = Vec3::new(1.0, 2.0, 3.0) * (0.866_025_4 * 0.6 / std::f32::consts::PI);
+    for y in 12..28 {
+        for x in 12..28 {
+            let v = img[y * 40 + x];
+            assert!(
+                (v - expected).abs().max_element() < 1e-5 * expected.max_element(),
+                "pixel ({x}, {y}): {v} instead of {expected}"
+            );
+        }
+    }
+    // Outside the square the rays leave the scene, and a directional light is not seen.
+    assert_eq!(img[0], Vec3::ZERO);
+    // A direction and a to_world together are refused, naming the line.
+    let both = format!(
+        "<emitter type=\"directional\"><vector name=\"direction\" value=\"{d}\"/>\
+         <transform name=\"to_world\"><rotate x=\"1\" angle=\"10\"/></transform></emitter>"
+    );
+    let e = format!("{:#}", load_text(&lit_square(&both)).unwrap_err());
+    assert!(e.contains("s.xml:") && e.contains("not both"), "{e}");
+}
+
+/// Mitsuba 3's spot profile: 1 within the beam, linear in angle to 0 at the cutoff.
+fn spot_profile(theta: f64, beam: f64, cutoff: f64) -> f64 {
+    if theta >= cutoff {
+        0.0
+    } else if theta <= beam {
+        1.0
+    } else {
+        (cutoff - theta) / (cutoff - beam)
+    }
+}
+
+#[test]
+fn a_spot_light_falls_off_as_mitsuba_3_defines_it() {
+    // A spot 2 above the square's centre, pointing down, cutoff 30 and beam 15 degrees: the
+    // beam's edge is 0.54 from the centre and the cutoff's 1.15, so the square shows the
+    // whole ramp. Each pixel is compared with the mean over the pixel of
+    // I f(theta) cos / d^2 rho / pi (a 16 x 16 grid), within 5 standard errors of the
+    // render's mean of uniform pixel samples (from the grid's spread) and the grid's own
+    // error.
+    let dir = tempfile::tempdir().unwrap();
+    let spot = "<emitter type=\"spot\"><rgb name=\"intensity\" value=\"10, 20, 5\"/>\
+        <float name=\"cutoff_angle\" value=\"30\"/><float name=\"beam_width\" value=\"15\"/>\
+        <transform name=\"to_world\"><lookat origin=\"0, 0, 2\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform></emitter>";
+    let text = lit_square(spot);
+    let scene = load_text(&text).unwrap();
+    assert_eq!(scene.spot_lights.len(), 1);
+    assert!(scene.vpl_unsupported().unwrap().contains("spot"));
+    let path = write(dir.path(), "spot.xml", &text);
+    let passes = 64;
+    let img = render(
+        dir.path(),
+        &path.display().to_string(),
+        "spot.exr",
+        &[
+            "--method",
+            "pt",
+            "--passes",
+            "64",
+            "--samples-per-pass",
+            "1",
+        ],
+    );
+    let (beam, cutoff) = (15f64.to_radians(), 30f64.to_radians());
+    let light = DVec3::new(0.0, 0.0, 2.0);
+    let cam = &scene.camera;
+    let intensity = DVec3::new(10.0, 20.0, 5.0);
+    let (mut ramp, mut dark, mut full) = (0, 0, 0);
+    for py in 10..30u32 {
+        for px in 10..30u32 {
+            let n = 16;
+            let mut values = Vec::new();
+            for j in 0..n {
+                for i in 0..n {
+                    let r = glam::Vec2::new(
+                        px as f32 + (i as f32 + 0.5) / n as f32,
+                        py as f32 + (j as f32 + 0.5) / n as f32,
+                    );
+                    let d = cam.direction(r).as_dvec3();
+                    let o = cam.position.as_dvec3();
+                    let p = o + d * (-o.z / d.z);
+                    assert!(
+                        p.x.abs() < 1.0 && p.y.abs() < 1.0,
+                        "pixel ({px}, {py}) leaves the square"
+                    );
+                    let to = light - p;
+                    let dist = to.length();
+                    let theta = ((light.z - p.z) / dist).clamp(-1.0, 1.0).acos();
+                    let cos = to.z / dist;
+                    values.push(
+                        spot_profile(theta, beam, cutoff) * cos / (dist * dist) * 0.6
+                            / std::f64::consts::PI,
+                    );
+                }
+            }
+            let (m, _) = common::mean_and_standard_error(&values);
+            let sd =
+                (values.iter().map(|v| (v - m).powi(2)).sum::<f64>() / values.len() as f64).sqrt();
+            // The profile is continuous (only its slope jumps), so the grid's midpoint rule
+            // is good to well under a thousandth.
+            let grid_error = 1e-3 * m;
+            let v = img[(py * 40 + px) as usize].as_dvec3();
+            for c in 0..3 {
+                let want = intensity[c] * m;
+                let tol = 5.0 * intensity[c] * sd / (passes as f64).sqrt()
+                    + intensity[c] * grid_error
+                    + 1e-6;
+                assert!(
+                    (v[c] - want).abs() <= tol,
+                    "pixel ({px}, {py}) channel {c}: {} instead of {want} (tolerance {tol})",
+                    v[c]
+                );
+            }
+            if values.iter().all(|&v| v == 0.0) {
+                dark += 1;
+            } else if sd > 0.05 * m {
+                ramp += 1;
+            } else {
+                full += 1;
+            }
+        }
+    }
+    // The window spans all three parts of the profile.
+    assert!(
+        dark > 0 && ramp > 20 && full > 20,
+        "{dark} dark, {ramp} ramp, {full} full"
+    );
+}
+
+const SPOT: &str = "<emitter type=\"spot\"><rgb name=\"intensity\" value=\"10, 20, 5\"/>\
+    <float name=\"cutoff_angle\" value=\"30\"/><float name=\"beam_width\" value=\"15\"/>\
+    <transform name=\"to_world\"><lookat origin=\"0, 0, 2\" target=\"0, 0, 0\" up=\"0, 1, 0\"/></transform></emitter>";
+
+/// Renders the Mitsuba text `text` at its own resolution with the path tracer.
+fn render_own_size(dir: &Path, name: &str, text: &str, passes: &str) -> wisp::film::Image {
+    let path = write(dir, &format!("{name}.xml"), text);
+    let out = format!("{name}.exr");
+    ok(&wisp(
+        dir,
+        &[
+            "render",
+            &path.display().to_string(),
+            "-o",
+            &out,
+            "--quiet",
+            "--method",
+            "pt",
+            "--passes",
+            passes,
+            "--samples-per-pass",
+            "1",
+        ],
+    ));
+    wisp::film::Image::read_exr(&dir.join(out)).unwrap()
+}
+
+#[test]
+fn a_thin_lens_of_aperture_zero_is_the_pinhole_bit_for_bit() {
+    let dir = tempfile::tempdir().unwrap();
+    let pinhole = render_own_size(dir.path(), "pinhole", &lit_square(SPOT), "4");
+    let lens =
+        "<float name=\"aperture_radius\" value=\"0\"/><float name=\"focus_distance\" value=\"3\"/>";
+    let text = lit_square_seen_by("thinlens", lens, "", SPOT);
+    let thin = render_own_size(dir.path(), "thin", &text, "4");
+    assert_eq!(pinhole.pixels, thin.pixels);
+    // With an aperture the image changes (the square's edge blurs) but keeps its mean light
+    // roughly: the square is in the frame either way.
+    let lens = "<float name=\"aperture_radius\" value=\"0.3\"/><float name=\"focus_distance\" value=\"2\"/>";
+    let text = lit_square_seen_by("thinlens", lens, "", SPOT);
+    let scene = load_text(&text).unwrap();
+    let l = scene.camera.lens.unwrap();
+    assert_eq!((l.aperture_radius, l.focus_distance), (0.3, 2.0));
+    let blurred = render_own_size(dir.path(), "blurred", &text, "4");
+    assert_ne!(pinhole.pixels, blurred.pixels);
+    // A thin lens without an aperture radius is refused, naming the sensor's line.
+    let e = format!(
+        "{:#}",
+        load_text(&lit_square_seen_by("thinlens", "", "", SPOT)).unwrap_err()
+    );
+    assert!(
+        e.contains("s.xml:2:") && e.contains("aperture_radius"),
+        "{e}"
+    );
+}
+
 /// `m` as a Mitsuba `<matrix>` (row-major), every entry printed exactly.
 fn matrix_xml(name: &str, m: &glam::DMat4) -> String {
     let v: Vec<String> = m
@@ -1195,6 +1430,50 @@ fn instances_render_as_their_shapes_written_out() {
 }
 
 #[test]
+fn a_crop_window_renders_the_same_pixels_as_the_whole_film() {
+    // The window's pixels draw the random numbers of their place in the whole frame, so the
+    // crop is the full render's window bit for bit; the image has the window's size.
+    let dir = tempfile::tempdir().unwrap();
+    let full = render_own_size(dir.path(), "full", &lit_square(SPOT), "4");
+    let film = "<integer name=\"crop_offset_x\" value=\"8\"/><integer name=\"crop_offset_y\" value=\"13\"/>\
+        <integer name=\"crop_width\" value=\"20\"/><integer name=\"crop_height\" value=\"9\"/>";
+    let text = lit_square_seen_by("perspective", "", film, SPOT);
+    let crop = render_own_size(dir.path(), "crop", &text, "4");
+    assert_eq!((crop.width, crop.height), (20, 9));
+    let mut lit = 0;
+    for y in 0..9 {
+        for x in 0..20 {
+            let c = crop.pixels[y * 20 + x];
+            assert_eq!(c, full.pixels[(y + 13) * 40 + x + 8], "pixel ({x}, {y})");
+            lit += (c.max_element() > 0.0) as u32;
+        }
+    }
+    assert!(lit > 100, "{lit} lit pixels");
+    // The default width runs to the film's edge; a window past it is refused.
+    let film = "<integer name=\"crop_offset_x\" value=\"30\"/>";
+    let s = load_text(&lit_square_seen_by("perspective", "", film, SPOT)).unwrap();
+    assert_eq!((s.camera.width, s.camera.height), (10, 40));
+    let film =
+        "<integer name=\"crop_offset_x\" value=\"30\"/><integer name=\"crop_width\" value=\"11\"/>";
+    let e = format!(
+        "{:#}",
+        load_text(&lit_square_seen_by("perspective", "", film, SPOT)).unwrap_err()
+    );
+    assert!(e.contains("s.xml:") && e.contains("does not fit"), "{e}");
+}
+
+/// Mitsuba's checkerboard at `uv`: `color0` where both fractional parts are on the same side
+/// of one half.
+fn checker(uv: glam::DVec2, c0: Vec3, c1: Vec3) -> Vec3 {
+    let f = uv - uv.floor();
+    if (f.x > 0.5) == (f.y > 0.5) {
+        c0
+    } else {
+        c1
+    }
+}
+
+#[test]
 fn mirroring_instances_keep_facing_and_groups_refuse_emitters() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(
@@ -1234,5 +1513,110 @@ fn mirroring_instances_keep_facing_and_groups_refuse_emitters() {
     ] {
         let e = format!("{:#}", load_text(&scene_xml(CAMERA, body)).unwrap_err());
         assert!(needles.iter().all(|n| e.contains(n)), "{e}");
+    }
+}
+
+#[test]
+fn a_textured_area_emitter_shows_its_texture_and_lights_by_it() {
+    // The rectangle [-1, 1]^2 (uv = ((x + 1) / 2, (y + 1) / 2)) emits a checkerboard of
+    // 2 x 2 checks towards +z, where the camera is.
+    let (c0, c1) = (Vec3::new(4.0, 1.0, 0.5), Vec3::new(0.5, 2.0, 3.0));
+    let emitter = "<shape type=\"rectangle\"><bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0\"/></bsdf>\
+        <emitter type=\"area\"><texture type=\"checkerboard\" name=\"radiance\">\
+        <rgb name=\"color0\" value=\"4, 1, 0.5\"/><rgb name=\"color1\" value=\"0.5, 2, 3\"/></texture></emitter></shape>";
+    let text = format!(
+        "<scene version=\"3.0.0\">\n<sensor type=\"perspective\">{CAMERA}\n\
+         <film type=\"hdrfilm\"><integer name=\"width\" value=\"40\"/><integer name=\"height\" value=\"40\"/>\
+         <rfilter type=\"box\"/></film>\n</sensor>\n{emitter}\n</scene>\n"
+    );
+    let scene = load_text(&text).unwrap();
+    let m = scene.materials.iter().find(|m| m.is_emitter()).unwrap();
+    assert_eq!(
+        m.emission,
+        0.5 * (c0 + c1),
+        "light selection weighs the mean"
+    );
+    assert!(m.has_radiance_texture() && scene.vpl_unsupported().is_some());
+    let uv_of = |p: DVec3| glam::DVec2::new(0.5 * (p.x + 1.0), 0.5 * (p.y + 1.0));
+
+    // Seen directly: a pixel wholly inside one check is that check's colour exactly.
+    let dir = tempfile::tempdir().unwrap();
+    let img = render_own_size(dir.path(), "checks", &text, "2");
+    let cam = &scene.camera;
+    let (mut whole, mut seen) = (0, [false; 2]);
+    for py in 0..40u32 {
+        for px in 0..40u32 {
+            let mut colours = Vec::new();
+            for (i, j) in [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0), (0.5, 0.5)] {
+                let d = cam
+                    .direction(glam::Vec2::new(px as f32 + i, py as f32 + j))
+                    .as_dvec3();
+                let o = cam.position.as_dvec3();
+                let p = o + d * (-o.z / d.z);
+                if p.x.abs() >= 1.0 || p.y.abs() >= 1.0 {
+                    colours.push(Vec3::ZERO);
+                } else {
+                    colours.push(checker(uv_of(p), c0, c1));
+                }
+            }
+            if colours.iter().all(|&c| c == colours[0]) && colours[0] != Vec3::ZERO {
+                whole += 1;
+                seen[(colours[0] == c1) as usize] = true;
+                assert_eq!(
+                    img.pixels[(py * 40 + px) as usize],
+                    colours[0],
+                    "pixel ({px}, {py})"
+                );
+            }
+        }
+    }
+    assert!(
+        whole > 200 && seen == [true, true],
+        "{whole} pixels inside a check"
+    );
+
+    // Next-event estimation: every sampled point carries the texture's value there, and the
+    // estimate of the irradiance at a point above the emitter matches a quadrature of the
+    // texture (5 standard errors of the 64 x 64 stratified samples, an overestimate).
+    let lights = wisp::scene::Lights::new(&scene, wisp::options::LightSelection::Power);
+    let x = DVec3::new(0.3, 0.2, 1.5);
+    let n = 64;
+    let mut values = Vec::new();
+    for j in 0..n {
+        for i in 0..n {
+            let u = glam::Vec2::new((i as f32 + 0.5) / n as f32, (j as f32 + 0.5) / n as f32);
+            let ls = lights.sample(&scene, u, || 0.5).unwrap();
+            let p = ls.position.as_dvec3();
+            assert_eq!(ls.emission, checker(uv_of(p), c0, c1), "at {p}");
+            let to = p - x;
+            let r2 = to.length_squared();
+            let cos_l = -to.z / r2.sqrt(); // the emitter's normal is +z
+            let cos_x = -to.z / r2.sqrt(); // the receiver faces -z, towards it
+            values.push(ls.emission.as_dvec3() * (cos_l * cos_x / (r2 * ls.pdf as f64)));
+        }
+    }
+    let q = 400;
+    let mut quad = DVec3::ZERO;
+    for j in 0..q {
+        for i in 0..q {
+            let p = DVec3::new(
+                -1.0 + 2.0 * (i as f64 + 0.5) / q as f64,
+                -1.0 + 2.0 * (j as f64 + 0.5) / q as f64,
+                0.0,
+            );
+            let to = p - x;
+            let r2 = to.length_squared();
+            let le = checker(uv_of(p), c0, c1).as_dvec3();
+            quad += le * (to.z * to.z / (r2 * r2)) * (4.0 / (q * q) as f64);
+        }
+    }
+    for c in 0..3 {
+        let v: Vec<f64> = values.iter().map(|v| v[c]).collect();
+        let (mean, se) = common::mean_and_standard_error(&v);
+        assert!(
+            (mean - quad[c]).abs() < 5.0 * se + 2e-3 * quad[c],
+            "channel {c}: {mean} ± {se} against {}",
+            quad[c]
+        );
     }
 }

@@ -1,16 +1,12 @@
 //! Mitsuba 3 XML scenes: the subset wisp renders faithfully (docs/design.md section
 //! "Mitsuba scenes").
 //!
-//! Read exactly: a `perspective` sensor (`to_world`, `fov`, `fov_axis`) with an `hdrfilm`
-//! (`width`, `height`, a `box` filter); shapes `obj`, `ply`, `serialized`, `rectangle`, `cube`,
-//! `sphere`, `disk`, `cylinder` (tessellated) with `to_world` and `flip_normals`, and
-//! `instance`s of a `shapegroup` (expanded into transformed copies); BSDFs `diffuse`,
-//! `twosided`, `dielectric`, `conductor` without a material (a mirror); `area` and `point`
-//! emitters; `ref`/`id`, `default` and `$name`. Approximated only with `--approximate`, each
-//! with a warning saying what was substituted: `roughconductor` and `plastic`/`roughplastic`
-//! as modified Phong, a tinted `conductor` as a mirror, other filters as a box, `thinlens` as
-//! a pinhole, smooth shading normals as face normals. Anything else is an error naming the
-//! file, the line and the element.
+//! Read exactly: a `perspective` or `thinlens` sensor (`to_world`, `fov`, `fov_axis`,
+//! `aperture_radius`, `focus_distance`) with an `hdrfilm` (`width`, `height`, a crop window,
+//! its filter); shapes, BSDFs and textures as docs/design.md lists them; `area`, `point`,
+//! `spot`, `directional`, `envmap` and `constant` emitters; `ref`/`id`, `default` and
+//! `$name`. Approximated only with `--approximate`, each with a warning saying what was
+//! substituted. Anything else is an error naming the file, the line and the element.
 
 mod bsdf;
 mod emitter;
@@ -24,7 +20,10 @@ mod upgrade;
 
 pub use mesh::{ROUND_SEGMENTS, SPHERE_RINGS};
 
-use super::{Camera, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial};
+use super::{
+    Camera, DirectionalLight, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial,
+    SpotLight,
+};
 use anyhow::{anyhow, bail, Context, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::{Document, Node};
@@ -205,6 +204,8 @@ struct Builder {
     objects: Vec<Shape>,
     materials: Vec<SceneMaterial>,
     point_lights: Vec<PointLight>,
+    spot_lights: Vec<SpotLight>,
+    directional_lights: Vec<DirectionalLight>,
 }
 
 impl Builder {
@@ -225,6 +226,8 @@ impl Builder {
 
     fn finish(self, name: &str, label: &str, camera: Camera) -> Scene {
         let mut scene = Scene::empty(name, label, self.materials, self.point_lights, camera);
+        scene.spot_lights = self.spot_lights;
+        scene.directional_lights = self.directional_lights;
         for shape in &self.objects {
             let m = &shape.mesh;
             scene.append_mesh_with(
@@ -236,8 +239,12 @@ impl Builder {
                 m.uvs.as_deref(),
             );
         }
-        for light in &scene.point_lights {
-            let p = Vec3::from_array(light.position);
+        let spots = scene.spot_lights.iter().map(|l| l.position);
+        let points = scene
+            .point_lights
+            .iter()
+            .map(|l| Vec3::from_array(l.position));
+        for p in points.chain(spots).collect::<Vec<_>>() {
             scene.bounds_min = scene.bounds_min.min(p);
             scene.bounds_max = scene.bounds_max.max(p);
         }

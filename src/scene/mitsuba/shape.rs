@@ -4,6 +4,7 @@ use super::bsdf::default_bsdf;
 use super::mesh::{cube, cylinder, disk, smooth_normals, sphere};
 use super::prefetch::read_mesh;
 use super::{Builder, Ctx, MeshData, Shape, Transform};
+use crate::material::Param;
 use crate::scene::serialized::read_serialized;
 use crate::scene::SceneMaterial;
 use anyhow::{Context, Result};
@@ -371,13 +372,21 @@ impl<'a, 'input> Ctx<'a, 'input> {
             [_, second, ..] => return Err(self.err(*second, "a shape has one BSDF")),
         };
         let mut emission = Vec3::ZERO;
-        for e in node.children().filter(|c| c.has_tag_name("emitter")) {
+        let mut textures = bsdf.textures;
+        let emitters: Vec<Node> = node
+            .children()
+            .filter(|c| c.has_tag_name("emitter"))
+            .collect();
+        if let [_, second, ..] = emitters.as_slice() {
+            return Err(self.err(*second, "a shape has one emitter"));
+        }
+        for e in emitters {
             let t = self.need_attr(e, "type")?;
             if t != "area" {
                 return Err(self.err(e, &format!("a shape's emitter must be 'area', not '{t}'")));
             }
             let mut ep = self.props(e)?;
-            emission = self.color(&mut ep, "radiance", 1.0)?;
+            emission = self.textured(&mut ep, "radiance", 1.0, Param::Radiance, &mut textures)?;
             if emission.min_element() < 0.0 || !emission.is_finite() {
                 return Err(self.err(
                     e,
@@ -396,7 +405,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
             name: material_name,
             bsdf: bsdf.material,
             twosided: bsdf.twosided,
-            textures: bsdf.textures,
+            textures,
             perturbation: bsdf.perturbation,
             emission,
         });
