@@ -4,9 +4,10 @@
 //! towards the eye side; `n` is the unit shading normal. The lobes of wisp's own OBJ scenes
 //! (Lambert, modified Phong, mirror) are two-sided: the side of `wo` is the front. A Mitsuba
 //! material is one-sided unless wrapped in `twosided`: the scene hands out an [`Absorber`]
-//! for its back ([`crate::scene::Scene::bsdf`]). Non-Dirac materials reflect only (`wi` on the side of `wo`) and
-//! provide `eval`, `pdf` (solid angle, normalised over the whole sphere: samples that fall below
-//! the surface are rejected, not renormalised), `sample` and `albedo`. A `wo` exactly in the
+//! for its back ([`crate::scene::Scene::bsdf`]). Non-Dirac materials reflect only (`wi` on the
+//! side of `wo`), except [`RoughDielectric`], which also refracts and is seen from both sides;
+//! they provide `eval`, `pdf` (solid angle, normalised over the whole sphere: samples that fall
+//! below the surface are rejected, not renormalised), `sample` and `albedo`. A `wo` exactly in the
 //! tangent plane (`n.dot(wo) == 0`) is on neither side: there `eval` and `pdf` are zero and
 //! `sample` gives `None`. Dirac materials only `sample`.
 
@@ -24,6 +25,7 @@ pub mod null;
 pub mod phong;
 pub mod plastic;
 pub mod rough_conductor;
+pub mod rough_dielectric;
 pub mod rough_diffuse;
 pub mod rough_plastic;
 #[cfg(test)]
@@ -42,6 +44,7 @@ pub use null::Null;
 pub use phong::Phong;
 pub use plastic::Plastic;
 pub use rough_conductor::RoughConductor;
+pub use rough_dielectric::RoughDielectric;
 pub use rough_diffuse::RoughDiffuse;
 pub use rough_plastic::RoughPlastic;
 pub use thin_dielectric::ThinDielectric;
@@ -111,6 +114,7 @@ pub enum Material {
     Null(Null),
     Conductor(Conductor),
     RoughConductor(RoughConductor),
+    RoughDielectric(RoughDielectric),
     Plastic(Plastic),
     RoughPlastic(RoughPlastic),
     RoughDiffuse(RoughDiffuse),
@@ -136,6 +140,7 @@ impl Material {
             Material::Lambert(_)
             | Material::Phong(_)
             | Material::RoughConductor(_)
+            | Material::RoughDielectric(_)
             | Material::Plastic(_)
             | Material::RoughPlastic(_)
             | Material::RoughDiffuse(_) => false,
@@ -148,7 +153,10 @@ impl Material {
     #[inline]
     pub fn is_glossy(&self) -> bool {
         match self {
-            Material::Phong(_) | Material::RoughConductor(_) | Material::RoughPlastic(_) => true,
+            Material::Phong(_)
+            | Material::RoughConductor(_)
+            | Material::RoughDielectric(_)
+            | Material::RoughPlastic(_) => true,
             Material::Lambert(_)
             | Material::Mirror(_)
             | Material::Dielectric(_)
@@ -168,6 +176,7 @@ impl Material {
     pub fn is_transmissive(&self) -> bool {
         match self {
             Material::Dielectric(_)
+            | Material::RoughDielectric(_)
             | Material::Null(_)
             | Material::ThinDielectric(_)
             | Material::Mask(_) => true,
@@ -213,6 +222,7 @@ impl Material {
                 | Material::RoughDiffuse(_)
                 | Material::Conductor(_)
                 | Material::RoughConductor(_)
+                | Material::RoughDielectric(_)
                 | Material::Plastic(_)
                 | Material::RoughPlastic(_)
                 | Material::ThinDielectric(_),
@@ -235,6 +245,7 @@ impl Material {
             | Material::Null(_)
             | Material::Conductor(_)
             | Material::RoughConductor(_)
+            | Material::RoughDielectric(_)
             | Material::Plastic(_)
             | Material::RoughPlastic(_)
             | Material::RoughDiffuse(_)
@@ -252,7 +263,10 @@ impl Material {
             Material::Lambert(m) => max(m.kd),
             Material::Phong(m) => max(m.kd + m.ks),
             Material::Mirror(m) => max(m.ks),
+            // Glass passes its light on; a rough one's albedo is in radiance units (below 1
+            // from outside by the 1 / eta² of the crossing, above 1 from inside), no energy.
             Material::Dielectric(_)
+            | Material::RoughDielectric(_)
             | Material::Null(_)
             | Material::ThinDielectric(_)
             | Material::Mask(_) => 1.0,
@@ -282,6 +296,7 @@ impl Material {
             | Material::Phong(_)
             | Material::Mirror(_)
             | Material::Dielectric(_)
+            | Material::RoughDielectric(_)
             | Material::Absorber(_)
             | Material::Null(_)
             | Material::ThinDielectric(_)
@@ -310,6 +325,7 @@ impl Material {
             Material::Null(m) => m,
             Material::Conductor(m) => m,
             Material::RoughConductor(m) => m,
+            Material::RoughDielectric(m) => m,
             Material::Plastic(m) => m,
             Material::RoughPlastic(m) => m,
             Material::RoughDiffuse(m) => m,

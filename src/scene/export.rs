@@ -10,7 +10,7 @@
 use super::ply::write_ply;
 use super::Scene;
 use crate::film::write_atomically;
-use crate::material::Material;
+use crate::material::{Material, MicrofacetKind};
 use anyhow::{bail, Context, Result};
 use glam::Vec3;
 use std::fmt::Write as _;
@@ -242,6 +242,24 @@ fn bsdf_xml(xml: &mut String, m: &Material, id: &str, warnings: &mut Warnings, n
                 "{pad}<bsdf type=\"dielectric\"{id_attr}>\n{pad}    <float name=\"int_ior\" value=\"{}\"/>\n{pad}    \
                  <float name=\"ext_ior\" value=\"1\"/>\n{pad}</bsdf>",
                 num(d.ior)
+            );
+            return;
+        }
+        Material::RoughDielectric(d) => {
+            let distribution = match d.distribution.kind {
+                MicrofacetKind::Beckmann => "beckmann",
+                MicrofacetKind::Ggx => "ggx",
+            };
+            let _ = writeln!(
+                xml,
+                "{pad}<bsdf type=\"roughdielectric\"{id_attr}>\n{pad}    <string name=\"distribution\" value=\"{distribution}\"/>\n{pad}    \
+                 <float name=\"alpha\" value=\"{}\"/>\n{pad}    <float name=\"int_ior\" value=\"{}\"/>\n{pad}    \
+                 <float name=\"ext_ior\" value=\"1\"/>\n{pad}    <rgb name=\"specular_reflectance\" value=\"{}\"/>\n{pad}    \
+                 <rgb name=\"specular_transmittance\" value=\"{}\"/>\n{pad}</bsdf>",
+                num(d.distribution.alpha_u),
+                num(d.eta),
+                rgb(d.specular_reflectance),
+                rgb(d.specular_transmittance)
             );
             return;
         }

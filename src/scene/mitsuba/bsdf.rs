@@ -3,7 +3,8 @@
 use super::{Ctx, Props};
 use crate::material::{
     conductor_preset, Conductor, Dielectric, Lambert, Mask, Material, Microfacet, MicrofacetKind,
-    Mirror, Param, Phong, Plastic, RoughConductor, RoughDiffuse, RoughPlastic, ThinDielectric,
+    Mirror, Param, Phong, Plastic, RoughConductor, RoughDielectric, RoughDiffuse, RoughPlastic,
+    ThinDielectric,
 };
 use crate::texture::Texture;
 use anyhow::Result;
@@ -145,6 +146,29 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     }
                     Material::Dielectric(Dielectric { ior: eta })
                 }
+            }
+            "roughdielectric" => {
+                let int = self.ior(&mut p, "int_ior", 1.5046)?;
+                let ext = self.ior(&mut p, "ext_ior", 1.000277)?;
+                let specular_reflectance = self.color(&mut p, "specular_reflectance", 1.0)?;
+                let specular_transmittance = self.color(&mut p, "specular_transmittance", 1.0)?;
+                let distribution = self.microfacet(&mut p, node, true)?;
+                if int == ext {
+                    // Refraction straight through is a Dirac the microfacet lobe cannot
+                    // express (its Jacobian is infinite there).
+                    return Err(self.err(
+                        node,
+                        &format!(
+                            "int_ior = ext_ior = {int}: an index-matched interface (a null BSDF)"
+                        ),
+                    ));
+                }
+                Material::RoughDielectric(RoughDielectric {
+                    distribution,
+                    eta: (int / ext) as f32,
+                    specular_reflectance,
+                    specular_transmittance,
+                })
             }
             "conductor" | "roughconductor" => {
                 let (eta, k) = self.conductor_ior(&mut p, node)?;
@@ -374,6 +398,11 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 }
             }
             Material::Dielectric(d) => positive_eta(d.ior)?,
+            Material::RoughDielectric(d) => {
+                in_unit(d.specular_reflectance, "specular_reflectance")?;
+                in_unit(d.specular_transmittance, "specular_transmittance")?;
+                positive_eta(d.eta)?;
+            }
             Material::Mask(_) | Material::Absorber(_) | Material::Null(_) => {}
         }
         Ok(m)
