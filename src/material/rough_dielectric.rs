@@ -188,3 +188,277 @@ impl Bsdf for RoughDielectric {
         self.specular_reflectance * r + self.specular_transmittance * (t / (eta * eta))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::material::microfacet::MicrofacetKind;
+    use crate::material::testing::{self, Case, Expect, STANDARD_ERRORS};
+    use crate::sampling::{Purpose, Rng};
+
+    const ETA: f32 = 1.5;
+
+    fn lobe(kind: MicrofacetKind, alpha: f32) -> RoughDielectric {
+        RoughDielectric {
+            distribution: Microfacet::isotropic(kind, alpha),
+            eta: ETA,
+            specular_reflectance: Vec3::ONE,
+            specular_transmittance: Vec3::ONE,
+        }
+    }
+
+    fn lobes() -> Vec<(String, RoughDielectric)> {
+        let mut v = Vec::new();
+        for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+            for alpha in [0.1, 0.3, 0.7] {
+                v.push((format!("{kind:?} {alpha}"), lobe(kind, alpha)));
+            }
+        }
+        // Coloured lobes, so that a factor on the wrong lobe shows, and an index below 1
+        // (glass outside, air inside).
+        let mut coloured = lobe(MicrofacetKind::Ggx, 0.2);
+        coloured.specular_reflectance = Vec3::new(0.9, 0.6, 0.3);
+        coloured.specular_transmittance = Vec3::new(0.2, 0.5, 0.8);
+        v.push(("Ggx 0.2 coloured".into(), coloured));
+        let mut bubble = lobe(MicrofacetKind::Beckmann, 0.2);
+        bubble.eta = 1.0 / ETA;
+        v.push(("Beckmann 0.2 eta 1/1.5".into(), bubble));
+        v
+    }
+
+    /// The absolute index on the side of `v` (air outside, `eta` inside).
+    fn index(lobe: &RoughDielectric, n: Vec3, v: Vec3) -> f32 {
+        if n.dot(v) > 0.0 {
+            1.0
+        } else {
+            lobe.eta
+        }
+    }
+
+    /// Chi-square of `sample` against `pdf` over the whole sphere, the pdf's integral against
+    /// the share of samples, the mean weight against the quadrature of `f cos` and against
+    /// `albedo`, reflection's reciprocity; seen from outside and from inside. From outside the
+    /// weights stay below 1 (refraction into glass divides radiance by eta²); from inside
+    /// they do not, so energy is checked by `white_furnace` instead.
+    #[test]
+    fn statistics() {
+        let lobes = lobes();
+        for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+            // Cases where light enters the denser side (weights below 1), and the others.
+            let (mut conserving, mut other) = (Vec::new(), Vec::new());
+            for (name, lobe) in lobes.iter().filter(|l| l.1.distribution.kind == kind) {
+                for inside in [false, true] {
+                    let list = if (lobe.eta > 1.0) != inside {
+                        &mut conserving
+                    } else {
+                        &mut other
+                    };
+                    let mut push = |name: String, n: Vec3, theta: f32| {
+                        let wo = testing::wo_at(n, theta);
+                        list.push(Case {
+                            name: format!("{name} wo {theta} inside {inside}"),
+                            bsdf: lobe,
+                            n,
+                            wo: if inside { -wo } else { wo },
+                        });
+                    };
+                    for theta in testing::ROUGH_WO_THETAS {
+                        push(name.clone(), Vec3::Z, theta);
+                    }
+                    if name.contains("coloured") {
+                        push(format!("{name} tilted"), testing::tilted_normal(), 50.0);
+                    }
+                }
+            }
+            // Mitsuba's rational Beckmann G1 is within 0.35 % of the exact one.
+            let g1_rel_err = match kind {
+                MicrofacetKind::Beckmann => 3.5e-3,
+                MicrofacetKind::Ggx => 0.0,
+            };
+            for (cases, energy_conserving) in [(conserving, true), (other, false)] {
+                testing::check_cases_with_g1_error(
+                    &cases,
+                    Expect {
+                        reciprocal: true,
+                        energy_conserving,
+                        albedo_tol: 5e-3,
+                    },
+                    g1_rel_err,
+                );
+            }
+        }
+    }
+
+    /// `f(wi, wo) / η(wo)² = f(wo, wi) / η(wi)²`, `η(v)` the index on the side of `v`: the
+    /// symmetric kernel `(1 - F) D G |wo·h| |wi·h| / (|cos θi| |cos θo| (η_o wo·h + η_i
+    /// wi·h)²)` times the radiance-mode `η_o²` (module documentation). For a pair that
+    /// crosses the interface the plain symmetry fails by `eta²`, which is checked too, so the
+    /// pairs do reach the refraction lobe.
+    #[test]
+    fn generalized_reciprocity() {
+        let mut rng = Rng::new(11, 0, 0, Purpose::Test);
+        for (name, lobe) in lobes() {
+            let n = Vec3::Z;
+            let mut crossing = 0;
+            for _ in 0..20_000 {
+                let a = testing::dir_at(rng.uniform() * std::f32::consts::PI, rng.uniform() * 6.3);
+                let b = testing::dir_at(rng.uniform() * std::f32::consts::PI, rng.uniform() * 6.3);
+                if a.z.abs() < 1e-2 || b.z.abs() < 1e-2 {
+                    continue;
+                }
+                let (ea, eb) = (index(&lobe, n, a), index(&lobe, n, b));
+                let fab = lobe.eval(n, a, b) / (eb * eb);
+                let fba = lobe.eval(n, b, a) / (ea * ea);
+                // f32 rounding of the half vector, amplified in the steep tails of D.
+                let tol = 2e-3 * fab.abs().max(fba.abs()) + Vec3::splat(1e-5);
+                assert!(
+                    !(fab - fba).abs().cmpgt(tol).any(),
+                    "{name}: f({a}, {b}) / η(b)² = {fab} but f({b}, {a}) / η(a)² = {fba}"
+                );
+                if a.z * b.z < 0.0 && fab.max_element() > 1e-3 {
+                    crossing += 1;
+                    let plain = lobe.eval(n, a, b) - lobe.eval(n, b, a);
+                    assert!(
+                        plain.abs().max_element() > 0.1 * fab.max_element(),
+                        "{name}: a crossing pair is plainly symmetric"
+                    );
+                }
+            }
+            assert!(crossing > 100, "{name}: {crossing} crossing pairs");
+        }
+    }
+
+    /// White furnace in energy: with white factors, the energy scattered from `wo`,
+    /// `∫ f cos` over reflection plus `∫ f cos (η(wi)/η(wo))²` over refraction (the radiance
+    /// factor undone), is at most 1 and, at low roughness, within the loss of single
+    /// scattering of 1. The quadrature is compared with the mean of the sampled weights
+    /// scaled alike, and with Mitsuba's interface integrals `R + T` (over visible normals).
+    #[test]
+    fn white_furnace() {
+        for kind in [MicrofacetKind::Beckmann, MicrofacetKind::Ggx] {
+            for alpha in [0.1, 0.5] {
+                let lobe = lobe(kind, alpha);
+                for inside in [false, true] {
+                    for theta in [0.0, 40.0, 70.0] {
+                        let n = Vec3::Z;
+                        let wo = testing::wo_at(n, theta);
+                        let wo = if inside { -wo } else { wo };
+                        let eo = index(&lobe, n, wo);
+                        let energy = |wi: Vec3| {
+                            let ei = index(&lobe, n, wi);
+                            let s = ((ei / eo) * (ei / eo)) as f64;
+                            (lobe.eval(n, wi, wo).x * wi.z.abs()) as f64 * s
+                        };
+                        let quad = testing::integrate_sphere(&|w| [energy(w), 0.0, 0.0, 0.0])[0];
+                        let mut rng = Rng::new(5, theta as u64, inside as u64, Purpose::Test);
+                        let samples = 200_000;
+                        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+                        for _ in 0..samples {
+                            if let Some(s) = lobe.sample(n, wo, rng.uniform2(), rng.uniform()) {
+                                let ei = index(&lobe, n, s.wi);
+                                let e = (s.weight.x * (ei / eo) * (ei / eo)) as f64;
+                                sum += e;
+                                sum2 += e * e;
+                            }
+                        }
+                        let mean = sum / samples as f64;
+                        let se = ((sum2 / samples as f64 - mean * mean).max(0.0) / samples as f64)
+                            .sqrt();
+                        let name = format!("{kind:?} {alpha} wo {theta} inside {inside}");
+                        let tol = testing::QUADRATURE_TOL;
+                        assert!(quad <= 1.0 + tol, "{name}: energy {quad} > 1");
+                        assert!(
+                            (mean - quad).abs() <= STANDARD_ERRORS * se + tol,
+                            "{name}: sampled {mean} ± {se} but quadrature {quad}"
+                        );
+                        let (eta, wo_up) = if inside {
+                            (1.0 / lobe.eta, -wo)
+                        } else {
+                            (lobe.eta, wo)
+                        };
+                        let rt = (eval_reflectance(&lobe.distribution, wo_up, eta)
+                            + eval_transmittance(&lobe.distribution, wo_up, eta))
+                            as f64;
+                        assert!(
+                            (rt - quad).abs() <= 5e-3,
+                            "{name}: R + T = {rt} but quadrature {quad}"
+                        );
+                        // What single scattering loses (G1 < 1) at alpha 0.1, at most: from
+                        // outside 0.3 % for Beckmann and 1.9 % for GGX (longer tails); from
+                        // inside, where the microfacets' total internal reflection sends light
+                        // back into the surface, 0.7 % and 6.1 % (at 70 degrees). At 0.5 the
+                        // loss reaches 22 %, so only the bound above applies there.
+                        if alpha < 0.2 {
+                            let floor = if inside { 0.93 } else { 0.98 };
+                            assert!(quad >= floor, "{name}: energy {quad}");
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Seen from inside beyond the critical angle, a smooth-ish interface reflects nearly
+    /// everything: the samples that go out are few.
+    #[test]
+    fn total_internal_reflection_from_inside() {
+        let lobe = lobe(MicrofacetKind::Ggx, 0.05);
+        let n = Vec3::Z;
+        let wo = -testing::wo_at(n, 60.0);
+        let mut rng = Rng::new(3, 0, 0, Purpose::Test);
+        let mut out = 0;
+        for _ in 0..10_000 {
+            if let Some(s) = lobe.sample(n, wo, rng.uniform2(), rng.uniform()) {
+                assert!(s.wi.is_finite() && s.pdf > 0.0);
+                out += (s.wi.z > 0.0) as u32;
+            }
+        }
+        assert!(
+            out < 100,
+            "{out} of 10000 samples left through the interface"
+        );
+    }
+
+    /// Against Mitsuba 3.9.1's `roughdielectric` (see `mitsuba_reference`): reflection,
+    /// refraction, from outside and from inside, eta above and below 1.
+    #[test]
+    fn matches_mitsuba() {
+        let rows = crate::material::mitsuba_reference::ROUGH_DIELECTRIC;
+        let (mut transmitted, mut inside) = (0, 0);
+        for (kind, alpha, int_ior, ext_ior, wo, wi, f_cos, pdf) in rows {
+            let lobe = RoughDielectric {
+                distribution: Microfacet::isotropic(*kind, *alpha),
+                eta: int_ior / ext_ior,
+                specular_reflectance: Vec3::new(0.9, 0.6, 0.3),
+                specular_transmittance: Vec3::new(0.2, 0.5, 0.8),
+            };
+            let (wo, wi) = (Vec3::from(*wo).normalize(), Vec3::from(*wi).normalize());
+            let f = lobe.eval(Vec3::Z, wi, wo) * wi.z.abs();
+            let p = lobe.pdf(Vec3::Z, wi, wo);
+            let f_ref = Vec3::from(*f_cos);
+            let what = format!("{kind:?} {alpha} {int_ior}/{ext_ior} wo {wo} wi {wi}");
+            assert!(
+                (f - f_ref).abs().max_element() <= 1e-4 * f_ref.max_element().max(1.0),
+                "{what}: f cos {f} vs Mitsuba {f_ref}"
+            );
+            assert!(
+                (p - pdf).abs() <= 1e-4 * pdf.max(1.0),
+                "{what}: pdf {p} vs Mitsuba {pdf}"
+            );
+            transmitted += (wi.z * wo.z < 0.0 && *pdf > 0.0) as u32;
+            inside += (wo.z < 0.0 && *pdf > 0.0) as u32;
+        }
+        assert!(transmitted >= 8 && inside >= 8, "{transmitted} {inside}");
+    }
+
+    #[test]
+    fn grazing_wo_scatters_nothing() {
+        let lobe = lobe(MicrofacetKind::Ggx, 0.3);
+        let n = Vec3::Z;
+        let wo = Vec3::X;
+        let wi = testing::wo_at(n, 30.0);
+        assert_eq!(lobe.eval(n, wi, wo), Vec3::ZERO);
+        assert_eq!(lobe.pdf(n, -wi, wo), 0.0);
+        assert!(lobe.sample(n, wo, Vec2::splat(0.3), 0.5).is_none());
+    }
+}

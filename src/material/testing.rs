@@ -441,6 +441,15 @@ fn std_error(mean: f64, mean_sq: f64, n: usize) -> f64 {
 
 /// Runs every check on every case; panics with the list of failures.
 pub fn check_cases(cases: &[Case], expect: Expect) {
+    check_cases_with_g1_error(cases, expect, 0.0);
+}
+
+/// [`check_cases`] for a lobe whose `pdf` uses an approximate Smith `G1(wo)` (Beckmann's
+/// rational fit, relative error up to `g1_rel_err`) while `sample` draws the exact
+/// visible-normal distribution: `G1` is constant over the visible normals, so the pdf's
+/// integral, and the quadrature of `f cos` (whose ratio to the pdf is `G1(wi)` alone), are
+/// off by that factor against the samples.
+pub fn check_cases_with_g1_error(cases: &[Case], expect: Expect, g1_rel_err: f64) {
     let samples = 300_000;
     let mut failures = Vec::new();
     for (k, case) in cases.iter().enumerate() {
@@ -467,7 +476,9 @@ pub fn check_cases(cases: &[Case], expect: Expect) {
         if total[0] > 1.0 + QUADRATURE_TOL {
             failures.push(format!("{}: ∫ pdf = {} > 1", case.name, total[0]));
         }
-        if (total[0] - st.non_dirac).abs() > STANDARD_ERRORS * se + QUADRATURE_TOL {
+        if (total[0] - st.non_dirac).abs()
+            > STANDARD_ERRORS * se + QUADRATURE_TOL + g1_rel_err * total[0]
+        {
             failures.push(format!(
                 "{}: ∫ pdf = {} but {} of the samples are non-Dirac (se {se:.1e})",
                 case.name, total[0], st.non_dirac
@@ -479,7 +490,9 @@ pub fn check_cases(cases: &[Case], expect: Expect) {
         for c in 0..3 {
             let se_nd = std_error(st.w_nd[c], st.w2_nd[c], samples);
             let quad = total[c + 1];
-            if (st.w_nd[c] - quad).abs() > STANDARD_ERRORS * se_nd + QUADRATURE_TOL * (1.0 + quad) {
+            if (st.w_nd[c] - quad).abs()
+                > STANDARD_ERRORS * se_nd + QUADRATURE_TOL * (1.0 + quad) + g1_rel_err * quad
+            {
                 failures.push(format!(
                     "{}: channel {c}: mean non-Dirac weight {} but ∫ f cos = {quad} (se {se_nd:.1e})",
                     case.name, st.w_nd[c]
