@@ -8,7 +8,7 @@ use common::wisp;
 use glam::{DVec3, Vec3};
 use std::path::{Path, PathBuf};
 use std::process::Output;
-use wisp::material::{Lambert, Material};
+use wisp::material::{Lambert, Material, Microfacet, MicrofacetKind, RoughDielectric};
 use wisp::scene::{load_scene, load_scene_with, Scene};
 
 fn root() -> PathBuf {
@@ -455,12 +455,12 @@ fn a_constant_environment_lights_a_diffuse_sphere_to_its_albedo() {
 
 #[test]
 fn approximations_are_refused_or_substituted_with_a_warning() {
-    let body = "<shape type=\"rectangle\"><bsdf type=\"roughdielectric\"><float name=\"alpha\" value=\"0.2\"/></bsdf></shape>";
+    let body = "<shape type=\"rectangle\"><bsdf type=\"principled\"><float name=\"alpha\" value=\"0.2\"/></bsdf></shape>";
     let dir = tempfile::tempdir().unwrap();
     let path = write(dir.path(), "p.xml", &scene_xml(CAMERA, body));
     let e = format!("{:#}", load_scene(&path).unwrap_err());
     assert!(
-        e.contains("p.xml:6: <bsdf type=\"roughdielectric\">") && e.contains("--approximate"),
+        e.contains("p.xml:6: <bsdf type=\"principled\">") && e.contains("--approximate"),
         "{e}"
     );
     let (s, w) = load_scene_with(&path, true).unwrap();
@@ -713,7 +713,7 @@ fn bad_scenes_fail_naming_file_and_line_and_write_nothing() {
 #[test]
 fn approximate_renders_with_a_warning_on_the_command_line() {
     let dir = tempfile::tempdir().unwrap();
-    let body = "<shape type=\"rectangle\"><bsdf type=\"roughdielectric\"/></shape>\
+    let body = "<shape type=\"rectangle\"><bsdf type=\"principled\"/></shape>\
                 <emitter type=\"point\"><point name=\"position\" value=\"0, 0, 2\"/></emitter>";
     write(dir.path(), "p.xml", &scene_xml(CAMERA, body));
     let args = ["render", "p.xml", "--passes", "1", "--quiet", "-o", "p.exr"];
@@ -727,10 +727,122 @@ fn approximate_renders_with_a_warning_on_the_command_line() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         stderr.contains(
-            "warning: p.xml:6: <bsdf type=\"roughdielectric\">: BSDF 'roughdielectric' is not supported; substituted a diffuse 0.5"
+            "warning: p.xml:6: <bsdf type=\"principled\">: BSDF 'principled' is not supported; substituted a diffuse 0.5"
         ),
         "{stderr}"
     );
     let img = wisp::film::Image::read_exr(&dir.path().join("p.exr")).unwrap();
     assert!(img.pixels.iter().any(|p| p.max_element() > 0.0));
+}
+
+/// The lobe of the one material of a scene around a rectangle with the given BSDF body.
+fn rough_dielectric_of(bsdf: &str, version: &str) -> anyhow::Result<RoughDielectric> {
+    let text = scene_xml(
+        CAMERA,
+        &format!("<shape type=\"rectangle\"><bsdf type=\"roughdielectric\">{bsdf}</bsdf></shape>"),
+    )
+    .replace("version=\"3.0.0\"", &format!("version=\"{version}\""));
+    let s = load_text(&text)?;
+    match &s.materials[0].bsdf {
+        Material::RoughDielectric(d) => Ok(d.clone()),
+        other => panic!("{other:?}"),
+    }
+}
+
+#[test]
+fn roughdielectric_reads_with_mitsuba_defaults_presets_and_factors() {
+    // Mitsuba's defaults: Beckmann, alpha 0.1, bk7 in air.
+    let d = rough_dielectric_of("", "3.0.0").unwrap();
+    assert_eq!(
+        d.distribution,
+        Microfacet::isotropic(MicrofacetKind::Beckmann, 0.1)
+    );
+    assert!(
+        (d.eta - (1.5046 / 1.000277) as f32).abs() < 1e-6,
+        "{}",
+        d.eta
+    );
+    assert_eq!(d.specular_reflectance, Vec3::ONE);
+    assert_eq!(d.specular_transmittance, Vec3::ONE);
+    let d = rough_dielectric_of(
+        "<string name=\"distribution\" value=\"ggx\"/><float name=\"alpha\" value=\"0.25\"/>\
+         <string name=\"int_ior\" value=\"water\"/><float name=\"ext_ior\" value=\"1.5\"/>\
+         <rgb name=\"specular_reflectance\" value=\"0.5, 0.6, 0.7\"/>\
+         <float name=\"specular_transmittance\" value=\"0.25\"/>\
+         <boolean name=\"sample_visible\" value=\"true\"/>",
+        "3.0.0",
+    )
+    .unwrap();
+    assert_eq!(
+        d.distribution,
+        Microfacet::isotropic(MicrofacetKind::Ggx, 0.25)
+    );
+    assert!((d.eta - (1.333 / 1.5) as f32).abs() < 1e-6, "{}", d.eta);
+    assert_eq!(d.specular_reflectance, Vec3::new(0.5, 0.6, 0.7));
+    assert_eq!(d.specular_transmittance, Vec3::splat(0.25));
+    // Equal alpha_u and alpha_v are isotropic.
+    let d = rough_dielectric_of(
+        "<float name=\"alpha_u\" value=\"0.3\"/><float name=\"alpha_v\" value=\"0.3\"/>",
+        "3.0.0",
+    )
+    .unwrap();
+    assert_eq!(d.distribution.alpha_u, 0.3);
+    // Glass lets light through from both sides: no absorber behind it.
+    let s = load_text(&scene_xml(
+        CAMERA,
+        "<shape type=\"rectangle\"><bsdf type=\"roughdielectric\"/></shape>",
+    ))
+    .unwrap();
+    assert!(s.materials[0].bsdf.is_transmissive() && !s.materials[0].bsdf.is_dirac());
+    assert!(!s.materials[0].bsdf.is_vpl_ready());
+}
+
+#[test]
+fn roughdielectric_reads_mitsuba_0_6_names() {
+    let d = rough_dielectric_of(
+        "<string name=\"distribution\" value=\"ggx\"/>\
+         <float name=\"alphaU\" value=\"0.2\"/><float name=\"alphaV\" value=\"0.2\"/>\
+         <float name=\"intIOR\" value=\"1.7\"/><float name=\"extIOR\" value=\"1.1\"/>\
+         <boolean name=\"sampleVisible\" value=\"true\"/>\
+         <rgb name=\"specularReflectance\" value=\"0.5, 0.5, 0.5\"/>\
+         <rgb name=\"specularTransmittance\" value=\"0.8, 0.8, 0.8\"/>",
+        "0.6.0",
+    )
+    .unwrap();
+    assert_eq!(
+        d.distribution,
+        Microfacet::isotropic(MicrofacetKind::Ggx, 0.2)
+    );
+    assert!((d.eta - (1.7f64 / 1.1) as f32).abs() < 1e-6, "{}", d.eta);
+    assert_eq!(d.specular_reflectance, Vec3::splat(0.5));
+    assert_eq!(d.specular_transmittance, Vec3::splat(0.8));
+}
+
+#[test]
+fn roughdielectric_refuses_what_it_cannot_render() {
+    for (bsdf, needle) in [
+        (
+            "<float name=\"alpha_u\" value=\"0.1\"/><float name=\"alpha_v\" value=\"0.3\"/>",
+            "anisotropic roughness",
+        ),
+        (
+            "<texture type=\"bitmap\" name=\"alpha\"><string name=\"filename\" value=\"a.png\"/></texture>",
+            "'alpha' must be a float, not <texture>",
+        ),
+        (
+            "<float name=\"int_ior\" value=\"1.2\"/><float name=\"ext_ior\" value=\"1.2\"/>",
+            "index-matched",
+        ),
+        (
+            "<string name=\"distribution\" value=\"phong\"/>",
+            "distribution 'phong'",
+        ),
+        (
+            "<rgb name=\"specular_transmittance\" value=\"1.2, 1, 1\"/>",
+            "specular_transmittance",
+        ),
+    ] {
+        let e = format!("{:#}", rough_dielectric_of(bsdf, "3.0.0").unwrap_err());
+        assert!(e.contains("s.xml:") && e.contains(needle), "{bsdf}: {e}");
+    }
 }
