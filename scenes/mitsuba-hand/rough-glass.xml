@@ -1,0 +1,77 @@
+<?xml version="1.0" encoding="utf-8"?>
+<!-- A rough glass sphere (GGX, alpha 0.2, bk7 in air) and a rough glass slab seen from below
+     (Beckmann, alpha 0.3, water) on a diffuse floor under a rectangle area light, written by
+     hand to check wisp's roughdielectric against Mitsuba 3 (scripts/mitsuba-check.py). -->
+<scene version="3.0.0">
+    <default name="spp" value="64"/>
+
+    <integrator type="path">
+        <integer name="max_depth" value="-1"/>
+    </integrator>
+
+    <sensor type="perspective">
+        <float name="fov" value="45"/>
+        <transform name="to_world">
+            <lookat origin="0, 1.4, 3.4" target="0, 0.45, 0" up="0, 1, 0"/>
+        </transform>
+        <sampler type="independent">
+            <integer name="sample_count" value="$spp"/>
+        </sampler>
+        <film type="hdrfilm">
+            <integer name="width" value="96"/>
+            <integer name="height" value="72"/>
+            <string name="pixel_format" value="rgb"/>
+            <rfilter type="box"/>
+        </film>
+    </sensor>
+
+    <bsdf type="twosided" id="floor">
+        <bsdf type="diffuse">
+            <rgb name="reflectance" value="0.7, 0.6, 0.45"/>
+        </bsdf>
+    </bsdf>
+
+    <shape type="rectangle">
+        <transform name="to_world">
+            <rotate x="1" angle="-90"/>
+            <scale value="3"/>
+        </transform>
+        <ref id="floor"/>
+    </shape>
+
+    <shape type="sphere">
+        <point name="center" value="-0.45, 0.5, 0"/>
+        <float name="radius" value="0.5"/>
+        <bsdf type="roughdielectric">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.2"/>
+            <string name="int_ior" value="bk7"/>
+            <string name="ext_ior" value="air"/>
+        </bsdf>
+    </shape>
+
+    <!-- A tilted slab of water: a closed box, so light enters and leaves it. -->
+    <shape type="cube">
+        <transform name="to_world">
+            <scale value="0.3, 0.15, 0.3"/>
+            <rotate y="1" angle="30"/>
+            <translate value="0.6, 0.15, 0.2"/>
+        </transform>
+        <bsdf type="roughdielectric">
+            <float name="alpha" value="0.3"/>
+            <string name="int_ior" value="water"/>
+            <rgb name="specular_transmittance" value="0.9, 0.95, 1.0"/>
+        </bsdf>
+    </shape>
+
+    <shape type="rectangle">
+        <transform name="to_world">
+            <rotate x="1" angle="90"/>
+            <scale value="0.6"/>
+            <translate value="0.2, 2.4, 0.6"/>
+        </transform>
+        <emitter type="area">
+            <rgb name="radiance" value="12, 12, 12"/>
+        </emitter>
+    </shape>
+</scene>
