@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
-<!-- A rough glass sphere (GGX, alpha 0.2, bk7 in air) and a rough glass slab seen from below
-     (Beckmann, alpha 0.3, water) on a diffuse floor under a rectangle area light, written by
-     hand to check wisp's roughdielectric against Mitsuba 3 (scripts/mitsuba-check.py). -->
+<!-- A rough glass block (GGX, alpha 0.2, bk7 in air), a rough water slab (Beckmann, alpha
+     0.3) and a single rough pane over a diffuse floor under a rectangle area light, written
+     by hand to check wisp's roughdielectric against Mitsuba 3 (scripts/mitsuba-check.py). -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
 
@@ -39,9 +39,15 @@
         <ref id="floor"/>
     </shape>
 
-    <shape type="sphere">
-        <point name="center" value="-0.45, 0.5, 0"/>
-        <float name="radius" value="0.5"/>
+    <!-- Flat shapes only, which both renderers intersect alike (wisp tessellates a sphere),
+         none touching the floor. A closed glass block: light enters and leaves it. -->
+    <shape type="cube">
+        <transform name="to_world">
+            <scale value="0.3"/>
+            <rotate y="1" angle="25"/>
+            <rotate x="1" angle="10"/>
+            <translate value="-0.55, 0.4, 0"/>
+        </transform>
         <bsdf type="roughdielectric">
             <string name="distribution" value="ggx"/>
             <float name="alpha" value="0.2"/>
@@ -50,17 +56,32 @@
         </bsdf>
     </shape>
 
-    <!-- A tilted slab of water: a closed box, so light enters and leaves it. -->
+    <!-- A slab of water, lifted off the floor. -->
     <shape type="cube">
         <transform name="to_world">
-            <scale value="0.3, 0.15, 0.3"/>
+            <scale value="0.3, 0.12, 0.3"/>
             <rotate y="1" angle="30"/>
-            <translate value="0.6, 0.15, 0.2"/>
+            <translate value="0.6, 0.2, 0.2"/>
         </transform>
         <bsdf type="roughdielectric">
             <float name="alpha" value="0.3"/>
             <string name="int_ior" value="water"/>
             <rgb name="specular_transmittance" value="0.9, 0.95, 1.0"/>
+        </bsdf>
+    </shape>
+
+    <!-- One rough interface, no volume behind it: the camera sees the floor through its
+         "inside", so the 1 / eta^2 of radiance mode is not undone by a second crossing. -->
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale value="0.35, 0.25, 1"/>
+            <translate value="0.1, 0.55, 1.2"/>
+        </transform>
+        <bsdf type="roughdielectric">
+            <string name="distribution" value="ggx"/>
+            <float name="alpha" value="0.15"/>
+            <float name="int_ior" value="1.5"/>
+            <float name="ext_ior" value="1"/>
         </bsdf>
     </shape>
 

@@ -451,6 +451,32 @@ mod tests {
         assert!(transmitted >= 8 && inside >= 8, "{transmitted} {inside}");
     }
 
+    /// Through [`crate::material::Material`] the normal is not turned towards `wo` (it is for
+    /// the one-sided lobes): from inside, `eval`, `pdf` and `sample` see the transmission out.
+    #[test]
+    fn material_keeps_the_normal_from_inside() {
+        use crate::material::Material;
+        let lobe = lobe(MicrofacetKind::Ggx, 0.3);
+        let m = Material::RoughDielectric(lobe.clone());
+        assert!(m.is_transmissive() && !m.is_dirac() && m.is_glossy() && !m.is_vpl_ready());
+        let n = Vec3::Z;
+        let wo = -testing::wo_at(n, 20.0);
+        let wi = testing::dir_at(31f32.to_radians(), 0.7);
+        let f = m.eval(n, wi, wo);
+        assert!(f.x > 0.0, "{f}");
+        assert_eq!(f, lobe.eval(n, wi, wo));
+        assert_eq!(m.pdf(n, wi, wo), lobe.pdf(n, wi, wo));
+        let mut guards = crate::stats::Guards::default();
+        let mut out = 0;
+        for k in 0..100 {
+            let u = Vec2::new((k % 10) as f32 / 10.0 + 0.05, (k / 10) as f32 / 10.0 + 0.05);
+            if let Some(s) = m.sample(n, wo, u, 0.99, &mut guards) {
+                out += (s.wi.z > 0.0) as u32;
+            }
+        }
+        assert!(out > 50, "{out} of 100 refracted samples left the glass");
+    }
+
     #[test]
     fn grazing_wo_scatters_nothing() {
         let lobe = lobe(MicrofacetKind::Ggx, 0.3);
