@@ -1,7 +1,12 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- A rough glass block (GGX, alpha 0.2, bk7 in air), a rough water slab (Beckmann, alpha
      0.3) and a single rough pane over a diffuse floor under a rectangle area light, written
-     by hand to check wisp's roughdielectric against Mitsuba 3 (scripts/mitsuba-check.py). -->
+     by hand to check wisp's roughdielectric against Mitsuba 3 (scripts/mitsuba-check.py).
+     8 runs of 64 spp per side: wisp / Mitsuba - 1 = +0.86 +- 0.20 % (R), +0.78 +- 0.22 % (G),
+     +0.63 +- 0.26 % (B); the same file with a diffuse 0.5 in place of each roughdielectric
+     differs alike, +0.84 +- 0.04 %, +0.74 +- 0.04 %, +0.59 +- 0.04 %, so the offset is not the
+     glass's (it grows with the floor's albedo; not explained yet), and what the glass adds
+     agrees within noise (+0.02 +- 0.21 %, +0.04 +- 0.23 %, +0.04 +- 0.26 %). -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
 
