@@ -846,3 +846,32 @@ fn roughdielectric_refuses_what_it_cannot_render() {
         assert!(e.contains("s.xml:") && e.contains(needle), "{bsdf}: {e}");
     }
 }
+
+#[test]
+fn roughdielectric_survives_export() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let original = root().join("scenes/mitsuba-hand/rough-glass.xml");
+    ok(&wisp(
+        d,
+        &[
+            "export",
+            &original.display().to_string(),
+            "--mitsuba",
+            "out",
+        ],
+    ));
+    let lobes = |s: &Scene| -> Vec<RoughDielectric> {
+        s.materials
+            .iter()
+            .filter_map(|m| match &m.bsdf {
+                Material::RoughDielectric(r) => Some(r.clone()),
+                _ => None,
+            })
+            .collect()
+    };
+    let a = lobes(&load_scene(&original).unwrap());
+    let b = lobes(&load_scene(&d.join("out/scene.xml")).unwrap());
+    assert_eq!(a.len(), 3, "{a:?}");
+    assert_eq!(a, b);
+}
