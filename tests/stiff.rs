@@ -349,10 +349,18 @@ fn degenerate_triangles_are_dropped_counted_and_change_nothing() {
         );
         assert_eq!(a.stats.skipped_sliver_triangles, 2);
         assert_eq!(a.stats.skipped_duplicate_triangles, 4);
+        // The image does not depend on them: a note at load time, not a warning.
         assert!(
-            a.stats.warnings.iter().any(|w| w.contains("sliver")),
+            !a.stats.warnings.iter().any(|w| w.contains("sliver")),
             "{:?}",
             a.stats.warnings
+        );
+    }
+    for what in ["3 zero-area", "2 sliver", "4 duplicate"] {
+        assert!(
+            scene.notes.iter().any(|n| n.contains(what)),
+            "{what}: {:?}",
+            scene.notes
         );
     }
 }
