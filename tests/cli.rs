@@ -951,3 +951,44 @@ fn walk(d: &Path) -> Vec<PathBuf> {
     }
     out
 }
+
+/// A write that fails part-way (here the file-size limit, as a full disk would) is an error:
+/// non-zero exit, the earlier image and preview left as they were, no temporary file behind.
+#[test]
+fn a_failed_write_keeps_the_old_outputs_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("out.exr"), "old exr").unwrap();
+    std::fs::write(dir.path().join("out.png"), "old png").unwrap();
+    // ulimit -f counts 512- or 1024-byte blocks: either way far below a 64 x 64 EXR, and
+    // with SIGXFSZ ignored the write fails with EFBIG instead of killing the process.
+    let script = format!(
+        "ulimit -f 2 && trap '' XFSZ && exec {} render {} --resolution 64x64 --passes 1 -o out.exr",
+        env!("CARGO_BIN_EXE_wisp"),
+        scene("cornell-box")
+    );
+    let out = Command::new("sh")
+        .arg("-c")
+        .arg(&script)
+        .current_dir(dir.path())
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("out.exr") || stderr.contains("out.png"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("out.exr")).unwrap(),
+        b"old exr"
+    );
+    assert_eq!(
+        std::fs::read(dir.path().join("out.png")).unwrap(),
+        b"old png"
+    );
+    let names: Vec<String> = files(dir.path())
+        .iter()
+        .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["out.exr", "out.png"], "{names:?}");
+}

@@ -90,10 +90,14 @@ impl Image {
                 Encoding::SMALL_LOSSLESS,
                 channels,
             );
+            // Encoded in memory and written in one call, so that a write error is never lost
+            // in a buffered writer's drop.
+            let mut bytes = std::io::Cursor::new(Vec::new());
             exr::prelude::Image::from_layer(layer)
                 .write()
-                .to_file(tmp)
-                .map_err(|e| anyhow!("{e}"))
+                .to_buffered(&mut bytes)
+                .map_err(|e| anyhow!("{e}"))?;
+            Ok(std::fs::write(tmp, bytes.get_ref())?)
         })
     }
 
@@ -133,11 +137,18 @@ impl Image {
         }
         let img = image::RgbImage::from_raw(self.width, self.height, bytes)
             .ok_or_else(|| anyhow!("image buffer size mismatch"))?;
-        write_atomically(path, |tmp| {
-            img.save_with_format(tmp, image::ImageFormat::Png)
-                .map_err(|e| anyhow!("{e}"))
-        })
+        write_png_atomically(path, &img)
     }
+}
+
+/// Writes `img` as a PNG at `path` through [`write_atomically`]. The file is encoded in memory
+/// and written in one call whose error is kept: the `image` crate's own file writer drops the
+/// error of its last flush, so a full disk left a short PNG and a success.
+pub fn write_png_atomically(path: &Path, img: &image::RgbImage) -> Result<()> {
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    img.write_to(&mut bytes, image::ImageFormat::Png)
+        .map_err(|e| anyhow!("{e}"))?;
+    write_atomically(path, |tmp| Ok(std::fs::write(tmp, bytes.get_ref())?))
 }
 
 /// The sRGB transfer function of a linear value, clamped and quantised to 8 bits.
@@ -179,7 +190,11 @@ pub fn write_atomically(path: &Path, write: impl FnOnce(&Path) -> Result<()>) ->
         .ok_or_else(|| anyhow!("{}: not a file path", path.display()))?
         .to_string_lossy();
     let tmp = dir.join(format!(".{file_name}.{}.tmp", std::process::id()));
+    // The data reaches the disk before the rename: a late error (a full disk, a quota) fails
+    // here and leaves the old file in place.
+    let sync = |tmp: &Path| -> Result<()> { Ok(std::fs::File::open(tmp)?.sync_all()?) };
     let result = write(&tmp)
+        .and_then(|()| sync(&tmp))
         .with_context(|| format!("{}: cannot write", path.display()))
         .and_then(|()| {
             std::fs::rename(&tmp, path).with_context(|| {

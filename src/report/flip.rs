@@ -17,8 +17,8 @@
 //! sRGB input: each tone-mapped exposure would have to be quantised, which the reference does
 //! not do.
 
-use crate::film::{write_atomically, Image};
-use anyhow::{anyhow, bail, Result};
+use crate::film::{write_png_atomically, Image};
+use anyhow::{bail, Result};
 use glam::Vec3;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -602,10 +602,7 @@ pub fn magma(value: f32) -> [u8; 3] {
 /// Writes the FLIP map of `result` as a PNG in [`magma`] colours (atomically).
 pub fn write_map_png(result: &FlipResult, path: &Path) -> Result<()> {
     let img = map_image(result);
-    write_atomically(path, |tmp| {
-        img.save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| anyhow!("{e}"))
-    })
+    write_png_atomically(path, &img)
 }
 
 /// The FLIP map in magma colours.

@@ -5,7 +5,7 @@
 //! [`false_colour`]. A colour bar at the bottom gives the scale.
 
 use super::{plot_error, register_font, FONT};
-use crate::film::{encode_srgb, write_atomically, Image, RELMSE_EPSILON};
+use crate::film::{encode_srgb, write_png_atomically, Image, RELMSE_EPSILON};
 use anyhow::{anyhow, bail, Result};
 use plotters::backend::RGBPixel;
 use plotters::prelude::*;
@@ -211,11 +211,7 @@ pub fn montage(
     }
     let image = Image8::from_raw(width, height, buffer)
         .ok_or_else(|| anyhow!("montage buffer size mismatch"))?;
-    write_atomically(png, |tmp| {
-        image
-            .save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| anyhow!("{e}"))
-    })
+    write_png_atomically(png, &image)
 }
 
 /// The label and font size to draw it in a column `width` pixels wide: the largest size from

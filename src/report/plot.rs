@@ -12,7 +12,7 @@
 //! lack of data.
 
 use super::{plot_error, register_font, FONT};
-use crate::film::write_atomically;
+use crate::film::{write_atomically, write_png_atomically};
 use anyhow::{anyhow, Result};
 use plotters::backend::RGBPixel;
 use plotters::coord::Shift;
@@ -92,11 +92,7 @@ pub fn plot_relmse(curves: &[Curve], title: &str, png: &Path, svg: &Path) -> Res
         root.present().map_err(plot_error)?;
     }
 
-    write_atomically(png, |tmp| {
-        image
-            .save_with_format(tmp, image::ImageFormat::Png)
-            .map_err(|e| anyhow!("{e}"))
-    })?;
+    write_png_atomically(png, &image)?;
     write_atomically(svg, |tmp| {
         std::fs::write(tmp, svg_text.as_bytes()).map_err(|e| anyhow!("{e}"))
     })
