@@ -171,7 +171,7 @@ pub struct Bitmap {
     data: Vec<f32>,
     /// `width * height` alpha values, linear, when the file has alpha.
     alpha: Option<Vec<f32>>,
-    /// Bits per channel in the file (8, 16 or 32): Mitsuba stores 16 or fewer as half floats.
+    /// Bits per channel in the file (8, 16 or 32).
     file_bits: u32,
 }
 
