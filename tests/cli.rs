@@ -796,16 +796,9 @@ fn progress_stays_out_of_logs() {
 /// not warnings: the image does not depend on them).
 #[test]
 fn the_bitterli_scenes_render_without_a_warning() {
-    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes");
+    let scenes = common::shared_scenes();
     let dir = tempfile::tempdir().unwrap();
-    for f in [
-        "bitterli-cornell-box/scene.xml",
-        "bitterli-cornell-box/scene_v0.6.xml",
-        "bitterli-veach-bidir/scene.xml",
-        "bitterli-veach-ajar/scene.xml",
-        "bitterli-living-room/scene.xml",
-        "bitterli-living-room/scene_v3.xml",
-    ] {
+    for f in common::BITTERLI_FILES {
         let path = scenes.join(f).display().to_string();
         let out = wisp(
             dir.path(),

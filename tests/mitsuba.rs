@@ -476,16 +476,8 @@ fn approximations_are_refused_or_substituted_with_a_warning() {
 
 #[test]
 fn the_bitterli_scenes_read_without_approximation() {
-    let scenes = root().join("../shared/scenes");
-    let files = [
-        "bitterli-cornell-box/scene.xml",
-        "bitterli-cornell-box/scene_v0.6.xml",
-        "bitterli-veach-bidir/scene.xml",
-        "bitterli-veach-ajar/scene.xml",
-        "bitterli-living-room/scene.xml",
-        "bitterli-living-room/scene_v3.xml",
-    ];
-    for f in files {
+    let scenes = common::shared_scenes();
+    for f in common::BITTERLI_FILES {
         let path = scenes.join(f);
         assert!(
             path.exists(),

@@ -440,19 +440,34 @@ impl Bitmap {
                 f(wrap.wrap(x, w), wrap.wrap(y, h))
             }
             FilterType::Bilinear => {
-                // Pixel centres sit at half-integers: shift so that they sit at integers.
-                let px = uv.x * w as f32 - 0.5;
-                let py = uv.y * h as f32 - 0.5;
-                let (fx, fy) = (px.floor(), py.floor());
-                let (tx, ty) = (px - fx, py - fy);
-                let (ix, iy) = (fx as i64, fy as i64);
-                let (x0, x1) = (wrap.wrap(ix, w), wrap.wrap(ix + 1, w));
-                let (y0, y1) = (wrap.wrap(iy, h), wrap.wrap(iy + 1, h));
+                let ([x0, x1, y0, y1], tx, ty) = self.bilinear_cell(uv, wrap);
                 let top = f(x0, y0) * (1.0 - tx) + f(x1, y0) * tx;
                 let bottom = f(x0, y1) * (1.0 - tx) + f(x1, y1) * tx;
                 top * (1.0 - ty) + bottom * ty
             }
         }
+    }
+
+    /// The four texels a bilinear lookup at `uv` blends (`[x0, x1, y0, y1]`, wrapped) and the
+    /// weights of `x1` and `y1`. Pixel centres sit at half-integers: the shift puts them at
+    /// integers.
+    #[inline]
+    fn bilinear_cell(&self, uv: Vec2, wrap: WrapMode) -> ([usize; 4], f32, f32) {
+        let (w, h) = (self.width, self.height);
+        let px = uv.x * w as f32 - 0.5;
+        let py = uv.y * h as f32 - 0.5;
+        let (fx, fy) = (px.floor(), py.floor());
+        let (ix, iy) = (fx as i64, fy as i64);
+        (
+            [
+                wrap.wrap(ix, w),
+                wrap.wrap(ix + 1, w),
+                wrap.wrap(iy, h),
+                wrap.wrap(iy + 1, h),
+            ],
+            px - fx,
+            py - fy,
+        )
     }
 
     /// RGB at `uv` (no `to_uv` applied here).
@@ -475,13 +490,7 @@ impl Bitmap {
             return Vec2::ZERO;
         }
         let (w, h) = (self.width, self.height);
-        let px = uv.x * w as f32 - 0.5;
-        let py = uv.y * h as f32 - 0.5;
-        let (fx, fy) = (px.floor(), py.floor());
-        let (tx, ty) = (px - fx, py - fy);
-        let (ix, iy) = (fx as i64, fy as i64);
-        let (x0, x1) = (wrap.wrap(ix, w), wrap.wrap(ix + 1, w));
-        let (y0, y1) = (wrap.wrap(iy, h), wrap.wrap(iy + 1, h));
+        let ([x0, x1, y0, y1], tx, ty) = self.bilinear_cell(uv, wrap);
         let f = |x, y| self.texel_scalar(x, y);
         let (f00, f10, f01, f11) = (f(x0, y0), f(x1, y0), f(x0, y1), f(x1, y1));
         let d_px = (1.0 - ty) * (f10 - f00) + ty * (f11 - f01);

@@ -12,6 +12,21 @@ use wisp::scene::{load_scene, Scene};
 use wisp::transport::classes::{ClassEstimator, PathClass};
 use wisp::transport::estimator::Stateless;
 
+/// Bitterli's public test scene files, relative to [`shared_scenes`].
+pub const BITTERLI_FILES: [&str; 6] = [
+    "bitterli-cornell-box/scene.xml",
+    "bitterli-cornell-box/scene_v0.6.xml",
+    "bitterli-veach-bidir/scene.xml",
+    "bitterli-veach-ajar/scene.xml",
+    "bitterli-living-room/scene.xml",
+    "bitterli-living-room/scene_v3.xml",
+];
+
+/// The directory of the public test scenes beside the repository.
+pub fn shared_scenes() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/scenes")
+}
+
 /// Runs the `wisp` binary with `args` in `dir`.
 pub fn wisp(dir: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_wisp"))
