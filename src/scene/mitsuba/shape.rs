@@ -143,11 +143,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     None => read_mesh(&key),
                 };
                 let mut mesh = mesh.with_context(|| self.at(node))?;
-                if face_normals {
-                    mesh.normals = None;
-                } else if mesh.normals.is_none() {
-                    smooth = true;
-                }
+                smooth = file_mesh_normals(&mut mesh, face_normals);
                 (mesh, false)
             }
             "serialized" => {
@@ -176,11 +172,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     normals: m.normals,
                     uvs: m.uvs,
                 };
-                if face_normals {
-                    mesh.normals = None;
-                } else if mesh.normals.is_none() {
-                    smooth = true;
-                }
+                smooth = file_mesh_normals(&mut mesh, face_normals);
                 (mesh, false)
             }
             "rectangle" => {
@@ -452,4 +444,14 @@ fn shades_flat(positions: &[Vec3], tris: &[[u32; 3]], normals: &[Vec3]) -> bool 
             || t.iter()
                 .all(|&i| face.dot(normals[i as usize].as_dvec3()) >= cos_min)
     })
+}
+
+/// A mesh file's shading normals as Mitsuba reads them: dropped with `face_normals`; returns
+/// whether the mesh, having none, gets Mitsuba's smooth vertex normals.
+fn file_mesh_normals(mesh: &mut MeshData, face_normals: bool) -> bool {
+    if face_normals {
+        mesh.normals = None;
+        return false;
+    }
+    mesh.normals.is_none()
 }
