@@ -8,7 +8,7 @@
 # room: Mitsuba renders scene_v3.xml, wisp the Mitsuba 0.5 scene.xml (read through its
 # upgrade). Writes docs/bitterli-check.md; exit status 1 if a scene differs.
 #
-#   scripts/bitterli-check.sh [RUNS] [WSPP]     (default 4 runs: about 25 minutes for wisp on
+#   scripts/bitterli-check.sh [RUNS] [WSPP]     (default 4 runs, wisp at Mitsuba's samples: about 10 minutes for wisp on
 #                                              two cores, an hour for Mitsuba's runs)
 #
 # The scenes come from ${WISP_SCENES:-../shared/scenes}; Mitsuba from the venv scripts/peer.sh
@@ -26,10 +26,10 @@ trap 'rm -rf "$tmp"' EXIT
 out=docs/bitterli-check.md
 # scene directory, Mitsuba's file, wisp's file, samples per pixel per run: Mitsuba's, wisp's
 table=(
-    "bitterli-veach-ajar scene.xml scene.xml 32 4"
-    "bitterli-veach-bidir scene.xml scene.xml 32 4"
-    "bitterli-living-room scene_v3.xml scene.xml 16 4"
-    "bitterli-cornell-box scene.xml scene.xml 64 8"
+    "bitterli-veach-ajar scene.xml scene.xml 32 32"
+    "bitterli-veach-bidir scene.xml scene.xml 32 32"
+    "bitterli-living-room scene_v3.xml scene.xml 16 16"
+    "bitterli-cornell-box scene.xml scene.xml 64 64"
 )
 {
     echo "# wisp against Mitsuba 3 on Bitterli's scenes"

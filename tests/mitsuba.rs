@@ -255,6 +255,53 @@ fn cubes_and_flipped_shapes_face_the_way_mitsuba_says() {
     );
 }
 
+/// Mitsuba gives a shape without a BSDF a diffuse of 0.5, and a black one if it emits: a
+/// light reflects nothing unless its file says so.
+#[test]
+fn an_emitter_without_a_bsdf_is_black() {
+    let body = "<shape type=\"rectangle\" id=\"plain\"/>\
+                <shape type=\"rectangle\" id=\"light\"><transform name=\"to_world\"><translate z=\"-2\"/></transform>\
+                <emitter type=\"area\"><rgb name=\"radiance\" value=\"2\"/></emitter></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    let kd = |name: &str| {
+        let object = s.objects.iter().position(|o| o == name).unwrap() as u32;
+        let t = (0..s.triangle_count())
+            .find(|&t| s.tri_object[t] == object)
+            .unwrap();
+        match &s.materials[s.tri_material[t] as usize].bsdf {
+            Material::Lambert(l) => l.kd,
+            other => panic!("{name}: {other:?}"),
+        }
+    };
+    assert_eq!(kd("plain"), Vec3::splat(0.5));
+    assert_eq!(kd("light"), Vec3::ZERO);
+}
+
+/// An anisotropic lobe gets the surface's `dp_du` at each hit: on a rectangle turned by 30
+/// degrees about its normal, the direction of its u axis.
+#[test]
+fn an_anisotropic_lobe_follows_the_surfaces_u_axis() {
+    let body = "<shape type=\"rectangle\"><transform name=\"to_world\"><rotate z=\"1\" angle=\"30\"/></transform>\
+                <bsdf type=\"roughconductor\"><float name=\"alpha_u\" value=\"0.05\"/>\
+                <float name=\"alpha_v\" value=\"0.3\"/></bsdf></shape>";
+    let s = load_text(&scene_xml(CAMERA, body)).unwrap();
+    let (sin, cos) = 30f32.to_radians().sin_cos();
+    for (prim, b1, b2) in [(0, 0.2, 0.3), (1, 0.6, 0.1)] {
+        let mut sp = point(&s, prim, b1, b2);
+        match &*s.bsdf(&mut sp, Vec3::Z) {
+            Material::RoughConductor(c) => {
+                let t = c.tangent.normalize();
+                assert!((t - Vec3::new(cos, sin, 0.0)).length() < 1e-5, "{t}");
+                assert_eq!(
+                    (c.distribution.alpha_u, c.distribution.alpha_v),
+                    (0.05, 0.3)
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+}
+
 #[test]
 fn meshes_without_normals_get_mitsubas_smooth_normals() {
     let dir = tempfile::tempdir().unwrap();
@@ -420,6 +467,79 @@ fn max_depth_and_hide_emitters_end_paths_as_mitsuba_does() {
     );
     assert!(max_radiance(&hidden) < 1.0, "{}", max_radiance(&hidden));
     assert!(lit(&hidden) > 100);
+}
+
+/// Mean and standard error of the pixels' first channel.
+fn mean_and_se(img: &[Vec3]) -> (f64, f64) {
+    let values: Vec<f64> = img.iter().map(|p| p.x as f64).collect();
+    common::mean_and_standard_error(&values)
+}
+
+/// A mask is alpha-tested in the traversal: its triangles are the soup's filtered ones, a hit
+/// that counts meets the inner lobe alone, and the images are the mask's expectation: a black
+/// mask of opacity 0.3 passes 0.7 of what lies behind it, to the camera and to shadow rays.
+#[test]
+fn masks_are_alpha_tested_and_pass_their_transparency() {
+    let dir = tempfile::tempdir().unwrap();
+    let black_mask = "<shape type=\"rectangle\" id=\"mask\"><transform name=\"to_world\"><scale value=\"3\"/></transform>\
+        <bsdf type=\"mask\"><float name=\"opacity\" value=\"0.3\"/><bsdf type=\"twosided\"><bsdf type=\"diffuse\">\
+        <rgb name=\"reflectance\" value=\"0\"/></bsdf></bsdf></bsdf></shape>";
+    // A light behind the mask, filling the view.
+    let backlight = "<shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"4\"/><translate z=\"-1\"/></transform>\
+        <emitter type=\"area\"><rgb name=\"radiance\" value=\"1\"/></emitter></shape>";
+    let text = scene_xml(CAMERA, &format!("{black_mask}{backlight}"));
+    let s = load_text(&text).unwrap();
+    let mask_object = s.objects.iter().position(|o| o == "mask").unwrap() as u32;
+    let soup = s.soup();
+    let filtered = soup
+        .filtered
+        .as_ref()
+        .expect("the mask's triangles are filtered");
+    let expected: Vec<u32> = (0..s.triangle_count() as u32)
+        .filter(|&t| s.tri_object[t as usize] == mask_object)
+        .collect();
+    assert_eq!(filtered.prims, expected);
+    let mut sp = point(&s, expected[0], 0.2, 0.2);
+    assert!(
+        matches!(&*s.bsdf(&mut sp, Vec3::Z), Material::Lambert(l) if l.kd == Vec3::ZERO),
+        "a counted hit meets the inner lobe"
+    );
+    let path = write(dir.path(), "seen.xml", &text);
+    let seen = render(
+        dir.path(),
+        &path.display().to_string(),
+        "seen.exr",
+        &["--method", "pt", "--passes", "8"],
+    );
+    let (mean, se) = mean_and_se(&seen);
+    assert!(se > 0.0 && (mean - 0.7).abs() < 5.0 * se, "{mean} ± {se}");
+
+    // A floor lit from above through the mask, which the camera also looks through: 0.7 of
+    // the light reaches the floor and 0.7 of that the camera, against the same scene without
+    // the mask.
+    let lit = |mask: &str, name: &str| {
+        let body = format!(
+            "{mask}<shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"0.3\"/><rotate x=\"1\" angle=\"180\"/><translate z=\"1\"/></transform>\
+             <emitter type=\"area\"><rgb name=\"radiance\" value=\"20\"/></emitter></shape>\
+             <shape type=\"rectangle\"><transform name=\"to_world\"><scale value=\"4\"/><translate z=\"-1\"/></transform>\
+             <bsdf type=\"diffuse\"><rgb name=\"reflectance\" value=\"0.5\"/></bsdf></shape>"
+        );
+        let path = write(dir.path(), name, &scene_xml(CAMERA, &body));
+        let img = render(
+            dir.path(),
+            &path.display().to_string(),
+            &format!("{name}.exr"),
+            &["--method", "pt", "--passes", "8"],
+        );
+        mean_and_se(&img)
+    };
+    let (masked, se_masked) = lit(black_mask, "masked.xml");
+    let (plain, se_plain) = lit("", "plain.xml");
+    let se = (se_masked.powi(2) + (0.49 * se_plain).powi(2)).sqrt();
+    assert!(
+        (masked - 0.49 * plain).abs() < 5.0 * se,
+        "{masked} ± {se_masked} against 0.49 x ({plain} ± {se_plain})"
+    );
 }
 
 #[test]
@@ -1665,6 +1785,13 @@ fn roughdielectric_reads_with_mitsuba_defaults_presets_and_factors() {
     )
     .unwrap();
     assert_eq!(d.distribution.alpha_u, 0.3);
+    // Different ones are kept: the lobe is oriented along the surface's dp_du per hit.
+    let d = rough_dielectric_of(
+        "<float name=\"alpha_u\" value=\"0.1\"/><float name=\"alpha_v\" value=\"0.3\"/>",
+        "3.0.0",
+    )
+    .unwrap();
+    assert_eq!((d.distribution.alpha_u, d.distribution.alpha_v), (0.1, 0.3));
     // Glass lets light through from both sides: no absorber behind it.
     let s = load_text(&scene_xml(
         CAMERA,
@@ -1699,10 +1826,6 @@ fn roughdielectric_reads_mitsuba_0_6_names() {
 #[test]
 fn roughdielectric_refuses_what_it_cannot_render() {
     for (bsdf, needle) in [
-        (
-            "<float name=\"alpha_u\" value=\"0.1\"/><float name=\"alpha_v\" value=\"0.3\"/>",
-            "anisotropic roughness",
-        ),
         (
             "<texture type=\"bitmap\" name=\"alpha\"><string name=\"filename\" value=\"a.png\"/></texture>",
             "'alpha' must be a float, not <texture>",

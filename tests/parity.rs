@@ -28,9 +28,12 @@ mod common;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
 use std::path::PathBuf;
+use std::sync::Arc;
 use std::time::Instant;
 use wisp::accel::obvhs::ObvhsAccel;
-use wisp::accel::{build, Accel, BackendKind, Hit, Ray, TriangleSoup};
+use wisp::accel::{
+    build, Accel, BackendKind, FilteredTriangles, Hit, HitFilter, Ray, TriangleSoup,
+};
 use wisp::geometry::offset_ray_origin;
 use wisp::sampling::{uniform_triangle, Distribution1D, Purpose, Rng};
 use wisp::scene::{load_scene, Scene};
@@ -52,6 +55,7 @@ fn two_triangles() -> TriangleSoup {
     TriangleSoup {
         positions,
         indices: vec![[0, 1, 2], [3, 4, 5]],
+        filtered: None,
     }
 }
 
@@ -194,6 +198,7 @@ fn blockers_near_the_origin_of_long_segments() {
             Vec3::new(0.0, 1.0, 900.0),
         ],
         indices: vec![[0, 1, 2], [3, 4, 5]],
+        filtered: None,
     };
     let (embree, obvhs) = both_backends(&soup);
     let ray = Ray::new(Vec3::new(0.25, 0.5, 0.0), Vec3::new(0.0, 0.0, 1000.0), 1.0);
@@ -227,7 +232,11 @@ fn hits_report_the_original_triangle_index() {
         ]);
         indices.push([base, base + 1, base + 2]);
     }
-    let soup = TriangleSoup { positions, indices };
+    let soup = TriangleSoup {
+        positions,
+        indices,
+        filtered: None,
+    };
     let direct = ObvhsAccel::new(&soup).unwrap();
     assert!(direct.build_seconds().is_finite() && direct.build_seconds() >= 0.0);
     let (embree, obvhs) = both_backends(&soup);
@@ -245,6 +254,88 @@ fn hits_report_the_original_triangle_index() {
     }
 }
 
+/// A test filter: odd layers let through the hits at `u < 0.4` and, by a hash of the ray, one
+/// in two of the others; even layers count every hit.
+#[derive(Debug)]
+struct HalfCut;
+
+impl HitFilter for HalfCut {
+    fn accepts(&self, prim: u32, u: f32, _v: f32, ray: &Ray) -> bool {
+        let h = ray.org[0].to_bits() ^ ray.dir[1].to_bits().rotate_left(7) ^ prim;
+        prim % 2 == 0 || (u >= 0.4 && h.count_ones() % 2 == 0)
+    }
+}
+
+/// Both backends pass the same filtered hits over, in closest-hit, single and batched
+/// occlusion queries, and report soup indices though the filtered triangles are stored apart.
+#[test]
+fn filtered_hits_agree_between_backends() {
+    // Eight large triangles stacked along z; the filter cuts the odd ones (1, 3, 5, 7).
+    let mut positions = Vec::new();
+    let mut indices = Vec::new();
+    for layer in 0..8u32 {
+        let z = 1.0 + layer as f32;
+        let base = positions.len() as u32;
+        positions.extend([
+            Vec3::new(-10.0, -10.0, z),
+            Vec3::new(10.0, -10.0, z),
+            Vec3::new(-10.0, 10.0, z),
+        ]);
+        indices.push([base, base + 1, base + 2]);
+    }
+    // The rays start between the layers, so that each even layer can be the first blocker.
+    let filtered = FilteredTriangles {
+        prims: vec![1, 3, 5, 7],
+        filter: Arc::new(HalfCut),
+    };
+    let soup = TriangleSoup {
+        positions,
+        indices,
+        filtered: Some(filtered),
+    };
+    let (embree, obvhs) = both_backends(&soup);
+    let mut rng = Rng::new(5, 0, 0, Purpose::Test);
+    let (mut passed, mut mismatches, n) = (0, 0, 20_000);
+    let mut batch = Vec::new();
+    for _ in 0..n {
+        // Below odd layer 2k + 1 (at z = 2k + 2), above even layer 2k.
+        let k = rng.next_u32() % 3;
+        let start = 1.5 + 2.0 * k as f32;
+        let org = Vec3::new(rng.uniform() * 4.0 - 6.0, rng.uniform() * 4.0 - 6.0, start);
+        let dir = Vec3::new(0.2 * rng.uniform(), 0.2 * rng.uniform(), 1.0);
+        let ray = Ray::new(org, dir, f32::INFINITY);
+        let (a, b) = (embree.intersect(&ray), obvhs.intersect(&ray));
+        let first = a.map(|h| h.prim);
+        passed += (first == Some(2 * k + 2)) as u32;
+        // A hit at u within rounding of the cut's edge may go either way.
+        let near_edge = |h: Option<Hit>| h.is_some_and(|h| (h.u - 0.4).abs() < 1e-4);
+        if first != b.map(|h| h.prim) && !(near_edge(a) || near_edge(b)) {
+            mismatches += 1;
+        }
+        // A segment that ends between the odd layer and the even one behind it.
+        let seg = Ray::new(org, dir, 1.0 / dir.z);
+        let blocked = embree.occluded(&seg);
+        assert_eq!(blocked, obvhs.occluded(&seg), "{seg:?}");
+        batch.push((seg, blocked));
+    }
+    assert_eq!(
+        mismatches, 0,
+        "closest hits that differ away from the cut's edge"
+    );
+    // Some rays passed an odd layer to reach an even one behind it.
+    assert!(passed > n / 10, "{passed} of {n}");
+    let mut rays: Vec<Ray> = batch.iter().map(|(r, _)| *r).collect();
+    embree.occluded_batch(&mut rays);
+    let blocked = batch.iter().filter(|(_, b)| *b).count();
+    assert!(
+        blocked > 0 && blocked < n as usize,
+        "{blocked} of {n} segments blocked"
+    );
+    for (r, (_, single)) in rays.iter().zip(&batch) {
+        assert_eq!(r.is_occluded(), *single, "batched against single occlusion");
+    }
+}
+
 #[test]
 fn empty_and_bad_soups() {
     let empty = build(BackendKind::Obvhs, &TriangleSoup::default(), 1).unwrap();
@@ -258,6 +349,7 @@ fn empty_and_bad_soups() {
     let bad = TriangleSoup {
         positions: vec![Vec3::ZERO, Vec3::X, Vec3::Y],
         indices: vec![[0, 1, 7]],
+        filtered: None,
     };
     let err = build(BackendKind::Obvhs, &bad, 1).err().expect("an error");
     assert!(err.to_string().contains("out of range"), "{err}");

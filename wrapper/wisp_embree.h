@@ -33,6 +33,22 @@ void wisp_occluded16(const int* valid, RTCScene scene, struct RTCRay16* rays);
  * rtcOccluded1 in Embree 4, which has no stream API). */
 void wisp_occluded1m(RTCScene scene, struct RTCRay* rays, unsigned int count);
 
+/* A hit filter: nonzero if the candidate hit of the ray (org, dir) on triangle `prim` of the
+ * geometry at barycentrics (u, v) counts. `user` is the filter's own pointer. */
+typedef int (*wisp_hit_filter_fn)(void* user, unsigned int prim, float u, float v,
+                                  const float* org, const float* dir);
+
+/* What a filtered geometry's user data points to. */
+struct wisp_hit_filter {
+  wisp_hit_filter_fn accepts;
+  void* user;
+};
+
+/* Makes `filter` decide every candidate hit on `geometry`, in closest-hit and occlusion
+ * queries (Embree's intersect and occluded filter functions); `filter` must outlive the
+ * scene the geometry is attached to. Call before rtcCommitGeometry. */
+void wisp_set_hit_filter(RTCGeometry geometry, struct wisp_hit_filter* filter);
+
 #ifdef __cplusplus
 }
 #endif

@@ -6,7 +6,7 @@
 
 #![allow(unsafe_code)]
 
-use super::{Accel, Hit, Ray};
+use super::{Accel, Hit, HitFilter, Ray};
 use glam::Vec3;
 use std::ffi::{c_char, c_void, CStr, CString};
 use std::sync::{Arc, Mutex};
@@ -127,8 +127,9 @@ impl Device {
         Ok(SceneBuilder {
             device: self.inner.clone(),
             raw,
-            prim_offsets: Vec::new(),
-            last_count: 0,
+            prims: Vec::new(),
+            next_prim: 0,
+            hooks: Vec::new(),
         })
     }
 }
@@ -137,18 +138,114 @@ impl Device {
 pub struct SceneBuilder {
     device: Arc<DeviceInner>,
     raw: ffi::RTCScene,
-    /// First global triangle index of each geometry, indexed by geometry id.
-    prim_offsets: Vec<u32>,
-    last_count: u32,
+    /// How each geometry's triangle ids map to soup indices, indexed by geometry id.
+    prims: Vec<PrimIds>,
+    /// The soup index of the next unlisted geometry's first triangle.
+    next_prim: u32,
+    /// The filters of filtered geometries, which Embree holds pointers to: boxed, so that
+    /// they stay where they are when the vector grows.
+    #[allow(clippy::vec_box)]
+    hooks: Vec<Box<FilterHook>>,
+}
+
+/// The soup indices of one geometry's triangles.
+enum PrimIds {
+    /// Consecutive, from this one.
+    From(u32),
+    /// As listed.
+    Listed(Vec<u32>),
+}
+
+impl PrimIds {
+    #[inline]
+    fn soup_index(&self, prim_id: u32) -> u32 {
+        match self {
+            PrimIds::From(first) => first + prim_id,
+            PrimIds::Listed(ids) => ids[prim_id as usize],
+        }
+    }
+}
+
+/// A filtered geometry's user data: the shim's record, and what its callback needs. Boxed, so
+/// that the pointer Embree keeps stays valid while the scene lives.
+#[repr(C)]
+struct FilterHook {
+    /// First, so that a pointer to the hook is one to the record.
+    record: ffi::wisp_hit_filter,
+    filter: Arc<dyn HitFilter>,
+    /// Soup index of each of the geometry's triangles.
+    prims: Vec<u32>,
+}
+
+/// The shim's callback: asks the hook's filter about a candidate hit. It must not unwind into
+/// Embree: a panicking filter aborts the process (as any panic across `extern "C"` does).
+unsafe extern "C" fn accepts_hit(
+    user: *mut c_void,
+    prim: u32,
+    u: f32,
+    v: f32,
+    org: *const f32,
+    dir: *const f32,
+) -> i32 {
+    // SAFETY: `user` is the FilterHook registered with this geometry, alive as long as the
+    // scene (CommittedScene keeps it); `org` and `dir` point to three floats each on the
+    // shim's stack for the duration of the call.
+    let (hook, org, dir) = unsafe {
+        (
+            &*(user as *const FilterHook),
+            *(org as *const [f32; 3]),
+            *(dir as *const [f32; 3]),
+        )
+    };
+    let ray = Ray::new(Vec3::from_array(org), Vec3::from_array(dir), f32::INFINITY);
+    i32::from(hook.filter.accepts(hook.prims[prim as usize], u, v, &ray))
 }
 
 impl SceneBuilder {
     /// Adds a triangle mesh and returns its geometry id. Hits report triangle indices counted
-    /// across all meshes in the order they were added.
+    /// across the meshes added this way, in the order they were added.
     pub fn add_triangle_mesh(
         &mut self,
         positions: &[Vec3],
         indices: &[[u32; 3]],
+    ) -> Result<u32, EmbreeError> {
+        let first = self.next_prim;
+        let id = self.add_geometry(positions, indices, PrimIds::From(first), None)?;
+        self.next_prim = first + indices.len() as u32;
+        Ok(id)
+    }
+
+    /// Adds a triangle mesh whose triangle `i` hits report as `soup_ids[i]`, every candidate
+    /// hit decided by `filter` if there is one; returns its geometry id.
+    pub fn add_listed_triangle_mesh(
+        &mut self,
+        positions: &[Vec3],
+        indices: &[[u32; 3]],
+        soup_ids: Vec<u32>,
+        filter: Option<Arc<dyn HitFilter>>,
+    ) -> Result<u32, EmbreeError> {
+        if soup_ids.len() != indices.len() {
+            return Err(EmbreeError::Call("list one soup index per triangle"));
+        }
+        let hook = filter.map(|filter| {
+            Box::new(FilterHook {
+                record: ffi::wisp_hit_filter {
+                    accepts: Some(accepts_hit),
+                    user: std::ptr::null_mut(),
+                },
+                filter,
+                prims: soup_ids.clone(),
+            })
+        });
+        self.add_geometry(positions, indices, PrimIds::Listed(soup_ids), hook)
+    }
+
+    fn add_geometry(
+        &mut self,
+        positions: &[Vec3],
+        indices: &[[u32; 3]],
+        prims: PrimIds,
+        hook: Option<Box<FilterHook>>,
     ) -> Result<u32, EmbreeError> {
         if let Some(bad) = indices
             .iter()
@@ -194,16 +291,21 @@ impl SceneBuilder {
                 vertex_ptr.add(i).write(p.to_array());
             }
             std::ptr::copy_nonoverlapping(indices.as_ptr(), index_ptr, indices.len());
+            if let Some(hook) = hook {
+                // The box's address is stable; the record points back to the whole hook.
+                let raw = Box::into_raw(hook);
+                (*raw).record.user = raw as *mut c_void;
+                ffi::wisp_set_hit_filter(geom, &mut (*raw).record);
+                self.hooks.push(Box::from_raw(raw));
+            }
             ffi::rtcCommitGeometry(geom);
             let id = ffi::rtcAttachGeometry(self.raw, geom);
             ffi::rtcReleaseGeometry(geom);
             id
         };
         self.device.take_error()?;
-        debug_assert_eq!(id as usize, self.prim_offsets.len());
-        let first = self.prim_offsets.last().copied().unwrap_or(0) + self.last_count;
-        self.prim_offsets.push(first);
-        self.last_count = indices.len() as u32;
+        debug_assert_eq!(id as usize, self.prims.len());
+        self.prims.push(prims);
         Ok(id)
     }
 
@@ -218,7 +320,8 @@ impl SceneBuilder {
         let scene = CommittedScene {
             device: self.device.clone(),
             raw: self.raw,
-            prim_offsets: std::mem::take(&mut self.prim_offsets),
+            prims: std::mem::take(&mut self.prims),
+            _hooks: std::mem::take(&mut self.hooks),
             // SAFETY: a pure function of the shim.
             invalid: unsafe { ffi::wisp_invalid_geometry_id() },
         };
@@ -238,7 +341,11 @@ impl Drop for SceneBuilder {
 pub struct CommittedScene {
     device: Arc<DeviceInner>,
     raw: ffi::RTCScene,
-    prim_offsets: Vec<u32>,
+    prims: Vec<PrimIds>,
+    /// Kept alive (and in place) for Embree's filter callbacks; released after the scene
+    /// (field order).
+    #[allow(clippy::vec_box)]
+    _hooks: Vec<Box<FilterHook>>,
     /// `RTC_INVALID_GEOMETRY_ID`, asked of the shim once.
     invalid: u32,
 }
@@ -299,7 +406,7 @@ impl CommittedScene {
         let h = &rayhit.hit;
         Hit {
             t: rayhit.ray.tfar,
-            prim: self.prim_offsets[h.geomID as usize] + h.primID,
+            prim: self.prims[h.geomID as usize].soup_index(h.primID),
             u: h.u,
             v: h.v,
         }
@@ -343,7 +450,7 @@ impl CommittedScene {
             let h = &packet.hit;
             *o = (h.geomID[i] != invalid).then(|| Hit {
                 t: packet.ray.tfar[i],
-                prim: self.prim_offsets[h.geomID[i] as usize] + h.primID[i],
+                prim: self.prims[h.geomID[i] as usize].soup_index(h.primID[i]),
                 u: h.u[i],
                 v: h.v[i],
             });

@@ -9,6 +9,7 @@ pub mod embree;
 pub mod obvhs;
 
 use glam::Vec3;
+use std::sync::Arc;
 
 /// A ray with its valid interval `[tnear, tfar]`.
 ///
@@ -93,11 +94,42 @@ pub trait Accel: Send + Sync {
     fn occluded_batch(&self, rays: &mut [Ray]);
 }
 
+/// Which candidate hits count: the core's one hook for surfaces that are partly not there
+/// (alpha-tested cut-outs). A backend asks it at every candidate hit, in closest-hit and
+/// occlusion queries alike, on the triangles the soup lists as filtered; a rejected hit is
+/// passed through as if the triangle were not there. It must be a pure function of its
+/// arguments, so that backends agree and renders are deterministic.
+pub trait HitFilter: Send + Sync + std::fmt::Debug {
+    /// Whether `ray`'s hit of soup triangle `prim` at barycentrics `(u, v)` counts.
+    fn accepts(&self, prim: u32, u: f32, v: f32, ray: &Ray) -> bool;
+}
+
+/// The triangles of a soup whose hits a [`HitFilter`] decides.
+#[derive(Clone, Debug)]
+pub struct FilteredTriangles {
+    /// Soup indices, ascending.
+    pub prims: Vec<u32>,
+    pub filter: Arc<dyn HitFilter>,
+}
+
+impl FilteredTriangles {
+    /// Per soup triangle, whether it is filtered.
+    pub fn mask(&self, triangles: usize) -> Vec<bool> {
+        let mut mask = vec![false; triangles];
+        for &p in &self.prims {
+            mask[p as usize] = true;
+        }
+        mask
+    }
+}
+
 /// The triangle soup a backend is built from.
 #[derive(Clone, Debug, Default)]
 pub struct TriangleSoup {
     pub positions: Vec<Vec3>,
     pub indices: Vec<[u32; 3]>,
+    /// Triangles whose hits are filtered (none: every hit counts).
+    pub filtered: Option<FilteredTriangles>,
 }
 
 /// Which ray-tracing backend to use.
@@ -122,10 +154,36 @@ impl std::str::FromStr for BackendKind {
 
 /// Builds an Embree scene over `soup` on a new device whose commit uses at most `threads`
 /// threads (0: all). The benchmark uses the concrete type for its packet and stream calls.
+/// Filtered triangles go into a geometry of their own, so that the others pay nothing for the
+/// filter.
 pub fn build_embree(soup: &TriangleSoup, threads: usize) -> anyhow::Result<embree::CommittedScene> {
     let device = embree::Device::new(&format!("threads={threads}"))?;
     let mut builder = device.new_scene()?;
-    builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
+    match soup.filtered.as_ref().filter(|f| !f.prims.is_empty()) {
+        None => {
+            builder.add_triangle_mesh(&soup.positions, &soup.indices)?;
+        }
+        Some(filtered) => {
+            let mask = filtered.mask(soup.indices.len());
+            let (plain, cut): (Vec<u32>, Vec<u32>) =
+                (0..soup.indices.len() as u32).partition(|&t| !mask[t as usize]);
+            let pick = |ids: &[u32]| -> Vec<[u32; 3]> {
+                ids.iter().map(|&t| soup.indices[t as usize]).collect()
+            };
+            builder.add_listed_triangle_mesh(
+                &soup.positions,
+                &pick(&plain),
+                plain.clone(),
+                None,
+            )?;
+            builder.add_listed_triangle_mesh(
+                &soup.positions,
+                &pick(&cut),
+                cut.clone(),
+                Some(filtered.filter.clone()),
+            )?;
+        }
+    }
     Ok(builder.commit()?)
 }
 

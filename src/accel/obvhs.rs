@@ -32,15 +32,19 @@
 //!   and maps `d = -0.0` to a negative inverse while the octant logic treats `-0.0` as positive,
 //!   which culls every box; here `-0.0` becomes `+0.0` and the inverse is clamped at `1e30`.
 //!
+//! - Filtered triangles (alpha-tested masks): a candidate hit the soup's [`HitFilter`] rejects
+//!   is passed over in both queries, as Embree's filter callback passes it over.
+//!
 //! Negative `tnear` is treated as 0 (obvhs never looks behind the origin). Queries take no locks
 //! and allocate nothing; the BVH is immutable once built.
 
-use super::{Accel, Hit, Ray, TriangleSoup};
+use super::{Accel, Hit, HitFilter, Ray, TriangleSoup};
 use glam::{Vec3, Vec3A};
 use obvhs::cwbvh::{builder::build_cwbvh_from_tris, CwBvh};
 use obvhs::ray::{Ray as BvhRay, RayHit};
 use obvhs::triangle::Triangle;
 use obvhs::BvhBuildParams;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 /// Why a triangle soup cannot be built.
@@ -190,6 +194,8 @@ pub struct ObvhsAccel {
     /// Triangles in leaf order: slot `i` is soup triangle `prim_ids[i]`.
     tris: Vec<Tri>,
     prim_ids: Vec<u32>,
+    /// The soup's hit filter, and per slot whether it decides that triangle's hits.
+    filter: Option<(Arc<dyn HitFilter>, Vec<bool>)>,
     /// Length of the direction handed to obvhs's node test.
     bvh_dir_length: f32,
     build_seconds: f64,
@@ -253,13 +259,31 @@ impl ObvhsAccel {
             let prim_ids = bvh.primitive_indices.clone();
             (Some(bvh), ordered, prim_ids)
         };
+        let filter = soup.filtered.as_ref().map(|f| {
+            let mask = f.mask(soup.indices.len());
+            let by_slot = prim_ids.iter().map(|&p| mask[p as usize]).collect();
+            (f.filter.clone(), by_slot)
+        });
         Ok(ObvhsAccel {
             bvh,
             tris,
             prim_ids,
+            filter,
             bvh_dir_length,
             build_seconds: start.elapsed().as_secs_f64(),
         })
+    }
+
+    /// Whether a candidate hit of `ray` on the triangle in `slot` counts: the soup's filter
+    /// decides for the triangles it filters, as Embree's filter callback does.
+    #[inline(always)]
+    fn counts(&self, slot: usize, u: f32, v: f32, ray: &Ray) -> bool {
+        match &self.filter {
+            Some((filter, filtered)) if filtered[slot] => {
+                filter.accepts(self.prim_ids[slot], u, v, ray)
+            }
+            _ => true,
+        }
     }
 
     /// Wall-clock time of [`ObvhsAccel::new`]: BVH build plus the triangle reordering.
@@ -277,12 +301,12 @@ impl Accel for ObvhsAccel {
         let mut unused = RayHit::none();
         bvh.ray_traverse(q.bvh_ray, &mut unused, |_, slot| {
             match self.tris[slot].test(q.org, q.dir, q.tnear, best_t) {
-                Some([t, u, v, abs_den]) => {
+                Some([t, u, v, abs_den]) if self.counts(slot, u / abs_den, v / abs_den, ray) => {
                     best_t = t / abs_den;
                     best = Some((slot, u / abs_den, v / abs_den));
                     q.bvh_t(best_t)
                 }
-                None => f32::INFINITY,
+                _ => f32::INFINITY,
             }
         });
         best.map(|(slot, u, v)| Hit {
@@ -299,9 +323,9 @@ impl Accel for ObvhsAccel {
         };
         let mut blocked = false;
         bvh.ray_traverse_miss(q.bvh_ray, |_, slot| {
-            if self.tris[slot]
-                .test(q.org, q.dir, q.tnear, q.tfar)
-                .is_some()
+            let hit = self.tris[slot].test(q.org, q.dir, q.tnear, q.tfar);
+            if hit
+                .is_some_and(|[_, u, v, abs_den]| self.counts(slot, u / abs_den, v / abs_den, ray))
             {
                 blocked = true;
                 // Below any tmax: ray_traverse_miss stops here.

@@ -4,8 +4,9 @@
 //! As in Mitsuba 3's `mask.cpp`: `eval` and `pdf` are the inner lobe's times `opacity`, and
 //! `sample` picks the inner lobe with probability `opacity` (its pdf scaled by it, so the
 //! weight stays the inner lobe's) or the pass-through with probability `1 - opacity` (weight
-//! 1). Rays are not alpha-tested: shadow rays stop at the surface whatever its opacity, and
-//! a path crosses a cut-out part by sampling, as Mitsuba's `path` does.
+//! 1). A scene's masks are alpha-tested in the traversal instead ([`crate::scene::cutout`]),
+//! and its hits meet the inner lobe alone: this lobe is the mask as Mitsuba defines it, for
+//! what has no traversal to decide (the material tests).
 
 use super::{Bsdf, BsdfSample, Material};
 use glam::{Vec2, Vec3};

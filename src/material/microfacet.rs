@@ -9,6 +9,7 @@
 //! reflectance and transmittance over visible normals that `roughplastic` tabulates.
 
 use super::fresnel::fresnel_dielectric;
+use crate::sampling::Frame;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 use std::sync::OnceLock;
@@ -44,6 +45,11 @@ impl Microfacet {
             alpha_u: alpha_u.max(MIN_ALPHA),
             alpha_v: alpha_v.max(MIN_ALPHA),
         }
+    }
+
+    /// Whether the roughness differs between the tangent and the bitangent.
+    pub fn is_anisotropic(&self) -> bool {
+        self.alpha_u != self.alpha_v
     }
 
     /// An isotropic distribution.
@@ -183,6 +189,18 @@ impl Microfacet {
                 Vec2::new(cos_theta_i * y - sin_theta_i * z, x) * norm
             }
         }
+    }
+}
+
+/// The local frame of a microfacet lobe about `n`: `x` along `tangent` (Mitsuba's shading
+/// frame), or, with no tangent (zero), `Frame::from_z(n)`, whose axes an isotropic lobe is
+/// indifferent to.
+#[inline]
+pub fn local_frame(n: Vec3, tangent: Vec3) -> Frame {
+    if tangent == Vec3::ZERO {
+        Frame::from_z(n)
+    } else {
+        Frame::from_z_tangent(n, tangent)
     }
 }
 

@@ -245,6 +245,50 @@ impl Material {
         true
     }
 
+    /// Whether the lobe's roughness depends on the direction in the tangent plane: it then
+    /// needs the surface's tangent ([`Material::set_tangent`]).
+    pub fn is_anisotropic(&self) -> bool {
+        match self {
+            Material::RoughConductor(m) => m.distribution.is_anisotropic(),
+            Material::RoughDielectric(m) => m.distribution.is_anisotropic(),
+            Material::Mask(m) => m.inner.is_anisotropic(),
+            Material::Perturbed(m) => m.inner.is_anisotropic(),
+            Material::Lambert(_)
+            | Material::Phong(_)
+            | Material::Mirror(_)
+            | Material::Dielectric(_)
+            | Material::Absorber(_)
+            | Material::Null(_)
+            | Material::Conductor(_)
+            | Material::Plastic(_)
+            | Material::RoughPlastic(_)
+            | Material::RoughDiffuse(_)
+            | Material::ThinDielectric(_) => false,
+        }
+    }
+
+    /// Sets the direction along which an anisotropic lobe's `alpha_u` applies (the surface's
+    /// `dp_du` at the hit); the other lobes have no use for it.
+    pub fn set_tangent(&mut self, tangent: Vec3) {
+        match self {
+            Material::RoughConductor(m) => m.tangent = tangent,
+            Material::RoughDielectric(m) => m.tangent = tangent,
+            Material::Mask(m) => m.inner.set_tangent(tangent),
+            Material::Perturbed(m) => m.inner.set_tangent(tangent),
+            Material::Lambert(_)
+            | Material::Phong(_)
+            | Material::Mirror(_)
+            | Material::Dielectric(_)
+            | Material::Absorber(_)
+            | Material::Null(_)
+            | Material::Conductor(_)
+            | Material::Plastic(_)
+            | Material::RoughPlastic(_)
+            | Material::RoughDiffuse(_)
+            | Material::ThinDielectric(_) => {}
+        }
+    }
+
     /// Whether the VPL methods carry the lobe (their densities, path ratios and bounds are
     /// written for these).
     #[inline]

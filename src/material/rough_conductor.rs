@@ -5,10 +5,10 @@
 //! `f = F(wo·h) D(h) G1(wi, h) G1(wo, h) / (4 cos θi cos θo) * specular_reflectance`,
 //! `h = normalize(wi + wo)`, sampled by visible normals of `wo` (pdf `D(h) G1(wo, h) / (4 cos θo)`,
 //! weight `F G1(wi, h)`). One-sided: zero unless both directions are above the surface.
-//! Anisotropic roughness applies along the axes of `Frame::from_z(n)`.
+//! Anisotropic roughness applies along the axes of `self.frame(n)`.
 
 use super::fresnel::fresnel_conductor;
-use super::microfacet::{reflection_albedo, Microfacet};
+use super::microfacet::{local_frame, reflection_albedo, Microfacet};
 use super::{Bsdf, BsdfSample};
 use crate::sampling::Frame;
 use glam::{Vec2, Vec3};
@@ -17,6 +17,10 @@ use glam::{Vec2, Vec3};
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughConductor {
     pub distribution: Microfacet,
+    /// The world direction along which `alpha_u` applies, made orthogonal to the normal
+    /// (the surface's `dp_du`, set per hit by [`crate::scene::Scene::bsdf`]); zero: the axes
+    /// of `Frame::from_z(n)`, which suit an isotropic lobe only.
+    pub tangent: Vec3,
     /// Real part of the relative index, per channel.
     pub eta: Vec3,
     /// Extinction coefficient, per channel.
@@ -26,6 +30,10 @@ pub struct RoughConductor {
 }
 
 impl RoughConductor {
+    fn frame(&self, n: Vec3) -> Frame {
+        local_frame(n, self.tangent)
+    }
+
     fn fresnel(&self, cos: f32) -> Vec3 {
         self.specular_reflectance * fresnel_conductor(cos, self.eta, self.k)
     }
@@ -33,7 +41,7 @@ impl RoughConductor {
 
 impl Bsdf for RoughConductor {
     fn eval(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
-        let frame = Frame::from_z(n);
+        let frame = self.frame(n);
         let (wi, wo) = (frame.to_local(wi), frame.to_local(wo));
         if wi.z <= 0.0 || wo.z <= 0.0 {
             return Vec3::ZERO;
@@ -48,7 +56,7 @@ impl Bsdf for RoughConductor {
     }
 
     fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
-        let frame = Frame::from_z(n);
+        let frame = self.frame(n);
         let (wi, wo) = (frame.to_local(wi), frame.to_local(wo));
         let h = (wi + wo).normalize();
         // Mitsuba filters the cases where micro- and macro-surface disagree on the side, as
@@ -61,7 +69,7 @@ impl Bsdf for RoughConductor {
     }
 
     fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, _u_lobe: f32) -> Option<BsdfSample> {
-        let frame = Frame::from_z(n);
+        let frame = self.frame(n);
         let wo_l = frame.to_local(wo);
         if wo_l.z <= 0.0 {
             return None;
@@ -81,7 +89,7 @@ impl Bsdf for RoughConductor {
 
     /// By a 32² Gauss–Legendre quadrature of the sampling weight (about 1e-3 absolute).
     fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3 {
-        let wo = Frame::from_z(n).to_local(wo);
+        let wo = self.frame(n).to_local(wo);
         reflection_albedo(&self.distribution, wo, &|c| self.fresnel(c))
     }
 }
@@ -113,6 +121,7 @@ mod tests {
                     ),
                     RoughConductor {
                         distribution,
+                        tangent: Vec3::ZERO,
                         eta,
                         k,
                         specular_reflectance: Vec3::ONE,
@@ -145,6 +154,13 @@ mod tests {
             n,
             wo: testing::wo_at(n, 50.0),
         });
+        let oriented = anisotropic(0.05, 0.4, oblique_tangent(n));
+        cases.push(Case {
+            name: "anisotropic along a tangent".into(),
+            bsdf: &oriented,
+            n,
+            wo: testing::wo_at(n, 60.0),
+        });
         testing::check_cases(
             &cases,
             Expect {
@@ -152,6 +168,57 @@ mod tests {
                 energy_conserving: true,
                 albedo_tol: 5e-3,
             },
+        );
+    }
+
+    /// A GGX gold lobe of roughness `alpha_u` along `tangent`.
+    fn anisotropic(alpha_u: f32, alpha_v: f32, tangent: Vec3) -> RoughConductor {
+        let (eta, k) = conductor_preset("Au").unwrap();
+        RoughConductor {
+            distribution: Microfacet::new(MicrofacetKind::Ggx, alpha_u, alpha_v),
+            tangent,
+            eta,
+            k,
+            specular_reflectance: Vec3::ONE,
+        }
+    }
+
+    /// A tangent that is neither an axis of `Frame::from_z(n)` nor orthogonal to `n`, as a
+    /// mesh's `dp_du` is.
+    fn oblique_tangent(n: Vec3) -> Vec3 {
+        let f = Frame::from_z(n);
+        0.8 * f.x + 0.5 * f.y + 0.4 * n
+    }
+
+    /// The roughness follows the tangent: a quarter turn of the tangent about the normal is
+    /// the lobe with `alpha_u` and `alpha_v` swapped, and it is not the same lobe.
+    #[test]
+    fn tangent_orients_the_roughness() {
+        let n = testing::tilted_normal();
+        let t = oblique_tangent(n);
+        let lobe = anisotropic(0.05, 0.4, t);
+        let swapped = anisotropic(0.4, 0.05, n.cross(t));
+        let turned = anisotropic(0.05, 0.4, n.cross(t));
+        let frame = Frame::from_z(n);
+        let mut largest_change = 0.0f32;
+        for (theta_o, phi_o) in [(0.3, 0.1), (0.9, 2.0), (1.2, 4.0)] {
+            for (theta_i, phi_i) in [(0.2, 1.0), (0.7, 3.3), (1.1, 5.5)] {
+                let wo = frame.to_world(testing::dir_at(theta_o, phi_o));
+                let wi = frame.to_world(testing::dir_at(theta_i, phi_i));
+                let (f, p) = (lobe.eval(n, wi, wo), lobe.pdf(n, wi, wo));
+                let (fs, ps) = (swapped.eval(n, wi, wo), swapped.pdf(n, wi, wo));
+                assert!(
+                    (f - fs).abs().max_element() <= 1e-4 * f.max_element().max(1e-3),
+                    "f {f} vs swapped {fs}"
+                );
+                assert!((p - ps).abs() <= 1e-4 * p.max(1e-3), "pdf {p} vs {ps}");
+                let ft = turned.eval(n, wi, wo).x;
+                largest_change = largest_change.max((f.x - ft).abs() / f.x.max(ft));
+            }
+        }
+        assert!(
+            largest_change > 0.5,
+            "turning the tangent changed the lobe by only {largest_change}"
         );
     }
 
@@ -175,6 +242,7 @@ mod tests {
             let (eta, k) = conductor_preset("Au").unwrap();
             let lobe = RoughConductor {
                 distribution: Microfacet::new(*kind, *alpha_u, *alpha_v),
+                tangent: Vec3::ZERO,
                 eta,
                 k,
                 specular_reflectance: Vec3::ONE,

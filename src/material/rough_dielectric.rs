@@ -28,7 +28,7 @@
 //! wrong side of the macro-surface (a zero `G1`) is no sample (Mitsuba gives it weight 0).
 
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::{eval_reflectance, eval_transmittance, Microfacet};
+use super::microfacet::{eval_reflectance, eval_transmittance, local_frame, Microfacet};
 use super::{Bsdf, BsdfSample};
 use crate::sampling::Frame;
 use glam::{Vec2, Vec3};
@@ -36,8 +36,10 @@ use glam::{Vec2, Vec3};
 /// A rough glass interface.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RoughDielectric {
-    /// The microfacet distribution (isotropic: wisp's meshes carry no tangents).
+    /// The microfacet distribution.
     pub distribution: Microfacet,
+    /// The world direction along which `alpha_u` applies (see [`super::RoughConductor`]).
+    pub tangent: Vec3,
     /// Index inside over index outside (`int_ior / ext_ior`).
     pub eta: f32,
     /// Factor on the reflected lobe (1 for physical glass).
@@ -47,6 +49,10 @@ pub struct RoughDielectric {
 }
 
 impl RoughDielectric {
+    fn frame(&self, n: Vec3) -> Frame {
+        local_frame(n, self.tangent)
+    }
+
     /// The relative index seen from a direction of cosine `cos` with the normal (`η` above).
     #[inline]
     fn eta_from(&self, cos: f32) -> f32 {
@@ -73,7 +79,7 @@ impl RoughDielectric {
 
 impl Bsdf for RoughDielectric {
     fn eval(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
-        let frame = Frame::from_z(n);
+        let frame = self.frame(n);
         let (wi, wo) = (frame.to_local(wi), frame.to_local(wo));
         if wo.z == 0.0 || wi.z == 0.0 {
             return Vec3::ZERO;
@@ -105,7 +111,7 @@ impl Bsdf for RoughDielectric {
     }
 
     fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {
-        let frame = Frame::from_z(n);
+        let frame = self.frame(n);
         let (wi, wo) = (frame.to_local(wi), frame.to_local(wo));
         if wo.z == 0.0 {
             return 0.0;
@@ -131,7 +137,7 @@ impl Bsdf for RoughDielectric {
     }
 
     fn sample(&self, n: Vec3, wo: Vec3, u: Vec2, u_lobe: f32) -> Option<BsdfSample> {
-        let frame = Frame::from_z(n);
+        let frame = self.frame(n);
         let wo_l = frame.to_local(wo);
         if wo_l.z == 0.0 {
             return None;
@@ -177,7 +183,7 @@ impl Bsdf for RoughDielectric {
     /// interface's reflectance `R` and transmittance `T` over visible normals (32² nodes from
     /// outside, 128² from inside: about 1e-3 absolute).
     fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3 {
-        let wo = Frame::from_z(n).to_local(wo);
+        let wo = self.frame(n).to_local(wo);
         if wo.z == 0.0 {
             return Vec3::ZERO;
         }
@@ -201,6 +207,7 @@ mod tests {
     fn lobe(kind: MicrofacetKind, alpha: f32) -> RoughDielectric {
         RoughDielectric {
             distribution: Microfacet::isotropic(kind, alpha),
+            tangent: Vec3::ZERO,
             eta: ETA,
             specular_reflectance: Vec3::ONE,
             specular_transmittance: Vec3::ONE,
@@ -428,6 +435,7 @@ mod tests {
         for (kind, alpha, int_ior, ext_ior, wo, wi, f_cos, pdf) in rows {
             let lobe = RoughDielectric {
                 distribution: Microfacet::isotropic(*kind, *alpha),
+                tangent: Vec3::ZERO,
                 eta: int_ior / ext_ior,
                 specular_reflectance: Vec3::new(0.9, 0.6, 0.3),
                 specular_transmittance: Vec3::new(0.2, 0.5, 0.8),

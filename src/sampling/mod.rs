@@ -151,6 +151,24 @@ impl Frame {
         }
     }
 
+    /// Mitsuba's shading frame (`SurfaceInteraction::initialize_sh_frame`): `x` is the part of
+    /// `s` (a surface's `dp_du`) orthogonal to the unit `z`, normalised, and `y = z × x`;
+    /// [`Frame::from_z`] where `s` has no such part.
+    #[inline]
+    pub fn from_z_tangent(z: Vec3, s: Vec3) -> Frame {
+        let x = s - z * z.dot(s);
+        let len2 = x.length_squared();
+        if !(len2 > 1e-12 * s.length_squared().max(f32::MIN_POSITIVE)) {
+            return Frame::from_z(z);
+        }
+        let x = x / len2.sqrt();
+        Frame {
+            x,
+            y: z.cross(x),
+            z,
+        }
+    }
+
     /// Local coordinates to world.
     #[inline]
     pub fn to_world(&self, v: Vec3) -> Vec3 {
@@ -259,6 +277,26 @@ pub fn power_heuristic(pdf_a: f32, pdf_b: f32) -> f32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn tangent_frame_is_orthonormal_along_the_tangent() {
+        let z = Vec3::new(0.3, -0.5, 0.8).normalize();
+        let s = Vec3::new(1.0, 2.0, 0.5);
+        let f = Frame::from_z_tangent(z, s);
+        for (a, b) in [(f.x, f.y), (f.y, f.z), (f.z, f.x)] {
+            assert!(a.dot(b).abs() < 1e-6);
+        }
+        for v in [f.x, f.y, f.z] {
+            assert!((v.length() - 1.0).abs() < 1e-6);
+        }
+        // x is s without its normal part; the frame is right-handed as Mitsuba's.
+        let projected = (s - z * z.dot(s)).normalize();
+        assert!((f.x - projected).length() < 1e-6);
+        assert!((f.x.cross(f.y) - z).length() < 1e-6);
+        // A tangent along the normal has no direction in the plane.
+        let g = Frame::from_z_tangent(z, 3.0 * z);
+        assert_eq!(g.x, Frame::from_z(z).x);
+    }
 
     #[test]
     fn streams_differ_by_every_coordinate() {

@@ -258,13 +258,22 @@ fn bsdf_xml(xml: &mut String, m: &Material, id: &str, warnings: &mut Warnings, n
                 MicrofacetKind::Beckmann => "beckmann",
                 MicrofacetKind::Ggx => "ggx",
             };
+            let (au, av) = (d.distribution.alpha_u, d.distribution.alpha_v);
+            let alpha = if au == av {
+                format!("<float name=\"alpha\" value=\"{}\"/>", num(au))
+            } else {
+                format!(
+                    "<float name=\"alpha_u\" value=\"{}\"/>\n{pad}    <float name=\"alpha_v\" value=\"{}\"/>",
+                    num(au),
+                    num(av)
+                )
+            };
             let _ = writeln!(
                 xml,
                 "{pad}<bsdf type=\"roughdielectric\"{id_attr}>\n{pad}    <string name=\"distribution\" value=\"{distribution}\"/>\n{pad}    \
-                 <float name=\"alpha\" value=\"{}\"/>\n{pad}    <float name=\"int_ior\" value=\"{}\"/>\n{pad}    \
+                 {alpha}\n{pad}    <float name=\"int_ior\" value=\"{}\"/>\n{pad}    \
                  <float name=\"ext_ior\" value=\"1\"/>\n{pad}    <rgb name=\"specular_reflectance\" value=\"{}\"/>\n{pad}    \
                  <rgb name=\"specular_transmittance\" value=\"{}\"/>\n{pad}</bsdf>",
-                num(d.distribution.alpha_u),
                 num(d.eta),
                 rgb(d.specular_reflectance),
                 rgb(d.specular_transmittance)

@@ -4,6 +4,7 @@
 //! and barycentrics, and [`Scene::surface`] turns them into a point, a normal and a material.
 
 pub mod camera;
+pub mod cutout;
 pub mod emitter_tree;
 pub mod envmap;
 pub mod export;
@@ -493,11 +494,13 @@ impl Scene {
         self.indices.len()
     }
 
-    /// The geometry for a ray-tracing backend.
+    /// The geometry for a ray-tracing backend, masked triangles alpha-tested
+    /// ([`cutout::Cutouts`]).
     pub fn soup(&self) -> TriangleSoup {
         TriangleSoup {
             positions: self.positions.clone(),
             indices: self.indices.clone(),
+            filtered: cutout::Cutouts::of(self),
         }
     }
 
@@ -600,21 +603,28 @@ impl Scene {
         }))
     }
 
-    /// [`Scene::bsdf`] about `sp.ns` as it is.
+    /// [`Scene::bsdf`] about `sp.ns` as it is. A mask is its inner lobe: the traversal has
+    /// already decided that the hit counts ([`cutout::Cutouts`]).
     #[inline]
     fn lobe<'s>(&'s self, m: &'s SceneMaterial, sp: &SurfacePoint, wo: Vec3) -> Cow<'s, Material> {
         static ABSORBER: Material = Material::Absorber(Absorber);
-        if !m.twosided && !m.bsdf.is_transmissive() && sp.ns.dot(wo) <= 0.0 {
+        let base = match &m.bsdf {
+            Material::Mask(mask) => mask.inner.as_ref(),
+            other => other,
+        };
+        if !m.twosided && !base.is_transmissive() && sp.ns.dot(wo) <= 0.0 {
             return Cow::Borrowed(&ABSORBER);
         }
-        if m.textures.is_empty() {
-            return Cow::Borrowed(&m.bsdf);
+        let anisotropic = base.is_anisotropic();
+        let shading = |p: &Param| !matches!(p, Param::Radiance | Param::Opacity);
+        if !anisotropic && !m.textures.iter().any(|(p, _)| shading(p)) {
+            return Cow::Borrowed(base);
         }
-        if m.textures.iter().all(|(p, _)| *p == Param::Radiance) {
-            return Cow::Borrowed(&m.bsdf);
+        let mut bsdf = base.clone();
+        if anisotropic {
+            bsdf.set_tangent(self.differentials(sp).dp_du);
         }
-        let mut bsdf = m.bsdf.clone();
-        for (param, texture) in m.textures.iter().filter(|(p, _)| *p != Param::Radiance) {
+        for (param, texture) in m.textures.iter().filter(|(p, _)| shading(p)) {
             let value = match param.is_scalar() {
                 true => Vec3::splat(texture.eval_1(sp.uv)),
                 false => texture.eval(sp.uv),

@@ -20,12 +20,13 @@ pub(super) struct ParsedBsdf {
     pub perturbation: Option<NormalPerturbation>,
 }
 
-/// Mitsuba's BSDF of a shape that names none: a one-sided diffuse of reflectance 0.5.
-pub(super) fn default_bsdf() -> ParsedBsdf {
+/// Mitsuba's BSDF of a shape that names none: a one-sided diffuse of reflectance 0.5, or 0
+/// on a shape that emits.
+pub(super) fn default_bsdf(emitter: bool) -> ParsedBsdf {
+    // As Mitsuba 3's `Shape::Shape` (shape.cpp) makes it.
+    let kd = Vec3::splat(if emitter { 0.0 } else { 0.5 });
     ParsedBsdf {
-        material: Material::Lambert(Lambert {
-            kd: Vec3::splat(0.5),
-        }),
+        material: Material::Lambert(Lambert { kd }),
         twosided: false,
         textures: Vec::new(),
         perturbation: None,
@@ -194,6 +195,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 }
                 Material::RoughDielectric(RoughDielectric {
                     distribution,
+                    tangent: Vec3::ZERO,
                     eta: (int / ext) as f32,
                     specular_reflectance,
                     specular_transmittance,
@@ -223,6 +225,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     let distribution = self.microfacet(&mut p, node, true)?;
                     Material::RoughConductor(RoughConductor {
                         distribution,
+                        tangent: Vec3::ZERO,
                         eta,
                         k,
                         specular_reflectance,
@@ -278,7 +281,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                     &format!("BSDF '{other}' is not supported"),
                     "a diffuse 0.5",
                 )?;
-                return Ok(default_bsdf());
+                return Ok(default_bsdf(false));
             }
         };
         self.finish(p, &[])?;
@@ -403,21 +406,16 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 return Err(self.err(node, &format!("roughness {a} must be positive")));
             }
         }
-        if au != av {
-            let what = if anisotropic {
-                "an anisotropic roughness (wisp's meshes carry no tangents)"
-            } else {
-                "alpha_u and alpha_v on an isotropic lobe"
-            };
+        if au != av && !anisotropic {
+            let a = 0.5 * (au + av);
             self.approx(
                 node,
-                what,
-                &format!("the isotropic alpha {}", 0.5 * (au + av)),
+                "alpha_u and alpha_v on an isotropic lobe",
+                &format!("the isotropic alpha {a}"),
             )?;
-            let a = 0.5 * (au + av);
             return Ok(Microfacet::isotropic(kind, a as f32));
         }
-        Ok(Microfacet::isotropic(kind, au as f32))
+        Ok(Microfacet::new(kind, au as f32, av as f32))
     }
 
     pub(super) fn check_material(&self, node: Node, m: Material) -> Result<Material> {

@@ -359,7 +359,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
             .filter(|c| c.has_tag_name("bsdf") || c.has_tag_name("ref"))
             .collect();
         let bsdf = match children.as_slice() {
-            [] => default_bsdf(),
+            [] => default_bsdf(node.children().any(|c| c.has_tag_name("emitter"))),
             [one] => self.bsdf(*one)?,
             [_, second, ..] => return Err(self.err(*second, "a shape has one BSDF")),
         };
