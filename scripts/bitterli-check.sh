@@ -5,11 +5,13 @@
 # (default: the table's),
 # and scripts/mitsuba-check.py tests whether the expected images are equal (means per channel,
 # blocks of 8 to 64 pixels; Holm over the whole report at family-wise level 0.01). The living
-# room: Mitsuba renders scene_v3.xml, wisp the Mitsuba 0.5 scene.xml (read through its
-# upgrade). Writes docs/bitterli-check.md; exit status 1 if a scene differs.
+# room: both render scene_v3.xml (its Mitsuba 0.5 scene.xml, which wisp also reads, gives the
+# plant pot a roughdiffuse that the Mitsuba 3 file replaces by a diffuse). Writes
+# docs/bitterli-check.md; exit status 1 if a scene differs.
 #
-#   scripts/bitterli-check.sh [RUNS] [WSPP]     (default 4 runs, wisp at Mitsuba's samples: about 10 minutes for wisp on
-#                                              two cores, an hour for Mitsuba's runs)
+#   scripts/bitterli-check.sh [RUNS] [WSPP]     (default 4 runs, wisp at Mitsuba's samples:
+#                                              about 15 minutes for wisp on two cores, an
+#                                              hour for Mitsuba's runs)
 #
 # The scenes come from ${WISP_SCENES:-../shared/scenes}; Mitsuba from the venv scripts/peer.sh
 # sets up. Everything runs at nice 19.
@@ -28,7 +30,7 @@ out=docs/bitterli-check.md
 table=(
     "bitterli-veach-ajar scene.xml scene.xml 32 32"
     "bitterli-veach-bidir scene.xml scene.xml 32 32"
-    "bitterli-living-room scene_v3.xml scene.xml 16 16"
+    "bitterli-living-room scene_v3.xml scene_v3.xml 16 16"
     "bitterli-cornell-box scene.xml scene.xml 64 64"
 )
 {

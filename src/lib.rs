@@ -2,13 +2,15 @@
 //! 2003) on Embree. `README.md` is the tour; `docs/design.md` the contract (conventions,
 //! materials, every estimator's formulas), cited by section throughout.
 //!
-//! The modules form layers; each imports only from the layers below it:
+//! The modules form layers; each imports only from its own layer and those below it, and no
+//! files import each other in a circle (`tests/layering.rs` checks both):
 //!
 //! | layer | modules | what it holds |
 //! | --- | --- | --- |
 //! | foundation | [`geometry`], [`sampling`], [`stats`], [`options`], [`film`], [`texture`] | ray offsets and frames; counter-based random streams and warps; counters; what a render is asked to do; pixel sums and images; bitmaps and textures |
 //! | ray tracing | [`accel`] | the `Accel` trait, Embree (the only `unsafe`) and obvhs |
-//! | scene | [`scene`], [`material`] | TOML/OBJ/MTL loading, camera, emitters; one file per material |
+//! | materials | [`material`] | one file per BSDF |
+//! | scene | [`scene`] | TOML/OBJ/MTL and Mitsuba XML loading, camera, emitters, textures bound to materials |
 //! | transport | [`transport`] | shooting, the path classes, the path tracer, one file per VPL estimator, the planner |
 //! | render | [`render`] | configuration, passes over tiles, progress, statistics, shards |
 //! | report | [`report`] | metrics, HDR-FLIP, convergence records, references, comparisons, plots, output files, benchmarks |

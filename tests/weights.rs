@@ -9,13 +9,14 @@ use wisp::material::Material;
 use wisp::options::{GatherModel, LightSelection};
 use wisp::scene::{load_scene, Lights, Scene};
 use wisp::transport::estimator::compensation;
-use wisp::transport::estimator::gather::{gather, gather_with, GatherOptions, Receiver, Scratch};
+use wisp::transport::estimator::gather::{gather, gather_with, GatherOptions, Scratch};
 use wisp::transport::estimator::vpl::{clamp_distance2, Unweighted};
 use wisp::transport::estimator::vsl::{inverse_square, Spherical};
 use wisp::transport::estimator::wis_hybrid::HybridStep;
 use wisp::transport::estimator::wis_path::FullPath;
 use wisp::transport::estimator::wis_step::SingleStep;
 use wisp::transport::estimator::Weighting;
+use wisp::transport::receiver::Receiver;
 use wisp::transport::vpl_set::{VplFields, VplSet};
 use wisp::transport::Context;
 

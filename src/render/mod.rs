@@ -18,7 +18,8 @@ pub mod statistics;
 pub mod tiles;
 
 pub use config::RenderConfig;
-pub use statistics::{PassMeans, Stats};
+pub use state::PassMeans;
+pub use statistics::Stats;
 
 pub use self::state::{RenderState, Resume};
 use self::statistics::{assemble, Finished};
@@ -215,7 +216,14 @@ impl Passes {
             },
             None => Passes {
                 accumulator: Accumulator::new(w, h),
-                state: RenderState::start(config),
+                state: RenderState::start(
+                    config.method,
+                    config.auto_allocate,
+                    allocate::Allocation {
+                        samples: config.samples,
+                        light_paths: config.light_paths,
+                    },
+                ),
                 interrupted: false,
             },
         };

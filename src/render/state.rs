@@ -1,11 +1,11 @@
 //! Where a render stands between two passes (`RenderState`), and a render to continue from it
 //! (`Resume`, `--resume`).
 
-use super::allocate;
-use super::config::RenderConfig;
-use super::statistics::PassMeans;
+use super::allocate::{self, Allocation};
 use crate::film::Accumulator;
+use crate::options::Method;
 use crate::stats::Counters;
+use serde::Serialize;
 
 /// Where a render stands between two passes: besides the film, everything its later passes
 /// depend on, so that the film and this state resume it bit for bit (`--resume`).
@@ -31,15 +31,12 @@ pub struct RenderState {
 }
 
 impl RenderState {
-    /// The state before the first pass of a render with `config`.
-    pub fn start(config: &RenderConfig) -> RenderState {
-        let kind = allocate::Kind::of(config.method);
-        let allocation = match config.auto_allocate {
-            true => allocate::pilot(kind),
-            false => allocate::Allocation {
-                samples: config.samples,
-                light_paths: config.light_paths,
-            },
+    /// The state before the first pass of a render by `method` whose passes take `fixed`
+    /// samples and light paths, or choose them (`auto_allocate`).
+    pub fn start(method: Method, auto_allocate: bool, fixed: Allocation) -> RenderState {
+        let allocation = match auto_allocate {
+            true => allocate::pilot(allocate::Kind::of(method)),
+            false => fixed,
         };
         RenderState {
             passes_done: 0,
@@ -49,12 +46,30 @@ impl RenderState {
             counters: Counters::default(),
             pass_means: Vec::new(),
             pass_density: Vec::new(),
-            decisions: match config.auto_allocate {
+            decisions: match auto_allocate {
                 true => vec![allocate::Decision::pilot(allocation)],
                 false => Vec::new(),
             },
             seconds: 0.0,
         }
+    }
+}
+
+/// Image means of one pass.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
+pub struct PassMeans {
+    /// The plainly averaged part (emission, direct light, caustics).
+    pub plain: [f64; 3],
+    /// The weighted part, each pixel divided by its own denominator of the pass.
+    pub weighted: [f64; 3],
+    /// VPLs the pass stored (0 for methods without VPLs).
+    pub vpls: u64,
+}
+
+impl PassMeans {
+    /// The whole image mean.
+    pub fn total(&self) -> [f64; 3] {
+        [0, 1, 2].map(|c| self.plain[c] + self.weighted[c])
     }
 }
 

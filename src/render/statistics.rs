@@ -2,6 +2,7 @@
 //! ends, from the counters, the plan and the film ([`assemble`]).
 
 use super::config::RenderConfig;
+use super::state::PassMeans;
 use crate::film::{Accumulator, PixelSample};
 use crate::geometry::luminance;
 use crate::options::{GatherModel, Method, Normalize};
@@ -76,24 +77,6 @@ pub struct Stats {
     pub peak_memory_bytes: Option<u64>,
     /// Bytes per VPL with the fields the plan keeps (VPL methods).
     pub vpl_bytes: Option<usize>,
-}
-
-/// Image means of one pass.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, serde::Deserialize)]
-pub struct PassMeans {
-    /// The plainly averaged part (emission, direct light, caustics).
-    pub plain: [f64; 3],
-    /// The weighted part, each pixel divided by its own denominator of the pass.
-    pub weighted: [f64; 3],
-    /// VPLs the pass stored (0 for methods without VPLs).
-    pub vpls: u64,
-}
-
-impl PassMeans {
-    /// The whole image mean.
-    pub fn total(&self) -> [f64; 3] {
-        [0, 1, 2].map(|c| self.plain[c] + self.weighted[c])
-    }
 }
 
 impl PassMeans {

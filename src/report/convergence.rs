@@ -45,7 +45,7 @@ pub struct Recorder<'a> {
     /// Raised (by a signal handler) to end the render after the current pass.
     pub stop: Option<Arc<AtomicBool>>,
     /// Writes checkpoints as the render goes (`--checkpoint`).
-    pub checkpoint: Option<super::output::Checkpointer>,
+    pub checkpoint: Option<super::checkpoint::Checkpointer>,
 }
 
 impl<'a> Recorder<'a> {

@@ -20,6 +20,7 @@
 //! [`crate::film::write_atomically`].
 
 pub mod bench;
+pub mod checkpoint;
 pub mod compare;
 pub mod convergence;
 pub mod flip;

@@ -11,8 +11,7 @@
 //! bounds hold for every point of the sphere and every normal in the node's cone, so `I` is 0
 //! only where none of the node's lights can reach `x`.
 
-use crate::geometry::{cos_minus, luminance, reflect};
-use crate::material::Material;
+use crate::geometry::cos_minus;
 use glam::Vec3;
 use wide::f32x4;
 
@@ -156,17 +155,10 @@ pub struct ReceiverBound {
 }
 
 impl ReceiverBound {
-    /// The bound of a receiver at `p` with normal `n` (facing `wo`), seen from `wo`.
-    pub fn new(p: Vec3, n: Vec3, wo: Vec3, bsdf: &Material) -> ReceiverBound {
-        let lobe = match bsdf {
-            Material::Phong(m) => Some((
-                reflect(wo, n),
-                m.exponent,
-                luminance(m.kd) * std::f32::consts::FRAC_1_PI,
-                luminance(m.ks) * (m.exponent + 2.0) * 0.5 * std::f32::consts::FRAC_1_PI,
-            )),
-            _ => None,
-        };
+    /// The bound of a receiver at `p` with normal `n`, with a Phong `lobe` (the mirror
+    /// direction of `wo`, the exponent, and the luminances of `Kd / pi` and of
+    /// `Ks (n + 2) / (2 pi)`) or none (Lambert).
+    pub fn new(p: Vec3, n: Vec3, lobe: Option<(Vec3, f32, f32, f32)>) -> ReceiverBound {
         ReceiverBound { p, n, lobe }
     }
 

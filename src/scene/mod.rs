@@ -4,6 +4,7 @@
 //! and barycentrics, and [`Scene::surface`] turns them into a point, a normal and a material.
 
 pub mod camera;
+pub mod checks;
 pub mod cutout;
 pub mod emitter_tree;
 pub mod envmap;

@@ -22,15 +22,32 @@
 //! from `x` at or below the cluster level is drawn from by power through a binary search over
 //! prefix sums of its VPLs' power (design doc 13).
 
-use crate::geometry::{cone_about, luminance};
+use crate::geometry::{cone_about, luminance, reflect};
+use crate::material::Material;
 use crate::sampling::light_bounds::{choose, lane_probability, Group, LEAF};
 pub use crate::sampling::light_bounds::{Node, ReceiverBound, ARITY};
 use crate::sampling::Rng;
+use crate::transport::receiver::Receiver;
 use crate::transport::vpl_set::VplSet;
 use glam::Vec3;
 use rayon::prelude::*;
 use smallvec::SmallVec;
 use std::ops::Range;
+
+/// The importance bound of receiver `x`: its Phong lobe about the mirror direction of `wo`,
+/// or a constant for a Lambert receiver.
+pub fn receiver_bound(x: &Receiver) -> ReceiverBound {
+    let lobe = match x.bsdf {
+        Material::Phong(m) => Some((
+            reflect(x.wo, x.n),
+            m.exponent,
+            luminance(m.kd) * std::f32::consts::FRAC_1_PI,
+            luminance(m.ks) * (m.exponent + 2.0) * 0.5 * std::f32::consts::FRAC_1_PI,
+        )),
+        _ => None,
+    };
+    ReceiverBound::new(x.p, x.n, lobe)
+}
 
 /// Most VPLs in a leaf.
 pub const LEAF_SIZE: usize = 4;

@@ -25,6 +25,7 @@ pub mod normalize;
 pub mod path_ratio;
 pub mod plan;
 pub mod pt;
+pub mod receiver;
 pub mod resample;
 pub mod shoot;
 pub mod vpl_set;

@@ -9,7 +9,7 @@
 //!   share of the gathering density the VPLs can cover; `D / P_obj` is used as denominator.
 
 use super::classes::first_vertex;
-use super::estimator::gather::Receiver;
+use super::receiver::Receiver;
 use super::{spawn_ray, Context, Worker, MAX_PATH_LENGTH};
 use crate::accel::Ray;
 use crate::geometry::facing;

@@ -456,7 +456,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 in_unit(ph.kd, "Kd")?;
                 in_unit(ph.ks, "Ks")?;
                 in_unit(ph.kd + ph.ks, "Kd + Ks")?;
-                if !(ph.exponent >= 0.0 && ph.exponent <= crate::scene::loader::MAX_PHONG_EXPONENT)
+                if !(ph.exponent >= 0.0 && ph.exponent <= crate::scene::checks::MAX_PHONG_EXPONENT)
                 {
                     return Err(self.err(
                         node,

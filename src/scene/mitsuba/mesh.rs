@@ -180,7 +180,7 @@ pub(super) fn frame_about(n: DVec3) -> (DVec3, DVec3) {
 pub(super) fn read_obj(path: &Path, flip_tex_coords: bool) -> Result<MeshData> {
     let label = path.display().to_string();
     let text = std::fs::read_to_string(path).with_context(|| format!("{label}: cannot read"))?;
-    crate::scene::loader::check_obj_lines(&text, &label)?;
+    crate::scene::checks::check_obj_lines(&text, &label)?;
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,

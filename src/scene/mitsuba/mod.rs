@@ -112,7 +112,7 @@ pub fn parse_xml(
         if let Some(json) = c.text().and_then(|t| t.trim().strip_prefix("wisp:render ")) {
             defaults = serde_json::from_str(json)
                 .map_err(|e| ctx.err(c, &format!("wisp:render comment: {e}")))?;
-            crate::scene::loader::check_render_defaults(&defaults, &ctx.at(c))?;
+            crate::scene::checks::check_render_defaults(&defaults, &ctx.at(c))?;
         }
     }
     let read_ahead = ctx.prefetch(root);
@@ -170,7 +170,7 @@ pub fn parse_xml(
     }
     scene.drop_duplicate_triangles();
     scene.note_skipped_triangles();
-    crate::scene::loader::check_extent(&scene, label)?;
+    crate::scene::checks::check_extent(&scene, label)?;
     Ok((scene, ctx.warnings))
 }
 

@@ -9,10 +9,10 @@
 //! clamped estimator at `x'` and its own compensation, recursively; `x'`'s emission is never part
 //! of it, since a VPL at `y` carries only reflected light (counting it is pbrt-v2's bug).
 
-use super::gather::Receiver;
 use crate::accel::Ray;
 use crate::geometry::offset_ray_origin;
 use crate::scene::SurfacePoint;
+use crate::transport::receiver::Receiver;
 use crate::transport::{Context, Worker};
 use glam::Vec3;
 

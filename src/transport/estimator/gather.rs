@@ -11,21 +11,12 @@ use crate::material::Material;
 use crate::options::SHADOW_ROULETTE_SURVIVAL;
 use crate::sampling::Rng;
 use crate::stats::Counters;
-use crate::transport::light_tree::{Drawn, LightTree, ReceiverBound};
+use crate::transport::light_tree::{receiver_bound, Drawn, LightTree};
+use crate::transport::receiver::Receiver;
 use crate::transport::vpl_set::VplSet;
 use crate::transport::{Context, SHADOW_TFAR};
 use glam::Vec3;
 use std::f32::consts::FRAC_1_PI;
-
-/// The receiving shading point `x`.
-#[derive(Clone, Copy)]
-pub struct Receiver<'a> {
-    pub p: Vec3,
-    /// Geometric normal flipped to the side of `wo`.
-    pub n: Vec3,
-    pub wo: Vec3,
-    pub bsdf: &'a Material,
-}
 
 /// One connection `x -> y` that survived cosine culling.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -162,7 +153,7 @@ pub fn gather_tree<W: Weighting + ?Sized>(
     scratch.rays.clear();
     scratch.connections.clear();
     scratch.weights.clear();
-    let bound = ReceiverBound::new(x.p, x.n, x.wo, x.bsdf);
+    let bound = receiver_bound(x);
     let origin = offset_ray_origin(x.p, x.n, x.n);
     tree.sample_stratified(vpls, &bound, k, rng, &mut scratch.drawn);
     // The drawn records are scattered over the set: load them all before the first is read,

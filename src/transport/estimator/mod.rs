@@ -137,7 +137,7 @@ pub trait Weighting: Sync {
     fn shading(
         &self,
         _vpls: &VplSet,
-        _x: &gather::Receiver,
+        _x: &crate::transport::receiver::Receiver,
         c: &Connection,
         _glossy: bool,
     ) -> Option<Connection> {

@@ -18,7 +18,7 @@
 //! with this same estimator, recursively ([`VplPass::reflected`]).
 
 use super::compensation::{self, Compensation, MAX_COMPENSATION_DEPTH};
-use super::gather::{gather_tree, gather_with, GatherOptions, Gathered, Receiver};
+use super::gather::{gather_tree, gather_with, GatherOptions, Gathered};
 use super::{PassSpec, Weighting};
 use crate::film::PixelSample;
 use crate::geometry::facing;
@@ -32,6 +32,7 @@ use crate::transport::normalize::{
     escaped_share, object_coverage, visible_points, VisiblePoints, VISIBLE_GRID,
 };
 use crate::transport::plan::Plan;
+use crate::transport::receiver::Receiver;
 use crate::transport::resample;
 use crate::transport::shoot::{shoot, ShootSettings};
 use crate::transport::vpl_set::VplSet;

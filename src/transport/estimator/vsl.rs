@@ -13,13 +13,14 @@
 //! cosines differs from it only within a few radii, and a drawn direction adds noise). Biased
 //! all the same: the light is moved from the VPL onto its sphere (README, "Spike remedies").
 
-use super::gather::{Connection, Receiver};
+use super::gather::Connection;
 use super::Weighting;
 use crate::options::VplOptions;
 use crate::sampling::{mix64, Frame};
 use crate::stats::Counters;
 use crate::transport::density::pass_areas;
 use crate::transport::normalize::WalkModel;
+use crate::transport::receiver::Receiver;
 use crate::transport::vpl_set::VplSet;
 use crate::transport::Context;
 use glam::{Vec2, Vec3};
