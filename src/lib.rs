@@ -12,7 +12,7 @@
 //! | transport | [`transport`] | shooting, the path classes, the path tracer, one file per VPL estimator, the planner |
 //! | render | [`render`] | configuration, passes over tiles, progress, statistics, shards |
 //! | report | [`report`] | metrics, HDR-FLIP, convergence records, references, comparisons, plots, output files, benchmarks |
-//! | CLI | `main.rs` | clap structs and one short function per command |
+//! | CLI | `main.rs`, `cli/` (the binary) | one file per command: its clap arguments and its `run`; the library needs no clap |
 
 #![deny(unsafe_code)]
 // `!(x > 0.0)` is deliberate throughout: it also rejects NaN, which `x <= 0.0` would let through.

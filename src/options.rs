@@ -9,8 +9,43 @@
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
+/// An option whose values have names: the command line's and the scene files' spelling of
+/// them. Each such type parses its names with `FromStr`, so the library needs no command-line
+/// parser; the CLI lists [`Named::ALL`] as the flag's possible values.
+pub trait Named: Copy + 'static {
+    /// Every value, in the order the help lists them.
+    const ALL: &'static [Self];
+    /// The value's name (kebab-case, as serde writes it too).
+    fn name(&self) -> &'static str;
+}
+
+/// Implements [`Named`] and `FromStr` for an enum from its variants' names.
+macro_rules! named {
+    ($t:ident { $($variant:ident => $name:literal),+ $(,)? }) => {
+        impl Named for $t {
+            const ALL: &'static [$t] = &[$($t::$variant),+];
+            fn name(&self) -> &'static str {
+                match self {
+                    $($t::$variant => $name),+
+                }
+            }
+        }
+
+        impl std::str::FromStr for $t {
+            type Err = String;
+            fn from_str(s: &str) -> Result<$t, String> {
+                let all = <$t as Named>::ALL;
+                all.iter().copied().find(|v| Named::name(v) == s).ok_or_else(|| {
+                    let names: Vec<&str> = all.iter().map(Named::name).collect();
+                    format!("'{s}' is not one of {}", names.join(", "))
+                })
+            }
+        }
+    };
+}
+
 /// A rendering method (`--method`, or `method` in a scene's `[render]` table).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Method {
     /// Reference path tracer (NEE + BSDF sampling with MIS).
@@ -32,24 +67,26 @@ pub enum Method {
     Normals,
 }
 
+named!(Method {
+    Pt => "pt",
+    Vpl => "vpl",
+    WisStep => "wis-step",
+    WisPath => "wis-path",
+    WisHybrid => "wis-hybrid",
+    Vsl => "vsl",
+    Ao => "ao",
+    Normals => "normals",
+});
+
 impl Method {
     /// The name used on the command line and in scene files.
     pub fn name(&self) -> &'static str {
-        match self {
-            Method::Pt => "pt",
-            Method::Vpl => "vpl",
-            Method::WisStep => "wis-step",
-            Method::WisPath => "wis-path",
-            Method::WisHybrid => "wis-hybrid",
-            Method::Vsl => "vsl",
-            Method::Ao => "ao",
-            Method::Normals => "normals",
-        }
+        Named::name(self)
     }
 
     /// The method called `name` (as on the command line).
     pub fn from_name(name: &str) -> Option<Method> {
-        <Method as clap::ValueEnum>::from_str(name, false).ok()
+        name.parse().ok()
     }
 
     /// Whether the method shoots photons and gathers from VPLs.
@@ -77,7 +114,7 @@ impl Method {
 }
 
 /// Missing-mass normalisation of the WIS methods (`--normalize`, docs/design.md 6.2a and 6.3).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Normalize {
     /// The paper's estimators as they are: too bright by `1/m(x)` where mass is missing.
@@ -89,9 +126,15 @@ pub enum Normalize {
     Object,
 }
 
+named!(Normalize {
+    None => "none",
+    Escape => "escape",
+    Object => "object",
+});
+
 /// The gathering walk whose density full-path weighting divides by (`--gather-model`,
 /// docs/design.md 6.2 and 6.3). Its probabilities are in `transport::path_ratio`.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GatherModel {
     /// The paper's: continue with `q`, on termination connect to a light point sampled by `pL`.
@@ -104,12 +147,18 @@ pub enum GatherModel {
     NoRr,
 }
 
+named!(GatherModel {
+    RrConnect => "rr-connect",
+    ContinueOccluded => "continue-occluded",
+    NoRr => "no-rr",
+});
+
 /// How a VPL method gathers at a shading point (`--gather`, docs/design.md section 13).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum GatherMode {
-    /// `tree` where a camera sample would otherwise gather more than
-    /// [`AUTO_TREE_FACTOR`] times `--tree-samples` VPLs, else `all`.
+    /// `tree` where a camera sample would otherwise gather [`AUTO_TREE_FACTOR`] times
+    /// `--tree-samples` VPLs or more (and without shadow-ray roulette), else `all`.
     #[default]
     Auto,
     /// One shadow ray to every VPL of the sample's subset.
@@ -118,6 +167,12 @@ pub enum GatherMode {
     /// probability (unbiased for the full sum).
     Tree,
 }
+
+named!(GatherMode {
+    Auto => "auto",
+    All => "all",
+    Tree => "tree",
+});
 
 /// `--gather auto` draws through the tree once a camera sample's subset holds this many times
 /// `--tree-samples` VPLs (131,072 at the default 32): where the full sum costs a second per
@@ -128,7 +183,7 @@ pub const AUTO_TREE_FACTOR: u32 = 4096;
 
 /// How next-event estimation picks the emitter it samples (`--light-selection`, docs/design.md
 /// section 13).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum LightSelection {
     /// `tree` for a scene with at least [`TREE_MIN_EMITTERS`] emitters, else `power`.
@@ -139,6 +194,12 @@ pub enum LightSelection {
     /// Through a light tree over the emitters, by their importance at the shading point.
     Tree,
 }
+
+named!(LightSelection {
+    Auto => "auto",
+    Power => "power",
+    Tree => "tree",
+});
 
 /// `--light-selection auto` uses the tree from this many emitters (triangles and point lights)
 /// on. Below, the power distribution, whose one stratified number covers all emitters together,
@@ -160,7 +221,7 @@ impl LightSelection {
 /// random numbers depend only on the seed, the pass and the pixel, and per-pass sums are formed
 /// per pixel, so the image is bit-identical for every order (tested); the order only changes
 /// which part of the image finishes first.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum TileOrder {
     /// Rows of tiles from the top.
@@ -172,9 +233,15 @@ pub enum TileOrder {
     Shuffled,
 }
 
+named!(TileOrder {
+    Scanline => "scanline",
+    CenterOut => "center-out",
+    Shuffled => "shuffled",
+});
+
 /// Where camera samples take their first 2D samples from (`--sampler`, docs/design.md section
 /// 2). Both are unbiased; the choice only changes the noise.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Sampler {
     /// Scrambled Sobol points for the pixel position and the first vertex's light and BSDF
@@ -184,6 +251,11 @@ pub enum Sampler {
     /// Everything from the pixel's random stream (for ablations).
     Independent,
 }
+
+named!(Sampler {
+    Sobol => "sobol",
+    Independent => "independent",
+});
 
 /// Options of the VPL methods.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -417,5 +489,28 @@ mod tests {
             assert_eq!(Method::from_name(m.name()), Some(m));
         }
         assert_eq!(Method::from_name("photon"), None);
+    }
+
+    /// Every named value parses from its name, and its name is the one serde writes.
+    fn names_round_trip<T>()
+    where
+        T: Named + Serialize + std::str::FromStr<Err = String> + PartialEq + std::fmt::Debug,
+    {
+        for v in T::ALL {
+            assert_eq!(v.name().parse::<T>(), Ok(*v));
+            assert_eq!(serde_json::to_value(v).unwrap(), v.name());
+        }
+        assert!("no-such-value".parse::<T>().is_err());
+    }
+
+    #[test]
+    fn every_option_name_round_trips_and_matches_serde() {
+        names_round_trip::<Method>();
+        names_round_trip::<Normalize>();
+        names_round_trip::<GatherModel>();
+        names_round_trip::<GatherMode>();
+        names_round_trip::<LightSelection>();
+        names_round_trip::<TileOrder>();
+        names_round_trip::<Sampler>();
     }
 }

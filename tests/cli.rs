@@ -985,3 +985,197 @@ fn a_failed_write_keeps_the_old_outputs_and_says_so() {
         .collect();
     assert_eq!(names, ["out.exr", "out.png"], "{names:?}");
 }
+
+/// "Given on the command line" is whether the flag is on it, not whether its value differs
+/// from the default: `--knn 16` and `--normalize escape` (both defaults) given to `pt` are named
+/// in the warning like any other VPL flag, and the flags left at their defaults are not.
+#[test]
+fn an_explicit_flag_equal_to_its_default_counts_as_given() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene("cornell-many-lights");
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            &scene,
+            "--method",
+            "pt",
+            "--knn",
+            "16",
+            "--normalize",
+            "escape",
+            "--passes",
+            "1",
+            "--resolution",
+            "8x8",
+            "--quiet",
+        ],
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    let warning = stderr
+        .lines()
+        .find(|l| l.contains("has no VPLs"))
+        .unwrap_or_else(|| panic!("no warning for --knn 16 --normalize escape: {stderr}"));
+    assert!(
+        warning.ends_with("pt (the command line) has no VPLs and ignores --knn, --normalize"),
+        "{warning}"
+    );
+}
+
+/// The `--help` line's rule for `--time`: after each pass, the render stops if another pass
+/// as long as the last would end more than half a pass past the budget. So every pass but the
+/// last ends before the budget, and the last one ends at most half a pass short of it (the
+/// gap between two records is at least the pass, which is what the rule measures).
+#[test]
+fn time_stops_where_its_help_says() {
+    let dir = tempfile::tempdir().unwrap();
+    let help = wisp(dir.path(), &["render", "--help"]);
+    let help = String::from_utf8_lossy(&help.stdout);
+    assert!(
+        help.contains("the render ends within about half a pass of it")
+            && help.contains("would end more than half a pass past the budget"),
+        "{help}"
+    );
+    let budget = 1.0;
+    let scene_dir = common::scene_dir("cornell-empty");
+    let reference = scene_dir.join("reference.exr").display().to_string();
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            &scene_dir.display().to_string(),
+            "--method",
+            "pt",
+            "--time",
+            &budget.to_string(),
+            "--reference",
+            &reference,
+            "-o",
+            "t.exr",
+            "--quiet",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(dir.path().join("t.convergence.csv")).unwrap();
+    // The `seconds` column: render time after each pass, loading and the BVH build not counted.
+    let seconds: Vec<f64> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(2).unwrap().parse().unwrap())
+        .collect();
+    let (&last, before) = seconds.split_last().unwrap();
+    for &s in before {
+        assert!(
+            s < budget,
+            "a pass ended at {s} s, past the budget, and another followed"
+        );
+    }
+    let gap = last - before.last().copied().unwrap_or(0.0);
+    assert!(
+        last + 0.5 * gap >= budget,
+        "stopped at {last} s after a pass of at most {gap} s: another would have fit"
+    );
+    assert!(
+        last < budget + gap,
+        "{last} s: more than a pass past the budget"
+    );
+}
+
+/// The `--help` line's rule for `--passes`: a pass is `--samples-per-pass` camera samples per
+/// pixel and, for the VPL methods, one fresh set of `--light-paths` light paths; with one of the
+/// two fixed, the other is 1 sample or 1024 light paths, not chosen per pass.
+#[test]
+fn a_pass_is_what_the_help_says() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = scene("cornell-empty");
+    let stats = |extra: &[&str]| -> serde_json::Value {
+        let args = [
+            &["render", &scene, "--method", "vpl", "--resolution", "16x16"][..],
+            extra,
+            &["--stats", "s.json", "-o", "p.exr", "--quiet"],
+        ]
+        .concat();
+        let out = wisp(dir.path(), &args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_str(&std::fs::read_to_string(dir.path().join("s.json")).unwrap()).unwrap()
+    };
+    let json = stats(&[
+        "--passes",
+        "3",
+        "--samples-per-pass",
+        "2",
+        "--light-paths",
+        "100",
+    ]);
+    assert_eq!(json["passes"].as_u64(), Some(3));
+    assert_eq!(json["rays"]["camera"].as_u64(), Some(16 * 16 * 3 * 2));
+    assert_eq!(json["light_paths"].as_u64(), Some(100));
+    let vpls: Vec<u64> = json["pass_means"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["vpls"].as_u64().unwrap())
+        .collect();
+    assert!(
+        vpls.len() == 3 && vpls.iter().any(|&v| v != vpls[0]),
+        "one fresh set of light paths per pass: {vpls:?}"
+    );
+    let json = stats(&["--passes", "2", "--samples-per-pass", "2"]);
+    assert_eq!(json["light_paths"].as_u64(), Some(1024));
+    assert_eq!(json["allocations"].as_array().map(Vec::len), Some(0));
+    let json = stats(&["--passes", "2", "--light-paths", "100"]);
+    assert_eq!(json["rays"]["camera"].as_u64(), Some(16 * 16 * 2));
+    assert_eq!(json["allocations"].as_array().map(Vec::len), Some(0));
+    let json = stats(&["--passes", "2"]);
+    assert!(
+        !json["allocations"].as_array().unwrap().is_empty(),
+        "neither fixed: chosen per pass"
+    );
+}
+
+/// `-h` lists the everyday flags and fits one screen; `--help` lists every flag, grouped.
+#[test]
+fn short_help_fits_a_screen_and_long_help_groups_every_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let short = wisp(dir.path(), &["render", "-h"]);
+    let short = String::from_utf8_lossy(&short.stdout);
+    assert!(short.lines().count() <= 40, "{short}");
+    for flag in ["--method", "--passes", "--time", "--output", "--reference"] {
+        assert!(short.contains(flag), "-h lacks {flag}: {short}");
+    }
+    for knob in ["--knn", "--shard", "--backend"] {
+        assert!(!short.contains(knob), "-h shows {knob}: {short}");
+    }
+    let long = wisp(dir.path(), &["render", "--help"]);
+    let long = String::from_utf8_lossy(&long.stdout);
+    for heading in [
+        "Output:",
+        "Time and samples:",
+        "Error measurement:",
+        "VPL remedies:",
+        "Weighting:",
+        "Light trees:",
+        "Batch and recovery:",
+        "Engine:",
+    ] {
+        assert!(long.contains(heading), "--help lacks {heading}");
+    }
+    for knob in [
+        "--knn",
+        "--shard",
+        "--backend",
+        "--tree-samples",
+        "--max-memory",
+    ] {
+        assert!(long.contains(knob), "--help lacks {knob}");
+    }
+}

@@ -21,9 +21,11 @@ pub struct RenderConfig {
     /// Where the method came from: the command line, the scene's `[render]` table (each
     /// shipped scene names the method that measured best on it), or the built-in default.
     pub method_origin: &'static str,
-    /// Number of passes (one sample per pixel each).
+    /// Number of passes: each `samples` camera samples per pixel and, for the VPL methods, one
+    /// fresh set of `light_paths` light paths.
     pub passes: u32,
-    /// Wall-clock budget in seconds; the render stops after the pass that exceeds it.
+    /// Wall-clock budget of the passes in seconds: after each pass the render stops if another
+    /// like it would end more than half a pass past it ([`super::out_of_time`]).
     pub time: Option<f64>,
     /// Light paths per pass (VPL methods).
     pub light_paths: u32,
