@@ -14,7 +14,8 @@ use wisp::options::{Method, Shard};
 use wisp::render::shard::{read_checkpoint, Provenance};
 use wisp::render::{render_observed, RenderConfig, RenderOutput, Resume};
 use wisp::report::convergence::Recorder;
-use wisp::report::output::{self, Checkpointer, RenderFiles};
+use wisp::report::checkpoint::{checkpoint_path, Checkpointer};
+use wisp::report::output::{self, RenderFiles};
 use wisp::scene::{RenderDefaults, Scene};
 
 #[derive(Args, Clone)]
@@ -224,7 +225,7 @@ fn checkpointer(
     if !(every >= 0.0 && every.is_finite()) {
         bail!("--checkpoint {every}: expected a number of seconds, 0 or more");
     }
-    let path = output::checkpoint_path(&files.image);
+    let path = checkpoint_path(&files.image);
     let provenance = Provenance::of(scene, config, shard(args), 0);
     Ok(Some(Checkpointer::new(path, every, provenance)))
 }

@@ -6,7 +6,6 @@
 //! destination is checked before anything renders, so a bad path fails in a second, not after
 //! the render, and never leaves a partial file.
 
-pub use super::checkpoint::{checkpoint_path, Checkpointer};
 use super::convergence::{write_csv, write_report, Recorder};
 use super::flip::{hdr_flip, write_map_png, DEFAULT_PPD};
 use super::metrics::errors;
