@@ -6,7 +6,7 @@
 #   - opening it on picture 2 and on picture 2's FLIP layer (#2, #2-f: the fragment calls the
 #     same show() as the keys and buttons) changes what is shown, in the DOM and in the pixels
 #     of the screenshots (which must differ),
-# and writes the screenshots to docs/compare-page/ (reference.png, vpl.png, vpl-flip.png).
+# and writes the screenshots to docs/results/compare-page/ (reference.png, vpl.png, vpl-flip.png).
 #   scripts/compare-page-check.sh        (about 20 seconds)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,7 +30,7 @@ browse() {  # browse FRAGMENT OUT.png: the DOM after load on stdout, a screensho
     --user-data-dir="$work/profile-$RANDOM" --hide-scrollbars --window-size=700,900 \
     --virtual-time-budget=2000 "$@" 2> /dev/null
 }
-shots=docs/compare-page
+shots=docs/results/compare-page
 mkdir -p "$shots"
 status=0
 for case in "0 reference" "2 vpl" "2-f vpl-flip"; do

@@ -4,7 +4,7 @@
 # cornell-box (pt, and the spiky 64-light-path VPL sum) and ajar-door against their shipped
 # references, and a synthetic reference with a bright emitter against a noisy, shifted test
 # and against one with 1% noise alone. Prints a Markdown table (the output
-# is committed as docs/flip-check.md) and checks that `render --reference` reports the same
+# is committed as docs/results/flip-check.md) and checks that `render --reference` reports the same
 # mean as `wisp flip`.
 #   scripts/flip-check.sh        (about a minute after the build; installs flip-evaluator and
 #                                 numpy into a venv on first use: FLIP_VENV, default

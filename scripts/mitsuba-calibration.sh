@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Calibration of scripts/mitsuba-check.py, and the confirmatory runs of the two closed boxes.
-# Writes docs/mitsuba-calibration.md:
+# Writes docs/results/mitsuba-calibration.md:
 #
 # 1. Confirmatory runs: cornell-closed-point and cornell-closed, wisp against Mitsuba with fresh
 #    seeds (--seed-offset 500: Mitsuba 500-531, wisp 1500-1531) and 32 runs of 128 samples per
@@ -111,5 +111,5 @@ lines += ["", f"The {k} mean p values of the {s - c} self-checks, sorted: "
           "block tests, which are worth fewer independent ones, so these lean towards 1): " + ", ".join(f"{p:.3g}" for p in sorted(blocks)) + "."]
 open(out, "a").write("\n".join(lines) + "\n")
 EOF
-sed -e "s|$tmp/\([a-z0-9.-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/mitsuba-calibration.md
-cat docs/mitsuba-calibration.md
+sed -e "s|$tmp/\([a-z0-9.-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/results/mitsuba-calibration.md
+cat docs/results/mitsuba-calibration.md

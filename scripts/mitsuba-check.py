@@ -40,7 +40,7 @@ offset+i, wisp seed 1000+offset+i). Two tests, each with a p value:
   null simulations with the data's own per-pixel channel covariances (each pixel's difference
   redrawn as a Gaussian mix of its runs' residuals), whose smallest p are Beta(1, m_eff) for
   m_eff independent tests; on cornell-occluded m_eff came out at about 60% of m
-  (docs/mitsuba-calibration.md), so the correction errs on the safe side, by less than a factor 2.
+  (docs/results/mitsuba-calibration.md), so the correction errs on the safe side, by less than a factor 2.
 
   This replaces a per-pixel Welch's t summarised over the whole image (count of |t| > 3, mean
   t^2, max |t|) and calibrated by relabelling the 2K runs. Relabelling is exact only if both
@@ -56,7 +56,7 @@ offset+i, wisp seed 1000+offset+i). Two tests, each with a p value:
 Calibration is shown, not assumed: --self RENDERER compares a renderer with itself (side A seeds
 offset..offset+K-1, side B the next K seeds), where the null holds by construction, and --plant
 X,Y,SIZE,FACTOR scales a patch of side B's runs, a known local bias that must be found
-(scripts/mitsuba-calibration.sh; docs/mitsuba-calibration.md).
+(scripts/mitsuba-calibration.sh; docs/results/mitsuba-calibration.md).
 
 Verdicts: alone, a report's four tests (three channels and the blocks) are judged by Holm's
 procedure at family-wise level 0.01. scripts/mitsuba-check.sh instead runs `mitsuba-check.py

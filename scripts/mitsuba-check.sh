@@ -9,7 +9,7 @@
 # but the modified-Phong ones, which Mitsuba has no equivalent of; the report lists what it
 # leaves out); and, as a negative control that must be told apart, Mitsuba's mitsuba-hand
 # against wisp's render of it with the block's reflectance 0.6 made 0.62 (judged on its own, Holm
-# over its four tests at 0.01). Writes docs/mitsuba-check.md; exit status 1 if a scene disagrees
+# over its four tests at 0.01). Writes docs/results/mitsuba-check.md; exit status 1 if a scene disagrees
 # or the control does not. Runs are cached in ${MITSUBA_CHECK_CACHE:-~/.cache/wisp-mitsuba-check}
 # (keyed by the scene's files, the wisp binary or Mitsuba's version, samples and seed), which
 # scripts/mitsuba-calibration.sh reuses.
@@ -91,6 +91,6 @@ fi
 rm -f scenes/mitsuba-hand/.control.xml
 append
 # Temporary paths say nothing to a reader: name the exports by their scenes.
-sed -e "s|$tmp/\([a-z0-9.-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/mitsuba-check.md
-cat docs/mitsuba-check.md
+sed -e "s|$tmp/\([a-z0-9.-]*\)/scene.xml|wisp export scenes/\1 --mitsuba DIR; DIR/scene.xml|" "$out" > docs/results/mitsuba-check.md
+cat docs/results/mitsuba-check.md
 exit $status

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Runs the README's Slurm array job for real on a single-node Slurm started on this machine,
+# Runs the Slurm array job of docs/batch.md for real on a single-node Slurm started on this machine,
 # and checks that the merged image is bit-identical to one render with the same seed and
 # passes, also when one shard is killed mid-run (scontrol requeue) and runs again.
 #
@@ -7,7 +7,7 @@
 #
 # Installs Debian's slurm-wlm and munge when missing, starts munged, slurmctld and slurmd with
 # a generated slurm.conf in a temporary directory, submits scripts/slurm/render.sbatch (the
-# job the README shows, checked to be the same text) and the dependent merge, and stops the
+# job docs/batch.md shows, checked to be the same text) and the dependent merge, and stops the
 # daemons at the end. The wisp binary is $WISP (default target/release/wisp).
 set -euo pipefail
 root=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -16,12 +16,12 @@ say() { echo "[slurm-check] $*" >&2; }
 [[ -x "$wisp" ]] || { say "no wisp binary at $wisp: cargo build --release first"; exit 1; }
 [[ $(id -u) -eq 0 ]] || { say "run as root (the daemons and apt-get need it)"; exit 1; }
 
-# The job file is the README's, word for word.
-python3 - "$root/README.md" "$root/scripts/slurm/render.sbatch" <<'PY'
+# The job file is docs/batch.md's, word for word.
+python3 - "$root/docs/batch.md" "$root/scripts/slurm/render.sbatch" <<'PY'
 import sys
 readme, job = open(sys.argv[1]).read(), open(sys.argv[2]).read()
 if job.strip() not in readme:
-    sys.exit("scripts/slurm/render.sbatch differs from the job the README shows")
+    sys.exit("scripts/slurm/render.sbatch differs from the job docs/batch.md shows")
 PY
 
 if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
@@ -103,7 +103,7 @@ mkdir -p bin && ln -s "$wisp" bin/wisp
 export PATH="$dir/work/bin:$PATH"
 start=$(date +%s)
 
-# 1. The array and the dependent merge, exactly as the README shows.
+# 1. The array and the dependent merge, exactly as docs/batch.md shows.
 array=$(sbatch --parsable "$root/scripts/slurm/render.sbatch")
 merge=$(sbatch --parsable --dependency=afterok:"$array" --wrap "wisp merge parts/part-*.exr -o out.exr")
 say "submitted array $array and merge $merge"
