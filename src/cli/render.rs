@@ -13,8 +13,8 @@ use std::time::Instant;
 use wisp::options::{Method, Shard};
 use wisp::render::shard::{read_checkpoint, Provenance};
 use wisp::render::{render_observed, RenderConfig, RenderOutput, Resume};
-use wisp::report::convergence::Recorder;
 use wisp::report::checkpoint::{checkpoint_path, Checkpointer};
+use wisp::report::convergence::Recorder;
 use wisp::report::output::{self, RenderFiles};
 use wisp::scene::{RenderDefaults, Scene};
 
