@@ -633,13 +633,8 @@ fn the_predicted_memory_is_within_a_quarter_of_the_peak() {
 #[test]
 fn every_shipped_scene_default_fits_in_memory() {
     let dir = tempfile::tempdir().unwrap();
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes");
     let mut checked = 0;
-    for entry in std::fs::read_dir(&root).unwrap() {
-        let path = entry.unwrap().path();
-        if !path.join("scene.toml").is_file() {
-            continue;
-        }
+    for path in common::shipped_scenes(false) {
         let scene = path.display().to_string();
         let args = [
             "render",
@@ -772,16 +767,15 @@ fn flip_prints_the_mean_and_writes_the_map_and_refuses_images_of_two_sizes() {
     assert!(!dir.path().join("bad.png").exists());
 }
 
-/// Without `--quiet`, a render long enough to show the progress bar still writes nothing but
-/// plain lines where stderr is not a terminal (here a pipe): no carriage returns, no escape
-/// sequences, nothing a log would garble.
+/// Without `--quiet`, a render long enough to show the progress bar draws it on a terminal
+/// and writes nothing but plain lines where stderr is not one (a pipe): no carriage returns,
+/// no escape sequences, nothing a log would garble.
 #[test]
-fn progress_stays_out_of_logs() {
+fn progress_shows_on_a_terminal_only() {
     let dir = tempfile::tempdir().unwrap();
-    let out = wisp(
-        dir.path(),
-        &["render", "--time", "1.5", "--resolution", "48x48"],
-    );
+    let args = ["render", "--time", "2.5", "--resolution", "48x48"];
+    // stderr a pipe, as in a log: no bar, no carriage return, no escape sequence.
+    let out = wisp(dir.path(), &args);
     assert!(out.status.success());
     for stream in [&out.stdout, &out.stderr] {
         let text = String::from_utf8_lossy(stream);
@@ -789,6 +783,20 @@ fn progress_stays_out_of_logs() {
     }
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("wrote cornell-box.exr"), "{stdout}");
+    // The same render on a pseudo-terminal (util-linux's `script`) draws the bar and its
+    // message once the render has run for a second.
+    let command = format!("{} {}", env!("CARGO_BIN_EXE_wisp"), args.join(" "));
+    let tty = std::process::Command::new("script")
+        .args(["-qec", &command, "/dev/null"])
+        .current_dir(dir.path())
+        .output()
+        .expect("util-linux's script runs the render on a pseudo-terminal");
+    assert!(tty.status.success());
+    let text = String::from_utf8_lossy(&tty.stdout);
+    assert!(
+        text.contains('\u{1b}') && text.contains("passes (") && text.contains("of the budget"),
+        "no progress bar on a terminal: {text:?}"
+    );
 }
 
 /// A user's download renders as it is: every Bitterli scene file, with no options beyond a

@@ -945,23 +945,9 @@ fn sci<T: Copy + Into<f64>>(values: &[T]) -> String {
 /// Scenes above this many triangles are left out of the ray-by-ray parity test.
 const MAX_SCAN_TRIANGLES: usize = 100_000;
 
-/// Every shipped scene: `scenes/*` and the stiff set `scenes/stiff/*`.
-fn scene_dirs() -> Vec<PathBuf> {
-    let root = common::scenes_root();
-    let mut dirs: Vec<PathBuf> = [root.clone(), root.join("stiff")]
-        .iter()
-        .flat_map(|dir| std::fs::read_dir(dir).unwrap())
-        .map(|e| e.unwrap().path())
-        .filter(|p| p.join("scene.toml").is_file())
-        .collect();
-    dirs.sort();
-    dirs
-}
-
 #[test]
 fn obvhs_agrees_with_embree_on_every_scene() {
-    let dirs = scene_dirs();
-    assert!(!dirs.is_empty(), "no scenes found");
+    let dirs = common::shipped_scenes(true);
     let start = Instant::now();
     let mut total = Stats::default();
     let mut failures = Vec::new();

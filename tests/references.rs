@@ -154,12 +154,10 @@ fn agreement(short: &ShortRender, reference: &Image, pixel_se: f64) -> (f64, f64
 
 #[test]
 fn every_reference_agrees_with_a_short_render() {
-    let mut dirs: Vec<_> = std::fs::read_dir(common::scenes_root())
-        .unwrap()
-        .map(|e| e.unwrap().path())
+    let dirs: Vec<_> = common::shipped_scenes(false)
+        .into_iter()
         .filter(|p| p.join("reference.exr").is_file())
         .collect();
-    dirs.sort();
     assert!(dirs.len() >= 10, "{dirs:?}");
     let mut failures = Vec::new();
     for dir in dirs {

@@ -49,12 +49,9 @@ fn builtin_box_equals_the_shipped_one() {
 
 #[test]
 fn every_shipped_scene_loads() {
-    for entry in std::fs::read_dir(scenes_dir()).unwrap() {
-        let dir = entry.unwrap().path();
-        if dir.join("scene.toml").is_file() {
-            let scene = load_scene(&dir).unwrap_or_else(|e| panic!("{}: {e:#}", dir.display()));
-            assert!(scene.has_emitters(), "{} has no emitter", dir.display());
-        }
+    for dir in common::shipped_scenes(true) {
+        let scene = load_scene(&dir).unwrap_or_else(|e| panic!("{}: {e:#}", dir.display()));
+        assert!(scene.has_emitters(), "{} has no emitter", dir.display());
     }
 }
 

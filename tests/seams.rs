@@ -25,8 +25,9 @@ use wisp::scene::load_scene;
 
 /// Copies the scene directory `name` to a new directory, splitting each planar quad of its OBJ
 /// along the other diagonal (its vertex list rotated by one); returns the copy's path and the
-/// number of quads re-split.
-fn resplit_copy(name: &str) -> (PathBuf, usize) {
+/// number of quads re-split. With `plant`, one triangle of each re-split quad gets a material
+/// 5% brighter: the per-triangle quantity the test must find (its positive control).
+fn resplit_copy(name: &str, plant: bool) -> (PathBuf, usize) {
     let from = scene_dir(name);
     static COPIES: AtomicUsize = AtomicUsize::new(0);
     let to = std::env::temp_dir().join(format!(
@@ -42,9 +43,13 @@ fn resplit_copy(name: &str) -> (PathBuf, usize) {
         let path = entry.unwrap().path();
         let target = to.join(path.file_name().unwrap());
         if path.extension().is_some_and(|e| e == "obj") {
-            let (text, n) = resplit_obj(&std::fs::read_to_string(&path).unwrap(), &emitters(&from));
+            let text = std::fs::read_to_string(&path).unwrap();
+            let (text, n) = resplit_obj(&text, &emitters(&from), plant);
             std::fs::write(&target, text).unwrap();
             resplit += n;
+        } else if plant && path.extension().is_some_and(|e| e == "mtl") {
+            let text = std::fs::read_to_string(&path).unwrap();
+            std::fs::write(&target, with_planted_materials(&text)).unwrap();
         } else if path.is_file() {
             std::fs::copy(&path, &target).unwrap();
         }
@@ -75,8 +80,33 @@ fn emitters(dir: &Path) -> Vec<String> {
     out
 }
 
-/// The OBJ `text` with every planar quad of a non-emitting material rotated by one vertex.
-fn resplit_obj(text: &str, emitters: &[String]) -> (String, usize) {
+/// The MTL `text` with a copy of each material, named `NAME-planted`, whose `Kd` is 5% larger.
+fn with_planted_materials(text: &str) -> String {
+    let mut out = text.to_string();
+    for block in text.split("newmtl ").skip(1) {
+        out.push_str("\nnewmtl ");
+        for (i, line) in block.lines().enumerate() {
+            let t: Vec<&str> = line.split_whitespace().collect();
+            if i == 0 {
+                out.push_str(&format!("{}-planted\n", line.trim()));
+            } else if t.first() == Some(&"Kd") {
+                let kd: Vec<String> = t[1..]
+                    .iter()
+                    .map(|v| format!("{}", v.parse::<f32>().unwrap() * 1.05))
+                    .collect();
+                out.push_str(&format!("Kd {}\n", kd.join(" ")));
+            } else {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+/// The OBJ `text` with every planar quad of a non-emitting material rotated by one vertex
+/// (with `plant`, written as two triangles, the first in the material's planted copy).
+fn resplit_obj(text: &str, emitters: &[String], plant: bool) -> (String, usize) {
     let mut vertices: Vec<glam::Vec3> = Vec::new();
     let mut material = String::new();
     let mut out = String::new();
@@ -98,7 +128,14 @@ fn resplit_obj(text: &str, emitters: &[String]) -> (String, usize) {
                 let [a, b, c, d] = [corner(t[1]), corner(t[2]), corner(t[3]), corner(t[4])];
                 let n = (b - a).cross(c - a).normalize();
                 if n.dot(d - a).abs() <= 1e-6 * (c - a).length() {
-                    out.push_str(&format!("f {} {} {} {}\n", t[2], t[3], t[4], t[1]));
+                    if plant {
+                        out.push_str(&format!(
+                            "usemtl {material}-planted\nf {} {} {}\nusemtl {material}\nf {} {} {}\n",
+                            t[2], t[3], t[4], t[4], t[1], t[2]
+                        ));
+                    } else {
+                        out.push_str(&format!("f {} {} {} {}\n", t[2], t[3], t[4], t[1]));
+                    }
                     resplit += 1;
                     continue;
                 }
@@ -111,10 +148,12 @@ fn resplit_obj(text: &str, emitters: &[String]) -> (String, usize) {
     (out, resplit)
 }
 
-/// Renders `name` as shipped and re-split with `run` at 96 x 96 and compares the images.
-fn check_split_invariance(name: &str, run: Run) {
+/// How the image of `name` rendered with `run` at 96 x 96 changes when its quads are re-split
+/// (with `plant`: and one triangle of each made brighter): the share of pixels that changed
+/// by more than 0.1%, and the relative change of the image mean.
+fn split_change(name: &str, run: &Run, plant: bool) -> (f64, f64) {
     let size = 96;
-    let (copy, resplit) = resplit_copy(name);
+    let (copy, resplit) = resplit_copy(name, plant);
     assert!(
         resplit >= 10,
         "{name}: only {resplit} planar quads re-split"
@@ -140,22 +179,44 @@ fn check_split_invariance(name: &str, run: Run) {
         |img: &wisp::film::Image| img.pixels.iter().map(|&p| luminance(p) as f64).sum::<f64>();
     let mean_change = (mean(&a) / mean(&b) - 1.0).abs();
     println!(
-        "{name} {:?}: {resplit} quads re-split; {changed} of {} pixels changed by more than 0.1%, \
-         image mean by {mean_change:.1e}",
+        "{name} {:?}{}: {resplit} quads re-split; {changed} of {} pixels changed by more than \
+         0.1%, image mean by {mean_change:.1e}",
         run.method,
+        if plant { " (planted)" } else { "" },
         differ.len()
     );
-    // A seam along one diagonal moves to the other: every pixel between them changes, a few
-    // percent of the image for the smallest visible quad. Rounding changes isolated pixels.
+    (changed as f64 / differ.len() as f64, mean_change)
+}
+
+/// A seam along one diagonal moves to the other: every pixel between them changes, a few
+/// percent of the image for the smallest visible quad. Rounding changes isolated pixels.
+const MAX_CHANGED_SHARE: f64 = 1.0 / 200.0;
+
+/// Renders `name` as shipped and re-split with `run` and checks that the images agree.
+fn check_split_invariance(name: &str, run: Run) {
+    let (changed, mean_change) = split_change(name, &run, false);
     assert!(
-        changed * 200 < differ.len(),
-        "{name} {:?}: re-splitting the quads changed {changed} pixels: a per-triangle quantity \
-         reaches the image",
-        run.method
+        changed < MAX_CHANGED_SHARE,
+        "{name} {:?}: re-splitting the quads changed {:.2}% of the pixels: a per-triangle \
+         quantity reaches the image",
+        run.method,
+        100.0 * changed
     );
     assert!(
         mean_change < 1e-3,
         "{name}: the image mean moved by {mean_change:.1e}"
+    );
+}
+
+/// The positive control: one triangle of each re-split quad 5% brighter is a per-triangle
+/// quantity, and the check sees it.
+#[test]
+fn a_planted_per_triangle_difference_is_found() {
+    let (changed, _) = split_change("cornell-box", &Run::new(Method::Vpl, 2, 1024), true);
+    assert!(
+        changed > 10.0 * MAX_CHANGED_SHARE,
+        "a 5% brighter triangle in each quad changed only {:.2}% of the pixels",
+        100.0 * changed
     );
 }
 

@@ -19,21 +19,6 @@ fn stiff(name: &str, size: u32) -> Scene {
     scene_at(&format!("stiff/{name}"), size)
 }
 
-/// Every scene directory under `scenes/` and `scenes/stiff/`.
-fn every_scene() -> Vec<PathBuf> {
-    let mut dirs = Vec::new();
-    for root in [scenes_root(), scenes_root().join("stiff")] {
-        for entry in std::fs::read_dir(root).unwrap() {
-            let path = entry.unwrap().path();
-            if path.join("scene.toml").exists() {
-                dirs.push(path);
-            }
-        }
-    }
-    dirs.sort();
-    dirs
-}
-
 /// Every method and every option that changes the arithmetic.
 fn every_configuration() -> Vec<(String, Method, VplOptions)> {
     let base = VplOptions::default();
@@ -222,7 +207,8 @@ fn a_scene_without_emitters_is_black_with_a_warning() {
 fn every_method_is_finite_on_every_scene() {
     let configurations = every_configuration();
     let mut renders = 0;
-    for dir in every_scene() {
+    let dirs = common::shipped_scenes(true);
+    for dir in &dirs {
         let mut scene = load_scene(&dir).unwrap();
         scene.camera = scene.camera.with_resolution(8, 8).unwrap();
         for (label, method, vpl) in &configurations {
@@ -264,7 +250,7 @@ fn every_method_is_finite_on_every_scene() {
             renders += 1;
         }
     }
-    println!("{renders} renders, all finite");
+    assert_eq!(renders, dirs.len() * configurations.len());
 }
 
 #[test]

@@ -41,6 +41,37 @@ pub fn scenes_root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("scenes")
 }
 
+/// Fewest shipped scene directories under `scenes/` and `scenes/stiff/` together: a listing
+/// that finds fewer has lost them (and a test over "every scene" would pass over none).
+pub const MIN_SHIPPED_SCENES: usize = 24;
+
+/// The shipped scene directories (those with a `scene.toml`) under `scenes/` and, with
+/// `stiff`, `scenes/stiff/`, sorted; panics if there are fewer than expected.
+pub fn shipped_scenes(stiff: bool) -> Vec<PathBuf> {
+    let mut roots = vec![scenes_root()];
+    if stiff {
+        roots.push(scenes_root().join("stiff"));
+    }
+    let mut dirs: Vec<PathBuf> = roots
+        .iter()
+        .flat_map(|root| std::fs::read_dir(root).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.join("scene.toml").is_file())
+        .collect();
+    dirs.sort();
+    let least = if stiff {
+        MIN_SHIPPED_SCENES
+    } else {
+        MIN_SHIPPED_SCENES - 10
+    };
+    assert!(
+        dirs.len() >= least,
+        "found {} shipped scenes, expected at least {least}: {dirs:?}",
+        dirs.len()
+    );
+    dirs
+}
+
 /// The directory of a shipped scene (`"cornell-box"`, `"stiff/crease"`).
 pub fn scene_dir(name: &str) -> PathBuf {
     scenes_root().join(name)
