@@ -797,7 +797,7 @@ def make_scenes():
     # The default render (`wisp` with no arguments renders this scene, built into the binary):
     # the best method, for about ten seconds. Here that is the VPL sum with its geometry term
     # bounded and the clipped part recovered by Kollig-Keller compensation (unbiased): about
-    # half the path tracer's error at equal time (README, "Equal time").
+    # half the path tracer's error at equal time (docs/performance.md, "Equal time against Mitsuba 3").
     s.render = [("method", '"vpl"'), ("glimit", "30.0"), ("compensate", "true"),
                 ("time", "10.0")]
     scenes.append(s)
@@ -823,7 +823,7 @@ def make_scenes():
             lights.append(ceiling_light((round(x, 3), round(z, 3)), side))
     s.add("light", "light", lights)
     # The path tracer measured best here at 6 and 30 s, ahead of the compensated VPL sum and of
-    # the light tree over VPLs (README, "Light tree").
+    # the light tree over VPLs (docs/performance.md, "Throughput and scaling").
     s.render = [("method", '"pt"'), ("time", "10.0")]
     scenes.append(s)
 
@@ -845,7 +845,7 @@ def make_scenes():
         s.material("glossy", phong(clean(scale(WHITE, 0.3)), clean(scale(WHITE, 0.4)), ns))
         cornell_base(s, glossy="glossy")
         if name == "cornell-glossy":
-            # Measured (README, "Spike remedies"): the compensated bound has the lowest error
+            # Measured (docs/performance.md, "Spike remedies"): the compensated bound has the lowest error
             # at 6 s among the unbiased methods (6.9e-3 against the path tracer's 8.5e-3) and
             # the lowest of all at 30 s; wis-step is lower at 1 and 6 s, but biased.
             s.render = [("method", '"vpl"'), ("glimit", "30.0"), ("compensate", "true")]
@@ -907,7 +907,7 @@ def make_scenes():
               "black back); only the ceiling above it does.",
               CORNELL_CAMERA)
     cornell_base(s, light=LIGHT_UP)
-    # Lit through a gap: the VPL sum wins here at every budget (README, "Equal time"); the bound
+    # Lit through a gap: the VPL sum wins here at every budget (docs/performance.md, "Equal time against Mitsuba 3"); the bound
     # on G with compensation gives bounded noise without the darkening of a clamp.
     s.render = [("method", '"vpl"'), ("glimit", "30.0"), ("compensate", "true")]
     scenes.append(s)

@@ -178,7 +178,7 @@ named!(GatherMode {
 /// `--tree-samples` VPLs (131,072 at the default 32): where the full sum costs a second per
 /// pass even at 32 x 32. Below, the full sum's lower noise per pass is kept, since the tree's
 /// gain at equal time is not measured yet (a pass of 10k VPLs is 21 times faster with it, but
-/// noisier; README, "Performance").
+/// noisier; docs/performance.md, "Throughput and scaling").
 pub const AUTO_TREE_FACTOR: u32 = 4096;
 
 /// How next-event estimation picks the emitter it samples (`--light-selection`, docs/design.md

@@ -270,7 +270,7 @@ fn the_half_buffer_estimate_matches_the_true_error_of_unbiased_methods() {
     }
     // The unclamped VPL sum's corner spikes make the estimate low: it divides each pixel's
     // half difference by the pixel's own value squared, which a spike inflates, where the
-    // true relMSE divides by the reference's. Documented (README, measured here 0.24 to 1.06
+    // true relMSE divides by the reference's. Documented (docs/performance.md; measured here 0.24 to 1.06
     // of the truth), and never an overestimate.
     let unclamped = VplOptions {
         clamp: None,

@@ -11,7 +11,7 @@
 //! highlight is spread over the cone instead of lighting only where a VPL's mirror direction
 //! meets the eye. Between Lambert ends the centre direction is kept (the cone average of the
 //! cosines differs from it only within a few radii, and a drawn direction adds noise). Biased
-//! all the same: the light is moved from the VPL onto its sphere (README, "Spike remedies").
+//! all the same: the light is moved from the VPL onto its sphere (docs/performance.md, "Spike remedies").
 
 use super::gather::Connection;
 use super::Weighting;
