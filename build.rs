@@ -2,17 +2,22 @@
 //! shim that hides the differences between Embree 3 and 4.
 //!
 //! Search order: `EMBREE_DIR` (with `include/` and `lib/`), then Embree 4 headers in the usual
-//! prefixes, then Debian bookworm's Embree 3.13 (`libembree-dev`).
+//! prefixes, then Debian bookworm's Embree 3.13 (`libembree-dev`). Without the `embree` feature
+//! (a pure-Rust build with `obvhs`) it only records the commit.
 
+#[cfg(feature = "embree")]
 use std::env;
+#[cfg(feature = "embree")]
 use std::path::{Path, PathBuf};
 
+#[cfg(feature = "embree")]
 struct Embree {
     major: u32,
     include: Option<PathBuf>,
     lib_dir: Option<PathBuf>,
 }
 
+#[cfg(feature = "embree")]
 fn find_in(prefix: &Path) -> Option<Embree> {
     for (major, header) in [(4, "embree4/rtcore.h"), (3, "embree3/rtcore.h")] {
         if prefix.join("include").join(header).is_file() {
@@ -38,6 +43,7 @@ fn find_in(prefix: &Path) -> Option<Embree> {
     None
 }
 
+#[cfg(feature = "embree")]
 fn find_embree() -> Option<Embree> {
     println!("cargo:rerun-if-env-changed=EMBREE_DIR");
     if let Some(dir) = env::var_os("EMBREE_DIR") {
@@ -61,6 +67,14 @@ fn find_embree() -> Option<Embree> {
 }
 
 fn main() {
+    println!("cargo:rustc-env=WISP_GIT_COMMIT={}", git_commit());
+    #[cfg(feature = "embree")]
+    build_embree();
+}
+
+/// Finds Embree, compiles the shim, links the library and writes the bindings.
+#[cfg(feature = "embree")]
+fn build_embree() {
     println!("cargo:rerun-if-changed=wrapper/wisp_embree.h");
     println!("cargo:rerun-if-changed=wrapper/wisp_embree.c");
 
@@ -69,7 +83,8 @@ fn main() {
             "\n\nwisp: Embree was not found.\n\
              Install Debian's Embree 3 and libclang (for bindgen):\n\
              \n    sudo apt-get install -y libembree-dev libclang-dev\n\n\
-             or point EMBREE_DIR at an Embree 3 or 4 installation (with include/ and lib/).\n"
+             or point EMBREE_DIR at an Embree 3 or 4 installation (with include/ and lib/),\n\
+             or build the pure-Rust backend alone: cargo build --release --no-default-features --features obvhs\n"
         );
     };
 
@@ -91,7 +106,6 @@ fn main() {
     }
     println!("cargo:rustc-link-lib=dylib=embree{}", embree.major);
     println!("cargo:rustc-env=WISP_EMBREE_MAJOR={}", embree.major);
-    println!("cargo:rustc-env=WISP_GIT_COMMIT={}", git_commit());
 
     let bindings = bindgen::Builder::default()
         .header("wrapper/wisp_embree.h")

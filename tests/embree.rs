@@ -1,4 +1,5 @@
 //! The Embree wrapper against hand-computed hits.
+#![cfg(feature = "embree")]
 
 use glam::Vec3;
 use wisp::accel::embree::Device;

@@ -1,4 +1,4 @@
-#![cfg(feature = "obvhs")]
+#![cfg(all(feature = "obvhs", feature = "embree"))]
 //! The obvhs backend against Embree: the same answers on the same rays, for every scene under
 //! `scenes/`, and against hand-computed hits on small soups.
 //!

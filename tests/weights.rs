@@ -65,7 +65,8 @@ struct Built {
 impl Built {
     fn new(scene: &Scene) -> Built {
         Built {
-            accel: wisp::accel::build(wisp::accel::BackendKind::Embree, &scene.soup(), 1).unwrap(),
+            accel: wisp::accel::build(wisp::accel::BackendKind::default(), &scene.soup(), 1)
+                .unwrap(),
             lights: Lights::new(scene, LightSelection::Auto),
         }
     }

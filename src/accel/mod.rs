@@ -4,9 +4,13 @@
 //! it (distance, triangle index, barycentrics), and is a segment blocked. Shading data (normals,
 //! materials) is computed afterwards in common code, so two backends can be compared hit for hit.
 
+#[cfg(feature = "embree")]
 pub mod embree;
 #[cfg(feature = "obvhs")]
 pub mod obvhs;
+
+#[cfg(not(any(feature = "embree", feature = "obvhs")))]
+compile_error!("wisp needs a ray-tracing backend: the `embree` feature (default) or `obvhs`");
 
 use glam::Vec3;
 use std::sync::Arc;
@@ -133,12 +137,22 @@ pub struct TriangleSoup {
 }
 
 /// Which ray-tracing backend to use.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
-    #[default]
     Embree,
     Obvhs,
+}
+
+impl Default for BackendKind {
+    /// Embree where it is compiled in, else obvhs.
+    fn default() -> BackendKind {
+        if cfg!(feature = "embree") {
+            BackendKind::Embree
+        } else {
+            BackendKind::Obvhs
+        }
+    }
 }
 
 impl std::str::FromStr for BackendKind {
@@ -156,6 +170,7 @@ impl std::str::FromStr for BackendKind {
 /// threads (0: all). The benchmark uses the concrete type for its packet and stream calls.
 /// Filtered triangles go into a geometry of their own, so that the others pay nothing for the
 /// filter.
+#[cfg(feature = "embree")]
 pub fn build_embree(soup: &TriangleSoup, threads: usize) -> anyhow::Result<embree::CommittedScene> {
     let device = embree::Device::new(&format!("threads={threads}"))?;
     let mut builder = device.new_scene()?;
@@ -193,8 +208,14 @@ pub fn build(
     soup: &TriangleSoup,
     threads: usize,
 ) -> anyhow::Result<Box<dyn Accel>> {
+    let _ = threads;
     match kind {
+        #[cfg(feature = "embree")]
         BackendKind::Embree => Ok(Box::new(build_embree(soup, threads)?)),
+        #[cfg(not(feature = "embree"))]
+        BackendKind::Embree => anyhow::bail!(
+            "the Embree backend is not compiled in: rebuild with the default features (`cargo build --release`)"
+        ),
         #[cfg(feature = "obvhs")]
         BackendKind::Obvhs => Ok(Box::new(obvhs::ObvhsAccel::new(soup)?)),
         #[cfg(not(feature = "obvhs"))]

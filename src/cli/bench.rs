@@ -1,11 +1,11 @@
 //! `wisp bench`: ray throughput on the same rays (raw Embree against the gather), as key=value.
 
+#[cfg(feature = "embree")]
 use super::common::load;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use wisp::render::config::DEFAULT_LIGHT_PATHS;
-use wisp::report::bench::BenchConfig;
 
 #[derive(Args, Clone)]
 pub struct BenchArgs {
@@ -32,7 +32,16 @@ pub struct BenchArgs {
     tree: bool,
 }
 
+#[cfg(not(feature = "embree"))]
+pub fn run(_: BenchArgs) -> Result<()> {
+    anyhow::bail!(
+        "wisp bench measures against raw Embree, which this build leaves out: rebuild with the default features"
+    )
+}
+
+#[cfg(feature = "embree")]
 pub fn run(args: BenchArgs) -> Result<()> {
+    use wisp::report::bench::BenchConfig;
     let scene = load(args.scene.as_deref(), false)?;
     let config = BenchConfig {
         light_paths: args.light_paths,

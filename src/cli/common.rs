@@ -10,6 +10,13 @@ use wisp::options::{LightSelection, Sampler, TileOrder};
 use wisp::render::RenderConfig;
 use wisp::scene::{builtin_cornell_box, load_scene_with, Scene};
 
+/// Embree where it is compiled in.
+const DEFAULT_BACKEND: &str = if cfg!(feature = "embree") {
+    "embree"
+} else {
+    "obvhs"
+};
+
 /// Options shared by every command that renders.
 #[derive(Args, Clone)]
 pub struct CommonArgs {
@@ -22,8 +29,8 @@ pub struct CommonArgs {
     /// Worker threads (0: all cores).
     #[arg(long, default_value_t = 0, help_heading = heading::ENGINE)]
     pub threads: usize,
-    /// Ray-tracing backend.
-    #[arg(long, default_value = "embree", help_heading = heading::ENGINE, hide_short_help = true)]
+    /// Ray-tracing backend (embree, or obvhs with `--features obvhs`).
+    #[arg(long, default_value = DEFAULT_BACKEND, help_heading = heading::ENGINE, hide_short_help = true)]
     pub backend: BackendKind,
     /// Order in which tiles are handed to the threads (the image does not depend on it).
     #[arg(long, value_parser = choice::<TileOrder>(), default_value = "scanline",

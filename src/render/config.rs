@@ -73,7 +73,7 @@ impl Default for RenderConfig {
             auto_allocate: false,
             seed: 0,
             threads: 0,
-            backend: BackendKind::Embree,
+            backend: BackendKind::default(),
             tile_order: TileOrder::Scanline,
             sampler: Sampler::Sobol,
             light_selection: LightSelection::Auto,

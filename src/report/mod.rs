@@ -19,6 +19,7 @@
 //! buffer and encoded with the crate's `image` dependency; every file is written atomically with
 //! [`crate::film::write_atomically`].
 
+#[cfg(feature = "embree")]
 pub mod bench;
 pub mod checkpoint;
 pub mod compare;
