@@ -4,7 +4,9 @@
 # ${BITTERLI_CACHE:-~/.cache/wisp-bitterli}), wisp `render FILE --method pt` RUNS runs of WSPP
 # (default: the table's),
 # and scripts/mitsuba-check.py tests whether the expected images are equal (means per channel,
-# blocks of 8 to 64 pixels; Holm over the whole report at family-wise level 0.01). The living
+# blocks of 8 to 64 pixels with both sides' block variances from their runs, since the rooms'
+# caustics from hidden emitters are heavy-tailed enough that a few runs can all miss them in a
+# block; Holm over the whole report at family-wise level 0.01). The living
 # room: both render scene_v3.xml (its Mitsuba 0.5 scene.xml, which wisp also reads, gives the
 # plant pot a roughdiffuse that the Mitsuba 3 file replaces by a diffuse). Writes
 # docs/bitterli-check.md; exit status 1 if a scene differs.
@@ -57,6 +59,7 @@ for row in "${table[@]}"; do
     nice -n 19 "$venv/bin/python" scripts/mitsuba-check.py "$scenes_dir/$dir/$mfile" \
         --wisp-scene "$scenes_dir/$dir/$wfile" --wisp "$wisp" --runs "$runs" --wisp-spp "$wspp" \
         --mitsuba-runs "$mdir" --cache "$cache/wisp" --title "$dir" --json "$tmp/$n.json" \
+        --block-variance runs \
         -o "$tmp/part.md" || true
     jsons+=("$tmp/$n.json")
     cat "$tmp/part.md" >> "$tmp/report.md"

@@ -451,6 +451,9 @@ def main(argv):
     p.add_argument("--cache", help="directory of cached runs")
     p.add_argument("--mitsuba-runs", help="read Mitsuba's runs from DIR/run*.exr (rendered by scripts/peer-render.py) instead of rendering them")
     p.add_argument("--wisp-spp", type=int, help="samples per pixel of each wisp run (default: --spp)")
+    p.add_argument("--block-variance", choices=("auto", "runs"), default="auto",
+                   help="block variances from the summed per-pixel variances where pixels are independent "
+                        "(auto), or from the runs' block means on both sides (runs: for heavy-tailed scenes)")
     p.add_argument("--json", help="write the p values here (for `mitsuba-check.py family`)")
     p.add_argument("--sims", type=int, default=0,
                    help="simulate the null this many times to estimate how many independent tests the blocks are")
@@ -476,6 +479,11 @@ def main(argv):
     B, tb = r.runs(rb, sb)
     # wisp samples its filter (importance sampling): its pixels are independent.
     splat_b = rb == "mitsuba" and r.mitsuba_splats()
+    if a.block_variance == "runs":
+        # Heavy tails (rare bright paths, such as caustics from hidden emitters): a run's
+        # pixels miss them together often enough that a block's summed per-pixel variance
+        # is far too certain; the runs' spread is not fooled by that.
+        splat_a = splat_b = True
     if A.shape != B.shape:
         sys.exit(f"image sizes differ: {na} {A.shape[1:]}, {nb} {B.shape[1:]}")
     planted = None
@@ -540,8 +548,9 @@ def main(argv):
         f"{np.mean(pf < 0.001):.4f}; mean t^2 {np.mean(tf2 * tf2):.3f}. Design factor (variance of the "
         f"runs' block means / summed pixel variances; 1 if pixels are independent), {na} and {nb}: "
         + "; ".join(f"{s} px {fa:.3f}, {fb:.3f}" for s, (fa, fb) in design.items()) + ". Block variances: "
-        + ", ".join(f"{n} {'from the runs (its filter splats)' if c else 'summed over pixels'}"
-                    for n, c in ((na, splat_a), (nb, splat_b))) + ".")
+        + (f"both from the runs (--block-variance runs)." if a.block_variance == "runs" else
+           ", ".join(f"{n} {'from the runs (its filter splats)' if c else 'summed over pixels'}"
+                     for n, c in ((na, splat_a), (nb, splat_b))) + "."))
     say("")
     tests.append({"name": "blocks", "p": p_blocks, "p_min": float(ps.min()), "m": m, "m_eff": m_eff})
     if planted:
