@@ -27,7 +27,8 @@ report=docs/results/bitterli-figures.md
 {
 echo "# The README's pictures of Bitterli's scenes"
 echo
-echo "Written by \`scripts/bitterli-figures.sh\` ($(date -u +%Y-%m-%d), wisp $(git rev-parse --short HEAD), $(nproc) cores, at nice 19)."
+echo "Written by \`scripts/bitterli-figures.sh\` ($(date -u +%Y-%m-%d), wisp $(git rev-parse --short HEAD), $(nproc) cores, at nice 19:"
+echo "the seconds are wall-clock time, longer when the machine is busy)."
 echo "wisp renders each file with \`wisp render FILE --resolution WxH --passes SPP --samples-per-pass 1\` (its default"
 echo "method, the path tracer, on these files); Mitsuba's picture is the mean of its runs at full resolution, box-filtered."
 echo
@@ -37,7 +38,7 @@ for row in "${table[@]}"; do
     read -r dir file res spp runs <<< "$row"
     start=$(date +%s.%N)
     nice -n 19 "$wisp" render "$scenes_dir/$dir/$file" --resolution "$res" --passes "$spp" \
-        --samples-per-pass 1 --quiet -o "$tmp/$dir.exr"
+        --samples-per-pass 1 --quiet -o "$tmp/$dir.exr" >&2
     end=$(date +%s.%N)
     mspp=$("$venv/bin/python" scripts/bitterli-png.py "$tmp/$dir.exr" "$cache/$runs" \
         "$out/$dir-wisp.png" "$out/$dir-mitsuba.png")
