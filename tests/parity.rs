@@ -1109,3 +1109,54 @@ fn renders_agree_between_backends() {
         );
     }
 }
+
+/// The living room's plant is a `mask` with a bitmap opacity, alpha-tested in the traversal
+/// of both backends: the same seed shows a crop of it (leaves against the wall and window)
+/// alike in the shading-normal view (first hits only, so that nothing but the traversal's
+/// decisions and the rare edge tie can differ).
+#[test]
+fn masked_leaves_render_alike_with_both_backends() {
+    use wisp::options::Method;
+    use wisp::render::{render, RenderConfig};
+    let path = common::shared_scenes().join("bitterli-living-room/scene_v3.xml");
+    let mut scene = wisp::scene::load_scene(&path).unwrap();
+    let filtered = scene.soup().filtered.expect("the leaves are filtered");
+    assert!(
+        filtered.prims.len() > 100,
+        "{} leaf triangles",
+        filtered.prims.len()
+    );
+    // At a quarter of the file's resolution; the plant fills x 9-22%, y 55-75% of the frame.
+    scene.camera = scene.camera.with_resolution(320, 180).unwrap();
+    let config = |backend| RenderConfig {
+        method: Method::Normals,
+        passes: 4,
+        seed: 5,
+        backend,
+        ..RenderConfig::default()
+    };
+    let a = render(&scene, &config(BackendKind::Embree)).unwrap();
+    let b = render(&scene, &config(BackendKind::Obvhs)).unwrap();
+    let (w, h) = (a.image.width as usize, a.image.height as usize);
+    let crop = |img: &wisp::film::Image| -> Vec<glam::Vec3> {
+        (h * 55 / 100..h * 75 / 100)
+            .flat_map(|y| (w * 9 / 100..w * 22 / 100).map(move |x| (x, y)))
+            .map(|(x, y)| img.pixels[y * w + x])
+            .collect()
+    };
+    let (ca, cb) = (crop(&a.image), crop(&b.image));
+    // Hit points differ in their last bits, and so do the normals interpolated at them: a
+    // pixel differs by rounding unless one of its camera rays met another surface.
+    let lum = |c: glam::Vec3| wisp::geometry::luminance(c);
+    let changed = ca
+        .iter()
+        .zip(&cb)
+        .filter(|(x, y)| (lum(**x) - lum(**y)).abs() > 1e-3 * lum(**x).max(lum(**y)).max(1e-6))
+        .count();
+    // Measured: none of 1512; with obvhs ignoring the filter (a planted fault), 719.
+    assert!(
+        changed * 100 <= ca.len(),
+        "{changed} of {} pixels of the plant's crop differ between the backends",
+        ca.len()
+    );
+}
