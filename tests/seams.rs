@@ -17,8 +17,7 @@
 mod common;
 
 use common::{scene_dir, Run};
-use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
+use std::path::Path;
 use wisp::geometry::luminance;
 use wisp::options::{GatherModel, Method, Normalize, VplOptions};
 use wisp::scene::load_scene;
@@ -27,17 +26,11 @@ use wisp::scene::load_scene;
 /// along the other diagonal (its vertex list rotated by one); returns the copy's path and the
 /// number of quads re-split. With `plant`, one triangle of each re-split quad gets a material
 /// 5% brighter: the per-triangle quantity the test must find (its positive control).
-fn resplit_copy(name: &str, plant: bool) -> (PathBuf, usize) {
+fn resplit_copy(name: &str, plant: bool) -> (tempfile::TempDir, usize) {
     let from = scene_dir(name);
-    static COPIES: AtomicUsize = AtomicUsize::new(0);
-    let to = std::env::temp_dir().join(format!(
-        "wisp-seams-{}-{}-{}",
-        name.replace('/', "-"),
-        std::process::id(),
-        COPIES.fetch_add(1, Ordering::Relaxed)
-    ));
-    let _ = std::fs::remove_dir_all(&to);
-    std::fs::create_dir_all(&to).unwrap();
+    // Removed when dropped, on a panic too.
+    let copy = tempfile::tempdir().unwrap();
+    let to = copy.path();
     let mut resplit = 0;
     for entry in std::fs::read_dir(&from).unwrap() {
         let path = entry.unwrap().path();
@@ -54,7 +47,7 @@ fn resplit_copy(name: &str, plant: bool) -> (PathBuf, usize) {
             std::fs::copy(&path, &target).unwrap();
         }
     }
-    (to, resplit)
+    (copy, resplit)
 }
 
 /// The materials of the scene's MTL files that emit (`Ke` not black).
@@ -163,8 +156,7 @@ fn split_change(name: &str, run: &Run, plant: bool) -> (f64, f64) {
         scene.camera = scene.camera.with_resolution(size, size).unwrap();
         run.render(&scene).image
     };
-    let (a, b) = (render(&scene_dir(name)), render(&copy));
-    std::fs::remove_dir_all(&copy).ok();
+    let (a, b) = (render(&scene_dir(name)), render(copy.path()));
     let differ: Vec<f32> = a
         .pixels
         .iter()
