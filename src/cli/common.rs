@@ -75,3 +75,22 @@ pub fn load(path: Option<&Path>, approximate: bool) -> Result<Scene> {
     }
     Ok(scene)
 }
+
+/// The largest `--exposure`, in stops either way: the preview's scale `2^exposure` is then a
+/// normal f32 (beyond, it is 0 or infinite and every pixel black or white).
+pub const MAX_EXPOSURE: f32 = 126.0;
+
+/// The value parser of `--exposure`: a finite number of stops within [`MAX_EXPOSURE`].
+pub fn exposure(s: &str) -> std::result::Result<f32, String> {
+    let e: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number of stops"))?;
+    if !e.is_finite() || e.abs() > f64::from(MAX_EXPOSURE) {
+        return Err(format!(
+            "{s} stops: the exposure must be a finite number of stops within \u{b1}{MAX_EXPOSURE} \
+             (2^exposure scales the preview; beyond, every pixel is black or white)"
+        ));
+    }
+    Ok(e as f32)
+}

@@ -14,7 +14,8 @@ pub struct MergeArgs {
     #[arg(short, long)]
     output: PathBuf,
     /// Exposure of the PNG preview in stops.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true,
+          value_parser = super::common::exposure)]
     exposure: f32,
     /// Merge even when shards or passes of the render are missing (saying which).
     #[arg(long)]

@@ -32,7 +32,8 @@ pub struct RenderArgs {
     #[arg(long, help_heading = heading::OUTPUT)]
     stats: Option<PathBuf>,
     /// Exposure of the PNG preview in stops.
-    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true, help_heading = heading::OUTPUT)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true,
+          value_parser = super::common::exposure, help_heading = heading::OUTPUT)]
     exposure: f32,
     /// Render at WxH instead of the scene camera's resolution (same camera and field of view).
     #[arg(long, value_name = "WxH", help_heading = heading::OUTPUT)]

@@ -132,7 +132,13 @@ impl Image {
         let mut bytes = Vec::with_capacity(self.pixels.len() * 3);
         for p in &self.pixels {
             for c in 0..3 {
-                bytes.push(encode_srgb(p[c] * scale));
+                // A finite value the scale takes past f32 is as bright as the preview shows.
+                let v = p[c] * scale;
+                bytes.push(encode_srgb(if v == f32::INFINITY && p[c].is_finite() {
+                    1.0
+                } else {
+                    v
+                }));
             }
         }
         let img = image::RgbImage::from_raw(self.width, self.height, bytes)

@@ -34,6 +34,7 @@ use crate::transport::estimator::{estimator_for, Estimator, PassSpec};
 use crate::transport::plan::plan;
 use crate::transport::{Context, Worker};
 use anyhow::Result;
+use glam::DVec3;
 use rayon::prelude::*;
 use std::time::Instant;
 
@@ -373,7 +374,9 @@ fn render_tile(
                 Rng::new(pass.seed, half, pixel, Purpose::Sobol).next_u32(),
             ));
         }
-        let mut mean: Option<PixelSample> = None;
+        // Summed in f64: samples near f32's largest value (a light of 3e38) sum past it, and
+        // their mean is finite again.
+        let mut sum: Option<(DVec3, DVec3, f64)> = None;
         for sample in 0..pass.samples {
             // (Sample numbers past 2^32 wrap around: a new run of the same points.)
             let index = (pass.first_sample + sample as u64) as u32;
@@ -383,25 +386,27 @@ fn render_tile(
                 worker.counters.nonfinite += 1;
                 continue;
             }
-            mean = Some(match mean {
-                None => s,
-                Some(m) => PixelSample {
-                    direct: m.direct + s.direct,
-                    indirect: m.indirect + s.indirect,
-                    weight: m.weight + s.weight,
-                },
+            let (d, i) = (s.direct.as_dvec3(), s.indirect.as_dvec3());
+            sum = Some(match sum {
+                None => (d, i, s.weight),
+                Some((sd, si, sw)) => (sd + d, si + i, sw + s.weight),
             });
         }
-        let mut mean = mean.unwrap_or(PixelSample {
-            weight: 0.0,
-            ..PixelSample::default()
-        });
-        if pass.samples > 1 {
-            let n = pass.samples as f32;
-            mean.direct /= n;
-            mean.indirect /= n;
-            mean.weight /= n as f64;
-        }
+        let mean = match sum {
+            None => PixelSample {
+                weight: 0.0,
+                ..PixelSample::default()
+            },
+            // As before: divided by all the pass's samples, the dropped ones counting as zero.
+            Some((d, i, w)) => {
+                let n = f64::from(pass.samples.max(1));
+                PixelSample {
+                    direct: (d / n).as_vec3(),
+                    indirect: (i / n).as_vec3(),
+                    weight: w / n,
+                }
+            }
+        };
         out.push(mean);
     }
     (out, worker.counters)

@@ -243,6 +243,18 @@ fn too_bright(bias: f64) -> String {
     }
 }
 
+/// A share as a percentage that a small share does not round to 0: "12%", "0.031%".
+fn share(x: f64) -> String {
+    let percent = 100.0 * x;
+    if percent >= 1.0 || percent <= 0.0 {
+        format!("{percent:.0}%")
+    } else {
+        // Two significant digits.
+        let digits = (1.0 - percent.log10().floor()).clamp(1.0, 12.0) as usize;
+        format!("{percent:.digits$}%")
+    }
+}
+
 /// What a user should hear about this render.
 fn warnings(f: &Finished, vpls_per_pass: f64) -> Vec<String> {
     let (scene, config) = (f.scene, f.config);
@@ -287,6 +299,19 @@ fn warnings(f: &Finished, vpls_per_pass: f64) -> Vec<String> {
             ));
         }
     }
+    // Non-finite samples are dropped (counted as zero): an image missing them is darker than
+    // the scene, by as much as they would have added.
+    let nonfinite = f.counters.nonfinite;
+    if nonfinite > 0 {
+        let samples = f.counters.rays.camera.max(nonfinite);
+        out.push(format!(
+            "{}: {nonfinite} of {samples} camera samples ({}) were not finite and were dropped \
+             (counted as zero): the image lacks their light; an emission near f32's largest \
+             value overflows in the estimator",
+            scene.name,
+            share(nonfinite as f64 / samples as f64)
+        ));
+    }
     // Fewer VPLs than light paths: most light paths never reach the scene (a light far larger
     // than the scene, or one facing away from it). Against the light paths the passes shot,
     // which the automatic allocation may set below `--light-paths`.
@@ -305,7 +330,15 @@ fn warnings(f: &Finished, vpls_per_pass: f64) -> Vec<String> {
 
 #[cfg(test)]
 mod tests {
-    use super::{implied_bias, too_bright};
+    use super::{implied_bias, share, too_bright};
+
+    #[test]
+    fn a_small_share_keeps_two_significant_digits() {
+        assert_eq!(share(0.12), "12%");
+        assert_eq!(share(0.00031), "0.031%");
+        assert_eq!(share(0.005), "0.50%");
+        assert_eq!(share(1e-9), "0.00000010%");
+    }
 
     /// A weighted part of half the image estimating `F / m` with `m = 0.8` has an excess of
     /// `0.5 * 0.2 = 0.1` over a true image of 0.9; an image all weighted with `m = 0.1` is ten

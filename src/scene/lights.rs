@@ -92,13 +92,13 @@ impl Lights {
             if le.max_element() > 0.0 {
                 emitter_of[i] = emitters.len() as u32;
                 emitters.push(Emitter::Triangle(i as u32));
-                let power = le.element_sum() as f64 * scene.areas[i] as f64 * PI as f64;
+                let power = le.as_dvec3().element_sum() * scene.areas[i] as f64 * PI as f64;
                 weights.push(power);
                 let [a, b, c] = scene.triangle(i as u32);
                 bounds.push(EmitterBounds {
                     lo: a.min(b).min(c),
                     hi: a.max(b).max(c),
-                    power: power as f32,
+                    power: (power as f32).min(f32::MAX),
                     axis: scene.normals[i],
                     cos_spread: 1.0,
                 });
@@ -108,13 +108,13 @@ impl Lights {
             let intensity = Vec3::from_array(light.intensity);
             if intensity.max_element() > 0.0 {
                 emitters.push(Emitter::Point(i as u32));
-                let power = intensity.element_sum() as f64 * 4.0 * PI as f64;
+                let power = intensity.as_dvec3().element_sum() * 4.0 * PI as f64;
                 weights.push(power);
                 let at = Vec3::from_array(light.position);
                 bounds.push(EmitterBounds {
                     lo: at,
                     hi: at,
-                    power: power as f32,
+                    power: (power as f32).min(f32::MAX),
                     axis: Vec3::Z,
                     cos_spread: -1.0,
                 });
@@ -130,7 +130,7 @@ impl Lights {
                 bounds.push(EmitterBounds {
                     lo: light.position,
                     hi: light.position,
-                    power: power as f32,
+                    power: (power as f32).min(f32::MAX),
                     axis: Vec3::Z,
                     cos_spread: -1.0,
                 });
@@ -148,7 +148,7 @@ impl Lights {
         for (i, light) in scene.directional_lights.iter().enumerate() {
             if light.irradiance.max_element() > 0.0 {
                 emitters.push(Emitter::Directional(i as u32));
-                let power = light.irradiance.element_sum() as f64 * PI as f64 * radius * radius;
+                let power = light.irradiance.as_dvec3().element_sum() * PI as f64 * radius * radius;
                 weights.push(power);
                 directional = true;
             }

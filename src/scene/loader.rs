@@ -380,6 +380,44 @@ fn convert_material(m: &tobj::Material, label: &str, line: Option<usize>) -> Res
     })
 }
 
+/// Refuses a `usemtl` naming a material the MTL does not define (tobj would give its faces the
+/// grey default without a word).
+fn check_usemtl(
+    obj_text: &str,
+    obj_label: &str,
+    materials: &[tobj::Material],
+    mtl_label: &str,
+) -> Result<()> {
+    for (i, line) in obj_text.lines().enumerate() {
+        let line = line.trim();
+        if line.split_whitespace().next() != Some("usemtl") {
+            continue;
+        }
+        // As tobj reads the name: everything after the first space.
+        let name = line.split_once(' ').unwrap_or_default().1.trim();
+        if name.is_empty() || materials.iter().any(|m| m.name == name) {
+            continue;
+        }
+        let known: Vec<&str> = materials.iter().map(|m| m.name.as_str()).collect();
+        if mtl_label.is_empty() {
+            bail!(
+                "{obj_label}:{}: usemtl '{name}', but the OBJ has no mtllib defining materials",
+                i + 1
+            );
+        }
+        bail!(
+            "{obj_label}:{}: usemtl '{name}': {mtl_label} defines no such material (it defines {})",
+            i + 1,
+            if known.is_empty() {
+                "none".to_string()
+            } else {
+                known.join(", ")
+            }
+        );
+    }
+    Ok(())
+}
+
 fn load_obj(
     name: &str,
     obj_text: &str,
@@ -425,6 +463,7 @@ fn load_obj(
     let mtl_lines = mtl_lines.into_inner();
     let materials = materials.map_err(|e| anyhow!("{mtl_label}: cannot parse MTL: {e}"))?;
 
+    check_usemtl(obj_text, obj_label, &materials, &mtl_label)?;
     let mut scene_materials = materials
         .iter()
         .map(|m| convert_material(m, &mtl_label, mtl_lines.get(&m.name).copied()))

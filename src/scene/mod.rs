@@ -343,6 +343,12 @@ fn retain_flagged<T>(v: &mut Vec<T>, keep: &[bool]) {
 /// rounding (6e-8 relative) then moves its normal by more than a degree, and its area is nil.
 pub const SLIVER_RATIO: f64 = 1e-5;
 
+/// The most power (per colour channel, [`Scene::emitted_power`]) the VPL methods take: a light
+/// path starts with about the lights' whole power in f32, and a VPL's contribution multiplies
+/// it by BSDFs and a geometry term `1/d^2`; this leaves eight orders of magnitude of f32's
+/// 3.4e38 for them (at 1e34 most samples overflowed and the image was black).
+pub const MAX_VPL_POWER: f64 = 1e30;
+
 impl Scene {
     /// Adds a triangle of existing vertices, or counts it as skipped if it is degenerate or a
     /// sliver. The normal and area are computed in f64, so tiny but well-shaped triangles keep
@@ -656,6 +662,21 @@ impl Scene {
         }
     }
 
+    /// The power the area and point emitters emit in their brightest colour channel (in f64:
+    /// it may be past f32's range).
+    pub fn emitted_power(&self) -> f64 {
+        let mut sum = glam::DVec3::ZERO;
+        for (i, &m) in self.tri_material.iter().enumerate() {
+            let le = self.materials[m as usize].emission.as_dvec3();
+            sum += le * f64::from(self.areas[i]) * std::f64::consts::PI;
+        }
+        for light in &self.point_lights {
+            let intensity = Vec3::from_array(light.intensity).as_dvec3();
+            sum += intensity * 4.0 * std::f64::consts::PI;
+        }
+        sum.max_element()
+    }
+
     /// Why the VPL methods cannot render this scene, if they cannot: they carry wisp's own
     /// material model (two-sided Lambert, modified Phong, mirror and glass, face normals,
     /// unbounded paths) and nothing of the real-scene model yet.
@@ -696,6 +717,14 @@ impl Scene {
         }
         if self.paths.hide_emitters {
             return Some("its integrator hides emitters".into());
+        }
+        let power = self.emitted_power();
+        if !(power <= MAX_VPL_POWER) {
+            return Some(format!(
+                "its lights emit {power:.3e} in a colour channel, past the {MAX_VPL_POWER:e} \
+                 their light paths' f32 throughput carries with room for the geometry terms \
+                 (the image scales with the emission: scale it down)"
+            ));
         }
         None
     }

@@ -34,20 +34,45 @@ pub(super) fn default_bsdf(emitter: bool) -> ParsedBsdf {
 }
 
 impl<'a, 'input> Ctx<'a, 'input> {
-    /// A BSDF element (after `ref`s) as a wisp material. `depth` counts the nested BSDFs
-    /// around it (a `twosided` or `mask` holds one).
+    /// A BSDF element (after `ref`s) as a wisp material.
     pub(super) fn bsdf(&mut self, node: Node<'a, 'input>) -> Result<ParsedBsdf> {
-        self.bsdf_nested(node, 0)
+        self.bsdf_nested(node, &[])
     }
 
-    fn bsdf_nested(&mut self, node: Node<'a, 'input>, depth: usize) -> Result<ParsedBsdf> {
-        let node = self.resolve(node)?;
+    /// A BSDF inside the BSDFs `outer` (each a `twosided`, `mask` or map holding one): a `ref`
+    /// to one of them is a cycle, and nesting deeper than [`MAX_NESTING`] is refused, so that
+    /// input cannot drive the recursion deep.
+    fn bsdf_nested(
+        &mut self,
+        written: Node<'a, 'input>,
+        outer: &[Node<'a, 'input>],
+    ) -> Result<ParsedBsdf> {
+        let node = self.resolve(written)?;
         if node.tag_name().name() != "bsdf" {
             return Err(self.err(node, "expected a <bsdf>"));
         }
+        if let Some(start) = outer.iter().position(|o| *o == node) {
+            let chain: Vec<String> = outer[start..]
+                .iter()
+                .chain([&node])
+                .map(|n| {
+                    let id = n
+                        .attribute("id")
+                        .map(|i| format!("'{i}'"))
+                        .unwrap_or("a BSDF".into());
+                    format!("{id} (line {})", self.line(*n))
+                })
+                .collect();
+            return Err(self.err(
+                written,
+                &format!("a cycle of references: {}", chain.join(" holds ")),
+            ));
+        }
+        let depth = outer.len();
         if depth > MAX_NESTING {
             return Err(self.err(node, &format!("BSDFs nested more than {MAX_NESTING} deep")));
         }
+        let outer: Vec<Node<'a, 'input>> = outer.iter().copied().chain([node]).collect();
         let kind = self.need_attr(node, "type")?;
         let mut p = self.props(node)?;
         let mut textures = Vec::new();
@@ -61,14 +86,14 @@ impl<'a, 'input> Ctx<'a, 'input> {
         let material = match kind.as_str() {
             "twosided" => {
                 let mut parsed = match inner.as_slice() {
-                    [one] => self.bsdf_nested(*one, depth + 1)?,
+                    [one] => self.bsdf_nested(*one, &outer)?,
                     [front, _] => {
                         self.approx(
                             node,
                             "different BSDFs on the two sides",
                             "the front's on both",
                         )?;
-                        self.bsdf_nested(*front, depth + 1)?
+                        self.bsdf_nested(*front, &outer)?
                     }
                     _ => return Err(self.err(node, "twosided needs one or two nested BSDFs")),
                 };
@@ -89,7 +114,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 let [one] = inner.as_slice() else {
                     return Err(self.err(node, "mask needs one nested BSDF"));
                 };
-                let nested = self.bsdf_nested(*one, depth + 1)?;
+                let nested = self.bsdf_nested(*one, &outer)?;
                 self.finish(p, &["bsdf", "ref"])?;
                 textures.extend(nested.textures);
                 let material = Material::Mask(Mask {
@@ -110,7 +135,7 @@ impl<'a, 'input> Ctx<'a, 'input> {
                 let map = self.perturbation_map(&kind, node, &mut p)?;
                 let flip_invalid_normals = self.boolean(&mut p, "flip_invalid_normals", true)?;
                 let shadowing = self.boolean(&mut p, "use_shadowing_function", true)?;
-                let mut parsed = self.bsdf_nested(*one, depth + 1)?;
+                let mut parsed = self.bsdf_nested(*one, &outer)?;
                 self.finish(p, &["bsdf", "ref"])?;
                 if parsed.perturbation.is_some() {
                     return Err(
