@@ -141,3 +141,101 @@ fn a_checkpoint_of_another_render_is_refused() {
         .unwrap_err();
     assert!(format!("{err:#}").contains("passes"));
 }
+
+/// A checkpoint of 3 of 6 passes of a VPL render of the Cornell box at 8 x 8, written to `path`
+/// by the renderer's own writer; returns it as written.
+fn written_checkpoint(
+    path: &std::path::Path,
+) -> (wisp::render::RenderOutput, Provenance, wisp::scene::Scene) {
+    let scene = common::scene_at("cornell-box", 8);
+    let config = RenderConfig {
+        method: Method::Vpl,
+        passes: 6,
+        light_paths: 64,
+        samples: 2,
+        seed: 1,
+        ..RenderConfig::default()
+    };
+    let mut stop = StopAfter { after: 3, seen: 0 };
+    let first = render_observed(&scene, &config, &mut stop).unwrap();
+    let shard = Shard { index: 0, count: 1 };
+    let provenance = Provenance::of(&scene, &config, shard, first.state.passes_done);
+    write_checkpoint(&first.accumulator, &provenance, &first.state, path).unwrap();
+    (first, provenance, scene)
+}
+
+/// Replaces `from` by `to` (of the same length) in the bytes of `path`, once; the EXR header
+/// holds the state's TOML as plain text.
+fn edit_bytes(path: &std::path::Path, from: &str, to: &str) {
+    assert_eq!(from.len(), to.len());
+    let mut bytes = std::fs::read(path).unwrap();
+    let at = bytes
+        .windows(from.len())
+        .position(|w| w == from.as_bytes())
+        .unwrap_or_else(|| panic!("'{from}' is not in {}", path.display()));
+    bytes[at..at + to.len()].copy_from_slice(to.as_bytes());
+    std::fs::write(path, bytes).unwrap();
+}
+
+#[test]
+fn an_edited_checkpoint_state_is_refused_by_its_checksum() {
+    let dir = tempfile::tempdir().unwrap();
+    for (from, to) in [
+        ("passes_done = 3", "passes_done = 1"),
+        ("half_samples = [4, 2]", "half_samples = [2, 2]"),
+        ("light_paths_done = 192.0", "light_paths_done = 128.0"),
+        ("\"passes\":[0,1,2]", "\"passes\":[0,1,4]"),
+    ] {
+        let path = dir.path().join("c.checkpoint.exr");
+        written_checkpoint(&path);
+        assert!(read_checkpoint(&path).is_ok());
+        edit_bytes(&path, from, to);
+        let err = format!("{:#}", read_checkpoint(&path).unwrap_err());
+        assert!(
+            err.contains("c.checkpoint.exr: the checksum does not match"),
+            "{from}: {err}"
+        );
+    }
+}
+
+#[test]
+fn a_checkpoint_state_that_disagrees_with_its_pass_list_is_refused() {
+    // Written through the writer, so the checksum is right: the state itself is checked.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("c.checkpoint.exr");
+    let (first, provenance, _) = written_checkpoint(&path);
+    let cases: [(&str, fn(&mut wisp::render::RenderState)); 4] = [
+        ("says 1 passes done, but the pass list holds 3", |s| {
+            s.passes_done = 1
+        }),
+        ("samples per half [2, 2] are not the [4, 2]", |s| {
+            s.half_samples = [2, 2]
+        }),
+        ("128 light paths done are not the 192", |s| {
+            s.light_paths_done = 128.0
+        }),
+        ("2 pass means for 3 passes", |s| {
+            s.pass_means.pop();
+        }),
+    ];
+    for (want, edit) in cases {
+        let mut state = first.state.clone();
+        edit(&mut state);
+        write_checkpoint(&first.accumulator, &provenance, &state, &path).unwrap();
+        let err = format!("{:#}", read_checkpoint(&path).unwrap_err());
+        assert!(err.contains(want), "{want}: {err}");
+    }
+    // The film's passes per half against the list: the list of 3 passes with the film of 3
+    // passes and a state of 2.
+    let two = provenance
+        .clone()
+        .with_passes_done(Shard { index: 0, count: 1 }, 2);
+    let mut state = first.state.clone();
+    state.passes_done = 2;
+    write_checkpoint(&first.accumulator, &two, &state, &path).unwrap();
+    let err = format!("{:#}", read_checkpoint(&path).unwrap_err());
+    assert!(
+        err.contains("half 0 of the sums holds 2 passes, but the pass list names 1"),
+        "{err}"
+    );
+}

@@ -28,6 +28,38 @@ const PROVENANCE_ATTRIBUTE: &str = "wisp.partial";
 /// The header attribute that holds a checkpoint's [`RenderState`].
 const STATE_ATTRIBUTE: &str = "wisp.state";
 
+/// The header attribute that holds the [`checksum`] over a partial file's sums, provenance and
+/// state: an edited file (a pass count, a sample count, a pixel) is refused.
+const CHECKSUM_ATTRIBUTE: &str = "wisp.checksum";
+
+/// A 64-bit checksum over the sums of `acc` (bit for bit), its passes per half, and the text
+/// of the provenance and of the state. Not cryptographic: it finds edits and damage, not a
+/// forger who recomputes it.
+fn checksum(acc: &Accumulator, provenance: &str, state: Option<&str>) -> u64 {
+    use crate::sampling::mix64;
+    let mut h = 0x6a09_e667_f3bc_c908u64;
+    let mut eat = |x: u64| h = mix64(h ^ x);
+    eat(u64::from(acc.width()) << 32 | u64::from(acc.height()));
+    for half in 0..2 {
+        let sums = acc.half(half);
+        eat(u64::from(sums.passes));
+        for (d, n) in sums.direct.iter().zip(&sums.numerator) {
+            d.iter().chain(n).for_each(|v| eat(v.to_bits()));
+        }
+        sums.denominator.iter().for_each(|v| eat(v.to_bits()));
+    }
+    let mut text = |t: &str| {
+        eat(t.len() as u64);
+        t.bytes().for_each(|b| eat(u64::from(b)));
+    };
+    text(provenance);
+    match state {
+        Some(state) => text(state),
+        None => eat(u64::MAX),
+    }
+    h
+}
+
 /// What made a partial render.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -196,6 +228,7 @@ pub fn read_checkpoint(path: &Path) -> Result<(Accumulator, Provenance, RenderSt
     })?;
     let state: RenderState = toml::from_str(&state)
         .map_err(|e| anyhow!("{}: unreadable render state ({e})", path.display()))?;
+    check_state(&state, &provenance, path)?;
     Ok((acc, provenance, state))
 }
 
@@ -247,14 +280,19 @@ fn write_sums(
         .attributes
         .other
         .insert(Text::from(PROVENANCE_ATTRIBUTE), AttributeValue::Text(text));
-    if let Some(state) = state {
-        let text = Text::new_or_none(&state)
+    if let Some(state) = &state {
+        let text = Text::new_or_none(state)
             .ok_or_else(|| anyhow!("the state of {} is not Latin-1 text", path.display()))?;
         passes_layer
             .attributes
             .other
             .insert(Text::from(STATE_ATTRIBUTE), AttributeValue::Text(text));
     }
+    let sum = format!("{:016x}", checksum(acc, &json, state.as_deref()));
+    passes_layer.attributes.other.insert(
+        Text::from(CHECKSUM_ATTRIBUTE),
+        AttributeValue::Text(Text::from(sum.as_str())),
+    );
     let layers = smallvec::smallvec![
         layer("direct", size, direct),
         layer("numerator", size, numerator),
@@ -295,16 +333,21 @@ fn read_sums(path: &Path) -> Result<(Accumulator, Provenance, Option<String>)> {
         Some(AttributeValue::Text(t)) => Some(t.to_string()),
         _ => None,
     };
+    let written_sum = match attribute(CHECKSUM_ATTRIBUTE) {
+        Some(AttributeValue::Text(t)) => Some(t.to_string()),
+        _ => None,
+    };
     let attribute = attribute(PROVENANCE_ATTRIBUTE);
-    let provenance = match attribute {
-        Some(AttributeValue::Text(t)) => serde_json::from_str::<Provenance>(&t.to_string())
-            .map_err(|e| anyhow!("{}: unreadable provenance ({e})", path.display()))?,
+    let provenance_text = match attribute {
+        Some(AttributeValue::Text(t)) => t.to_string(),
         _ => bail!(
             "{}: no provenance (attribute '{PROVENANCE_ATTRIBUTE}'): not a partial render of \
              this version of wisp; render the shard again",
             path.display()
         ),
     };
+    let provenance = serde_json::from_str::<Provenance>(&provenance_text)
+        .map_err(|e| anyhow!("{}: unreadable provenance ({e})", path.display()))?;
     let size = image.attributes.display_window.size;
     let (w, h) = (size.width() as u32, size.height() as u32);
     let find = |layer: &str, channel: &str| -> Result<&[u32]> {
@@ -372,7 +415,103 @@ fn read_sums(path: &Path) -> Result<(Accumulator, Provenance, Option<String>)> {
     };
     let acc = Accumulator::from_halves(w, h, [read_half(0)?, read_half(1)?])
         .with_context(|| path.display().to_string())?;
+    let Some(written_sum) = written_sum else {
+        bail!(
+            "{}: no checksum (attribute '{CHECKSUM_ATTRIBUTE}'): written by an older wisp, or \
+             edited; render it again",
+            path.display()
+        );
+    };
+    let sum = format!(
+        "{:016x}",
+        checksum(&acc, &provenance_text, state.as_deref())
+    );
+    if written_sum != sum {
+        bail!(
+            "{}: the checksum does not match the file's sums, provenance and state (written \
+             {written_sum}, computed {sum}): the file was edited or damaged; render it again",
+            path.display()
+        );
+    }
+    check_halves(&acc, &provenance, path)?;
     Ok((acc, provenance, state))
+}
+
+/// Checks that the passes each half of `acc` holds are those its provenance lists (the even
+/// passes in half 0, the odd in half 1).
+fn check_halves(acc: &Accumulator, provenance: &Provenance, path: &Path) -> Result<()> {
+    for half in 0..2u32 {
+        let listed = provenance.passes.iter().filter(|&&p| p % 2 == half).count();
+        let held = acc.half(half as usize).passes as usize;
+        if held != listed {
+            bail!(
+                "{}: half {half} of the sums holds {held} passes, but the pass list names \
+                 {listed} (passes {})",
+                path.display(),
+                list(&provenance.passes)
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Checks a checkpoint's render state against its pass list: `passes_done` is the number of
+/// passes listed (the shard's first ones), one pass mean per pass, and the samples per half and
+/// light paths are what the allocations of those passes drew.
+fn check_state(state: &RenderState, provenance: &Provenance, path: &Path) -> Result<()> {
+    let at = path.display();
+    let shard = provenance.shard()?;
+    let expected = provenance
+        .clone()
+        .with_passes_done(shard, state.passes_done)
+        .passes;
+    if expected != provenance.passes {
+        bail!(
+            "{at}: the render state says {} passes done, but the pass list holds {} (passes \
+             {}): the file was edited; render it again",
+            state.passes_done,
+            provenance.passes.len(),
+            list(&provenance.passes)
+        );
+    }
+    if state.pass_means.len() != provenance.passes.len() {
+        bail!(
+            "{at}: the render state has {} pass means for {} passes",
+            state.pass_means.len(),
+            provenance.passes.len()
+        );
+    }
+    // The allocation of pass p: the last decision from p or before, else the fixed one.
+    let allocation = |p: u32| {
+        state
+            .decisions
+            .iter()
+            .rev()
+            .find(|d| d.from_pass <= p)
+            .map_or(state.allocation, |d| d.allocation)
+    };
+    let mut half_samples = [0u64; 2];
+    let mut light_paths = 0.0f64;
+    for &p in &provenance.passes {
+        let a = allocation(p);
+        half_samples[(p % 2) as usize] += u64::from(a.samples);
+        light_paths += f64::from(a.light_paths);
+    }
+    if half_samples != state.half_samples {
+        bail!(
+            "{at}: the render state's samples per half {:?} are not the {half_samples:?} its \
+             passes' allocations drew",
+            state.half_samples
+        );
+    }
+    if light_paths != state.light_paths_done {
+        bail!(
+            "{at}: the render state's {} light paths done are not the {light_paths} its \
+             passes' allocations shot",
+            state.light_paths_done
+        );
+    }
+    Ok(())
 }
 
 /// Merges partial files into one accumulator, after checking that they are partials of one
