@@ -23,6 +23,7 @@
 pub mod accel;
 pub mod film;
 pub mod geometry;
+pub mod input;
 pub mod material;
 pub mod options;
 pub mod render;

@@ -286,3 +286,258 @@ fn the_vpl_methods_refuse_lights_whose_power_overflows_their_f32_light_paths() {
     );
     assert!(!dir.path().join("v.exr").exists());
 }
+
+// --- Hangs and unbounded use ----------------------------------------------------------------
+
+#[test]
+fn a_device_as_the_mesh_or_mtllib_is_refused_not_read_until_memory_runs_out() {
+    let dir = tempfile::tempdir().unwrap();
+    let cb = edited_copy(dir.path(), "cornell-box", "scene.toml", |t| {
+        let at = t.find("mesh = ").unwrap();
+        let end = at + t[at..].find('\n').unwrap();
+        format!("{}mesh = \"/dev/zero\"{}", &t[..at], &t[end..])
+    });
+    let e = load_error(&cb.join("scene.toml"), false);
+    assert!(
+        e.contains("mesh \"/dev/zero\": /dev/zero: a device, not a regular file"),
+        "{e}"
+    );
+    let cb = edited_copy(dir.path(), "cornell-box", "cornell-box.obj", |t| {
+        t.replace("mtllib cornell-box.mtl", "mtllib ../../../../../dev/zero")
+    });
+    let e = load_error(&cb.join("scene.toml"), false);
+    assert!(e.contains("a device, not a regular file"), "{e}");
+}
+
+#[test]
+fn a_device_as_a_mitsuba_ply_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = write(
+        dir.path(),
+        "dev.xml",
+        &mitsuba("<shape type=\"ply\"><string name=\"filename\" value=\"/dev/zero\"/></shape>"),
+    );
+    let e = load_error(&path, false);
+    assert!(e.contains("/dev/zero: a device, not a regular file"), "{e}");
+}
+
+#[test]
+fn a_fifo_as_the_mesh_is_refused_not_waited_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let cb = edited_copy(dir.path(), "cornell-box", "scene.toml", |t| {
+        format!("{t}# its mesh is a FIFO\n")
+    });
+    let obj = cb.join("cornell-box.obj");
+    std::fs::remove_file(&obj).unwrap();
+    let status = std::process::Command::new("mkfifo")
+        .arg(&obj)
+        .status()
+        .unwrap();
+    assert!(status.success());
+    // Through the binary, with a bound: a blocked open would hang the test, not fail it.
+    let scene = cb.display().to_string();
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_wisp"))
+        .args(["render", &scene, "--passes", "1", "-o", "f.exr"])
+        .current_dir(dir.path())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = std::time::Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if start.elapsed().as_secs() > 30 {
+            child.kill().unwrap();
+            panic!("wisp blocked on a FIFO mesh");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let out = child.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        stderr(&out).contains("cornell-box.obj: a FIFO, not a regular file"),
+        "{}",
+        stderr(&out)
+    );
+}
+
+#[test]
+fn an_input_file_above_the_size_limit_is_refused_naming_the_flag() {
+    let dir = tempfile::tempdir().unwrap();
+    let scene = common::scene_dir("cornell-box").display().to_string();
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            &scene,
+            "--max-file-size",
+            "1K",
+            "--passes",
+            "1",
+            "-o",
+            "s.exr",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let e = stderr(&out);
+    assert!(
+        e.contains("cornell-box.obj: ")
+            && e.contains(
+                "bytes, above the limit of 1024 bytes per input file (--max-file-size raises it)"
+            ),
+        "{e}"
+    );
+    assert!(!dir.path().join("s.exr").exists());
+}
+
+#[test]
+fn counts_at_4294967295_are_refused_naming_the_flag_and_its_bound() {
+    let dir = tempfile::tempdir().unwrap();
+    let big = "4294967295";
+    let cases: [(&[&str], &str); 7] = [
+        (
+            &["--samples-per-pass", big],
+            "--samples-per-pass 4294967295 is above its bound of 65536",
+        ),
+        (
+            &[
+                "--method",
+                "vpl",
+                "--glimit",
+                "30",
+                "--compensate",
+                "--compensation-rays",
+                big,
+            ],
+            "--compensation-rays 4294967295 is above its bound of 1024",
+        ),
+        (
+            &["--norm-rays", big],
+            "--norm-rays 4294967295 is above its bound of 1024",
+        ),
+        (
+            &["--norm-walks", big],
+            "--norm-walks 4294967295 is above its bound of 4194304",
+        ),
+        (
+            &["--visibility-rays", big],
+            "--visibility-rays 4294967295 is above its bound of 1024",
+        ),
+        (
+            &["--boundary-probes", big],
+            "--boundary-probes 4294967295 is above its bound of 1024",
+        ),
+        (
+            &["--threads", "100000"],
+            "--threads 100000 is above its bound of 1024",
+        ),
+    ];
+    for (flags, want) in cases {
+        let mut args = vec![
+            "render",
+            "--resolution",
+            "8x8",
+            "--passes",
+            "1",
+            "-o",
+            "c.exr",
+        ];
+        args.extend_from_slice(flags);
+        let out = wisp(dir.path(), &args);
+        assert_eq!(out.status.code(), Some(1), "{flags:?}: {}", stderr(&out));
+        assert!(stderr(&out).contains(want), "{flags:?}: {}", stderr(&out));
+        assert!(!dir.path().join("c.exr").exists());
+    }
+}
+
+#[test]
+fn bench_grid_and_flip_ppd_are_bounded() {
+    let dir = tempfile::tempdir().unwrap();
+    for grid in ["100000", "0"] {
+        let out = wisp(dir.path(), &["bench", "--grid", grid]);
+        assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains(&format!(
+                "--grid {grid}: the receivers' raster must be 1 to 1024 on a side"
+            )),
+            "{}",
+            stderr(&out)
+        );
+    }
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            "--resolution",
+            "8x8",
+            "--passes",
+            "1",
+            "-o",
+            "r.exr",
+            "--quiet",
+        ],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    for ppd in ["1e30", "inf", "0"] {
+        let out = wisp(dir.path(), &["flip", "r.exr", "r.exr", "--ppd", ppd]);
+        assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+        assert!(
+            stderr(&out).contains("pixels per degree of at most 1000"),
+            "{}",
+            stderr(&out)
+        );
+    }
+}
+
+#[test]
+fn a_timed_shard_does_not_count_two_billion_pass_numbers_first() {
+    // With --time alone the render has 2^31 passes; a shard's were found by filtering all of
+    // them (4.8 s before the first pass of a 0.3 s budget).
+    let dir = tempfile::tempdir().unwrap();
+    let start = std::time::Instant::now();
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            "--resolution",
+            "8x8",
+            "--time",
+            "0.3",
+            "--shard",
+            "1/2",
+            "-o",
+            "s.exr",
+            "--quiet",
+        ],
+    );
+    let seconds = start.elapsed().as_secs_f64();
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(seconds < 3.0, "{seconds} s for a 0.3 s budget");
+}
+
+#[test]
+fn sixteen_thousand_mitsuba_shapes_without_ids_load_in_linear_time() {
+    // Each default name ("bsdf-line-N") found its line by scanning the file from its start.
+    let dir = tempfile::tempdir().unwrap();
+    let body: Vec<String> = (0..16_000)
+        .map(|i| {
+            format!(
+                "<shape type=\"rectangle\"><transform name=\"to_world\">\
+                 <translate value=\"{i},0,-5\"/></transform></shape>"
+            )
+        })
+        .collect();
+    let path = write(dir.path(), "many.xml", &mitsuba(&body.join("\n")));
+    let start = std::time::Instant::now();
+    let (scene, _) = load_scene_with(&path, false).unwrap();
+    let seconds = start.elapsed().as_secs_f64();
+    assert_eq!(scene.triangle_count(), 32_000);
+    // The default names still carry their lines: the last shape is on line 4 + 15999.
+    assert!(
+        scene.objects.last().is_some_and(|o| o.contains("16003")),
+        "{:?}",
+        scene.objects.last()
+    );
+    assert!(
+        seconds < 1.5,
+        "{seconds} s to load 16,000 shapes (3 s before)"
+    );
+}

@@ -14,7 +14,7 @@ use std::path::{Path, PathBuf};
 /// The library's layers, bottom first: a module may import from its own layer and those below.
 const LAYERS: [&[&str]; 8] = [
     &[
-        "geometry", "sampling", "stats", "options", "film", "texture",
+        "geometry", "sampling", "stats", "options", "film", "texture", "input",
     ],
     &["accel"],
     &["material"],

@@ -51,6 +51,10 @@ pub mod heading {
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,
+    /// Largest input file read (scene, mesh, MTL, texture), e.g. 64G.
+    #[arg(long, global = true, value_name = "SIZE", value_parser = wisp::render::memory::parse_size,
+          default_value = "16G", hide_short_help = true)]
+    max_file_size: u64,
 }
 
 #[derive(Subcommand)]
@@ -82,6 +86,7 @@ pub enum Outcome {
 /// flags were given on the command line).
 pub fn run(cli: Cli, matches: &ArgMatches) -> Result<Outcome> {
     let done = |result: Result<()>| result.map(|()| Outcome::Done);
+    wisp::input::set_max_file_size(cli.max_file_size);
     match cli.command {
         Some(Command::Render(args)) => render::run(args, matches.subcommand_matches("render")),
         Some(Command::Reference(args)) => done(reference::run(args)),

@@ -11,6 +11,32 @@ use anyhow::Result;
 pub const DEFAULT_PASSES: u32 = 16;
 /// The pass limit of a render that a time budget ends.
 pub const UNLIMITED_PASSES: u32 = u32::MAX / 2;
+
+/// Upper bounds on the counts a user gives (checked by [`RenderConfig::validate`], naming the
+/// flag). The render stops, checkpoints and answers a signal between passes, so one pass must
+/// end in a time a user waits for: the bounds keep a pass of the default 256 x 256 image at
+/// about 2^32 rays or fewer per option, an hour or so at the 10^6 to 10^7 rays per second of a
+/// pair of cores (a pass at 4294967295 samples never ended).
+pub mod bounds {
+    /// Camera samples per pixel and pass: 2^16 (2^32 camera samples a pass at 256 x 256).
+    pub const SAMPLES_PER_PASS: u32 = 1 << 16;
+    /// Rays per shading point or per VPL of one option (`--compensation-rays`, `--norm-rays`,
+    /// `--visibility-rays`, `--boundary-probes`): 2^10, 64 times the largest default (16);
+    /// each multiplies the rays of every camera sample or VPL.
+    pub const RAYS_PER_POINT: u32 = 1 << 10;
+    /// Gathering walks per visible object and pass (`--norm-walks`): 2^16 times its default
+    /// of 64 (2^22 walks per object and pass).
+    pub const NORM_WALKS: u32 = 1 << 22;
+    /// Worker threads: 1024. Threads beyond the cores only take turns on them; a thread's
+    /// stack and buffers make far more an allocation failure, not a faster render.
+    pub const THREADS: usize = 1024;
+    pub(super) const WHY_PASS: &str = "a pass must end in a time a user waits for (--time, \
+        checkpoints and Ctrl-C act between passes); use more passes instead";
+    pub(super) const WHY_RAYS: &str = "each multiplies the rays of a pass, which must end in a \
+        time a user waits for (--time, checkpoints and Ctrl-C act between passes)";
+    pub(super) const WHY_THREADS: &str = "threads beyond the machine's cores only take turns \
+        on them (0: all cores)";
+}
 /// Light paths per pass when neither the command line nor the scene says.
 pub const DEFAULT_LIGHT_PATHS: u32 = 1024;
 
@@ -186,7 +212,49 @@ impl RenderConfig {
         if self.samples == 0 {
             anyhow::bail!("--samples-per-pass must be at least 1");
         }
+        self.check_bounds()?;
         self.vpl.validate()
+    }
+
+    /// Refuses counts above their [`bounds`], naming the flag, the bound and why.
+    fn check_bounds(&self) -> Result<()> {
+        let above = |flag: &str, value: u64, bound: u64, why: &str| -> Result<()> {
+            if value > bound {
+                anyhow::bail!("{flag} {value} is above its bound of {bound}: {why}");
+            }
+            Ok(())
+        };
+        above(
+            "--samples-per-pass",
+            self.samples.into(),
+            bounds::SAMPLES_PER_PASS.into(),
+            bounds::WHY_PASS,
+        )?;
+        for (flag, value) in [
+            ("--compensation-rays", self.vpl.compensation_rays),
+            ("--norm-rays", self.vpl.norm_rays),
+            ("--visibility-rays", self.vpl.visibility_rays),
+            ("--boundary-probes", self.vpl.boundary_probes),
+        ] {
+            above(
+                flag,
+                value.into(),
+                bounds::RAYS_PER_POINT.into(),
+                bounds::WHY_RAYS,
+            )?;
+        }
+        above(
+            "--norm-walks",
+            self.vpl.norm_walks.into(),
+            bounds::NORM_WALKS.into(),
+            bounds::WHY_RAYS,
+        )?;
+        above(
+            "--threads",
+            self.threads as u64,
+            bounds::THREADS as u64,
+            bounds::WHY_THREADS,
+        )
     }
 }
 

@@ -231,16 +231,18 @@ impl Passes {
         let kind = allocate::Kind::of(config.method);
         let seconds_before = out.state.seconds;
         let mut samples = vec![PixelSample::default(); w as usize * h as usize];
-        let owned = |pass: u32| config.shard.is_none_or(|s| s.owns(pass));
+        // The passes of this render (or shard), counted and stepped through without visiting
+        // the others (with --time alone there are 2^31 of them).
+        let (first, step) = config.shard.map_or((0, 1), |s| (s.index, s.count));
+        let owned = || (first..config.passes).step_by(step as usize);
         let done_before = out.state.passes_done as usize;
-        let total = (0..config.passes)
-            .filter(|&p| owned(p))
-            .skip(done_before)
-            .count() as u64;
+        let total = (config.passes.saturating_sub(first) as u64)
+            .div_ceil(step as u64)
+            .saturating_sub(done_before as u64);
         let progress = progress::Progress::new(config.progress, total, config.time);
         let t_render = Instant::now();
         pool.install(|| {
-            for pass in (0..config.passes).filter(|&p| owned(p)).skip(done_before) {
+            for pass in owned().skip(done_before) {
                 if observer.stop_requested() {
                     out.interrupted = true;
                     break;

@@ -57,8 +57,28 @@ fn best_of<F: FnMut()>(repeats: u32, mut f: F) -> f64 {
         .fold(f64::INFINITY, f64::min)
 }
 
+/// The largest `--grid`: 1024 x 1024 receivers, 256 times the default grid of 64 x 64 (and 16
+/// times the camera rays of a 256 x 256 image), each gathering every VPL.
+pub const MAX_GRID: u32 = 1024;
+
 /// Runs the benchmark on `scene`.
 pub fn run(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
+    if !(1..=MAX_GRID).contains(&config.grid) {
+        anyhow::bail!(
+            "--grid {}: the receivers' raster must be 1 to {MAX_GRID} on a side ({} receivers, \
+             each gathering every VPL)",
+            config.grid,
+            MAX_GRID * MAX_GRID
+        );
+    }
+    if config.threads > crate::render::config::bounds::THREADS {
+        anyhow::bail!(
+            "--threads {} is above its bound of {}: {}",
+            config.threads,
+            crate::render::config::bounds::THREADS,
+            "threads beyond the machine's cores only take turns on them (0: all cores)"
+        );
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(config.threads)
         .build()?;

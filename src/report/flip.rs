@@ -217,6 +217,11 @@ pub fn mean(map: &[f32]) -> f64 {
     map.iter().map(|&v| v as f64).sum::<f64>() / map.len().max(1) as f64
 }
 
+/// The most pixels per degree FLIP takes: 15 times its default (a 3840-pixel monitor seen
+/// from 0.7 m), a retina display seen from metres away; its filters span `ppd`-proportional
+/// radii, so that far larger values only spend time.
+pub const MAX_PPD: f32 = 1000.0;
+
 fn check_sizes(reference: &Image, test: &Image, ppd: f32) -> Result<()> {
     if (reference.width, reference.height) != (test.width, test.height) {
         bail!(
@@ -227,8 +232,11 @@ fn check_sizes(reference: &Image, test: &Image, ppd: f32) -> Result<()> {
             test.height
         );
     }
-    if !(ppd > 0.0 && ppd.is_finite()) {
-        bail!("FLIP needs a positive number of pixels per degree, not {ppd}");
+    if !(ppd > 0.0 && ppd <= MAX_PPD) {
+        bail!(
+            "--ppd {ppd}: FLIP needs a positive number of pixels per degree of at most \
+             {MAX_PPD} (its filters' radii grow with it, and their cost with its square)"
+        );
     }
     Ok(())
 }

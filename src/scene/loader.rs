@@ -80,8 +80,7 @@ impl SceneFiles for DiskFiles {
         let path = self.base.join(rel);
         self.read.borrow_mut().push(path.clone());
         let label = path.display().to_string();
-        let text =
-            std::fs::read_to_string(&path).with_context(|| format!("{label}: cannot read"))?;
+        let text = crate::input::read_to_string(&path)?;
         Ok((text, label))
     }
 }

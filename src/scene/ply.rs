@@ -201,7 +201,7 @@ impl Body for BinaryBody<'_> {
 /// Reads a PLY file.
 pub fn read_ply(path: &Path) -> Result<PlyMesh> {
     let label = path.display().to_string();
-    let data = std::fs::read(path).with_context(|| format!("{label}: cannot read"))?;
+    let data = crate::input::read(path)?;
     parse_ply(&data, &label)
 }
 

@@ -12,7 +12,7 @@
 //! allocated: a zlib stream expands at most 1032 times, and the mesh data is read as far as the
 //! stream goes, so a lying header costs an error, never memory.
 
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use glam::{Vec2, Vec3};
 use std::io::Read;
 use std::path::Path;
@@ -63,7 +63,7 @@ pub struct SerializedMesh {
 /// Reads shape `shape_index` of the `.serialized` file at `path`.
 pub fn read_serialized(path: &Path, shape_index: u32) -> Result<SerializedMesh> {
     let label = path.display().to_string();
-    let bytes = std::fs::read(path).with_context(|| format!("{label}: cannot read"))?;
+    let bytes = crate::input::read(path)?;
     parse_serialized(&bytes, &label, shape_index)
 }
 

@@ -245,6 +245,7 @@ impl Bitmap {
             .and_then(|e| e.to_str())
             .map(|e| e.to_ascii_lowercase())
             .unwrap_or_default();
+        crate::input::check_input(path)?;
         if ext == "exr" {
             return Bitmap::load_exr(path);
         }

@@ -2,7 +2,7 @@
 //! shading-normal check.
 
 use super::MeshData;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use glam::{DVec3, Vec2, Vec3};
 use std::path::Path;
 
@@ -179,7 +179,7 @@ pub(super) fn frame_about(n: DVec3) -> (DVec3, DVec3) {
 /// coordinates when every corner has them. `flip_tex_coords` stores `1 - v`, Mitsuba's default.
 pub(super) fn read_obj(path: &Path, flip_tex_coords: bool) -> Result<MeshData> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("{label}: cannot read"))?;
+    let text = crate::input::read_to_string(path)?;
     crate::scene::checks::check_obj_lines(&text, &label)?;
     let options = tobj::LoadOptions {
         triangulate: true,

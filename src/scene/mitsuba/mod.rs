@@ -24,7 +24,7 @@ use super::{
     Camera, DirectionalLight, PathSettings, PointLight, RenderDefaults, Scene, SceneMaterial,
     SpotLight,
 };
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use glam::{DMat4, DVec3, Vec2, Vec3};
 use roxmltree::{Document, Node};
 use std::collections::{HashMap, HashSet};
@@ -34,7 +34,7 @@ use std::path::{Path, PathBuf};
 /// substituted and the returned warnings say how; without it they are errors.
 pub fn load_xml(path: &Path, approximate: bool) -> Result<(Scene, Vec<String>)> {
     let label = path.display().to_string();
-    let text = std::fs::read_to_string(path).with_context(|| format!("{label}: cannot read"))?;
+    let text = crate::input::read_to_string(path)?;
     let base = path.parent().unwrap_or(Path::new(".")).to_path_buf();
     let name = path
         .file_stem()
@@ -60,6 +60,9 @@ pub fn parse_xml(
         label: label.to_string(),
         base: base.to_path_buf(),
         doc: &doc,
+        line_starts: std::iter::once(0)
+            .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+            .collect(),
         defaults: HashMap::new(),
         ids: HashMap::new(),
         approximate,
@@ -263,6 +266,8 @@ struct Ctx<'a, 'input> {
     label: String,
     base: PathBuf,
     doc: &'a Document<'input>,
+    /// The byte offset of each line's start (the first 0), for [`Ctx::line`].
+    line_starts: Vec<usize>,
     defaults: HashMap<String, String>,
     ids: HashMap<String, Node<'a, 'input>>,
     approximate: bool,

@@ -8,8 +8,11 @@ use roxmltree::Node;
 use std::collections::HashSet;
 
 impl<'a, 'input> Ctx<'a, 'input> {
+    /// The line of `node`, by binary search of the line starts (roxmltree's `text_pos_at`
+    /// counts from the file's start: a default name per shape made loading quadratic).
     pub(super) fn line(&self, node: Node) -> u32 {
-        self.doc.text_pos_at(node.range().start).row
+        let at = node.range().start;
+        self.line_starts.partition_point(|&s| s <= at) as u32
     }
 
     /// "file:line: <tag type="...">".
