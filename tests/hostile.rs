@@ -541,3 +541,55 @@ fn sixteen_thousand_mitsuba_shapes_without_ids_load_in_linear_time() {
         "{seconds} s to load 16,000 shapes (3 s before)"
     );
 }
+
+// --- Messages -------------------------------------------------------------------------------
+
+#[test]
+fn a_memory_refusal_names_where_its_light_paths_and_method_came_from() {
+    // It blamed "1048576 light paths" the user never gave: the automatic allocation's most.
+    let dir = tempfile::tempdir().unwrap();
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            "--max-memory",
+            "100M",
+            "--passes",
+            "1",
+            "-o",
+            "m.exr",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let e = stderr(&out);
+    for want in [
+        "this vpl (method from the scene's [render] table",
+        "light paths per pass (the most the automatic allocation may choose, as neither \
+         --light-paths nor --samples-per-pass is given)",
+        "give --light-paths (and --samples-per-pass) to fix the passes",
+        "or render with --method pt",
+    ] {
+        assert!(e.contains(want), "{want}: {e}");
+    }
+    let out = wisp(
+        dir.path(),
+        &[
+            "render",
+            "--max-memory",
+            "100M",
+            "--light-paths",
+            "1000000",
+            "--passes",
+            "1",
+            "-o",
+            "m.exr",
+        ],
+    );
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("1000000 light paths per pass (from --light-paths)"),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!dir.path().join("m.exr").exists());
+}

@@ -55,6 +55,8 @@ pub struct RenderConfig {
     pub time: Option<f64>,
     /// Light paths per pass (VPL methods).
     pub light_paths: u32,
+    /// Where `light_paths` came from (`--light-paths`, the scene, the default), for messages.
+    pub light_paths_origin: &'static str,
     /// Camera samples per pixel and pass; the VPL methods gather each from one interleaved
     /// subset of the pass's VPLs.
     pub samples: u32,
@@ -95,6 +97,7 @@ impl Default for RenderConfig {
             passes: DEFAULT_PASSES,
             time: None,
             light_paths: DEFAULT_LIGHT_PATHS,
+            light_paths_origin: "the caller",
             samples: 1,
             auto_allocate: false,
             seed: 0,
@@ -186,6 +189,11 @@ impl RenderConfig {
                 .light_paths
                 .or(scene.light_paths)
                 .unwrap_or(DEFAULT_LIGHT_PATHS),
+            light_paths_origin: match (requested.light_paths, scene.light_paths) {
+                (Some(_), _) => "--light-paths",
+                (None, Some(_)) => "the scene's [render] light_paths",
+                (None, None) => "the default",
+            },
             ..self
         }
     }

@@ -82,6 +82,22 @@ pub struct MemoryPlan {
     pub vpls_per_path: f64,
     /// The limit it was checked against, and where the limit came from.
     pub limit: Option<u64>,
+    /// Why the VPL part is for `light_paths_shot` light paths, for a refusal's message: the
+    /// option (or the automatic allocation) that set them, and the method and its origin.
+    #[serde(skip)]
+    pub why: Why,
+}
+
+/// Where a plan's light paths and method came from (for [`check`]'s message).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Why {
+    /// The render allocates its light paths itself (up to the allocation's largest).
+    pub auto_allocate: bool,
+    /// Where the fixed light paths came from ("--light-paths", "the scene's ...").
+    pub light_paths_origin: &'static str,
+    pub oversample: u32,
+    pub method: &'static str,
+    pub method_origin: &'static str,
 }
 
 impl MemoryPlan {
@@ -117,6 +133,7 @@ pub fn predict(
         light_paths_shot,
         vpls_per_path,
         limit: None,
+        why: Why::default(),
     }
 }
 
@@ -168,14 +185,28 @@ pub fn predict_render(ctx: &Context, config: &RenderConfig, plan: &Plan) -> Memo
         light_tree: plan.vpls && config.vpl.gathers_through_tree(vpls),
         kept,
     };
-    predict(
-        ctx.scene.triangle_count(),
-        (w * h) as usize,
-        light_paths,
-        vpls_per_path,
-        plan.vpl_bytes,
-        extras,
-    )
+    let why = Why {
+        auto_allocate: config.auto_allocate,
+        light_paths_origin: config.light_paths_origin,
+        oversample: if plan.resample {
+            config.vpl.oversample
+        } else {
+            1
+        },
+        method: config.method.name(),
+        method_origin: config.method_origin,
+    };
+    MemoryPlan {
+        why,
+        ..predict(
+            ctx.scene.triangle_count(),
+            (w * h) as usize,
+            light_paths,
+            vpls_per_path,
+            plan.vpl_bytes,
+            extras,
+        )
+    }
 }
 
 /// The kernel's estimate of the memory available to a new allocation (`MemAvailable`).
@@ -226,14 +257,25 @@ pub fn check(plan: &MemoryPlan, limit: u64, from: &str) -> Result<()> {
     if total <= limit {
         return Ok(());
     }
+    let why = &plan.why;
     let mut advice = Vec::new();
     if plan.vpls > 0 && plan.light_paths_shot > 0 {
         let room = limit.saturating_sub(total - plan.vpls) as f64;
         let per_path = plan.vpls as f64 / plan.light_paths_shot as f64;
-        let fit = (room / per_path).floor() as u64;
-        advice.push(format!(
-            "lower --light-paths (or --oversample): about {fit} light paths per pass fit"
-        ));
+        let fit = (room / per_path).floor() as u64 / u64::from(why.oversample.max(1));
+        advice.push(if why.auto_allocate {
+            format!(
+                "give --light-paths (and --samples-per-pass) to fix the passes: about {fit} \
+                 light paths per pass fit"
+            )
+        } else if why.oversample > 1 {
+            format!("lower --light-paths or --oversample: about {fit} light paths per pass fit")
+        } else {
+            format!("lower --light-paths: about {fit} light paths per pass fit")
+        });
+        if !why.method_origin.is_empty() && why.method_origin != "the command line" {
+            advice.push("render with --method pt, which stores no VPLs".into());
+        }
     }
     if plan.film > limit / 4 {
         advice.push("lower --resolution".into());
@@ -241,9 +283,30 @@ pub fn check(plan: &MemoryPlan, limit: u64, from: &str) -> Result<()> {
     if advice.is_empty() {
         advice.push("raise --max-memory if the machine has more".into());
     }
+    // Where the light paths came from: the user's option, the scene, or the allocation.
+    let origin = if why.auto_allocate {
+        "the most the automatic allocation may choose, as neither --light-paths nor \
+         --samples-per-pass is given"
+            .to_string()
+    } else if why.light_paths_origin.is_empty() {
+        String::new()
+    } else {
+        format!("from {}", why.light_paths_origin)
+    };
+    let origin = match (why.oversample > 1, origin.is_empty()) {
+        (true, false) => format!(" ({origin}, times --oversample {})", why.oversample),
+        (true, true) => format!(" (times --oversample {})", why.oversample),
+        (false, false) => format!(" ({origin})"),
+        (false, true) => String::new(),
+    };
+    let method = match (why.method, why.method_origin) {
+        ("", _) => String::new(),
+        (m, "") => format!("{m} "),
+        (m, from) => format!("{m} (method from {from}) "),
+    };
     bail!(
-        "this render needs about {} (VPLs {} for {} light paths per pass at {:.2} VPLs each, \
-         film {}, scene {}, process {}), more than {} {from}; {}",
+        "this {method}render needs about {} (VPLs {} for {} light paths per pass{origin} at \
+         {:.2} VPLs each, film {}, scene {}, process {}), more than {} {from}; {}",
         format_bytes(total),
         format_bytes(plan.vpls),
         plan.light_paths_shot,
