@@ -198,13 +198,16 @@ fn an_edited_checkpoint_state_is_refused_by_its_checksum() {
     }
 }
 
+/// An edit of a render state.
+type Edit = fn(&mut wisp::render::RenderState);
+
 #[test]
 fn a_checkpoint_state_that_disagrees_with_its_pass_list_is_refused() {
     // Written through the writer, so the checksum is right: the state itself is checked.
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("c.checkpoint.exr");
     let (first, provenance, _) = written_checkpoint(&path);
-    let cases: [(&str, fn(&mut wisp::render::RenderState)); 4] = [
+    let cases: [(&str, Edit); 4] = [
         ("says 1 passes done, but the pass list holds 3", |s| {
             s.passes_done = 1
         }),
