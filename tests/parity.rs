@@ -27,7 +27,6 @@ mod common;
 
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
-use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
 use wisp::accel::obvhs::ObvhsAccel;

@@ -6,8 +6,7 @@
 
 mod common;
 
-use common::{scene_at, scenes_root, Run};
-use std::path::PathBuf;
+use common::{scene_at, Run};
 use wisp::options::{GatherModel, Method, Normalize, VplOptions};
 use wisp::render::{render, RenderConfig, RenderOutput};
 use wisp::report::metrics::errors;
@@ -209,7 +208,7 @@ fn every_method_is_finite_on_every_scene() {
     let mut renders = 0;
     let dirs = common::shipped_scenes(true);
     for dir in &dirs {
-        let mut scene = load_scene(&dir).unwrap();
+        let mut scene = load_scene(dir).unwrap();
         scene.camera = scene.camera.with_resolution(8, 8).unwrap();
         for (label, method, vpl) in &configurations {
             let config = RenderConfig {
