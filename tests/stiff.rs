@@ -7,7 +7,6 @@
 mod common;
 
 use common::{scene_at, Run};
-
 use wisp::options::{GatherModel, Method, Normalize, VplOptions};
 use wisp::render::{render, RenderConfig, RenderOutput};
 use wisp::report::metrics::errors;
