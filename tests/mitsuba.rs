@@ -1097,7 +1097,7 @@ fn disks_are_mitsubas_unit_disk_with_its_area_uvs_and_power() {
                 &s,
                 glam::Vec2::new(u.0, u.1),
                 glam::Vec2::new(u.1, u.0),
-                || 0.5,
+                &mut wisp::sampling::Rng::new(1, 0, 0, wisp::sampling::Purpose::Test),
             )
             .unwrap();
         let want = PI * 3.0 * PI / 4.0;

@@ -81,6 +81,29 @@ pub trait Bsdf {
     fn albedo(&self, n: Vec3, wo: Vec3) -> Vec3;
 }
 
+/// How much of a lobe the VPL methods carry ([`Material::vpl_part`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum VplPart {
+    /// All of `eval` (diffuse lobes, and the paper's Phong).
+    Whole,
+    /// A diffuse part of `eval`, the rest path traced (a rough plastic's base).
+    Diffuse,
+    /// None: glossy and Dirac lobes are path traced.
+    Nothing,
+}
+
+/// Which lobes of a material a path vertex may scatter with: a vertex reached through the
+/// VPL-carried part of the one before it may not use its own (a VPL gather already counts
+/// that pair of scatterings).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Lobes {
+    All,
+    /// `f - f_vpl` and any Dirac part.
+    PathTraced,
+    /// `f_vpl` alone (the radiance a VPL gather clipped, which compensation restores).
+    Vpl,
+}
+
 /// A material parameter that a texture may drive.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Param {
@@ -289,26 +312,94 @@ impl Material {
         }
     }
 
-    /// Whether the VPL methods carry the lobe (their densities, path ratios and bounds are
-    /// written for these).
+    /// How much of the lobe the VPL methods carry (docs/design.md section 4): VPLs are stored
+    /// and gathered with [`Material::eval_vpl`], and the rest of the lobe, `eval - eval_vpl`
+    /// with any Dirac part, is path traced from the vertex (the glossy/diffuse split).
     #[inline]
-    pub fn is_vpl_ready(&self) -> bool {
+    pub fn vpl_part(&self) -> VplPart {
         match self {
+            // A smooth plastic's `eval` is its diffuse base (its coat is Dirac); Phong is
+            // the paper's own glossy VPL material.
             Material::Lambert(_)
             | Material::Phong(_)
+            | Material::Plastic(_)
+            | Material::RoughDiffuse(_) => VplPart::Whole,
+            Material::RoughPlastic(_) => VplPart::Diffuse,
+            // A microfacet lobe's peak `D ~ 1 / (pi alpha^2)` is what makes VPL sums spike on
+            // glossy surfaces: path traced. Dirac lobes hold no VPL.
+            Material::RoughConductor(_)
+            | Material::RoughDielectric(_)
             | Material::Mirror(_)
-            | Material::Dielectric(_) => true,
-            Material::Absorber(_)
+            | Material::Dielectric(_)
+            | Material::Absorber(_)
             | Material::Null(_)
             | Material::Conductor(_)
+            | Material::ThinDielectric(_) => VplPart::Nothing,
+            Material::Mask(m) => m.inner.vpl_part(),
+            Material::Perturbed(m) => m.inner.vpl_part(),
+        }
+    }
+
+    /// Whether sampling may give a Dirac direction (a mirror, glass, or a smooth coat).
+    #[inline]
+    pub fn has_dirac_part(&self) -> bool {
+        match self {
+            Material::Mirror(_)
+            | Material::Dielectric(_)
+            | Material::Null(_)
+            | Material::Conductor(_)
+            | Material::ThinDielectric(_)
+            | Material::Plastic(_)
+            | Material::Mask(_) => true,
+            Material::Lambert(_)
+            | Material::Phong(_)
+            | Material::Absorber(_)
             | Material::RoughConductor(_)
             | Material::RoughDielectric(_)
-            | Material::Plastic(_)
             | Material::RoughPlastic(_)
-            | Material::RoughDiffuse(_)
-            | Material::ThinDielectric(_)
-            | Material::Mask(_)
-            | Material::Perturbed(_) => false,
+            | Material::RoughDiffuse(_) => false,
+            Material::Perturbed(m) => m.inner.has_dirac_part(),
+        }
+    }
+
+    /// The part of `f(x; wi, wo)` that the VPL methods carry ([`Material::vpl_part`]).
+    #[inline]
+    pub fn eval_vpl(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+        match self.vpl_part() {
+            VplPart::Whole => self.eval(n, wi, wo),
+            VplPart::Nothing => Vec3::ZERO,
+            VplPart::Diffuse => match self {
+                Material::RoughPlastic(m) => m.eval_diffuse(self.lobe_normal(n, wo), wi, wo),
+                Material::Mask(m) => m.opacity * m.inner.eval_vpl(n, wi, wo),
+                Material::Perturbed(m) => m.eval_with(n, wi, |inner| inner.eval_vpl(n, wi, wo)),
+                Material::Lambert(_)
+                | Material::Phong(_)
+                | Material::Mirror(_)
+                | Material::Dielectric(_)
+                | Material::Absorber(_)
+                | Material::Null(_)
+                | Material::Conductor(_)
+                | Material::RoughConductor(_)
+                | Material::RoughDielectric(_)
+                | Material::Plastic(_)
+                | Material::RoughDiffuse(_)
+                | Material::ThinDielectric(_) => {
+                    unreachable!("vpl_part() is Whole or Nothing for these")
+                }
+            },
+        }
+    }
+
+    /// `f` restricted to `lobes`: all of it, the path-traced part `f - f_vpl`, or `f_vpl`.
+    #[inline]
+    pub fn eval_lobes(&self, lobes: Lobes, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+        match (lobes, self.vpl_part()) {
+            (Lobes::All, _) | (Lobes::PathTraced, VplPart::Nothing) => self.eval(n, wi, wo),
+            (Lobes::Vpl, _) => self.eval_vpl(n, wi, wo),
+            (Lobes::PathTraced, VplPart::Whole) => Vec3::ZERO,
+            (Lobes::PathTraced, VplPart::Diffuse) => {
+                (self.eval(n, wi, wo) - self.eval_vpl(n, wi, wo)).max(Vec3::ZERO)
+            }
         }
     }
 

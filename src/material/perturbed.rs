@@ -42,12 +42,21 @@ impl Perturbed {
     }
 }
 
-impl Bsdf for Perturbed {
-    fn eval(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+impl Perturbed {
+    /// `eval_inner(inner)` (the inner lobe, or a part of it, at the perturbed normal `n`)
+    /// where `wi` lies on the same side of both normals, times the shadowing term.
+    #[inline]
+    pub fn eval_with(&self, n: Vec3, wi: Vec3, eval_inner: impl Fn(&Material) -> Vec3) -> Vec3 {
         if !self.same_side(n, wi) {
             return Vec3::ZERO;
         }
-        self.inner.eval(n, wi, wo) * self.shadow(n, wi)
+        eval_inner(&self.inner) * self.shadow(n, wi)
+    }
+}
+
+impl Bsdf for Perturbed {
+    fn eval(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+        self.eval_with(n, wi, |inner| inner.eval(n, wi, wo))
     }
 
     fn pdf(&self, n: Vec3, wi: Vec3, wo: Vec3) -> f32 {

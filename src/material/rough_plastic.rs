@@ -124,11 +124,27 @@ impl RoughPlastic {
         let f = fresnel_dielectric(wo.dot(h), self.eta).r;
         let g = self.distribution.g(wi, wo, h);
         let spec = self.specular_reflectance * (f * d * g / (4.0 * wi.z * wo.z));
-        let diff = self.diffuse_under_coat()
+        spec + self.diffuse_local(wi, wo)
+    }
+
+    /// The diffuse base seen through the coat, `rho' T(wi) T(wo) / (pi eta^2)` (local frame,
+    /// both directions above the surface).
+    fn diffuse_local(&self, wi: Vec3, wo: Vec3) -> Vec3 {
+        self.diffuse_under_coat()
             * (FRAC_1_PI / (self.eta * self.eta)
                 * self.transmittance(wi.z)
-                * self.transmittance(wo.z));
-        spec + diff
+                * self.transmittance(wo.z))
+    }
+
+    /// The diffuse part of `eval`: the lobe without its microfacet coat (what the VPL
+    /// methods carry; the coat is path traced).
+    pub fn eval_diffuse(&self, n: Vec3, wi: Vec3, wo: Vec3) -> Vec3 {
+        let frame = Frame::from_z(n);
+        let (wi, wo) = (frame.to_local(wi), frame.to_local(wo));
+        if wi.z <= 0.0 || wo.z <= 0.0 {
+            return Vec3::ZERO;
+        }
+        self.diffuse_local(wi, wo)
     }
 
     fn pdf_local(&self, wi: Vec3, wo: Vec3) -> f32 {

@@ -25,7 +25,7 @@ pub use self::state::{RenderState, Resume};
 use self::statistics::{assemble, Finished};
 use crate::accel::{self, Accel};
 use crate::film::{Accumulator, Image, PixelSample};
-use crate::options::Sampler;
+use crate::options::{Method, Sampler};
 use crate::sampling::sobol::SobolPixel;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::{Lights, Scene};
@@ -115,7 +115,10 @@ fn run(
 ) -> Result<RenderOutput> {
     config.validate()?;
     if config.method.uses_vpls() {
-        if let Some(why) = scene.vpl_unsupported() {
+        let beyond = (config.method == Method::WisPath)
+            .then(|| scene.beyond_own_model())
+            .flatten();
+        if let Some(why) = scene.vpl_unsupported().or(beyond) {
             anyhow::bail!(
                 "{}: method {} cannot render this scene: {why} (--method pt renders it)",
                 scene.source,

@@ -9,7 +9,6 @@
 
 use crate::accel::{build_embree, Accel, Hit, Ray};
 use crate::film::{Accumulator, PixelSample};
-use crate::geometry::facing;
 use crate::options::{GatherMode, LightSelection, Method, VplOptions};
 use crate::render::{render, RenderConfig};
 use crate::sampling::{Purpose, Rng};
@@ -162,11 +161,8 @@ fn run_in_pool(scene: &Scene, config: &BenchConfig) -> Result<Figures> {
             }
         }
     }
-    let receiver = |(x, wo): &(SurfacePoint, glam::Vec3)| Receiver {
-        p: x.p,
-        n: facing(x.n, *wo),
-        wo: *wo,
-        bsdf: &scene.materials[x.material as usize].bsdf,
+    let receiver = |(x, wo): &(SurfacePoint, glam::Vec3)| {
+        Receiver::new(x.p, x.n, x.ns, *wo, scene.base_lobe(x.material))
     };
     // The gather's own rays, grouped by receiver and batch as the gather casts them.
     let groups: Vec<Vec<Ray>> = receivers

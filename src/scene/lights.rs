@@ -11,7 +11,9 @@
 use super::emitter_tree::{EmitterBounds, EmitterTree};
 use super::Scene;
 use crate::options::LightSelection;
-use crate::sampling::{cosine_hemisphere, uniform_sphere, uniform_triangle, Distribution1D, Frame};
+use crate::sampling::{
+    cosine_hemisphere, uniform_sphere, uniform_triangle, Distribution1D, Frame, Rng,
+};
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
@@ -39,9 +41,11 @@ pub struct Lights {
     tree: Option<EmitterTree>,
     /// Per triangle, its index in `emitters` (`u32::MAX` for non-emitters).
     emitter_of: Vec<u32>,
-    /// Whether a spot or directional light is among the emitters (photon shooting does not
-    /// start paths on them).
-    has_new_delta: bool,
+    /// The scene's bounding sphere (centre, radius): light from a directional light or the
+    /// environment enters the scene through its disks.
+    sphere: (Vec3, f32),
+    /// The probability that a light path starts on the environment (by power).
+    environment_share: f32,
 }
 
 /// A point sampled on an emitter for next-event estimation.
@@ -153,7 +157,18 @@ impl Lights {
                 directional = true;
             }
         }
-        let has_new_delta = !scene.spot_lights.is_empty() || !scene.directional_lights.is_empty();
+        // The environment's power through a disk of the sphere's radius, for each direction.
+        let environment = scene.environment.as_ref().map_or(0.0, |env| {
+            env.mean_radiance().as_dvec3().element_sum() * 4.0 * PI as f64 * PI as f64 * radius * radius
+        });
+        let lights: f64 = weights.iter().sum();
+        let environment_share = if environment > 0.0 {
+            (environment / (environment + lights)) as f32
+        } else {
+            0.0
+        };
+        let centre = 0.5 * (scene.bounds_min + scene.bounds_max);
+        let centre = if centre.is_finite() { centre } else { Vec3::ZERO };
         let distribution = Distribution1D::new(&weights);
         // A directional light has no position to bound: with one, emitters are picked by
         // power alone.
@@ -177,7 +192,8 @@ impl Lights {
             triangle_pdf_area,
             tree,
             emitter_of,
-            has_new_delta,
+            sphere: (centre, radius as f32),
+            environment_share,
         }
     }
 
@@ -336,49 +352,129 @@ impl Lights {
         }
     }
 
-    /// Samples the start of a light path: a point as in [`Lights::sample`], and a direction,
-    /// cosine-distributed about an area emitter's normal or uniform for a point light. Not
-    /// for scenes with spot or directional lights (the VPL methods refuse them:
-    /// [`Scene::vpl_unsupported`]): `None` there.
+    /// Samples the start of a light path: the environment with probability
+    /// [`Lights::environment_share`], else an emitter by power. On an area emitter a point
+    /// as in [`Lights::sample`] and a cosine-distributed direction; a point light's direction
+    /// uniform, a spot light's uniform in its cutoff cone; a directional light's or the
+    /// environment's (drawn by the map's luminance) from a point on the disk of the scene's
+    /// bounding sphere facing it. `rng` draws what the emitter needs beyond `u_pos`, `u_dir`.
     pub fn sample_emission(
         &self,
         scene: &Scene,
         u_pos: Vec2,
         u_dir: Vec2,
-        u_spare: impl FnOnce() -> f32,
+        rng: &mut Rng,
     ) -> Option<EmissionSample> {
-        if self.has_new_delta {
-            return None;
+        let p_env = self.environment_share;
+        if p_env > 0.0 && (p_env >= 1.0 || self.is_empty() || rng.uniform() < p_env) {
+            let p_env = if self.is_empty() { 1.0 } else { p_env };
+            let env = scene.environment.as_ref()?;
+            let (towards, le, pdf_direction) = env.sample(u_dir)?;
+            let (position, pdf_area) = self.disk_point(towards, u_pos);
+            let pdf_position = p_env * pdf_area;
+            return Some(EmissionSample {
+                position,
+                normal: None,
+                direction: -towards,
+                power: le / (pdf_position * pdf_direction),
+                pdf_position,
+                pdf_direction,
+            });
         }
-        let s = self.sample(scene, u_pos, u_spare)?;
-        match s.normal {
-            Some(n) => {
-                let local = cosine_hemisphere(u_dir);
-                let pdf_direction = local.z / PI;
-                if pdf_direction <= 0.0 {
-                    return None;
-                }
-                // Le cos / (pL cos/pi) = Le pi / pL.
+        let p_lights = 1.0 - p_env;
+        let d = self.distribution.as_ref()?;
+        let (k, pmf, rest) = d.sample_remapped(u_pos.x);
+        let pmf = pmf * p_lights as f64;
+        match self.emitters[k] {
+            Emitter::Spot(i) => {
+                let light = &scene.spot_lights[i as usize];
+                let cos_cutoff = light.cutoff.cos();
+                let local = uniform_cone(u_dir, cos_cutoff);
+                let direction = (light.to_local.inverse() * local).normalize();
+                let pdf_direction = 1.0 / (2.0 * PI * (1.0 - cos_cutoff));
+                let intensity = light.intensity * light.falloff(direction);
                 Some(EmissionSample {
-                    position: s.position,
-                    normal: Some(n),
-                    direction: Frame::from_z(n).to_world(local),
-                    power: s.emission * (local.z / (s.pdf * pdf_direction)),
-                    pdf_position: s.pdf,
+                    position: light.position,
+                    normal: None,
+                    direction,
+                    power: intensity / (pmf as f32 * pdf_direction),
+                    pdf_position: pmf as f32,
                     pdf_direction,
                 })
             }
-            None => {
-                let pdf_direction = 1.0 / (4.0 * PI);
+            Emitter::Directional(i) => {
+                let light = &scene.directional_lights[i as usize];
+                let (position, pdf_area) =
+                    self.disk_point(-light.direction, Vec2::new(rest, u_pos.y));
+                let pdf_position = pmf as f32 * pdf_area;
                 Some(EmissionSample {
-                    position: s.position,
+                    position,
                     normal: None,
-                    direction: uniform_sphere(u_dir),
-                    power: s.emission / (s.pdf * pdf_direction),
-                    pdf_position: s.pdf,
-                    pdf_direction,
+                    direction: light.direction,
+                    power: light.irradiance / pdf_position,
+                    pdf_position,
+                    pdf_direction: 1.0,
                 })
+            }
+            Emitter::Triangle(_) | Emitter::Point(_) => {
+                let mut s = self.point_on(scene, k, pmf, rest, u_pos.y, || rng.uniform(), None);
+                s.pdf *= p_lights;
+                emission_from(s, u_dir)
             }
         }
     }
+
+    /// A point uniform on the disk of the bounding sphere that faces direction `towards`
+    /// (just outside the sphere), and its area density.
+    fn disk_point(&self, towards: Vec3, u: Vec2) -> (Vec3, f32) {
+        let (centre, radius) = self.sphere;
+        let radius = radius * 1.01;
+        let r = radius * u.x.sqrt();
+        let phi = 2.0 * PI * u.y;
+        let frame = Frame::from_z(towards);
+        let offset = frame.to_world(Vec3::new(r * phi.cos(), r * phi.sin(), 0.0));
+        (centre + towards * radius + offset, 1.0 / (PI * radius * radius))
+    }
+}
+
+/// A photon's start from area or point emitter sample `s`: a cosine-distributed direction
+/// about an area emitter's normal, a uniform one from a point light.
+fn emission_from(s: LightSample, u_dir: Vec2) -> Option<EmissionSample> {
+    match s.normal {
+        Some(n) => {
+            let local = cosine_hemisphere(u_dir);
+            let pdf_direction = local.z / PI;
+            if pdf_direction <= 0.0 {
+                return None;
+            }
+            // Le cos / (pL cos/pi) = Le pi / pL.
+            Some(EmissionSample {
+                position: s.position,
+                normal: Some(n),
+                direction: Frame::from_z(n).to_world(local),
+                power: s.emission * (local.z / (s.pdf * pdf_direction)),
+                pdf_position: s.pdf,
+                pdf_direction,
+            })
+        }
+        None => {
+            let pdf_direction = 1.0 / (4.0 * PI);
+            Some(EmissionSample {
+                position: s.position,
+                normal: None,
+                direction: uniform_sphere(u_dir),
+                power: s.emission / (s.pdf * pdf_direction),
+                pdf_position: s.pdf,
+                pdf_direction,
+            })
+        }
+    }
+}
+
+/// A direction uniform in the cone of half-angle cosine `cos_max` about `+z`.
+fn uniform_cone(u: Vec2, cos_max: f32) -> Vec3 {
+    let cos_theta = 1.0 - u.x * (1.0 - cos_max);
+    let sin_theta = (1.0 - cos_theta * cos_theta).max(0.0).sqrt();
+    let phi = 2.0 * PI * u.y;
+    Vec3::new(sin_theta * phi.cos(), sin_theta * phi.sin(), cos_theta)
 }

@@ -610,15 +610,43 @@ impl Scene {
         }))
     }
 
+    /// The lobe [`Scene::bsdf`] hands out for material `m` where nothing varies over the
+    /// surface: the material's, a mask's inner lobe.
+    #[inline]
+    pub fn base_lobe(&self, m: u32) -> &Material {
+        self.base_lobe_of(&self.materials[m as usize])
+    }
+
+    /// Whether some lobe varies over a surface (textured parameters, anisotropy, normal or
+    /// bump maps): [`Scene::bsdf`] then hands out lobes of its own.
+    pub fn has_varying_lobes(&self) -> bool {
+        self.used_materials().any(|m| {
+            m.perturbation.is_some()
+                || self.base_lobe_of(m).is_anisotropic()
+                || m.textures
+                    .iter()
+                    .any(|(p, _)| !matches!(p, Param::Radiance | Param::Opacity))
+        })
+    }
+
+    fn base_lobe_of<'a>(&self, m: &'a SceneMaterial) -> &'a Material {
+        match &m.bsdf {
+            Material::Mask(mask) => mask.inner.as_ref(),
+            other => other,
+        }
+    }
+
+    /// Whether some surface shades with a normal other than its geometric one.
+    pub fn has_shading_normals(&self) -> bool {
+        !self.vertex_normals.is_empty() || self.used_materials().any(|m| m.perturbation.is_some())
+    }
+
     /// [`Scene::bsdf`] about `sp.ns` as it is. A mask is its inner lobe: the traversal has
     /// already decided that the hit counts ([`cutout::Cutouts`]).
     #[inline]
     fn lobe<'s>(&'s self, m: &'s SceneMaterial, sp: &SurfacePoint, wo: Vec3) -> Cow<'s, Material> {
         static ABSORBER: Material = Material::Absorber(Absorber);
-        let base = match &m.bsdf {
-            Material::Mask(mask) => mask.inner.as_ref(),
-            other => other,
-        };
+        let base = self.base_lobe_of(m);
         if !m.twosided && !base.is_transmissive() && sp.ns.dot(wo) <= 0.0 {
             return Cow::Borrowed(&ABSORBER);
         }
@@ -677,47 +705,9 @@ impl Scene {
         sum.max_element()
     }
 
-    /// Why the VPL methods cannot render this scene, if they cannot: they carry wisp's own
-    /// material model (two-sided Lambert, modified Phong, mirror and glass, face normals,
-    /// unbounded paths) and nothing of the real-scene model yet.
+    /// Why the VPL methods cannot render this scene, if they cannot: their light paths'
+    /// f32 throughput must carry the emitted power.
     pub fn vpl_unsupported(&self) -> Option<String> {
-        // Photon shooting starts paths on area and point emitters only.
-        if !self.spot_lights.is_empty() {
-            return Some("it has a spot light".into());
-        }
-        if !self.directional_lights.is_empty() {
-            return Some("it has a directional light".into());
-        }
-        if let Some(m) = self.used_materials().find(|m| !m.bsdf.is_vpl_ready()) {
-            return Some(format!(
-                "material '{}' has a lobe they do not carry",
-                m.name
-            ));
-        }
-        if let Some(m) = self.used_materials().find(|m| m.perturbation.is_some()) {
-            return Some(format!("material '{}' has a normal or bump map", m.name));
-        }
-        if let Some(m) = self
-            .used_materials()
-            .find(|m| !m.twosided && !m.bsdf.is_transmissive())
-        {
-            return Some(format!("material '{}' is one-sided", m.name));
-        }
-        if !self.vertex_normals.is_empty() {
-            return Some("it has shading normals".into());
-        }
-        if self.environment.is_some() {
-            return Some("it is lit by an environment map".into());
-        }
-        if let Some(m) = self.used_materials().find(|m| !m.textures.is_empty()) {
-            return Some(format!("material '{}' is textured", m.name));
-        }
-        if let Some(d) = self.paths.max_depth {
-            return Some(format!("its integrator sets max_depth {d}"));
-        }
-        if self.paths.hide_emitters {
-            return Some("its integrator hides emitters".into());
-        }
         let power = self.emitted_power();
         if !(power <= MAX_VPL_POWER) {
             return Some(format!(
@@ -725,6 +715,49 @@ impl Scene {
                  their light paths' f32 throughput carries with room for the geometry terms \
                  (the image scales with the emission: scale it down)"
             ));
+        }
+        None
+    }
+
+    /// What of this scene lies beyond wisp's own material model (two-sided Lambert, modified
+    /// Phong, mirror and glass, face normals, area and point lights, unbounded paths), if
+    /// anything: full-path weighting's path ratios are written for that model alone.
+    pub fn beyond_own_model(&self) -> Option<String> {
+        if !self.spot_lights.is_empty() {
+            return Some("it has a spot light".into());
+        }
+        if !self.directional_lights.is_empty() {
+            return Some("it has a directional light".into());
+        }
+        if self.environment.is_some() {
+            return Some("it is lit by an environment map".into());
+        }
+        let own = |m: &Material| {
+            matches!(
+                m,
+                Material::Lambert(_)
+                    | Material::Phong(_)
+                    | Material::Mirror(_)
+                    | Material::Dielectric(_)
+            )
+        };
+        if let Some(m) = self.used_materials().find(|m| !own(&m.bsdf)) {
+            return Some(format!("material '{}' is not Lambert, Phong, mirror or glass", m.name));
+        }
+        if let Some(m) = self
+            .used_materials()
+            .find(|m| !m.twosided && !m.bsdf.is_transmissive())
+        {
+            return Some(format!("material '{}' is one-sided", m.name));
+        }
+        if self.has_shading_normals() {
+            return Some("it has shading normals".into());
+        }
+        if self.has_varying_lobes() {
+            return Some("its materials are textured".into());
+        }
+        if let Some(d) = self.paths.max_depth {
+            return Some(format!("its integrator sets max_depth {d}"));
         }
         None
     }
@@ -737,6 +770,22 @@ impl Scene {
     /// Whether any triangle has a Dirac material (mirror, glass).
     pub fn has_dirac(&self) -> bool {
         self.used_materials().any(|m| m.bsdf.is_dirac())
+    }
+
+    /// Whether some VPL-carried lobe is not Lambert: its `f(y)` depends on the direction the
+    /// light arrived from, which VPLs then store.
+    pub fn has_directional_vpls(&self) -> bool {
+        self.used_materials().any(|m| {
+            let lobe = self.base_lobe_of(m);
+            lobe.vpl_part() != crate::material::VplPart::Nothing
+                && !matches!(lobe, Material::Lambert(_))
+        })
+    }
+
+    /// Whether some surface holds no VPLs (glossy and Dirac lobes: [`Material::vpl_part`]).
+    pub fn has_surfaces_without_vpls(&self) -> bool {
+        self.used_materials()
+            .any(|m| self.base_lobe_of(m).vpl_part() == crate::material::VplPart::Nothing)
     }
 
     /// Whether any triangle has a glossy material.

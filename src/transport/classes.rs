@@ -15,6 +15,7 @@ use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_DIRAC_CHAIN};
 use crate::accel::Ray;
 use crate::film::PixelSample;
 use crate::geometry::facing;
+use crate::material::Lobes;
 use crate::scene::SurfacePoint;
 use glam::Vec3;
 
@@ -113,7 +114,7 @@ pub fn gather_classes(
 ) -> Classes {
     let bsdf = &ctx.scene.material(x).bsdf;
     let mut out = Classes {
-        direct: sample_light(ctx, x, bsdf, wo, worker),
+        direct: sample_light(ctx, x, bsdf, wo, Lobes::All, worker),
         ..Classes::default()
     };
     let Some(s) = worker.sample_bsdf(bsdf, x.n, wo) else {

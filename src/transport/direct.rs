@@ -3,23 +3,24 @@
 
 use super::{Context, Worker};
 use crate::geometry::facing;
-use crate::material::Material;
+use crate::material::{Lobes, Material};
 use crate::sampling::power_heuristic;
 use crate::scene::SurfacePoint;
 use glam::Vec3;
 
 /// The light-sampling half of direct lighting at `x`: one emitter point, one shadow ray, weighted
-/// against the BSDF sampling that could have found the same point.
+/// against the BSDF sampling that could have found the same point; `f` restricted to `lobes`.
 pub fn sample_light(
     ctx: &Context,
     x: &SurfacePoint,
     bsdf: &Material,
     wo: Vec3,
+    lobes: Lobes,
     worker: &mut Worker,
 ) -> Vec3 {
     let p_env = env_share(ctx);
     if p_env > 0.0 && (p_env == 1.0 || worker.rng.uniform() < p_env) {
-        return sample_environment(ctx, x, bsdf, wo, p_env, worker);
+        return sample_environment(ctx, x, bsdf, wo, lobes, p_env, worker);
     }
     let u = worker.sample_2d();
     let rng = &mut worker.rng;
@@ -34,7 +35,7 @@ pub fn sample_light(
         return Vec3::ZERO; // outside a spot light's cone
     }
     if let Some(wi) = ls.towards {
-        return directional(ctx, x, bsdf, wo, &ls, wi, p_env, worker);
+        return directional(ctx, x, bsdf, wo, lobes, &ls, wi, p_env, worker);
     }
     let to_light = ls.position - x.p;
     let dist2 = to_light.length_squared();
@@ -42,7 +43,7 @@ pub fn sample_light(
         return Vec3::ZERO;
     }
     let wi = to_light / dist2.sqrt();
-    let f = bsdf.eval(x.ns, wi, wo);
+    let f = bsdf.eval_lobes(lobes, x.ns, wi, wo);
     if f == Vec3::ZERO {
         return Vec3::ZERO;
     }
@@ -84,12 +85,13 @@ fn directional(
     x: &SurfacePoint,
     bsdf: &Material,
     wo: Vec3,
+    lobes: Lobes,
     ls: &crate::scene::LightSample,
     wi: Vec3,
     p_env: f32,
     worker: &mut Worker,
 ) -> Vec3 {
-    let f = bsdf.eval(x.ns, wi, wo);
+    let f = bsdf.eval_lobes(lobes, x.ns, wi, wo);
     if f == Vec3::ZERO {
         return Vec3::ZERO;
     }
@@ -143,6 +145,7 @@ fn sample_environment(
     x: &SurfacePoint,
     bsdf: &Material,
     wo: Vec3,
+    lobes: Lobes,
     p_env: f32,
     worker: &mut Worker,
 ) -> Vec3 {
@@ -150,7 +153,7 @@ fn sample_environment(
     let Some((wi, le, pdf)) = env.sample(worker.sample_2d()) else {
         return Vec3::ZERO;
     };
-    let f = bsdf.eval(x.ns, wi, wo);
+    let f = bsdf.eval_lobes(lobes, x.ns, wi, wo);
     if f == Vec3::ZERO {
         return Vec3::ZERO;
     }

@@ -11,6 +11,7 @@
 use super::classes::first_vertex;
 use super::receiver::Receiver;
 use super::{spawn_ray, Context, Worker, MAX_PATH_LENGTH};
+use crate::material::VplPart;
 use crate::accel::Ray;
 use crate::geometry::facing;
 use crate::options::GatherModel;
@@ -31,14 +32,15 @@ pub fn escaped_share(
 ) -> f64 {
     let mut escaped = 0u32;
     for _ in 0..rays {
-        match worker.sample_bsdf(x.bsdf, x.n, x.wo) {
+        match worker.sample_bsdf(x.bsdf, x.ns, x.wo) {
             None => escaped += 1,
             Some(s) => {
                 worker.counters.rays.normalize += 1;
                 let ray = spawn_ray(x.p, x.n, s.wi);
                 let uncovered = if dirac {
-                    ctx.trace(&ray)
-                        .is_none_or(|(_, z)| ctx.scene.material(&z).bsdf.is_dirac())
+                    ctx.trace(&ray).is_none_or(|(_, z)| {
+                        ctx.scene.base_lobe(z.material).vpl_part() == VplPart::Nothing
+                    })
                 } else {
                     !ctx.accel.occluded(&ray)
                 };

@@ -58,18 +58,21 @@ pub fn plan(
     let emitters = scene.emitter_count();
     let vpls = method.uses_vpls();
     let weighted = method.is_weighted();
-    let glossy = scene.has_glossy();
+    let shading = vpls && scene.has_shading_normals();
     let fields = VplFields {
-        w_in: vpls && glossy,
+        w_in: vpls && (scene.has_directional_vpls() || shading),
         ratio: method == Method::WisPath,
         area: method.needs_knn(),
+        shading,
+        depth: vpls && scene.paths.max_depth.is_some(),
+        own_lobes: vpls && scene.has_varying_lobes(),
     };
     let mut plan = Plan {
         vpls,
         vpl_fields: fields,
         vpl_bytes: VplSet::bytes_for(fields),
         kd_tree: method.needs_knn(),
-        dirac_chains: scene.has_dirac(),
+        dirac_chains: scene.has_dirac() || scene.has_surfaces_without_vpls(),
         visibility_rays: method == Method::WisPath
             && options.gather_model == GatherModel::ContinueOccluded,
         escape_rays: weighted,
@@ -104,6 +107,21 @@ pub fn plan(
             fields.w_in,
             "w_in and glossy terms in VPLs",
             "every VPL material is Lambert: eq. 2 path, f(y) = Kd/pi".into(),
+        );
+        leave(
+            fields.shading,
+            "shading normals in VPLs",
+            "every surface shades with its face normal".into(),
+        );
+        leave(
+            fields.depth,
+            "light-path depths in VPLs",
+            "the scene sets no max_depth".into(),
+        );
+        leave(
+            fields.own_lobes,
+            "a lobe per VPL",
+            "no lobe varies over its surface (textures, anisotropy, normal maps)".into(),
         );
     }
     leave(

@@ -11,6 +11,7 @@ use super::{spawn_ray, Context, PixelEstimator, Worker, MAX_PATH_LENGTH};
 use crate::accel::{Hit, Ray};
 use crate::film::PixelSample;
 use crate::geometry::facing;
+use crate::material::Lobes;
 use crate::scene::SurfacePoint;
 use glam::Vec3;
 
@@ -123,7 +124,7 @@ pub fn radiance(
         }
         let bsdf = ctx.scene.bsdf(&mut x, wo);
         if !bsdf.is_dirac() {
-            l += state.beta * sample_light(ctx, &x, &bsdf, wo, worker);
+            l += state.beta * sample_light(ctx, &x, &bsdf, wo, Lobes::All, worker);
         }
         let Some(s) = worker.sample_bsdf(&bsdf, x.ns, wo) else {
             break;

@@ -6,11 +6,13 @@
 //! `Phi_{j+1} = Phi_j f cos / (pdf q)`. Dirac vertices are passed through.
 
 use super::path_ratio::{PathRatio, PathStart};
-use super::vpl_set::{target_of, VplFields, VplSet};
+use super::vpl_set::{target_of, VplFields, VplSet, OWN_LOBE};
 use super::{Context, Worker, MAX_PATH_LENGTH};
 use crate::accel::Ray;
 use crate::geometry::{facing, offset_ray_origin};
-use crate::material::Material;
+use crate::material::{Material, VplPart};
+use glam::Vec3;
+use std::borrow::Cow;
 use crate::options::GatherModel;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::SurfacePoint;
@@ -119,10 +121,9 @@ fn light_visibility(ctx: &Context, z: &SurfacePoint, rays: u32, worker: &mut Wor
 
 fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set: &mut VplSet) {
     let (u_pos, u_dir) = (worker.rng.uniform2(), worker.rng.uniform2());
-    let rng = &mut worker.rng;
     let Some(e) = ctx
         .lights
-        .sample_emission(ctx.scene, u_pos, u_dir, || rng.uniform())
+        .sample_emission(ctx.scene, u_pos, u_dir, &mut worker.rng)
     else {
         return;
     };
@@ -139,21 +140,35 @@ fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set:
         Some(n) => offset_ray_origin(e.position, n, e.direction),
         None => e.position,
     };
+    // The deepest vertex a VPL may lie at: a gathered path has at least its camera vertex
+    // and its two end segments besides (`max_depth` counts segments, as Mitsuba does).
+    let deepest = ctx
+        .scene
+        .paths
+        .max_depth
+        .map_or(u32::MAX, |m| m.saturating_sub(2));
     let mut from = e.position;
     let mut dir = e.direction;
-    for _ in 0..MAX_PATH_LENGTH {
+    for depth in 1..=MAX_PATH_LENGTH.min(deepest) {
         worker.counters.rays.shoot += 1;
-        let Some((_, z)) = ctx.trace(&Ray::new(origin, dir, f32::INFINITY)) else {
+        let Some((_, mut z)) = ctx.trace(&Ray::new(origin, dir, f32::INFINITY)) else {
             return;
         };
         let w_in = -dir;
-        let bsdf: &Material = &ctx.scene.material(&z).bsdf;
+        let lobe = ctx.scene.bsdf(&mut z, w_in);
+        let bsdf: &Material = &lobe;
         let n = facing(z.n, w_in);
         let cos_here = n.dot(w_in);
+        // Shading normals make scattering non-symmetric: the light path carries the adjoint
+        // BSDF, `f |ns.w_in| |ng.w_out| / |ng.w_in|` (Veach 1997, section 5.3): the factor of
+        // the arrival is folded into the power here (a VPL stores it), that of the departure
+        // below.
+        let arrival = shading_factor(z.ns, w_in, cos_here);
+        power *= arrival;
         let q = bsdf.continuation();
         if bsdf.is_dirac() {
             ratio.pass_dirac();
-        } else {
+        } else if bsdf.vpl_part() != VplPart::Nothing {
             let bounce = ratio.bounce();
             if settings.fields.ratio {
                 let v = if settings.visibility_rays > 0 {
@@ -180,22 +195,38 @@ fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set:
                 set.target.push(target_of(z.p, n));
             }
             set.power.push(power);
-            set.material.push(z.material);
+            set.material.push(match &lobe {
+                Cow::Borrowed(_) => z.material,
+                Cow::Owned(own) => {
+                    set.lobes.push(own.clone());
+                    OWN_LOBE | (set.lobes.len() - 1) as u32
+                }
+            });
             set.bounce.push(bounce);
+            if settings.fields.depth {
+                set.depth.push(depth.min(u16::MAX as u32) as u16);
+            }
             set.objects_with_vpls[ctx.scene.tri_object[z.prim as usize] as usize] = true;
             if settings.fields.w_in {
                 set.w_in.push(w_in);
             }
+            if settings.fields.shading {
+                set.shading.push(z.ns);
+            }
         }
-        let Some(s) = worker.sample_bsdf(bsdf, z.n, w_in) else {
+        let Some(s) = worker.sample_bsdf(bsdf, z.ns, w_in) else {
             return;
         };
         if !(worker.rng.uniform() < q) {
             return;
         }
-        power *= s.weight / q;
+        let departure = match shading_factor(z.ns, s.wi, z.n.dot(s.wi).abs()) {
+            f if f > 0.0 => 1.0 / f,
+            _ => 1.0,
+        };
+        power *= s.weight * (departure / q);
         if !s.dirac && settings.fields.ratio {
-            let pdf_rev = bsdf.pdf(z.n, w_in, s.wi);
+            let pdf_rev = bsdf.pdf(z.ns, w_in, s.wi);
             ratio.depart(
                 s.pdf as f64,
                 n.dot(s.wi).abs() as f64,
@@ -209,5 +240,19 @@ fn shoot_path(ctx: &Context, settings: &ShootSettings, worker: &mut Worker, set:
         origin = offset_ray_origin(z.p, z.n, s.wi);
         dir = s.wi;
     }
-    worker.counters.depth_cap += 1;
+    if deepest >= MAX_PATH_LENGTH {
+        worker.counters.depth_cap += 1;
+    }
+}
+
+/// `|ns.w| / |ng.w|` for a direction whose geometric cosine is `cos_g` (1 where the two
+/// normals agree, and where the direction grazes the surface).
+#[inline]
+fn shading_factor(ns: Vec3, w: Vec3, cos_g: f32) -> f32 {
+    let cos_s = ns.dot(w).abs();
+    if cos_g > 0.0 && cos_s != cos_g {
+        cos_s / cos_g
+    } else {
+        1.0
+    }
 }

@@ -6,7 +6,9 @@
 //! tree drops its stored shadow-ray targets ([`VplSet::drop_targets`]).
 
 use crate::geometry::offset_ray_origin;
+use crate::material::Material;
 use crate::sampling::Rng;
+use crate::scene::Scene;
 use glam::Vec3;
 use rayon::prelude::*;
 
@@ -19,7 +21,18 @@ pub struct VplFields {
     pub ratio: bool,
     /// The density area `A_y / k` of section 6.1 (`wis-step`).
     pub area: bool,
+    /// The shading normal at the VPL (a scene with vertex normals or normal maps).
+    pub shading: bool,
+    /// The VPL's depth on its light path, counting every surface vertex (a scene with
+    /// `max_depth`).
+    pub depth: bool,
+    /// A lobe of its own per VPL (a scene whose lobes vary over a surface: textures,
+    /// anisotropy, normal maps).
+    pub own_lobes: bool,
 }
+
+/// The bit of [`VplSet::material`] that marks an index into [`VplSet::lobes`].
+pub const OWN_LOBE: u32 = 1 << 31;
 
 /// The shadow-ray target of a VPL at `position` with `normal`: the position offset off the
 /// surface along the normal. Shooting stores it, [`VplSet::shadow_target`] recomputes it.
@@ -44,9 +57,19 @@ pub struct VplSet {
     pub target: Vec<Vec3>,
     /// Incident power `Phi_y`, already divided by `N_L`.
     pub power: Vec<Vec3>,
+    /// The VPL's lobe: a scene material's, or with [`OWN_LOBE`] set an index into `lobes`
+    /// (read it through [`VplSet::lobe`]).
     pub material: Vec<u32>,
+    /// Lobes that differ from their material's at the VPL (textured, anisotropic or
+    /// perturbed parameters): one per such VPL, never reordered.
+    pub lobes: Vec<Material>,
+    /// Unit shading normal (where `fields.shading`), as the surface gives it.
+    pub shading: Vec<Vec3>,
     /// Bounce index `j` of the vertex on its light path (1 for the first hit).
     pub bounce: Vec<u16>,
+    /// Surface vertices of the light path up to this one, Dirac ones included (where
+    /// `fields.depth`).
+    pub depth: Vec<u16>,
     /// Unit direction towards the previous vertex of the light path.
     pub w_in: Vec<Vec3>,
     /// Shooting-time part of `r_y(x) / t_k` (section 6.2), in f64.
@@ -64,6 +87,28 @@ impl VplSet {
             light_paths,
             fields,
             ..VplSet::default()
+        }
+    }
+
+    /// The lobe of VPL `i` (the scene's material with a mask's inner lobe, as
+    /// [`Scene::bsdf`] hands it out, or the VPL's own).
+    #[inline]
+    pub fn lobe<'a>(&'a self, scene: &'a Scene, i: usize) -> &'a Material {
+        let m = self.material[i];
+        if m & OWN_LOBE != 0 {
+            &self.lobes[(m & !OWN_LOBE) as usize]
+        } else {
+            scene.base_lobe(m)
+        }
+    }
+
+    /// The normal VPL `i`'s lobe is evaluated about: the shading normal where the set keeps
+    /// one, else the geometric normal.
+    #[inline]
+    pub fn lobe_normal(&self, i: usize) -> Vec3 {
+        match self.shading.get(i) {
+            Some(&ns) => ns,
+            None => self.normal[i],
         }
     }
 
@@ -128,6 +173,15 @@ impl VplSet {
         if fields.area {
             bytes += std::mem::size_of::<f32>();
         }
+        if fields.shading {
+            bytes += v3;
+        }
+        if fields.depth {
+            bytes += std::mem::size_of::<u16>();
+        }
+        if fields.own_lobes {
+            bytes += std::mem::size_of::<Material>();
+        }
         bytes
     }
 
@@ -160,8 +214,10 @@ impl VplSet {
         pick(&mut self.target, &mut spare, indices);
         pick(&mut self.power, &mut spare, indices);
         pick(&mut self.w_in, &mut spare, indices);
+        pick(&mut self.shading, &mut spare, indices);
         pick(&mut self.material, &mut Vec::new(), indices);
         pick(&mut self.bounce, &mut Vec::new(), indices);
+        pick(&mut self.depth, &mut Vec::new(), indices);
         pick(&mut self.ratio, &mut Vec::new(), indices);
         pick(&mut self.area, &mut Vec::new(), indices);
     }
@@ -185,16 +241,32 @@ impl VplSet {
         if f.area {
             self.area.reserve(n);
         }
+        if f.shading {
+            self.shading.reserve(n);
+        }
+        if f.depth {
+            self.depth.reserve(n);
+        }
     }
 
     /// Appends the VPLs of `other` (shot with the same settings).
     pub fn append(&mut self, other: &mut VplSet) {
+        // The other set's own lobes follow this set's.
+        let base = self.lobes.len() as u32;
+        if base > 0 {
+            for m in other.material.iter_mut().filter(|m| **m & OWN_LOBE != 0) {
+                *m += base;
+            }
+        }
+        self.lobes.append(&mut other.lobes);
+        self.shading.append(&mut other.shading);
         self.position.append(&mut other.position);
         self.normal.append(&mut other.normal);
         self.target.append(&mut other.target);
         self.power.append(&mut other.power);
         self.material.append(&mut other.material);
         self.bounce.append(&mut other.bounce);
+        self.depth.append(&mut other.depth);
         self.w_in.append(&mut other.w_in);
         self.ratio.append(&mut other.ratio);
         self.area.append(&mut other.area);

@@ -11,6 +11,7 @@
 
 use crate::accel::Ray;
 use crate::geometry::offset_ray_origin;
+use crate::material::VplPart;
 use crate::scene::SurfacePoint;
 use crate::transport::receiver::Receiver;
 use crate::transport::{Context, Worker};
@@ -35,7 +36,7 @@ pub struct CompensationHit {
     pub x: SurfacePoint,
     /// The direction from `x'` back to `x`.
     pub wo: Vec3,
-    /// `f cos_x / pdf * (1 - b / G(x, x'))`.
+    /// `f_vpl cos_x / pdf * (1 - b / G(x, x'))`.
     pub weight: Vec3,
 }
 
@@ -48,17 +49,22 @@ pub fn sample(
     bound: f32,
     worker: &mut Worker,
 ) -> Option<CompensationHit> {
-    let s = worker.sample_bsdf(x.bsdf, x.n, x.wo)?;
+    let s = worker.sample_bsdf(x.bsdf, x.ns, x.wo)?;
     let cos_x = x.n.dot(s.wi);
     // The VPL sum connects only to the side of x it faces (cosine culling): so does this.
     if s.dirac || !(cos_x > 0.0) {
+        return None;
+    }
+    // The VPL sum clipped the VPL-carried lobe only.
+    let weight = x.bsdf.eval_vpl(x.ns, s.wi, x.wo) * (x.ns.dot(s.wi).abs() / s.pdf);
+    if weight == Vec3::ZERO {
         return None;
     }
     let reach = (cos_x / bound).sqrt();
     worker.counters.rays.compensation += 1;
     let ray = Ray::new(offset_ray_origin(x.p, x.n, s.wi), s.wi, reach);
     let (_, y) = ctx.trace(&ray)?;
-    if ctx.scene.material(&y).bsdf.is_dirac() {
+    if ctx.scene.base_lobe(y.material).vpl_part() == VplPart::Nothing {
         return None;
     }
     // G as the VPL sum would compute it for a VPL at y: from the points, not the offset ray.
@@ -70,7 +76,7 @@ pub fn sample(
     (share > 0.0).then(|| CompensationHit {
         x: y,
         wo: -w,
-        weight: s.weight * share,
+        weight: weight * share,
     })
 }
 

@@ -110,6 +110,9 @@ fn connect(
     x: &Receiver,
     origin: Vec3,
 ) -> Option<(Ray, Connection)> {
+    if vpls.depth.get(i).is_some_and(|&depth| depth > x.max_vpl_depth) {
+        return None;
+    }
     let y = vpls.position[i];
     let d = y - x.p;
     let dist2 = d.length_squared();
@@ -294,11 +297,11 @@ fn unoccluded_terms<W: Weighting + ?Sized>(
     if !weighting.is_sample(vpls, i) {
         return (Vec3::ZERO, 0.0);
     }
-    let vpl_bsdf = &ctx.scene.materials[vpls.material[i] as usize].bsdf;
-    let (unit, g) = unit_and_g(vpls, x, lambert_f(x.bsdf), weighting, c, vpl_bsdf);
+    let vpl_bsdf = vpls.lobe(ctx.scene, i);
+    let (unit, g) = unit_and_g(vpls, x, lambert_f(x), weighting, c, vpl_bsdf);
     let c_y = unit * g;
     let d_y = if weighting.is_weighted() {
-        let pdf_x = x.bsdf.pdf(x.n, c.w, x.wo);
+        let pdf_x = x.bsdf.pdf(x.ns, c.w, x.wo);
         weighting.density_term(vpls, c, pdf_x, vpl_bsdf)
     } else {
         0.0
@@ -306,22 +309,23 @@ fn unoccluded_terms<W: Weighting + ?Sized>(
     (c_y, d_y)
 }
 
-/// `f(y; w_in, w_yx)` of VPL `i`, whose material is `vpl_bsdf`. Lambert VPLs need no `w_in`
-/// (a set without glossy VPLs does not store it): `f(y) = Kd / pi` (eq. 2).
+/// The VPL-carried part of `f(y; w_in, w_yx)` of VPL `i`, whose lobe is `vpl_bsdf`
+/// ([`Material::eval_vpl`]). Lambert VPLs without shading normals need no `w_in` (a set
+/// without glossy VPLs does not store it): `f(y) = Kd / pi` (eq. 2).
 #[inline]
 fn vpl_f(vpls: &VplSet, i: usize, vpl_bsdf: &Material, c: &Connection) -> Vec3 {
     match vpl_bsdf {
-        Material::Lambert(l) => l.kd * FRAC_1_PI,
-        other => other.eval(vpls.normal[i], vpls.w_in[i], -c.w),
+        Material::Lambert(l) if vpls.shading.is_empty() => l.kd * FRAC_1_PI,
+        other => other.eval_vpl(vpls.lobe_normal(i), vpls.w_in[i], -c.w),
     }
 }
 
-/// A Lambert material's constant `f = Kd / pi` (`None` for any other): a Lambert receiver needs
-/// no per-ray dispatch, and its pdf is `cos / pi`.
+/// A Lambert receiver's constant `f = Kd / pi` where it shades with its geometric normal
+/// (`None` for any other): it needs no per-ray dispatch, and its pdf is `cos / pi`.
 #[inline]
-fn lambert_f(bsdf: &Material) -> Option<Vec3> {
-    match bsdf {
-        Material::Lambert(l) => Some(l.kd * FRAC_1_PI),
+fn lambert_f(x: &Receiver) -> Option<Vec3> {
+    match x.bsdf {
+        Material::Lambert(l) if x.ns == x.n || x.ns == -x.n => Some(l.kd * FRAC_1_PI),
         _ => None,
     }
 }
@@ -342,7 +346,9 @@ fn unit_and_g<W: Weighting + ?Sized>(
     let glossy = lambert_x.is_none() || vpl_bsdf.is_glossy();
     match weighting.shading(vpls, x, c, glossy) {
         Some(s) => {
-            let f_x = lambert_x.unwrap_or_else(|| x.bsdf.eval(x.n, s.w, x.wo));
+            let f_x = lambert_x.unwrap_or_else(|| {
+                x.bsdf.eval_vpl(x.ns, s.w, x.wo) * x.shading_ratio(s.w, s.cos_x)
+            });
             let f_y = vpl_f(vpls, i, vpl_bsdf, &s);
             (f_x * f_y * vpls.power[i], weighting.g(vpls, &s))
         }
@@ -360,8 +366,7 @@ fn evaluate<W: Weighting + ?Sized>(
     scratch: &Scratch,
     out: &mut Gathered,
 ) {
-    let materials = &ctx.scene.materials;
-    let lambert_x = lambert_f(x.bsdf);
+    let lambert_x = lambert_f(x);
     let weighted = weighting.is_weighted();
     for (k, (ray, c)) in scratch.rays.iter().zip(&scratch.connections).enumerate() {
         if ray.is_occluded() {
@@ -373,7 +378,7 @@ fn evaluate<W: Weighting + ?Sized>(
             continue;
         }
         let weight = scratch.weights.get(k).copied().unwrap_or(1.0);
-        let vpl_bsdf = &materials[vpls.material[i] as usize].bsdf;
+        let vpl_bsdf = vpls.lobe(ctx.scene, i);
         let (unit, g) = unit_and_g(vpls, x, lambert_x, weighting, c, vpl_bsdf);
         let unit = unit * weight;
         match split {
@@ -389,7 +394,7 @@ fn evaluate<W: Weighting + ?Sized>(
         if weighted && sample {
             let pdf_x = match lambert_x {
                 Some(_) => c.cos_x * FRAC_1_PI,
-                None => x.bsdf.pdf(x.n, c.w, x.wo),
+                None => x.bsdf.pdf(x.ns, c.w, x.wo),
             };
             out.density += weight as f64 * weighting.density_term(vpls, c, pdf_x, vpl_bsdf);
         }

@@ -18,6 +18,7 @@
 //! Adding a VPL method is one new file with its [`Weighting`] and one line in
 //! [`estimator_for`].
 
+pub mod camera_walk;
 pub mod compensation;
 pub mod gather;
 pub mod vpl;

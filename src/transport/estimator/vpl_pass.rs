@@ -1,8 +1,8 @@
 //! What every VPL method does around its weighting (docs/design.md sections 4 to 6): shoot a
 //! fresh VPL set per pass, let the weighting prepare it, measure the object coverage for
-//! `--normalize object`; per pixel sample, follow the camera ray to the first non-Dirac vertex
-//! `x`, average `Le + L_direct + L_caustic` (plus paths behind a Dirac chain from `x`, path
-//! traced) plainly, and gather the VPL part `sum_y c_y` with its denominator `D(x)`.
+//! `--normalize object`; per pixel sample, walk the camera path ([`super::camera_walk`]): its
+//! emission, direct light and path-traced lobes are averaged plainly, and its first gather's
+//! VPL part `sum_y c_y` is divided by its denominator `D(x)` (later gathers are plain sums).
 //!
 //! With `S` samples per pixel and pass, the pass's VPLs are shuffled and split into `S`
 //! interleaved subsets; sample `s` of pixel `p` gathers subset `(s + o_p) mod S`, `o_p` hashed
@@ -17,16 +17,18 @@
 //! Kollig-Keller compensation, which estimates the radiance reflected at a compensation hit
 //! with this same estimator, recursively ([`VplPass::reflected`]).
 
+use super::camera_walk::{walk, Gatherer, WalkState};
 use super::compensation::{self, Compensation, MAX_COMPENSATION_DEPTH};
+use super::vpl::Unweighted;
 use super::gather::{gather_tree, gather_with, GatherOptions, Gathered};
 use super::{PassSpec, Weighting};
 use crate::film::PixelSample;
-use crate::geometry::facing;
+use crate::accel::Ray;
+use crate::material::Lobes;
 use crate::options::{Normalize, VplOptions};
 use crate::sampling::{stream_hash, Purpose, Rng};
 use crate::scene::SurfacePoint;
 use crate::stats::Counters;
-use crate::transport::classes::{first_vertex, gather_classes, Indirect};
 use crate::transport::light_tree::LightTree;
 use crate::transport::normalize::{
     escaped_share, object_coverage, visible_points, VisiblePoints, VISIBLE_GRID,
@@ -210,29 +212,31 @@ impl<W: Weighting> super::Estimator for VplEstimator<W> {
 }
 
 impl<W: Weighting> VplPass<'_, W> {
-    /// The VPLs `range` gathered at `x`, scaled by `S` (each VPL is in a sample's subset with
-    /// probability `1/S`).
-    fn gather(
+    /// The VPLs `range` gathered at `x` with `weighting`, scaled by `S` (each VPL is in a
+    /// sample's subset with probability `1/S`).
+    fn gather_with<V: Weighting + ?Sized>(
         &self,
         ctx: &Context,
         x: &Receiver,
         range: std::ops::Range<usize>,
+        weighting: &V,
         worker: &mut Worker,
     ) -> Gathered {
-        let w = &self.method.weighting;
         let (scratch, counters, rng) = (&mut worker.scratch, &mut worker.counters, &mut worker.rng);
         if let Some(tree) = &self.tree {
             // Each camera sample draws from the whole set: no subset, no scaling by S.
             let (k, split) = (self.tree_samples, self.split);
             return gather_tree(
-                ctx, &self.vpls, tree, x, w, k, split, rng, scratch, counters,
+                ctx, &self.vpls, tree, x, weighting, k, split, rng, scratch, counters,
             );
         }
         let options = GatherOptions {
             split: self.split,
             roulette: self.method.options.shadow_roulette.map(|t| (t, rng)),
         };
-        let mut g = gather_with(ctx, &self.vpls, range, x, w, options, scratch, counters);
+        let mut g = gather_with(
+            ctx, &self.vpls, range, x, weighting, options, scratch, counters,
+        );
         if self.samples > 1 {
             let s = self.samples as f32;
             g.sum *= s;
@@ -265,34 +269,128 @@ impl<W: Weighting> VplPass<'_, W> {
                 worker.counters.compensation_cap += 1;
                 continue;
             }
-            let lr = self.reflected(ctx, &hit.x, hit.wo, range.clone(), depth + 1, worker);
+            let lr = self.reflected(ctx, x, hit.x, hit.wo, range.clone(), depth + 1, worker);
             l += hit.weight * lr;
         }
         l / rays as f32
     }
 
-    /// The radiance reflected at `x` towards `wo` as the clamped estimator sees it: direct
-    /// light, caustics and Dirac-chain paths, the gather of `range`, and its compensation. No
-    /// emission: a VPL carries reflected light only.
+    /// The radiance that the VPL-carried lobe at `y` (found from `x`) reflects towards `wo`,
+    /// as the clamped estimator sees it: the camera walk from `y` with `f_vpl` alone, without
+    /// emission (a VPL carries reflected light only), its gathers compensated in turn.
+    #[allow(clippy::too_many_arguments)]
     fn reflected(
         &self,
         ctx: &Context,
-        x: &SurfacePoint,
+        x: &Receiver,
+        y: SurfacePoint,
         wo: Vec3,
         range: std::ops::Range<usize>,
         depth: u32,
         worker: &mut Worker,
     ) -> Vec3 {
-        let classes = gather_classes(ctx, x, wo, Indirect::FromVpls, worker);
-        let receiver = Receiver {
-            p: x.p,
-            n: facing(x.n, wo),
-            wo,
-            bsdf: &ctx.scene.material(x).bsdf,
+        let state = WalkState {
+            beta: Vec3::ONE,
+            beta_emission: Vec3::ZERO,
+            lobes: Lobes::Vpl,
+            specular: false,
+            prev_pdf: 0.0,
+            prev_p: x.p,
+            prev_n: x.n,
+            depth: x.depth + 1,
         };
-        let g = self.gather(ctx, &receiver, range.clone(), worker);
-        let compensation = self.compensation(ctx, &receiver, range, depth, worker);
-        classes.direct + classes.caustic + classes.indirect + g.sum + compensation
+        let gather = PixelGather {
+            pass: self,
+            range,
+            compensation_depth: depth,
+            weighs_first: false,
+        };
+        let ray = Ray::new(x.p, -wo, f32::INFINITY);
+        let walked = walk(ctx, ray, state, Some(Some(y)), true, &gather, worker);
+        walked.plain + walked.first.map_or(Vec3::ZERO, |(b, g)| b * (g.sum + g.plain))
+    }
+
+    /// The first gather's denominator with the normalisations of `--normalize`: the escaped
+    /// share of `x`'s samples, the object coverage of the triangle `prim` lies on.
+    fn normalised_density(
+        &self,
+        ctx: &Context,
+        x: &Receiver,
+        prim: u32,
+        g: &Gathered,
+        worker: &mut Worker,
+    ) -> f64 {
+        let m = self.method;
+        let mut density = g.density;
+        worker.counters.density_sum += density;
+        worker.counters.gather_points += 1;
+        if m.plan.escape_rays {
+            let rays = m.options.norm_rays;
+            let escaped = escaped_share(ctx, x, rays, m.plan.dirac_chains, worker);
+            worker.counters.escaped_sum += escaped;
+            if m.options.normalize == Normalize::Escape {
+                density += escaped;
+            }
+        }
+        if let Some(&p_obj) = self
+            .coverage
+            .get(ctx.scene.tri_object[prim as usize] as usize)
+        {
+            if p_obj > 0.0 {
+                density /= p_obj;
+            }
+        }
+        if density == 0.0 && g.sum != Vec3::ZERO {
+            worker.counters.guards.zero_denominator += 1;
+        }
+        density
+    }
+}
+
+/// The gathers of one camera sample: its VPL subset, how deep in a compensation chain it is,
+/// and whether its first gather is the method's weighted one.
+struct PixelGather<'p, 'a, W> {
+    pass: &'p VplPass<'a, W>,
+    range: std::ops::Range<usize>,
+    compensation_depth: u32,
+    weighs_first: bool,
+}
+
+impl<W: Weighting> Gatherer for PixelGather<'_, '_, W> {
+    fn gather(
+        &self,
+        ctx: &Context,
+        x: &Receiver,
+        prim: u32,
+        first: bool,
+        worker: &mut Worker,
+    ) -> Gathered {
+        let t = Instant::now();
+        let pass = self.pass;
+        let weighting = &pass.method.weighting;
+        let weighted = weighting.is_weighted();
+        let range = self.range.clone();
+        let g = if weighted && !(first && self.weighs_first) {
+            // A weighted method divides one sum per camera sample: its later gathers are
+            // plain sums.
+            let plain = Unweighted::new(None, None, 1.0);
+            let g = pass.gather_with(ctx, x, range, &plain, worker);
+            Gathered {
+                sum: Vec3::ZERO,
+                plain: g.sum + g.plain,
+                density: 0.0,
+                rays: g.rays,
+            }
+        } else {
+            let mut g = pass.gather_with(ctx, x, range.clone(), weighting, worker);
+            g.sum += pass.compensation(ctx, x, range, self.compensation_depth, worker);
+            if weighted {
+                g.density = pass.normalised_density(ctx, x, prim, &g, worker);
+            }
+            g
+        };
+        worker.counters.seconds_gather += t.elapsed().as_secs_f64();
+        g
     }
 }
 
@@ -305,69 +403,34 @@ impl<W: Weighting> PixelEstimator for VplPass<'_, W> {
         sample: u32,
         worker: &mut Worker,
     ) -> PixelSample {
-        let m = self.method;
         let ray = ctx
             .scene
             .camera
             .sample_ray(px, py, worker.sample_2d(), || worker.sample_2d());
-        let first = first_vertex(ctx, ray, worker);
-        let weighted = m.weighting.is_weighted();
-        let Some((x, wo, beta)) = first.vertex else {
-            return PixelSample {
-                direct: first.emission,
-                indirect: Vec3::ZERO,
-                weight: if weighted { 0.0 } else { 1.0 },
-            };
+        let gather = PixelGather {
+            pass: self,
+            range: self.subset(px, py, sample),
+            compensation_depth: 0,
+            weighs_first: true,
         };
         let t = Instant::now();
-        let classes = gather_classes(ctx, &x, wo, Indirect::FromVpls, worker);
-        let receiver = Receiver {
-            p: x.p,
-            n: facing(x.n, wo),
-            wo,
-            bsdf: &ctx.scene.material(&x).bsdf,
-        };
-        let t_gather = Instant::now();
-        worker.counters.seconds_direct += (t_gather - t).as_secs_f64();
-        let range = self.subset(px, py, sample);
-        let mut g = self.gather(ctx, &receiver, range.clone(), worker);
-        g.sum += self.compensation(ctx, &receiver, range, 0, worker);
-        worker.counters.seconds_gather += t_gather.elapsed().as_secs_f64();
-        let plain =
-            first.emission + beta * (classes.direct + classes.caustic + classes.indirect + g.plain);
-        if !weighted {
-            return PixelSample {
-                direct: plain,
+        let gathering = worker.counters.seconds_gather;
+        let state = WalkState::camera(ray.origin());
+        let walked = walk(ctx, ray, state, None, false, &gather, worker);
+        worker.counters.seconds_direct +=
+            t.elapsed().as_secs_f64() - (worker.counters.seconds_gather - gathering);
+        let weighted = self.method.weighting.is_weighted();
+        match walked.first {
+            None => PixelSample {
+                direct: walked.plain,
+                indirect: Vec3::ZERO,
+                weight: if weighted { 0.0 } else { 1.0 },
+            },
+            Some((beta, g)) => PixelSample {
+                direct: walked.plain + beta * g.plain,
                 indirect: beta * g.sum,
-                weight: 1.0,
-            };
-        }
-        let mut density = g.density;
-        worker.counters.density_sum += density;
-        worker.counters.gather_points += 1;
-        if m.plan.escape_rays {
-            let rays = m.options.norm_rays;
-            let escaped = escaped_share(ctx, &receiver, rays, m.plan.dirac_chains, worker);
-            worker.counters.escaped_sum += escaped;
-            if m.options.normalize == Normalize::Escape {
-                density += escaped;
-            }
-        }
-        if let Some(&p_obj) = self
-            .coverage
-            .get(ctx.scene.tri_object[x.prim as usize] as usize)
-        {
-            if p_obj > 0.0 {
-                density /= p_obj;
-            }
-        }
-        if density == 0.0 && g.sum != Vec3::ZERO {
-            worker.counters.guards.zero_denominator += 1;
-        }
-        PixelSample {
-            direct: plain,
-            indirect: beta * g.sum,
-            weight: density,
+                weight: if weighted { g.density } else { 1.0 },
+            },
         }
     }
 }
