@@ -110,9 +110,6 @@ fn connect(
     x: &Receiver,
     origin: Vec3,
 ) -> Option<(Ray, Connection)> {
-    if vpls.depth.get(i).is_some_and(|&depth| depth > x.max_vpl_depth) {
-        return None;
-    }
     let y = vpls.position[i];
     let d = y - x.p;
     let dist2 = d.length_squared();
@@ -343,6 +340,11 @@ fn unit_and_g<W: Weighting + ?Sized>(
     vpl_bsdf: &Material,
 ) -> (Vec3, f32) {
     let i = c.vpl as usize;
+    // A VPL deeper than `max_depth` allows lights nothing here; it still counts as a sample of
+    // the gathering density (the denominator normalises over every VPL).
+    if vpls.depth.get(i).is_some_and(|&depth| depth > x.max_vpl_depth) {
+        return (Vec3::ZERO, 0.0);
+    }
     let glossy = lambert_x.is_none() || vpl_bsdf.is_glossy();
     match weighting.shading(vpls, x, c, glossy) {
         Some(s) => {

@@ -389,7 +389,10 @@ impl<W: Weighting> Gatherer for PixelGather<'_, '_, W> {
             }
             g
         };
-        worker.counters.seconds_gather += t.elapsed().as_secs_f64();
+        // A compensation chain's gathers are timed by the gather they serve.
+        if self.compensation_depth == 0 {
+            worker.counters.seconds_gather += t.elapsed().as_secs_f64();
+        }
         g
     }
 }
