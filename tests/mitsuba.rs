@@ -910,7 +910,8 @@ fn bump_and_normal_maps_agree_with_mitsuba() {
             &scene_xml(CAMERA, &body),
         );
         let s = load_scene(&path).unwrap();
-        assert!(s.vpl_unsupported().unwrap().contains("normal or bump map"));
+        assert!(s.vpl_unsupported().is_none());
+        assert!(s.beyond_own_model().unwrap().contains("shading normals"));
         for (e, eye) in eyes.iter().enumerate() {
             for (l, light) in lights.iter().enumerate() {
                 let (eye, light) = (eye.normalize(), light.normalize());
@@ -1240,7 +1241,7 @@ fn a_directional_light_gives_a_diffuse_plane_e_cos_albedo_over_pi() {
         let l = s.directional_lights[0];
         assert!((l.direction - want).length() < 1e-6, "{}", l.direction);
         assert_eq!(l.irradiance, Vec3::new(1.0, 2.0, 3.0));
-        assert!(s.vpl_unsupported().unwrap().contains("directional"));
+        assert!(s.beyond_own_model().unwrap().contains("directional"));
     }
     let path = write(dir.path(), "sun.xml", &lit_square(&by_direction));
     let img = render(
@@ -1296,7 +1297,7 @@ fn a_spot_light_falls_off_as_mitsuba_3_defines_it() {
     let text = lit_square(spot);
     let scene = load_text(&text).unwrap();
     assert_eq!(scene.spot_lights.len(), 1);
-    assert!(scene.vpl_unsupported().unwrap().contains("spot"));
+    assert!(scene.beyond_own_model().unwrap().contains("spot"));
     let path = write(dir.path(), "spot.xml", &text);
     let passes = 64;
     let img = render(
@@ -1648,7 +1649,7 @@ fn a_textured_area_emitter_shows_its_texture_and_lights_by_it() {
         0.5 * (c0 + c1),
         "light selection weighs the mean"
     );
-    assert!(m.has_radiance_texture() && scene.vpl_unsupported().is_some());
+    assert!(m.has_radiance_texture() && scene.vpl_unsupported().is_none());
     let uv_of = |p: DVec3| glam::DVec2::new(0.5 * (p.x + 1.0), 0.5 * (p.y + 1.0));
 
     // Seen directly: a pixel wholly inside one check is that check's colour exactly.
@@ -1799,7 +1800,10 @@ fn roughdielectric_reads_with_mitsuba_defaults_presets_and_factors() {
     ))
     .unwrap();
     assert!(s.materials[0].bsdf.is_transmissive() && !s.materials[0].bsdf.is_dirac());
-    assert!(!s.materials[0].bsdf.is_vpl_ready());
+    assert_eq!(
+        s.materials[0].bsdf.vpl_part(),
+        wisp::material::VplPart::Nothing
+    );
 }
 
 #[test]

@@ -174,7 +174,10 @@ fn converges(scene: &Scene, name: &str, check: &Check, pt: (f64, f64)) {
         pt.0,
         (mean - pt.0).abs() / se
     );
-    assert!(se < 0.025 * pt.0, "{label}: the budget cannot tell (s.e. {se})");
+    assert!(
+        se < 0.025 * pt.0,
+        "{label}: the budget cannot tell (s.e. {se})"
+    );
 }
 
 fn check_all(name: &str, xml: &str) {
@@ -188,7 +191,10 @@ fn check_all(name: &str, xml: &str) {
 
 #[test]
 fn a_ggx_floor_is_path_traced_to_the_walls_that_gather() {
-    check_all("ggx-floor", &closed_box(&diffuse(0.6), GGX, &block(&diffuse(0.5)), ""));
+    check_all(
+        "ggx-floor",
+        &closed_box(&diffuse(0.6), GGX, &block(&diffuse(0.5)), ""),
+    );
 }
 
 #[test]
@@ -203,12 +209,16 @@ fn rough_plastic_walls_carry_their_base_in_vpls_and_trace_their_coat() {
 fn textured_walls_and_a_shading_normal_glass_sphere() {
     // VPLs on the checkerboard keep their own reflectance; light paths through the glass
     // carry the adjoint of its shading-normal refraction.
-    check_all("textured", &closed_box(CHECKERED, CHECKERED, &sphere(GLASS), ""));
+    check_all(
+        "textured",
+        &closed_box(CHECKERED, CHECKERED, &sphere(GLASS), ""),
+    );
 }
 
 #[test]
 fn max_depth_bounds_the_gathered_paths() {
-    let integrator = "<integrator type=\"path\"><integer name=\"max_depth\" value=\"4\"/></integrator>";
+    let integrator =
+        "<integrator type=\"path\"><integer name=\"max_depth\" value=\"4\"/></integrator>";
     let dir = tempfile::tempdir().unwrap();
     let object = block(&diffuse(0.8));
     let xml = closed_box(&diffuse(0.8), &diffuse(0.8), &object, integrator);
@@ -219,7 +229,10 @@ fn max_depth_bounds_the_gathered_paths() {
     let unbounded = load(dir.path(), "unbounded", &unbounded);
     let a = over_passes(&Run::new(Method::Vpl, 32, 256).seed(5).render(&bounded));
     let b = over_passes(&Run::new(Method::Vpl, 32, 256).seed(5).render(&unbounded));
-    assert!(b.0 - a.0 > 5.0 * a.1.hypot(b.1), "bounded {a:?}, unbounded {b:?}");
+    assert!(
+        b.0 - a.0 > 5.0 * a.1.hypot(b.1),
+        "bounded {a:?}, unbounded {b:?}"
+    );
 }
 
 #[test]
@@ -255,7 +268,10 @@ fn full_path_weighting_refuses_what_its_path_ratios_do_not_model() {
         .err()
         .expect("wis-path must refuse a rough plastic");
     let message = format!("{err:#}");
-    assert!(message.contains("not Lambert, Phong, mirror or glass"), "{message}");
+    assert!(
+        message.contains("not Lambert, Phong, mirror or glass"),
+        "{message}"
+    );
     // A scene in wisp's own model renders.
     let own = common::scene_at("cornell-box", 8);
     wisp::render::render(&own, &Run::new(Method::WisPath, 1, 64).config()).unwrap();

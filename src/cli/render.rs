@@ -131,7 +131,14 @@ pub fn run(args: RenderArgs, matches: Option<&ArgMatches>) -> Result<Outcome> {
         Some(r) => Some(wisp::report::reference::load_for(r, &scene)?),
         None => None,
     };
-    let config = configure(&args, &scene, t_load.elapsed().as_secs_f64())?;
+    let mut config = configure(&args, &scene, t_load.elapsed().as_secs_f64())?;
+    if args.method.is_none() && scene.defaults.method.is_none() {
+        let choice = wisp::render::choice::choose(&scene, &config)?;
+        if !args.common.quiet {
+            eprintln!("{}: {}", scene.name, choice.summary());
+        }
+        config = config.with_choice(choice);
+    }
     warn_ignored(&config, matches.map(vpl::given).unwrap_or_default());
     let config = resume(&args, &scene, config)?;
     let mut recorder = Recorder::new(reference.as_ref());

@@ -466,7 +466,12 @@ mod tests {
         use crate::material::Material;
         let lobe = lobe(MicrofacetKind::Ggx, 0.3);
         let m = Material::RoughDielectric(lobe.clone());
-        assert!(m.is_transmissive() && !m.is_dirac() && m.is_glossy() && m.vpl_part() == super::VplPart::Nothing);
+        assert!(
+            m.is_transmissive()
+                && !m.is_dirac()
+                && m.is_glossy()
+                && m.vpl_part() == crate::material::VplPart::Nothing
+        );
         let n = Vec3::Z;
         let wo = -testing::wo_at(n, 20.0);
         let wi = testing::dir_at(31f32.to_radians(), 0.7);

@@ -87,6 +87,8 @@ pub struct RenderConfig {
     pub max_memory: Option<u64>,
     /// A render to continue instead of starting anew (`--resume`): its film and state.
     pub resume: Option<std::sync::Arc<super::Resume>>,
+    /// The automatic choice that picked the method, if one did.
+    pub choice: Option<super::choice::Choice>,
 }
 
 impl Default for RenderConfig {
@@ -113,6 +115,7 @@ impl Default for RenderConfig {
             setup_seconds: 0.0,
             resume: None,
             max_memory: None,
+            choice: None,
         }
     }
 }

@@ -20,6 +20,9 @@ pub struct Stats {
     pub method: String,
     /// Why this method: the command line, the scene's `[render]` table, or the default.
     pub method_origin: String,
+    /// The automatic choice's pilot, where it chose the method: every candidate's estimated
+    /// error and work.
+    pub choice: Option<super::choice::Choice>,
     pub backend: String,
     /// Where camera samples drew their first 2D samples from (`--sampler`).
     pub sampler: crate::options::Sampler,
@@ -62,6 +65,9 @@ pub struct Stats {
     pub mean_density: Option<f64>,
     /// Mean share of gathering samples that escape the scene (WIS).
     pub escaped_share: Option<f64>,
+    /// The image's relative bias that the weighted methods' measured coverage implies
+    /// (docs/design.md 6.2a; `None` for the others).
+    pub missing_mass_bias: Option<f64>,
     /// Mean of `D` over the shading points of each pass (WIS), for noise estimates.
     pub pass_density: Vec<f64>,
     /// Image means of each pass's samples (for unweighted methods: independent estimates).
@@ -147,6 +153,7 @@ pub fn assemble(f: Finished) -> Stats {
         scene: scene.name.clone(),
         method: config.method.name().into(),
         method_origin: config.method_origin.into(),
+        choice: config.choice.clone(),
         backend: format!("{:?}", config.backend).to_lowercase(),
         sampler: config.sampler,
         width: scene.camera.width,
@@ -174,6 +181,7 @@ pub fn assemble(f: Finished) -> Stats {
         vpls_per_pass: if uses_vpls { vpls_per_pass } else { 0.0 },
         mean_density: measured(counters.density_sum),
         escaped_share: measured(counters.escaped_sum),
+        missing_mass_bias: missing_mass_bias(&f),
         pass_density: f.pass_density,
         pass_means: f.pass_means,
         allocations: f.allocations,

@@ -159,7 +159,12 @@ impl Lights {
         }
         // The environment's power through a disk of the sphere's radius, for each direction.
         let environment = scene.environment.as_ref().map_or(0.0, |env| {
-            env.mean_radiance().as_dvec3().element_sum() * 4.0 * PI as f64 * PI as f64 * radius * radius
+            env.mean_radiance().as_dvec3().element_sum()
+                * 4.0
+                * PI as f64
+                * PI as f64
+                * radius
+                * radius
         });
         let lights: f64 = weights.iter().sum();
         let environment_share = if environment > 0.0 {
@@ -168,7 +173,11 @@ impl Lights {
             0.0
         };
         let centre = 0.5 * (scene.bounds_min + scene.bounds_max);
-        let centre = if centre.is_finite() { centre } else { Vec3::ZERO };
+        let centre = if centre.is_finite() {
+            centre
+        } else {
+            Vec3::ZERO
+        };
         let distribution = Distribution1D::new(&weights);
         // A directional light has no position to bound: with one, emitters are picked by
         // power alone.
@@ -433,7 +442,10 @@ impl Lights {
         let phi = 2.0 * PI * u.y;
         let frame = Frame::from_z(towards);
         let offset = frame.to_world(Vec3::new(r * phi.cos(), r * phi.sin(), 0.0));
-        (centre + towards * radius + offset, 1.0 / (PI * radius * radius))
+        (
+            centre + towards * radius + offset,
+            1.0 / (PI * radius * radius),
+        )
     }
 }
 

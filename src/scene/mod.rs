@@ -742,7 +742,10 @@ impl Scene {
             )
         };
         if let Some(m) = self.used_materials().find(|m| !own(&m.bsdf)) {
-            return Some(format!("material '{}' is not Lambert, Phong, mirror or glass", m.name));
+            return Some(format!(
+                "material '{}' is not Lambert, Phong, mirror or glass",
+                m.name
+            ));
         }
         if let Some(m) = self
             .used_materials()

@@ -11,9 +11,9 @@
 use super::classes::first_vertex;
 use super::receiver::Receiver;
 use super::{spawn_ray, Context, Worker, MAX_PATH_LENGTH};
-use crate::material::VplPart;
 use crate::accel::Ray;
 use crate::geometry::facing;
+use crate::material::VplPart;
 use crate::options::GatherModel;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::SurfacePoint;

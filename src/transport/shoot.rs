@@ -11,13 +11,13 @@ use super::{Context, Worker, MAX_PATH_LENGTH};
 use crate::accel::Ray;
 use crate::geometry::{facing, offset_ray_origin};
 use crate::material::{Material, VplPart};
-use glam::Vec3;
-use std::borrow::Cow;
 use crate::options::GatherModel;
 use crate::sampling::{Purpose, Rng};
 use crate::scene::SurfacePoint;
 use crate::stats::Counters;
+use glam::Vec3;
 use rayon::prelude::*;
+use std::borrow::Cow;
 
 /// What a pass's shooting must produce.
 #[derive(Clone, Copy, Debug)]

@@ -25,6 +25,7 @@
 //! ends as the path tracer's does (`max_depth`, roulette after the first bounces).
 
 use super::gather::Gathered;
+use crate::accel::Ray;
 use crate::geometry::facing;
 use crate::material::{Lobes, VplPart};
 use crate::scene::SurfacePoint;
@@ -32,7 +33,6 @@ use crate::transport::direct::{emission_mis_weight, emitted, environment_radianc
 use crate::transport::pt::continuation;
 use crate::transport::receiver::{max_vpl_depth, Receiver};
 use crate::transport::{spawn_ray, Context, Worker, MAX_PATH_LENGTH};
-use crate::accel::Ray;
 use glam::Vec3;
 
 /// What the walk asks of a VPL pass at each vertex that gathers.
@@ -265,7 +265,10 @@ mod tests {
         let (vpl, path) = (vpl / n as f32, path / n as f32);
         // Binomial noise of the choice: p = 1.05 / 1.35, s.e. of the mean about 0.002.
         assert!((vpl - w_vpl).abs().max_element() < 0.01, "{vpl} vs {w_vpl}");
-        assert!((path - w_path).abs().max_element() < 0.01, "{path} vs {w_path}");
+        assert!(
+            (path - w_path).abs().max_element() < 0.01,
+            "{path} vs {w_path}"
+        );
         // One part alone is taken without a draw.
         let only = choose_lobe(w_vpl, Vec3::ZERO, || panic!("no draw"));
         assert_eq!(only, (w_vpl, Lobes::PathTraced));

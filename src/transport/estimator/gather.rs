@@ -342,7 +342,11 @@ fn unit_and_g<W: Weighting + ?Sized>(
     let i = c.vpl as usize;
     // A VPL deeper than `max_depth` allows lights nothing here; it still counts as a sample of
     // the gathering density (the denominator normalises over every VPL).
-    if vpls.depth.get(i).is_some_and(|&depth| depth > x.max_vpl_depth) {
+    if vpls
+        .depth
+        .get(i)
+        .is_some_and(|&depth| depth > x.max_vpl_depth)
+    {
         return (Vec3::ZERO, 0.0);
     }
     let glossy = lambert_x.is_none() || vpl_bsdf.is_glossy();

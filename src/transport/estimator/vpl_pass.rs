@@ -19,11 +19,11 @@
 
 use super::camera_walk::{walk, Gatherer, WalkState};
 use super::compensation::{self, Compensation, MAX_COMPENSATION_DEPTH};
-use super::vpl::Unweighted;
 use super::gather::{gather_tree, gather_with, GatherOptions, Gathered};
+use super::vpl::Unweighted;
 use super::{PassSpec, Weighting};
-use crate::film::PixelSample;
 use crate::accel::Ray;
+use crate::film::PixelSample;
 use crate::material::Lobes;
 use crate::options::{Normalize, VplOptions};
 use crate::sampling::{stream_hash, Purpose, Rng};
@@ -307,7 +307,10 @@ impl<W: Weighting> VplPass<'_, W> {
         };
         let ray = Ray::new(x.p, -wo, f32::INFINITY);
         let walked = walk(ctx, ray, state, Some(Some(y)), true, &gather, worker);
-        walked.plain + walked.first.map_or(Vec3::ZERO, |(b, g)| b * (g.sum + g.plain))
+        walked.plain
+            + walked
+                .first
+                .map_or(Vec3::ZERO, |(b, g)| b * (g.sum + g.plain))
     }
 
     /// The first gather's denominator with the normalisations of `--normalize`: the escaped

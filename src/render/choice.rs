@@ -1,0 +1,251 @@
+//! The automatic method choice of a scene that names no method (a user's Mitsuba file, an OBJ
+//! scene without a `[render]` table): a short pilot of each candidate configuration on a small
+//! copy of the camera, judged by its error per unit of work; the render then goes on with the
+//! winner (docs/design.md section 11).
+//!
+//! Each candidate renders two independent pilot images (different seeds) of [`PILOT_PASSES`]
+//! passes. The relMSE of one image is estimated from their difference: for independent
+//! unbiased images `E[relMSE(A, B)] = 2 relMSE(A)`, so `e = relMSE(A, B) / 2`. Its cost is the
+//! work it did, counted in rays, a shadow ray weighted by [`SHADOW_RAY_COST`]. For an unbiased
+//! method `e * cost` does not depend on how many passes the pilot ran; the candidate with the
+//! smallest product wins. Images and ray counts depend on the seed alone, not on the threads
+//! or on the machine's load, so the choice is deterministic.
+//!
+//! The difference of two pilots sees a heavy-tailed estimator's spikes only where one of them
+//! has one, and under-states its error (for unclamped VPL sums the half-buffer estimate is
+//! about two times optimistic): the candidates are therefore the path tracer, the bounded and
+//! compensated VPL sum with and without resampling (bounded contributions, unbiased), and
+//! single-step weighting, whose ratio bounds every contribution by its own density.
+
+use super::config::RenderConfig;
+use super::statistics::MISSING_MASS_WARNING;
+use super::{render, RenderOutput};
+use crate::options::{Method, VplOptions};
+use crate::report::metrics::errors;
+use crate::scene::Scene;
+use crate::stats::RayCounts;
+use anyhow::Result;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Passes of each pilot image, allocated as a render allocates its first passes
+/// ([`super::allocate`]).
+pub const PILOT_PASSES: u32 = 4;
+
+/// The longer side of the pilot's camera, in pixels.
+pub const PILOT_SIZE: u32 = 64;
+
+/// Camera samples per pass of the path tracer's pilot.
+pub const PILOT_PT_SAMPLES: u32 = 4;
+
+/// The cost of a shadow ray in closest-hit rays, as the allocation counts it
+/// ([`super::allocate::CAMERA_RAY_COST`]).
+pub const SHADOW_RAY_COST: f64 = 1.0 / super::allocate::CAMERA_RAY_COST;
+
+/// One configuration the pilot tries.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Candidate {
+    /// How the command line would ask for it.
+    pub label: String,
+    pub method: Method,
+    #[serde(skip)]
+    pub vpl: VplOptions,
+}
+
+/// What the pilot measured of a candidate.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Trial {
+    pub candidate: Candidate,
+    /// The estimated relMSE of one pilot image.
+    pub relmse: f64,
+    /// Its work, in closest-hit rays.
+    pub cost: f64,
+    /// `relmse * cost`: the error a unit of work leaves (smaller is better).
+    pub error_work: f64,
+    /// Why the candidate cannot win, if it cannot (a weighted method whose denominators miss
+    /// part of the gathering mass: a bias the difference of two pilots does not see).
+    pub disqualified: Option<String>,
+}
+
+/// The pilot's outcome: the winner and every trial, for the statistics.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Choice {
+    pub chosen: Candidate,
+    pub trials: Vec<Trial>,
+    /// Why a candidate was not tried, if one was not (the VPL methods on a scene they cannot
+    /// render).
+    pub left_out: Option<String>,
+    /// Wall time the pilot took.
+    pub seconds: f64,
+}
+
+impl Choice {
+    /// One line for the progress output: what was chosen and how it compared.
+    pub fn summary(&self) -> String {
+        let best = self
+            .trials
+            .iter()
+            .find(|t| t.candidate == self.chosen)
+            .map_or(f64::NAN, |t| t.error_work);
+        let others: Vec<String> = self
+            .trials
+            .iter()
+            .filter(|t| t.candidate != self.chosen)
+            .map(|t| match &t.disqualified {
+                Some(why) => format!("{} left out: {why}", t.candidate.label),
+                None => format!("{} {:.1}x", t.candidate.label, t.error_work / best),
+            })
+            .collect();
+        format!(
+            "chose {} by a {:.1} s pilot (error x work, against it: {})",
+            self.chosen.label,
+            self.seconds,
+            others.join(", ")
+        )
+    }
+}
+
+/// The configurations the pilot tries on `scene`: the path tracer, and where the VPL methods
+/// can render it the compensated sum with and without resampling and single-step weighting.
+pub fn candidates(scene: &Scene) -> (Vec<Candidate>, Option<String>) {
+    let pt = Candidate {
+        label: "pt".into(),
+        method: Method::Pt,
+        vpl: VplOptions::default(),
+    };
+    if let Some(why) = scene.vpl_unsupported() {
+        return (vec![pt], Some(format!("the VPL methods: {why}")));
+    }
+    let compensated = VplOptions {
+        glimit: Some(30.0),
+        compensate: true,
+        ..VplOptions::default()
+    };
+    let resampled = VplOptions {
+        oversample: 16,
+        ..compensated.clone()
+    };
+    let vpl = |label: &str, method, vpl| Candidate {
+        label: label.into(),
+        method,
+        vpl,
+    };
+    let list = vec![
+        pt,
+        vpl("vpl --glimit 30 --compensate", Method::Vpl, compensated),
+        vpl(
+            "vpl --glimit 30 --compensate --oversample 16",
+            Method::Vpl,
+            resampled,
+        ),
+        vpl("wis-step", Method::WisStep, VplOptions::default()),
+    ];
+    (list, None)
+}
+
+/// The work of a render, in closest-hit rays.
+pub fn cost(rays: &RayCounts) -> f64 {
+    let shadow = rays.shadow_direct + rays.shadow_vpl + rays.visibility + rays.resample;
+    let closest =
+        rays.camera + rays.bounce + rays.shoot + rays.density + rays.normalize + rays.compensation;
+    closest as f64 + SHADOW_RAY_COST * shadow as f64
+}
+
+/// The configuration of candidate `c`'s pilot image `image` (0 or 1) from the render's own.
+fn pilot_config(base: &RenderConfig, c: &Candidate, image: u64) -> RenderConfig {
+    RenderConfig {
+        method: c.method,
+        method_origin: "the pilot of the automatic choice",
+        vpl: VplOptions {
+            // The render's own VPL knobs stay (`--knn`, `--gather`, ...) where the candidate
+            // does not set them.
+            glimit: c.vpl.glimit,
+            compensate: c.vpl.compensate,
+            oversample: c.vpl.oversample,
+            ..base.vpl.clone()
+        },
+        passes: PILOT_PASSES,
+        time: None,
+        samples: PILOT_PT_SAMPLES,
+        auto_allocate: c.method.uses_vpls(),
+        seed: base.seed ^ (0x9e37_79b9_7f4a_7c15u64.wrapping_mul(image + 1)),
+        progress: false,
+        shard: None,
+        target_error: None,
+        resume: None,
+        choice: None,
+        ..base.clone()
+    }
+}
+
+impl RenderConfig {
+    /// `self` rendering the candidate `choice` chose, its pilot's seconds taken from the time
+    /// budget.
+    pub fn with_choice(self, choice: Choice) -> RenderConfig {
+        let c = &choice.chosen;
+        let vpl = VplOptions {
+            glimit: c.vpl.glimit,
+            compensate: c.vpl.compensate,
+            oversample: c.vpl.oversample,
+            ..self.vpl.clone()
+        };
+        RenderConfig {
+            method: c.method,
+            method_origin: "the automatic choice (the scene names no method)",
+            vpl,
+            time: self.time.map(|t| (t - choice.seconds).max(0.1 * t)),
+            choice: Some(choice),
+            ..self
+        }
+    }
+}
+
+/// Runs the pilot of every candidate on a small copy of `scene`'s camera and returns the
+/// choice; `base` is the render's configuration (its seed, threads, backend and VPL knobs).
+pub fn choose(scene: &Scene, base: &RenderConfig) -> Result<Choice> {
+    let t = Instant::now();
+    let camera = &scene.camera;
+    let scale = PILOT_SIZE as f64 / camera.width.max(camera.height) as f64;
+    let small = if scale < 1.0 {
+        let w = ((camera.width as f64 * scale).round() as u32).max(1);
+        let h = ((camera.height as f64 * scale).round() as u32).max(1);
+        let mut s = scene.clone();
+        s.camera = camera.with_resolution(w, h).map_err(anyhow::Error::msg)?;
+        std::borrow::Cow::Owned(s)
+    } else {
+        std::borrow::Cow::Borrowed(scene)
+    };
+    let (list, left_out) = candidates(scene);
+    let mut trials = Vec::new();
+    for c in list {
+        let a: RenderOutput = render(&small, &pilot_config(base, &c, 0))?;
+        let b: RenderOutput = render(&small, &pilot_config(base, &c, 1))?;
+        let relmse = errors(&a.image, &b.image).relmse / 2.0;
+        let cost = 0.5 * (cost(&a.stats.rays) + cost(&b.stats.rays));
+        let bias = a.stats.missing_mass_bias.unwrap_or(0.0);
+        let disqualified = (bias > MISSING_MASS_WARNING).then(|| {
+            format!(
+                "its denominators miss gathering mass (implied bias {:+.0}%)",
+                100.0 * bias
+            )
+        });
+        trials.push(Trial {
+            candidate: c,
+            relmse,
+            cost,
+            error_work: relmse * cost,
+            disqualified,
+        });
+    }
+    let chosen = trials
+        .iter()
+        .filter(|t| t.error_work.is_finite() && t.disqualified.is_none())
+        .min_by(|a, b| a.error_work.total_cmp(&b.error_work))
+        .map_or_else(|| trials[0].candidate.clone(), |t| t.candidate.clone());
+    Ok(Choice {
+        chosen,
+        trials,
+        left_out,
+        seconds: t.elapsed().as_secs_f64(),
+    })
+}
