@@ -103,6 +103,7 @@ fn vpl_set(
             w_in: false,
             ratio: true,
             area: true,
+            ..VplFields::default()
         },
     );
     set.position = positions.to_vec();
@@ -137,12 +138,7 @@ fn two_vpls_by_hand() {
         &[rho_a, rho_b],
     );
     let bsdf = scene.materials[0].bsdf.clone();
-    let x = Receiver {
-        p: Vec3::ZERO,
-        n: Vec3::Z,
-        wo: Vec3::Z,
-        bsdf: &bsdf,
-    };
+    let x = Receiver::new(Vec3::ZERO, Vec3::Z, Vec3::Z, Vec3::Z, &bsdf);
     let mut scratch = Scratch::default();
     let mut counters = wisp::stats::Counters::default();
 
@@ -303,12 +299,13 @@ fn single_step_weighting_is_bounded_however_close_the_vpls() {
     let Material::Lambert(receiver) = &bsdf else {
         unreachable!()
     };
-    let x = Receiver {
-        p: Vec3::new(0.25, -0.5, 0.125),
-        n: Vec3::Z,
-        wo: Vec3::new(0.3, 0.1, 1.0).normalize(),
-        bsdf: &bsdf,
-    };
+    let x = Receiver::new(
+        Vec3::new(0.25, -0.5, 0.125),
+        Vec3::Z,
+        Vec3::Z,
+        Vec3::new(0.3, 0.1, 1.0).normalize(),
+        &bsdf,
+    );
     let mut rng = wisp::sampling::Rng::new(9, 0, 0, wisp::sampling::Purpose::Test);
     let mut scratch = Scratch::default();
     let mut counters = wisp::stats::Counters::default();
@@ -400,12 +397,13 @@ fn vpls_a_micron_from_the_receiver_across_a_crease() {
     for e in 0..=5 {
         let delta = 10f32.powi(-6 + e);
         let h = delta / 2f32.sqrt();
-        let x = Receiver {
-            p: rotation * Vec3::new(0.1, h, 0.0),
-            n: rotation * Vec3::Z,
-            wo: rotation * Vec3::new(0.0, 0.3, 1.0).normalize(),
-            bsdf: &bsdf,
-        };
+        let x = Receiver::new(
+            rotation * Vec3::new(0.1, h, 0.0),
+            rotation * Vec3::Z,
+            rotation * Vec3::Z,
+            rotation * Vec3::new(0.0, 0.3, 1.0).normalize(),
+            &bsdf,
+        );
         let n_y = rotation * Vec3::Y;
         let mut set = vpl_set(
             &[rotation * Vec3::new(0.1, 0.0, h)],
@@ -505,12 +503,7 @@ fn shadow_ray_roulette_keeps_the_mean() {
     let built = Built::new(&scene);
     let ctx = built.context(&scene);
     let bsdf = scene.materials[0].bsdf.clone();
-    let x = Receiver {
-        p: Vec3::ZERO,
-        n: Vec3::Z,
-        wo: Vec3::Z,
-        bsdf: &bsdf,
-    };
+    let x = Receiver::new(Vec3::ZERO, Vec3::Z, Vec3::Z, Vec3::Z, &bsdf);
     let mut rng = wisp::sampling::Rng::new(5, 0, 0, wisp::sampling::Purpose::Test);
     // 64 VPLs whose powers span four decades, so that most fall below the threshold.
     let n = 64;
@@ -580,12 +573,13 @@ fn compensation_samples_carry_the_clipped_share() {
         unreachable!()
     };
     let h = 0.01f32;
-    let x = Receiver {
-        p: Vec3::new(0.1, h, 0.0),
-        n: Vec3::Z,
-        wo: Vec3::new(0.0, 0.3, 1.0).normalize(),
-        bsdf: &bsdf,
-    };
+    let x = Receiver::new(
+        Vec3::new(0.1, h, 0.0),
+        Vec3::Z,
+        Vec3::Z,
+        Vec3::new(0.0, 0.3, 1.0).normalize(),
+        &bsdf,
+    );
     // A floor point at distance d = h / sin(elevation) has G = cos_x sin^3 / h^2: a bound of
     // 0.05 / h^2 is exceeded by the steep samples only.
     let bound = 0.05 / (h * h);
@@ -647,12 +641,7 @@ fn spherical_lights_integrate_a_glossy_receiver_over_the_cone() {
         exponent: 20.0,
     });
     let wo = Vec3::new(0.3, 0.0, 1.0).normalize();
-    let x = Receiver {
-        p: Vec3::ZERO,
-        n: Vec3::Z,
-        wo,
-        bsdf: &phong,
-    };
+    let x = Receiver::new(Vec3::ZERO, Vec3::Z, Vec3::Z, wo, &phong);
     let mut scratch = Scratch::default();
     let mut counters = wisp::stats::Counters::default();
     let sphere = Spherical { knn: 16 };

@@ -26,6 +26,43 @@ pub fn choice<T: Described>() -> impl TypedValueParser<Value = T> {
     })
 }
 
+/// `--method`: a method, or `auto` for the automatic choice.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MethodArg {
+    Auto,
+    Named(Method),
+}
+
+impl MethodArg {
+    /// The method named, if one is.
+    pub fn method(self) -> Option<Method> {
+        match self {
+            MethodArg::Auto => None,
+            MethodArg::Named(m) => Some(m),
+        }
+    }
+}
+
+/// The value parser of `--method`: `auto` or one of the methods' names, each listed with its
+/// help.
+pub fn method_arg() -> impl TypedValueParser<Value = MethodArg> {
+    let auto = PossibleValue::new("auto").help(
+        "Choose by a short pilot of pt, the compensated VPL sum and wis-step (the default where \
+         the scene names no method)",
+    );
+    let values = std::iter::once(auto).chain(
+        Method::ALL
+            .iter()
+            .map(|v| PossibleValue::new(v.name()).help(v.help())),
+    );
+    PossibleValuesParser::new(values).map(|name: String| {
+        match Method::ALL.iter().find(|v| v.name() == name) {
+            Some(&m) => MethodArg::Named(m),
+            None => MethodArg::Auto,
+        }
+    })
+}
+
 impl Described for Method {
     fn help(&self) -> &'static str {
         match self {

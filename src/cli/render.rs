@@ -1,6 +1,6 @@
 //! `wisp render`: load the scene, plan the outputs, configure, render, write, summarize.
 
-use super::choice::choice;
+use super::choice::{method_arg, MethodArg};
 use super::common::{load, CommonArgs};
 use super::interrupt::Signals;
 use super::vpl::{self, VplArgs};
@@ -10,7 +10,7 @@ use clap::{ArgMatches, Args, Parser};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::time::Instant;
-use wisp::options::{Method, Shard};
+use wisp::options::Shard;
 use wisp::render::shard::{read_checkpoint, Provenance};
 use wisp::render::{render_observed, RenderConfig, RenderOutput, Resume};
 use wisp::report::checkpoint::{checkpoint_path, Checkpointer};
@@ -22,9 +22,9 @@ use wisp::scene::{RenderDefaults, Scene};
 pub struct RenderArgs {
     /// A scene directory, its scene.toml or a Mitsuba XML file (default: the built-in Cornell box).
     scene: Option<PathBuf>,
-    /// Rendering method (default: the scene's, else pt).
-    #[arg(long, value_parser = choice::<Method>())]
-    method: Option<Method>,
+    /// Rendering method (default: the scene's, else chosen by a pilot: auto).
+    #[arg(long, value_parser = method_arg())]
+    method: Option<MethodArg>,
     /// Output EXR (a PNG preview is written beside it).
     #[arg(short, long, help_heading = heading::OUTPUT)]
     output: Option<PathBuf>,
@@ -132,7 +132,11 @@ pub fn run(args: RenderArgs, matches: Option<&ArgMatches>) -> Result<Outcome> {
         None => None,
     };
     let mut config = configure(&args, &scene, t_load.elapsed().as_secs_f64())?;
-    if args.method.is_none() && scene.defaults.method.is_none() {
+    let automatic = match args.method {
+        Some(m) => m == MethodArg::Auto,
+        None => scene.defaults.method.is_none(),
+    };
+    if automatic {
         let choice = wisp::render::choice::choose(&scene, &config)?;
         if !args.common.quiet {
             eprintln!("{}: {}", scene.name, choice.summary());
@@ -168,7 +172,7 @@ fn load_scene(args: &RenderArgs) -> Result<Scene> {
 /// built-in defaults.
 fn configure(args: &RenderArgs, scene: &Scene, setup_seconds: f64) -> Result<RenderConfig> {
     let requested = RenderDefaults {
-        method: args.method,
+        method: args.method.and_then(MethodArg::method),
         passes: args.passes,
         time: args.time,
         light_paths: args.light_paths,

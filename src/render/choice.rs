@@ -6,7 +6,8 @@
 //! Each candidate renders two independent pilot images (different seeds) of [`PILOT_PASSES`]
 //! passes. The relMSE of one image is estimated from their difference: for independent
 //! unbiased images `E[relMSE(A, B)] = 2 relMSE(A)`, so `e = relMSE(A, B) / 2`. Its cost is the
-//! work it did, counted in rays, a shadow ray weighted by [`SHADOW_RAY_COST`]. For an unbiased
+//! work it did, counted in rays, a shadow ray weighted by [`SHADOW_RAY_COST`], the rays per
+//! pixel projected to the render's camera ([`cost`]). For an unbiased
 //! method `e * cost` does not depend on how many passes the pilot ran; the candidate with the
 //! smallest product wins. Images and ray counts depend on the seed alone, not on the threads
 //! or on the machine's load, so the choice is deterministic.
@@ -17,15 +18,15 @@
 //! compensated VPL sum with and without resampling (bounded contributions, unbiased), and
 //! single-step weighting, whose ratio bounds every contribution by its own density.
 
+use super::candidates::{candidates, Candidate, Choice, Trial};
 use super::config::RenderConfig;
 use super::statistics::MISSING_MASS_WARNING;
 use super::{render, RenderOutput};
-use crate::options::{Method, VplOptions};
-use crate::report::metrics::errors;
+use crate::film::{Image, RELMSE_EPSILON};
+use crate::options::VplOptions;
 use crate::scene::Scene;
 use crate::stats::RayCounts;
 use anyhow::Result;
-use serde::Serialize;
 use std::time::Instant;
 
 /// Passes of each pilot image, allocated as a render allocates its first passes
@@ -42,113 +43,33 @@ pub const PILOT_PT_SAMPLES: u32 = 4;
 /// ([`super::allocate::CAMERA_RAY_COST`]).
 pub const SHADOW_RAY_COST: f64 = 1.0 / super::allocate::CAMERA_RAY_COST;
 
-/// One configuration the pilot tries.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Candidate {
-    /// How the command line would ask for it.
-    pub label: String,
-    pub method: Method,
-    #[serde(skip)]
-    pub vpl: VplOptions,
-}
-
-/// What the pilot measured of a candidate.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Trial {
-    pub candidate: Candidate,
-    /// The estimated relMSE of one pilot image.
-    pub relmse: f64,
-    /// Its work, in closest-hit rays.
-    pub cost: f64,
-    /// `relmse * cost`: the error a unit of work leaves (smaller is better).
-    pub error_work: f64,
-    /// Why the candidate cannot win, if it cannot (a weighted method whose denominators miss
-    /// part of the gathering mass: a bias the difference of two pilots does not see).
-    pub disqualified: Option<String>,
-}
-
-/// The pilot's outcome: the winner and every trial, for the statistics.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Choice {
-    pub chosen: Candidate,
-    pub trials: Vec<Trial>,
-    /// Why a candidate was not tried, if one was not (the VPL methods on a scene they cannot
-    /// render).
-    pub left_out: Option<String>,
-    /// Wall time the pilot took.
-    pub seconds: f64,
-}
-
-impl Choice {
-    /// One line for the progress output: what was chosen and how it compared.
-    pub fn summary(&self) -> String {
-        let best = self
-            .trials
-            .iter()
-            .find(|t| t.candidate == self.chosen)
-            .map_or(f64::NAN, |t| t.error_work);
-        let others: Vec<String> = self
-            .trials
-            .iter()
-            .filter(|t| t.candidate != self.chosen)
-            .map(|t| match &t.disqualified {
-                Some(why) => format!("{} left out: {why}", t.candidate.label),
-                None => format!("{} {:.1}x", t.candidate.label, t.error_work / best),
-            })
-            .collect();
-        format!(
-            "chose {} by a {:.1} s pilot (error x work, against it: {})",
-            self.chosen.label,
-            self.seconds,
-            others.join(", ")
-        )
+/// `mean((a - b)^2 / (m^2 + eps))` over pixels and channels, `m = (a + b) / 2`: the relMSE of
+/// two independent images of the same expectation against each other (twice either's own).
+pub fn relmse_between(a: &Image, b: &Image) -> f64 {
+    let mut sum = 0.0;
+    for (x, y) in a.pixels.iter().zip(&b.pixels) {
+        for c in 0..3 {
+            let (x, y) = (x[c] as f64, y[c] as f64);
+            let m = 0.5 * (x + y);
+            sum += (x - y) * (x - y) / (m * m + RELMSE_EPSILON);
+        }
     }
+    sum / (3 * a.pixels.len()).max(1) as f64
 }
 
-/// The configurations the pilot tries on `scene`: the path tracer, and where the VPL methods
-/// can render it the compensated sum with and without resampling and single-step weighting.
-pub fn candidates(scene: &Scene) -> (Vec<Candidate>, Option<String>) {
-    let pt = Candidate {
-        label: "pt".into(),
-        method: Method::Pt,
-        vpl: VplOptions::default(),
-    };
-    if let Some(why) = scene.vpl_unsupported() {
-        return (vec![pt], Some(format!("the VPL methods: {why}")));
-    }
-    let compensated = VplOptions {
-        glimit: Some(30.0),
-        compensate: true,
-        ..VplOptions::default()
-    };
-    let resampled = VplOptions {
-        oversample: 16,
-        ..compensated.clone()
-    };
-    let vpl = |label: &str, method, vpl| Candidate {
-        label: label.into(),
-        method,
-        vpl,
-    };
-    let list = vec![
-        pt,
-        vpl("vpl --glimit 30 --compensate", Method::Vpl, compensated),
-        vpl(
-            "vpl --glimit 30 --compensate --oversample 16",
-            Method::Vpl,
-            resampled,
-        ),
-        vpl("wis-step", Method::WisStep, VplOptions::default()),
-    ];
-    (list, None)
-}
-
-/// The work of a render, in closest-hit rays.
-pub fn cost(rays: &RayCounts) -> f64 {
-    let shadow = rays.shadow_direct + rays.shadow_vpl + rays.visibility + rays.resample;
-    let closest =
-        rays.camera + rays.bounce + rays.shoot + rays.density + rays.normalize + rays.compensation;
-    closest as f64 + SHADOW_RAY_COST * shadow as f64
+/// The work of a render at `scale` times its pixels, in closest-hit rays: the rays traced per
+/// pixel (camera paths, their shadow rays, gathers, compensation, normalisation) scale with
+/// the pixels, those of light paths (shooting, resampling, densities, visibility) do not.
+pub fn cost(rays: &RayCounts, scale: f64) -> f64 {
+    let per_pixel = rays.camera as f64
+        + rays.bounce as f64
+        + rays.compensation as f64
+        + rays.normalize as f64
+        + SHADOW_RAY_COST * (rays.shadow_direct + rays.shadow_vpl) as f64;
+    let per_pass = rays.shoot as f64
+        + rays.density as f64
+        + SHADOW_RAY_COST * (rays.visibility + rays.resample) as f64;
+    per_pixel * scale + per_pass
 }
 
 /// The configuration of candidate `c`'s pilot image `image` (0 or 1) from the render's own.
@@ -215,13 +136,16 @@ pub fn choose(scene: &Scene, base: &RenderConfig) -> Result<Choice> {
     } else {
         std::borrow::Cow::Borrowed(scene)
     };
+    // The pilot's work is projected to the render's pixels.
+    let scale = (camera.width as f64 * camera.height as f64)
+        / (small.camera.width as f64 * small.camera.height as f64);
     let (list, left_out) = candidates(scene);
     let mut trials = Vec::new();
     for c in list {
         let a: RenderOutput = render(&small, &pilot_config(base, &c, 0))?;
         let b: RenderOutput = render(&small, &pilot_config(base, &c, 1))?;
-        let relmse = errors(&a.image, &b.image).relmse / 2.0;
-        let cost = 0.5 * (cost(&a.stats.rays) + cost(&b.stats.rays));
+        let relmse = relmse_between(&a.image, &b.image) / 2.0;
+        let cost = 0.5 * (cost(&a.stats.rays, scale) + cost(&b.stats.rays, scale));
         let bias = a.stats.missing_mass_bias.unwrap_or(0.0);
         let disqualified = (bias > MISSING_MASS_WARNING).then(|| {
             format!(

@@ -88,7 +88,7 @@ pub struct RenderConfig {
     /// A render to continue instead of starting anew (`--resume`): its film and state.
     pub resume: Option<std::sync::Arc<super::Resume>>,
     /// The automatic choice that picked the method, if one did.
-    pub choice: Option<super::choice::Choice>,
+    pub choice: Option<super::candidates::Choice>,
 }
 
 impl Default for RenderConfig {

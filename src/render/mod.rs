@@ -9,6 +9,7 @@
 //! report layer's error-against-time records are one).
 
 pub mod allocate;
+pub mod candidates;
 pub mod choice;
 pub mod config;
 pub mod memory;

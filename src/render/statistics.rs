@@ -22,7 +22,7 @@ pub struct Stats {
     pub method_origin: String,
     /// The automatic choice's pilot, where it chose the method: every candidate's estimated
     /// error and work.
-    pub choice: Option<super::choice::Choice>,
+    pub choice: Option<super::candidates::Choice>,
     pub backend: String,
     /// Where camera samples drew their first 2D samples from (`--sampler`).
     pub sampler: crate::options::Sampler,
