@@ -911,7 +911,7 @@ fn bump_and_normal_maps_agree_with_mitsuba() {
         );
         let s = load_scene(&path).unwrap();
         assert!(s.vpl_unsupported().is_none());
-        assert!(s.beyond_own_model().unwrap().contains("shading normals"));
+        assert!(s.has_shading_normals() && s.beyond_own_model().is_some());
         for (e, eye) in eyes.iter().enumerate() {
             for (l, light) in lights.iter().enumerate() {
                 let (eye, light) = (eye.normalize(), light.normalize());

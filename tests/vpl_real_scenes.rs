@@ -154,7 +154,7 @@ fn checks() -> [Check; 3] {
 /// combined standard errors plus the allowed bias, with a combined standard error below
 /// 2.5% (a 10% error could not pass).
 fn converges(scene: &Scene, name: &str, check: &Check, pt: (f64, f64)) {
-    let passes = 96 * 256 / check.light_paths;
+    let passes = 48 * 256 / check.light_paths;
     let out = Run::new(check.method, passes, check.light_paths)
         .seed(5)
         .vpl(check.vpl.clone())

@@ -21,9 +21,12 @@ pub struct Trial {
     pub candidate: Candidate,
     /// The estimated relMSE of one pilot image.
     pub relmse: f64,
-    /// Its work, in closest-hit rays.
+    /// The pilot's work, in the allocation's ray units, projected to the render's pixels.
     pub cost: f64,
-    /// `relmse * cost`: the error a unit of work leaves (smaller is better).
+    /// The share of the relMSE in the plain part (the rest is the VPL sum's).
+    pub plain_share: f64,
+    /// The error times work of the best balance of camera samples and light paths (smaller
+    /// is better).
     pub error_work: f64,
     /// Why the candidate cannot win, if it cannot (a weighted method whose denominators miss
     /// part of the gathering mass: a bias the difference of two pilots does not see).

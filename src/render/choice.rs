@@ -6,10 +6,12 @@
 //! Each candidate renders two independent pilot images (different seeds) of [`PILOT_PASSES`]
 //! passes. The relMSE of one image is estimated from their difference: for independent
 //! unbiased images `E[relMSE(A, B)] = 2 relMSE(A)`, so `e = relMSE(A, B) / 2`. Its cost is the
-//! work it did, counted in rays, a shadow ray weighted by [`SHADOW_RAY_COST`], the rays per
-//! pixel projected to the render's camera ([`cost`]). For an unbiased
-//! method `e * cost` does not depend on how many passes the pilot ran; the candidate with the
-//! smallest product wins. Images and ray counts depend on the seed alone, not on the threads
+//! work it did, counted in rays as the allocation counts them, the rays per pixel projected to
+//! the render's camera ([`Work`]). A VPL method's error splits into its plain part, falling
+//! with camera samples, and its VPL part, falling with light paths (the shares the half
+//! buffers measure, [`super::allocate`]); the render will balance the two, so a candidate is
+//! judged by the error times work of its best balance ([`error_work`]), which for an unbiased
+//! method does not depend on how long the pilot ran. The smallest wins. Images and ray counts depend on the seed alone, not on the threads
 //! or on the machine's load, so the choice is deterministic.
 //!
 //! The difference of two pilots sees a heavy-tailed estimator's spikes only where one of them
@@ -18,6 +20,7 @@
 //! compensated VPL sum with and without resampling (bounded contributions, unbiased), and
 //! single-step weighting, whose ratio bounds every contribution by its own density.
 
+use super::allocate::CAMERA_RAY_COST;
 use super::candidates::{candidates, Candidate, Choice, Trial};
 use super::config::RenderConfig;
 use super::statistics::MISSING_MASS_WARNING;
@@ -39,10 +42,6 @@ pub const PILOT_SIZE: u32 = 64;
 /// Camera samples per pass of the path tracer's pilot.
 pub const PILOT_PT_SAMPLES: u32 = 4;
 
-/// The cost of a shadow ray in closest-hit rays, as the allocation counts it
-/// ([`super::allocate::CAMERA_RAY_COST`]).
-pub const SHADOW_RAY_COST: f64 = 1.0 / super::allocate::CAMERA_RAY_COST;
-
 /// `mean((a - b)^2 / (m^2 + eps))` over pixels and channels, `m = (a + b) / 2`: the relMSE of
 /// two independent images of the same expectation against each other (twice either's own).
 pub fn relmse_between(a: &Image, b: &Image) -> f64 {
@@ -57,19 +56,78 @@ pub fn relmse_between(a: &Image, b: &Image) -> f64 {
     sum / (3 * a.pixels.len()).max(1) as f64
 }
 
-/// The work of a render at `scale` times its pixels, in closest-hit rays: the rays traced per
-/// pixel (camera paths, their shadow rays, gathers, compensation, normalisation) scale with
-/// the pixels, those of light paths (shooting, resampling, densities, visibility) do not.
-pub fn cost(rays: &RayCounts, scale: f64) -> f64 {
-    let per_pixel = rays.camera as f64
-        + rays.bounce as f64
-        + rays.compensation as f64
-        + rays.normalize as f64
-        + SHADOW_RAY_COST * (rays.shadow_direct + rays.shadow_vpl) as f64;
-    let per_pass = rays.shoot as f64
-        + rays.density as f64
-        + SHADOW_RAY_COST * (rays.visibility + rays.resample) as f64;
-    per_pixel * scale + per_pass
+/// The work of a render at `scale` times its pixels, in the allocation's ray units
+/// ([`super::allocate`]: a closest-hit ray [`CAMERA_RAY_COST`], a shadow ray 1): the camera
+/// side's rays per camera sample and the gathers' per light path scale with the pixels, the
+/// light paths' own rays (shooting, resampling, densities, visibility) do not.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Work {
+    /// Camera-side work per camera sample per pixel (`a`), and per light path (`b`).
+    pub per_sample: f64,
+    pub per_light_path: f64,
+    /// The whole pilot's.
+    pub total: f64,
+}
+
+impl Work {
+    /// The work of `rays`, traced for `samples` camera samples per pixel and `light_paths`
+    /// light paths in all, projected to `scale` times the pixels.
+    pub fn of(rays: &RayCounts, samples: f64, light_paths: f64, scale: f64) -> Work {
+        let camera = CAMERA_RAY_COST
+            * (rays.camera + rays.bounce + rays.compensation + rays.normalize) as f64
+            + rays.shadow_direct as f64 * CAMERA_RAY_COST;
+        let gather = rays.shadow_vpl as f64;
+        let shooting = CAMERA_RAY_COST * (rays.shoot + rays.density) as f64
+            + (rays.visibility + rays.resample) as f64;
+        let total = (camera + gather) * scale + shooting;
+        Work {
+            per_sample: camera * scale / samples.max(1.0),
+            per_light_path: (gather * scale + shooting) / light_paths.max(1.0),
+            total,
+        }
+    }
+}
+
+/// The error times work of the best allocation of a candidate whose pilot image has relMSE
+/// `e` after `samples` camera samples per pixel and `light_paths` light paths, the plain part
+/// carrying the share `plain` of it: with `relMSE = v_d / S + k_i / L` and work
+/// `a S + b L`, the best ratio of `L` to `S` leaves `(sqrt(v_d a) + sqrt(k_i b))^2` per unit
+/// of work (`v_d a` for a method without VPLs).
+pub fn error_work(e: f64, plain: f64, samples: f64, light_paths: f64, work: &Work) -> f64 {
+    let v_d = e * plain * samples;
+    let k_i = e * (1.0 - plain) * light_paths;
+    ((v_d * work.per_sample).sqrt() + (k_i * work.per_light_path).sqrt()).powi(2)
+}
+
+/// Camera samples and light paths per pixel that `out`'s passes took, and the share of its
+/// relMSE in the plain part (from the allocation's last measurement; all of it without VPLs).
+fn budget_of(out: &RenderOutput, config: &RenderConfig) -> (f64, f64, f64) {
+    let decisions = &out.stats.allocations;
+    let (mut samples, mut light_paths) = (0.0, 0.0);
+    for pass in 0..out.stats.passes {
+        let allocation = decisions
+            .iter()
+            .rev()
+            .find(|d| d.from_pass <= pass)
+            .map(|d| d.allocation);
+        let (s, l) = match allocation {
+            Some(a) => (a.samples, a.light_paths),
+            None => (config.samples, config.light_paths),
+        };
+        samples += s as f64;
+        if config.method.uses_vpls() {
+            light_paths += l as f64;
+        }
+    }
+    let plain = match decisions.last() {
+        Some(d) if d.v_d > 0.0 && d.k_i > 0.0 && samples > 0.0 && light_paths > 0.0 => {
+            let (p, i) = (d.v_d / samples, d.k_i / light_paths);
+            p / (p + i)
+        }
+        _ if config.method.uses_vpls() && light_paths > 0.0 => 0.5,
+        _ => 1.0,
+    };
+    (samples, light_paths, plain)
 }
 
 /// The configuration of candidate `c`'s pilot image `image` (0 or 1) from the render's own.
@@ -145,7 +203,10 @@ pub fn choose(scene: &Scene, base: &RenderConfig) -> Result<Choice> {
         let a: RenderOutput = render(&small, &pilot_config(base, &c, 0))?;
         let b: RenderOutput = render(&small, &pilot_config(base, &c, 1))?;
         let relmse = relmse_between(&a.image, &b.image) / 2.0;
-        let cost = 0.5 * (cost(&a.stats.rays, scale) + cost(&b.stats.rays, scale));
+        let config = pilot_config(base, &c, 0);
+        let (samples, light_paths, plain) = budget_of(&a, &config);
+        let work = Work::of(&a.stats.rays, samples, light_paths, scale);
+        let product = error_work(relmse, plain, samples, light_paths, &work);
         let bias = a.stats.missing_mass_bias.unwrap_or(0.0);
         let disqualified = (bias > MISSING_MASS_WARNING).then(|| {
             format!(
@@ -156,8 +217,9 @@ pub fn choose(scene: &Scene, base: &RenderConfig) -> Result<Choice> {
         trials.push(Trial {
             candidate: c,
             relmse,
-            cost,
-            error_work: relmse * cost,
+            cost: work.total,
+            plain_share: plain,
+            error_work: product,
             disqualified,
         });
     }

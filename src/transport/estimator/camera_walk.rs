@@ -161,6 +161,12 @@ pub fn walk(
         }
         if !bsdf.is_dirac() {
             out.plain += state.beta * sample_light(ctx, &x, &bsdf, wo, lobes, worker);
+        }
+        // The BSDF sample is drawn before the gather, so that the camera sample's Sobol pairs
+        // go to direct light and the first bounce, as in the path tracer; the gather's own
+        // draws (escape samples, compensation) come after.
+        let sample = worker.sample_bsdf(&bsdf, x.ns, wo);
+        if !bsdf.is_dirac() {
             let max_depth = max_vpl_depth(paths.max_depth, state.depth);
             if gathers && max_depth > 0 {
                 let mut receiver = Receiver::new(x.p, x.n, x.ns, wo, &bsdf);
@@ -174,7 +180,7 @@ pub fn walk(
                 }
             }
         }
-        let Some(s) = worker.sample_bsdf(&bsdf, x.ns, wo) else {
+        let Some(s) = sample else {
             break;
         };
         let (w_emission, w_next, next) = if s.dirac {
