@@ -200,8 +200,25 @@ pub fn choose(scene: &Scene, base: &RenderConfig) -> Result<Choice> {
     let (list, left_out) = candidates(scene);
     let mut trials = Vec::new();
     for c in list {
-        let a: RenderOutput = render(&small, &pilot_config(base, &c, 0))?;
-        let b: RenderOutput = render(&small, &pilot_config(base, &c, 1))?;
+        let pilots = render(&small, &pilot_config(base, &c, 0))
+            .and_then(|a| Ok((a, render(&small, &pilot_config(base, &c, 1))?)));
+        let (a, b): (RenderOutput, RenderOutput) = match pilots {
+            Ok(pair) => pair,
+            // The path tracer is the fallback: its failure is the render's.
+            Err(e) if c.method == crate::options::Method::Pt => return Err(e),
+            // A candidate that cannot render here (its memory, say) is left out, with why.
+            Err(e) => {
+                trials.push(Trial {
+                    candidate: c,
+                    relmse: f64::NAN,
+                    cost: f64::NAN,
+                    plain_share: f64::NAN,
+                    error_work: f64::NAN,
+                    disqualified: Some(format!("{e:#}")),
+                });
+                continue;
+            }
+        };
         let relmse = relmse_between(&a.image, &b.image) / 2.0;
         let config = pilot_config(base, &c, 0);
         let (samples, light_paths, plain) = budget_of(&a, &config);
