@@ -4,13 +4,14 @@ wisp's path tracer and Mitsuba 3's `path`, each given the same seconds on the sa
 file, against a long render of wisp's path tracer.
 
     ~/.cache/wisp-peer/venv/bin/python scripts/real-scenes.py [--scenes bitterli-veach-ajar,...]
-        [--seconds 30] [--reference-seconds 240] [--resolution 320x180] [--out docs/results/real-scenes.md]
+        [--seconds 30] [--reference-seconds 240] [--downscale 4] [--out docs/results/real-scenes.md]
 
 Needs the venv of scripts/peer.sh (mitsuba 3.9.1, numpy; DRJIT_LIBLLVM_PATH for llvm_ad_rgb) and
 a release build (target/release/wisp, or $WISP). The scenes are Bitterli's files under
-../shared/scenes (the living room's scene_v3.xml), rendered at --resolution through their own
-`resx`/`resy` defaults on both sides. Mitsuba's sample count is calibrated: one timed render of
-4 spp (after a warm-up that compiles its kernels), then the count that fills the seconds. The
+../shared/scenes (the living room's scene_v3.xml), rendered at their own resolution divided by
+--downscale, through the files' `resx`/`resy` defaults on both sides (one framing). Mitsuba's sample count is calibrated: after a warm-up
+that compiles its kernels, renders of growing sample counts until one takes at least nine
+tenths of the seconds (that one is scored). The
 error is relMSE, `mean((x - r)^2 / (r^2 + 0.01))` over pixels and channels, against the
 reference; the reference's own relMSE (estimated from its two half-length renders) is printed
 beside it: each figure includes it. The table is printed, and written to --out when given.
@@ -43,6 +44,14 @@ def load(path):
     return np.array(bmp)[..., :3].astype(np.float64)
 
 
+def own_default(scene, name):
+    """The value of the file's `<default name=NAME value=...>` (its film's resolution)."""
+    m = re.search(rf'<default\s+name="{name}"\s+value="(\d+)"', scene.read_text())
+    if not m:
+        sys.exit(f"{scene}: no default {name}")
+    return int(m.group(1))
+
+
 def relmse(x, r):
     return float(np.mean((x - r) ** 2 / (r * r + 0.01)))
 
@@ -65,9 +74,12 @@ def mitsuba(scene, w, h, seconds, seed):
         img = np.array(mi.render(s, seed=seed, spp=spp), dtype=np.float64)[..., :3]
         return img, time.time() - t
     render(1)  # compiles the kernels
-    _, t4 = render(4)
-    spp = max(1, int(round(4 * seconds / t4)))
-    img, t = render(spp)
+    spp, (img, t) = 4, render(4)
+    # A render's time is not proportional to its samples (fixed costs): scale the count by the
+    # time left until a render fills at least nine tenths of the seconds.
+    while t < 0.9 * seconds:
+        spp = max(spp + 1, int(round(spp * seconds / max(t, 1e-3))))
+        img, t = render(spp)
     return img, spp, t
 
 
@@ -76,14 +88,14 @@ def main():
     p.add_argument("--scenes", default=",".join(FILES))
     p.add_argument("--seconds", type=float, default=30.0)
     p.add_argument("--reference-seconds", type=float, default=240.0)
-    p.add_argument("--resolution", default="320x180")
+    p.add_argument("--downscale", type=int, default=4,
+                   help="render at the file's own resolution (its resx/resy defaults) divided by this")
     p.add_argument("--shared", default=str(ROOT.parent / "shared" / "scenes"))
     p.add_argument("--wisp", default=os.environ.get("WISP", str(ROOT / "target" / "release" / "wisp")))
     p.add_argument("--variant", default="llvm_ad_rgb")
     p.add_argument("--out", default=None)
     a = p.parse_args()
     mi.set_variant(a.variant)
-    w, h = (int(v) for v in a.resolution.split("x"))
     commit = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True,
                             text=True).stdout.strip()
     rows = []
@@ -91,16 +103,18 @@ def main():
         tmp = Path(tmp)
         for name in a.scenes.split(","):
             scene = Path(a.shared) / FILES[name]
+            w, h = (own_default(scene, k) // a.downscale for k in ("resx", "resy"))
+            res = f"{w}x{h}"
             half = a.reference_seconds / 2
-            r0, _, _, _ = wisp(a, a.wisp, scene, a.resolution, tmp / f"{name}-ref0.exr", half, ["--method", "pt"], 1000)
-            r1, _, _, _ = wisp(a, a.wisp, scene, a.resolution, tmp / f"{name}-ref1.exr", half, ["--method", "pt"], 1001)
+            r0, _, _, _ = wisp(a, a.wisp, scene, res, tmp / f"{name}-ref0.exr", half, ["--method", "pt"], 1000)
+            r1, _, _, _ = wisp(a, a.wisp, scene, res, tmp / f"{name}-ref1.exr", half, ["--method", "pt"], 1001)
             ref = 0.5 * (r0 + r1)
             ref_err = relmse(r0, r1) / 4  # relMSE(A, B) = 2 e_half; the mean of two has e_half / 2
-            auto, auto_stats, _, chosen = wisp(a, a.wisp, scene, a.resolution, tmp / f"{name}-auto.exr", a.seconds, [])
-            pt, _, _, _ = wisp(a, a.wisp, scene, a.resolution, tmp / f"{name}-pt.exr", a.seconds, ["--method", "pt"])
+            auto, auto_stats, _, chosen = wisp(a, a.wisp, scene, res, tmp / f"{name}-auto.exr", a.seconds, [])
+            pt, _, _, _ = wisp(a, a.wisp, scene, res, tmp / f"{name}-pt.exr", a.seconds, ["--method", "pt"])
             mts, spp, mts_t = mitsuba(scene, w, h, a.seconds, 7)
             row = {
-                "scene": name,
+                "scene": f"{name} ({res})",
                 "chosen": chosen or auto_stats["method"],
                 "auto": relmse(auto, ref),
                 "pt": relmse(pt, ref),
@@ -116,13 +130,13 @@ def main():
         "# Equal time on Bitterli's scenes: wisp with no options, wisp pt, Mitsuba 3 path",
         "",
         f"`scripts/real-scenes.py --scenes {a.scenes} --seconds {a.seconds:g} --reference-seconds "
-        f"{a.reference_seconds:g} --resolution {a.resolution}` at {commit}, "
+        f"{a.reference_seconds:g} --downscale {a.downscale}` at {commit}, "
         f"{time.strftime('%Y-%m-%d')}, {os.cpu_count()} cores ({platform.machine()}), Mitsuba "
         f"{mi.__version__} {a.variant}. relMSE against wisp pt rendered for {a.reference_seconds:g} s "
         "(two halves; its own relMSE in the last column is part of every figure). Image means "
         "relative to the reference in brackets.",
         "",
-        f"| scene | wisp's choice | wisp, no options | wisp pt | Mitsuba path (spp) | Mitsuba / wisp | reference |",
+        f"| scene (pixels) | wisp's choice | wisp, no options | wisp pt | Mitsuba path (spp) | Mitsuba / wisp | reference |",
         "| --- | --- | --- | --- | --- | --- | --- |",
     ]
     for r in rows:

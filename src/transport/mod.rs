@@ -76,6 +76,23 @@ impl Context<'_> {
         Some((hit, self.scene.surface(&hit)))
     }
 
+    /// The closest surface along a path's ray, counted as a camera ray (`depth` 0, the path's
+    /// first) or as a bounce.
+    #[inline]
+    pub fn trace_path(
+        &self,
+        ray: &Ray,
+        depth: u32,
+        counters: &mut Counters,
+    ) -> Option<(Hit, SurfacePoint)> {
+        if depth == 0 {
+            counters.rays.camera += 1;
+        } else {
+            counters.rays.bounce += 1;
+        }
+        self.trace(ray)
+    }
+
     /// A shadow ray between two surface points (`nb = None` for a point light at `b`).
     #[inline]
     pub fn shadow_ray(a: Vec3, na: Vec3, b: Vec3, nb: Option<Vec3>) -> Ray {

@@ -87,14 +87,7 @@ pub fn radiance(
         }
         let found = match first.take() {
             Some(found) => found,
-            None => {
-                if state.depth == 0 {
-                    worker.counters.rays.camera += 1;
-                } else {
-                    worker.counters.rays.bounce += 1;
-                }
-                ctx.trace(&ray)
-            }
+            None => ctx.trace_path(&ray, state.depth, &mut worker.counters),
         };
         let Some((_, mut x)) = found else {
             let hidden = state.depth == 0 && ctx.scene.paths.hide_emitters;

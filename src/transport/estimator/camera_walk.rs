@@ -117,14 +117,9 @@ pub fn walk(
         }
         let found = match first_hit.take() {
             Some(found) => found,
-            None => {
-                if state.depth == 0 {
-                    worker.counters.rays.camera += 1;
-                } else {
-                    worker.counters.rays.bounce += 1;
-                }
-                ctx.trace(&ray).map(|(_, x)| x)
-            }
+            None => ctx
+                .trace_path(&ray, state.depth, &mut worker.counters)
+                .map(|(_, x)| x),
         };
         let hidden = state.depth == 0 && paths.hide_emitters;
         let emission_counts = !std::mem::take(&mut skip_emission) && !hidden;
@@ -209,11 +204,15 @@ pub fn walk(
         };
         let beta = state.beta * w_next;
         let beta_emission = state.beta * w_emission;
+        if beta_emission == Vec3::ZERO {
+            // Nothing the vertex may scatter with goes this way (a smooth plastic's base
+            // sampled where only its coat is allowed): no ray to trace.
+            break;
+        }
         let q = continuation(state.depth + 1, beta.max(beta_emission));
         if q < 1.0 && !(worker.rng.uniform() < q) {
             break;
         }
-        let q = q.min(1.0);
         state = WalkState {
             beta: beta / q,
             beta_emission: beta_emission / q,
